@@ -1,0 +1,23 @@
+//! wmr_fast: the tracking-error controller of a differential-drive robot, simulated in batches.
+//!
+//! The data path runs one way: a [`reference::Reference`] and a [`robot::Robot`] → a batch of
+//! closed-loop rollouts ([`rollout`]) → per-rollout metrics. [`analysis`] gives the linear
+//! answers for the same gains. Only [`python`] (behind the `python` feature) knows Python exists.
+
+pub mod control;
+pub mod error;
+pub mod math;
+pub mod reference;
+pub mod robot;
+pub mod rollout;
+pub mod scenario;
+pub mod tracking;
+
+#[cfg(feature = "python")]
+mod python;
+
+pub use control::{Gains, Law};
+pub use error::{Result, WmrError};
+pub use reference::Reference;
+pub use robot::Robot;
+pub use rollout::{simulate, Batch, Config, Criteria, Noise, Outcome, Simulation};

@@ -1,0 +1,565 @@
+//! References and their feedforward (SPEC §2): the analytic figure-eight, circle and line, user
+//! samples with a documented derivative rule, and explicit arrays. Every reference is sampled at
+//! `t_k = t_0 + k·Ts`, `k = 0..N`, and carries `θ_r, v_r, w_r` at each sample.
+
+use crate::error::{all_finite, finite, invalid, positive, Result, WmrError};
+use crate::math::wrap_angle;
+use std::f64::consts::{PI, TAU};
+
+/// Below this speed [m/s] a sampled reference counts as stopped: its heading cannot be derived.
+pub const STOP_SPEED: f64 = 1e-9;
+
+/// Which family a reference belongs to, with what is needed to evaluate it between samples.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    FigureEight {
+        center: [f64; 2],
+        amplitude: [f64; 2],
+        period: f64,
+    },
+    Circle {
+        center: [f64; 2],
+        radius: f64,
+        period: f64,
+    },
+    Line {
+        start: [f64; 2],
+        heading: f64,
+        speed: f64,
+    },
+    /// User samples; feedforward between samples is linearly interpolated.
+    Samples,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reference {
+    pub ts: f64,
+    /// Driving direction `d = ±1` (SPEC §2).
+    pub direction: f64,
+    pub shape: Shape,
+    pub t: Vec<f64>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub v: Vec<f64>,
+    pub w: Vec<f64>,
+}
+
+fn check_direction(direction: i64) -> Result<f64> {
+    match direction {
+        1 => Ok(1.0),
+        -1 => Ok(-1.0),
+        d => Err(invalid("direction", format!("must be 1 or -1, got {d}"))),
+    }
+}
+
+/// `N = round(duration / ts)`, at least 1.
+fn step_count(ts: f64, duration: f64) -> Result<usize> {
+    positive("ts", ts)?;
+    positive("duration", duration)?;
+    let n = (duration / ts).round();
+    if n < 1.0 {
+        return Err(invalid(
+            "duration",
+            format!("must hold at least one step of ts={ts}, got {duration}"),
+        ));
+    }
+    if n > 1e8 {
+        return Err(invalid(
+            "duration",
+            format!("gives {n} steps of ts={ts}; at most 1e8 are allowed"),
+        ));
+    }
+    Ok(n as usize)
+}
+
+/// Feedforward from path derivatives (SPEC §2, eqs. 3–5).
+#[inline]
+fn feedforward(dx: f64, dy: f64, ddx: f64, ddy: f64, d: f64) -> (f64, f64, f64) {
+    let sq = dx * dx + dy * dy;
+    let v = d * sq.sqrt();
+    let theta = if d < 0.0 {
+        wrap_angle(dy.atan2(dx) + PI)
+    } else {
+        dy.atan2(dx)
+    };
+    let w = (dx * ddy - dy * ddx) / sq;
+    (theta, v, w)
+}
+
+impl Reference {
+    fn analytic(
+        ts: f64,
+        duration: f64,
+        direction: i64,
+        shape: Shape,
+        eval: impl Fn(f64) -> (f64, f64, f64, f64, f64, f64),
+        fixed_heading: Option<f64>,
+    ) -> Result<Self> {
+        let n = step_count(ts, duration)?;
+        let d = check_direction(direction)?;
+        let mut r = Self::empty(ts, d, shape, n + 1);
+        for k in 0..=n {
+            let t = k as f64 * ts;
+            let (x, y, dx, dy, ddx, ddy) = eval(t);
+            let (theta, v, w) = match fixed_heading {
+                Some(h) => (
+                    if d < 0.0 { wrap_angle(h + PI) } else { wrap_angle(h) },
+                    d * (dx * dx + dy * dy).sqrt(),
+                    0.0,
+                ),
+                None => feedforward(dx, dy, ddx, ddy, d),
+            };
+            r.push(t, x, y, theta, v, w);
+        }
+        Ok(r)
+    }
+
+    fn empty(ts: f64, direction: f64, shape: Shape, cap: usize) -> Self {
+        Self {
+            ts,
+            direction,
+            shape,
+            t: Vec::with_capacity(cap),
+            x: Vec::with_capacity(cap),
+            y: Vec::with_capacity(cap),
+            theta: Vec::with_capacity(cap),
+            v: Vec::with_capacity(cap),
+            w: Vec::with_capacity(cap),
+        }
+    }
+
+    fn push(&mut self, t: f64, x: f64, y: f64, theta: f64, v: f64, w: f64) {
+        self.t.push(t);
+        self.x.push(x);
+        self.y.push(y);
+        self.theta.push(theta);
+        self.v.push(v);
+        self.w.push(w);
+    }
+
+    /// The book's figure-eight (SPEC §2): `x = cx + ax sin(2πt/P)`, `y = cy + ay sin(4πt/P)`.
+    pub fn figure_eight(
+        ts: f64,
+        duration: f64,
+        center: [f64; 2],
+        amplitude: [f64; 2],
+        period: f64,
+        direction: i64,
+    ) -> Result<Self> {
+        all_finite("center", &center)?;
+        all_finite("amplitude", &amplitude)?;
+        if amplitude[0] == 0.0 {
+            // x would stand still where y turns back: the reference stops with no heading.
+            return Err(invalid("amplitude", "the x amplitude must be nonzero"));
+        }
+        positive("period", period)?;
+        let om = TAU / period;
+        let [cx, cy] = center;
+        let [ax, ay] = amplitude;
+        Self::analytic(
+            ts,
+            duration,
+            direction,
+            Shape::FigureEight {
+                center,
+                amplitude,
+                period,
+            },
+            |t| {
+                let (s1, c1) = (om * t).sin_cos();
+                let (s2, c2) = (2.0 * om * t).sin_cos();
+                (
+                    cx + ax * s1,
+                    cy + ay * s2,
+                    ax * om * c1,
+                    2.0 * ay * om * c2,
+                    -ax * om * om * s1,
+                    -4.0 * ay * om * om * s2,
+                )
+            },
+            None,
+        )
+    }
+
+    /// A circle, counter-clockwise from `(cx + r, cy)`: `x = cx + r cos(2πt/P)`, `y = cy + r sin(2πt/P)`;
+    /// `v_r = d·2πr/P`, `w_r = 2π/P`.
+    pub fn circle(
+        ts: f64,
+        duration: f64,
+        center: [f64; 2],
+        radius: f64,
+        period: f64,
+        direction: i64,
+    ) -> Result<Self> {
+        all_finite("center", &center)?;
+        positive("radius", radius)?;
+        positive("period", period)?;
+        let om = TAU / period;
+        let [cx, cy] = center;
+        Self::analytic(
+            ts,
+            duration,
+            direction,
+            Shape::Circle {
+                center,
+                radius,
+                period,
+            },
+            |t| {
+                let (s, c) = (om * t).sin_cos();
+                (
+                    cx + radius * c,
+                    cy + radius * s,
+                    -radius * om * s,
+                    radius * om * c,
+                    -radius * om * om * c,
+                    -radius * om * om * s,
+                )
+            },
+            None,
+        )
+    }
+
+    /// A straight line from `start` along `heading` at `speed` ≥ 0 (0: standing still, heading given).
+    pub fn line(
+        ts: f64,
+        duration: f64,
+        start: [f64; 2],
+        heading: f64,
+        speed: f64,
+        direction: i64,
+    ) -> Result<Self> {
+        all_finite("start", &start)?;
+        finite("heading", heading)?;
+        if !(speed.is_finite() && speed >= 0.0) {
+            return Err(invalid("speed", format!("must be finite and >= 0, got {speed}")));
+        }
+        let (s, c) = heading.sin_cos();
+        Self::analytic(
+            ts,
+            duration,
+            direction,
+            Shape::Line {
+                start,
+                heading,
+                speed,
+            },
+            |t| {
+                (
+                    start[0] + speed * c * t,
+                    start[1] + speed * s * t,
+                    speed * c,
+                    speed * s,
+                    0.0,
+                    0.0,
+                )
+            },
+            Some(heading),
+        )
+    }
+
+    /// The sampling step of uniformly spaced times, checked to a relative 1e-6 of the step.
+    fn uniform_step(t: &[f64], min_len: usize) -> Result<f64> {
+        if t.len() < min_len {
+            return Err(invalid(
+                "t",
+                format!("needs at least {min_len} samples, got {}", t.len()),
+            ));
+        }
+        all_finite("t", t)?;
+        let n = t.len() - 1;
+        let ts = (t[n] - t[0]) / n as f64;
+        if !(ts > 0.0) {
+            return Err(invalid("t", "must be strictly increasing"));
+        }
+        for k in 0..n {
+            let dt = t[k + 1] - t[k];
+            if (dt - ts).abs() > 1e-6 * ts {
+                return Err(invalid(
+                    "t",
+                    format!(
+                        "must be uniformly spaced: step {k} is {dt}, the mean step is {ts}"
+                    ),
+                ));
+            }
+        }
+        Ok(ts)
+    }
+
+    fn check_same_len(t: &[f64], named: &[(&'static str, &[f64])]) -> Result<()> {
+        for (name, a) in named {
+            if a.len() != t.len() {
+                return Err(invalid(
+                    name,
+                    format!("has {} samples, t has {}", a.len(), t.len()),
+                ));
+            }
+            all_finite(name, a)?;
+        }
+        Ok(())
+    }
+
+    /// A reference from user samples `(t, x, y[, θ])`, uniformly spaced in `t`.
+    ///
+    /// Derivative rule (the same as `numpy.gradient(·, ts, edge_order=2)`): second-order central
+    /// differences inside, second-order one-sided differences at both ends; `ẍ` is that rule
+    /// applied to `ẋ`. Then `v_r, θ_r, w_r` follow SPEC §2. With `theta` given, `θ_r` is `theta`
+    /// (wrapped) and `w_r` the same rule applied to the unwrapped `theta`; without it, a sample
+    /// slower than [`STOP_SPEED`] is an error, since no heading can be derived there.
+    pub fn from_samples(
+        t: &[f64],
+        x: &[f64],
+        y: &[f64],
+        theta: Option<&[f64]>,
+        direction: i64,
+    ) -> Result<Self> {
+        let ts = Self::uniform_step(t, 3)?;
+        Self::check_same_len(t, &[("x", x), ("y", y)])?;
+        if let Some(th) = theta {
+            Self::check_same_len(t, &[("theta", th)])?;
+        }
+        let d = check_direction(direction)?;
+        let dx = gradient(x, ts);
+        let dy = gradient(y, ts);
+        let ddx = gradient(&dx, ts);
+        let ddy = gradient(&dy, ts);
+        let given_w = theta.map(|th| gradient(&unwrap(th), ts));
+        let mut r = Self::empty(ts, d, Shape::Samples, t.len());
+        for k in 0..t.len() {
+            let (th, v, w) = match (theta, &given_w) {
+                (Some(th), Some(gw)) => (
+                    wrap_angle(th[k]),
+                    d * (dx[k] * dx[k] + dy[k] * dy[k]).sqrt(),
+                    gw[k],
+                ),
+                _ => {
+                    let speed = (dx[k] * dx[k] + dy[k] * dy[k]).sqrt();
+                    if speed < STOP_SPEED {
+                        return Err(WmrError::StopWithoutHeading { t: t[k], speed });
+                    }
+                    feedforward(dx[k], dy[k], ddx[k], ddy[k], d)
+                }
+            };
+            r.push(t[k], x[k], y[k], th, v, w);
+        }
+        Ok(r)
+    }
+
+    /// A reference from explicit arrays: poses and the feedforward `(v_r, w_r)` at every sample, as a
+    /// planner would give them. `θ` is wrapped; nothing is derived.
+    pub fn from_arrays(
+        t: &[f64],
+        x: &[f64],
+        y: &[f64],
+        theta: &[f64],
+        v: &[f64],
+        w: &[f64],
+    ) -> Result<Self> {
+        let ts = Self::uniform_step(t, 2)?;
+        Self::check_same_len(
+            t,
+            &[("x", x), ("y", y), ("theta", theta), ("v", v), ("w", w)],
+        )?;
+        let d = if v.iter().any(|&v| v < 0.0) { -1.0 } else { 1.0 };
+        let mut r = Self::empty(ts, d, Shape::Samples, t.len());
+        for k in 0..t.len() {
+            r.push(t[k], x[k], y[k], wrap_angle(theta[k]), v[k], w[k]);
+        }
+        Ok(r)
+    }
+
+    /// Number of control steps `N` (the reference has `N + 1` samples).
+    pub fn steps(&self) -> usize {
+        self.t.len() - 1
+    }
+
+    /// The period, for the periodic families.
+    pub fn period(&self) -> Option<f64> {
+        match self.shape {
+            Shape::FigureEight { period, .. } | Shape::Circle { period, .. } => Some(period),
+            _ => None,
+        }
+    }
+
+    /// The family's name.
+    pub fn kind(&self) -> &'static str {
+        match self.shape {
+            Shape::FigureEight { .. } => "figure_eight",
+            Shape::Circle { .. } => "circle",
+            Shape::Line { .. } => "line",
+            Shape::Samples => "samples",
+        }
+    }
+
+    /// Pose of sample `k`.
+    #[inline]
+    pub fn pose(&self, k: usize) -> [f64; 3] {
+        [self.x[k], self.y[k], self.theta[k]]
+    }
+
+    /// Feedforward `(v_r, w_r)` at any time `t` (seconds since `t_0`): exact for the analytic
+    /// families, linearly interpolated between samples (and held past the ends) for samples.
+    pub fn feedforward_at(&self, t: f64) -> (f64, f64) {
+        let d = self.direction;
+        match self.shape {
+            Shape::FigureEight {
+                amplitude: [ax, ay],
+                period,
+                ..
+            } => {
+                let om = TAU / period;
+                let (s1, c1) = (om * t).sin_cos();
+                let (s2, c2) = (2.0 * om * t).sin_cos();
+                let (_, v, w) = feedforward(
+                    ax * om * c1,
+                    2.0 * ay * om * c2,
+                    -ax * om * om * s1,
+                    -4.0 * ay * om * om * s2,
+                    d,
+                );
+                (v, w)
+            }
+            Shape::Circle { radius, period, .. } => (d * TAU * radius / period, TAU / period),
+            Shape::Line { speed, .. } => (d * speed, 0.0),
+            Shape::Samples => {
+                let n = self.steps();
+                let u = (t / self.ts).clamp(0.0, n as f64);
+                let k = (u.floor() as usize).min(n - 1);
+                let f = u - k as f64;
+                (
+                    self.v[k] + f * (self.v[k + 1] - self.v[k]),
+                    self.w[k] + f * (self.w[k + 1] - self.w[k]),
+                )
+            }
+        }
+    }
+}
+
+/// `numpy.gradient(a, h, edge_order=2)`.
+pub fn gradient(a: &[f64], h: f64) -> Vec<f64> {
+    let n = a.len();
+    debug_assert!(n >= 3);
+    let mut g = vec![0.0; n];
+    for k in 1..n - 1 {
+        g[k] = (a[k + 1] - a[k - 1]) / (2.0 * h);
+    }
+    g[0] = (-3.0 * a[0] + 4.0 * a[1] - a[2]) / (2.0 * h);
+    g[n - 1] = (3.0 * a[n - 1] - 4.0 * a[n - 2] + a[n - 3]) / (2.0 * h);
+    g
+}
+
+/// `numpy.unwrap`: removes jumps larger than π between neighbours.
+pub fn unwrap(a: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(a.len());
+    let mut offset = 0.0;
+    for (k, &x) in a.iter().enumerate() {
+        if k > 0 {
+            let d = x - a[k - 1];
+            let dd = (d + PI).rem_euclid(TAU) - PI;
+            let dd = if dd == -PI && d > 0.0 { PI } else { dd };
+            offset += dd - d;
+        }
+        out.push(x + offset);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fig8() -> Reference {
+        Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap()
+    }
+
+    #[test]
+    fn figure_eight_has_spec_samples() {
+        let r = fig8();
+        assert_eq!(r.steps(), 909);
+        assert_eq!(r.t.len(), 910);
+        assert!((r.x[0] - 1.1).abs() < 1e-15 && (r.y[0] - 0.9).abs() < 1e-15);
+        // At t = 0: ẋ = 0.7·2π/30, ẏ = 0.7·4π/30, ẍ = ÿ = 0, so w_r = 0.
+        let om = TAU / 30.0;
+        assert!((r.v[0] - (0.7 * om).hypot(1.4 * om)).abs() < 1e-15);
+        assert!((r.theta[0] - 2.0f64.atan()).abs() < 1e-15);
+        assert!(r.w[0].abs() < 1e-15);
+    }
+
+    #[test]
+    fn reverse_flips_heading_and_speed_not_turn_rate() {
+        let f = fig8();
+        let b = Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, -1).unwrap();
+        for k in 0..f.t.len() {
+            assert_eq!(b.v[k], -f.v[k]);
+            assert!((b.w[k] - f.w[k]).abs() < 1e-15);
+            assert!(wrap_angle(b.theta[k] - f.theta[k] - PI).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn samples_agree_with_the_analytic_circle() {
+        let c = Reference::circle(0.01, 6.0, [0.0, 0.0], 1.0, 6.0, 1).unwrap();
+        let s = Reference::from_samples(&c.t, &c.x, &c.y, None, 1).unwrap();
+        for k in 0..c.t.len() {
+            assert!((s.v[k] - c.v[k]).abs() < 2e-3);
+            assert!((s.w[k] - c.w[k]).abs() < 2e-3);
+            assert!(wrap_angle(s.theta[k] - c.theta[k]).abs() < 2e-3);
+        }
+        assert!((s.ts - 0.01).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_stop_needs_a_heading() {
+        let t: Vec<f64> = (0..5).map(|k| k as f64 * 0.1).collect();
+        let x = vec![0.0, 0.1, 0.2, 0.2, 0.2];
+        let y = vec![0.0; 5];
+        let e = Reference::from_samples(&t, &x, &y, None, 1).unwrap_err();
+        assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
+        let th = vec![0.0; 5];
+        let r = Reference::from_samples(&t, &x, &y, Some(&th), 1).unwrap();
+        assert_eq!(r.w, vec![0.0; 5]);
+        assert!(r.v[3].abs() < 1e-12 && r.v[4].abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_arguments_are_named() {
+        let cases = [
+            Reference::figure_eight(0.0, 30.0, [0.0; 2], [1.0; 2], 30.0, 1),
+            Reference::figure_eight(0.033, f64::NAN, [0.0; 2], [1.0; 2], 30.0, 1),
+            Reference::figure_eight(0.033, 30.0, [0.0; 2], [1.0; 2], 30.0, 2),
+            Reference::circle(0.033, 0.01, [0.0; 2], 1.0, 30.0, 1),
+            Reference::circle(0.033, 3.0, [0.0; 2], -1.0, 30.0, 1),
+            Reference::line(0.033, 3.0, [0.0; 2], 0.0, f64::INFINITY, 1),
+        ];
+        let names = ["ts", "duration", "direction", "duration", "radius", "speed"];
+        for (c, n) in cases.into_iter().zip(names) {
+            let msg = c.unwrap_err().to_string();
+            assert!(msg.starts_with(n), "{msg} should name {n}");
+        }
+        let t = [0.0, 0.1, 0.3];
+        assert!(Reference::from_samples(&t, &[0.0; 3], &[0.0; 3], None, 1).is_err());
+        assert!(Reference::from_samples(&t[..2], &[0.0; 2], &[0.0; 2], None, 1).is_err());
+    }
+
+    #[test]
+    fn unwrap_matches_numpy_semantics() {
+        let a = [3.0, -3.0, 3.1, -3.1];
+        let u = unwrap(&a);
+        for k in 1..u.len() {
+            assert!((u[k] - u[k - 1]).abs() < PI);
+        }
+        assert_eq!(u[0], 3.0);
+    }
+
+    #[test]
+    fn interpolated_feedforward_matches_the_samples() {
+        let f = fig8();
+        let (v, w) = f.feedforward_at(10.0 * f.ts);
+        assert!((v - f.v[10]).abs() < 1e-12 && (w - f.w[10]).abs() < 1e-12);
+        let s = Reference::from_arrays(&f.t, &f.x, &f.y, &f.theta, &f.v, &f.w).unwrap();
+        let (v, w) = s.feedforward_at(10.5 * f.ts);
+        assert!((v - 0.5 * (f.v[10] + f.v[11])).abs() < 1e-12);
+        assert!((w - 0.5 * (f.w[10] + f.w[11])).abs() < 1e-12);
+    }
+}
