@@ -104,8 +104,14 @@ mod tests {
                 em[i] = -h;
                 let (vp, wp) = law.command(&k, ep, vr, wr);
                 let (vm, wm) = law.command(&k, em, vr, wr);
-                assert!(((vp - vm) / (2.0 * h) - j[i]).abs() < 1e-6, "{law:?} v/e{i}");
-                assert!(((wp - wm) / (2.0 * h) - j[3 + i]).abs() < 1e-6, "{law:?} w/e{i}");
+                assert!(
+                    ((vp - vm) / (2.0 * h) - j[i]).abs() < 1e-6,
+                    "{law:?} v/e{i}"
+                );
+                assert!(
+                    ((wp - wm) / (2.0 * h) - j[3 + i]).abs() < 1e-6,
+                    "{law:?} w/e{i}"
+                );
             }
         }
     }

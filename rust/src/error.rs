@@ -9,7 +9,9 @@ pub enum WmrError {
     #[error("{name}: {detail}")]
     Invalid { name: &'static str, detail: String },
     /// A reference that stops somewhere and has no explicit heading there.
-    #[error("reference stops at t={t} (speed {speed:.3e} m/s) and gives no heading there: pass theta")]
+    #[error(
+        "reference stops at t={t} (speed {speed:.3e} m/s) and gives no heading there: pass theta"
+    )]
     StopWithoutHeading { t: f64, speed: f64 },
     /// A request that would need more memory than is allowed.
     #[error("{name}: needs about {bytes} bytes, more than the limit of {limit} bytes")]

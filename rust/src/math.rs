@@ -38,7 +38,10 @@ mod tests {
             let a = 0.37 + k as f64 * 0.9;
             let w = wrap_angle(a);
             assert!(w > -PI - 1e-15 && w <= PI);
-            assert!(((a - w) / (2.0 * PI)).fract().abs() < 1e-12 || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-12);
+            assert!(
+                ((a - w) / (2.0 * PI)).fract().abs() < 1e-12
+                    || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-12
+            );
         }
         assert!((wrap_angle(PI) - PI).abs() < 1e-15);
     }

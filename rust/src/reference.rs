@@ -104,7 +104,11 @@ impl Reference {
             let (x, y, dx, dy, ddx, ddy) = eval(t);
             let (theta, v, w) = match fixed_heading {
                 Some(h) => (
-                    if d < 0.0 { wrap_angle(h + PI) } else { wrap_angle(h) },
+                    if d < 0.0 {
+                        wrap_angle(h + PI)
+                    } else {
+                        wrap_angle(h)
+                    },
                     d * (dx * dx + dy * dy).sqrt(),
                     0.0,
                 ),
@@ -233,7 +237,10 @@ impl Reference {
         all_finite("start", &start)?;
         finite("heading", heading)?;
         if !(speed.is_finite() && speed >= 0.0) {
-            return Err(invalid("speed", format!("must be finite and >= 0, got {speed}")));
+            return Err(invalid(
+                "speed",
+                format!("must be finite and >= 0, got {speed}"),
+            ));
         }
         let (s, c) = heading.sin_cos();
         Self::analytic(
@@ -270,7 +277,7 @@ impl Reference {
         all_finite("t", t)?;
         let n = t.len() - 1;
         let ts = (t[n] - t[0]) / n as f64;
-        if !(ts > 0.0) {
+        if ts.is_nan() || ts <= 0.0 {
             return Err(invalid("t", "must be strictly increasing"));
         }
         for k in 0..n {
@@ -278,9 +285,7 @@ impl Reference {
             if (dt - ts).abs() > 1e-6 * ts {
                 return Err(invalid(
                     "t",
-                    format!(
-                        "must be uniformly spaced: step {k} is {dt}, the mean step is {ts}"
-                    ),
+                    format!("must be uniformly spaced: step {k} is {dt}, the mean step is {ts}"),
                 ));
             }
         }
@@ -361,7 +366,11 @@ impl Reference {
             t,
             &[("x", x), ("y", y), ("theta", theta), ("v", v), ("w", w)],
         )?;
-        let d = if v.iter().any(|&v| v < 0.0) { -1.0 } else { 1.0 };
+        let d = if v.iter().any(|&v| v < 0.0) {
+            -1.0
+        } else {
+            1.0
+        };
         let mut r = Self::empty(ts, d, Shape::Samples, t.len());
         for k in 0..t.len() {
             r.push(t[k], x[k], y[k], wrap_angle(theta[k]), v[k], w[k]);

@@ -31,7 +31,10 @@ impl Robot {
         }
         for (name, x) in [("v_max", v_max), ("w_max", w_max), ("a_max", a_max)] {
             if x.is_nan() || x <= 0.0 {
-                return Err(invalid(name, format!("must be > 0 (inf for no limit), got {x}")));
+                return Err(invalid(
+                    name,
+                    format!("must be > 0 (inf for no limit), got {x}"),
+                ));
             }
         }
         Ok(Self {

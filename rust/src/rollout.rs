@@ -303,9 +303,7 @@ pub fn rollout(
                 tracking_error(qm, reference.pose(kk))
             }
         };
-        let (v, w) = cfg
-            .law
-            .command(k, e_seen, reference.v[kk], reference.w[kk]);
+        let (v, w) = cfg.law.command(k, e_seen, reference.v[kk], reference.w[kk]);
         let (mut v, mut w, mut limited) = saturate(v, w, robot.v_max, robot.w_max);
         if wheel_path {
             let (vr, vl) = body_to_wheels(v, w, robot.wheel_base);
@@ -457,7 +455,10 @@ pub fn run_range(
         *o = rollout(reference, cfg, k, p, s, rec);
     };
     match (record, parallel) {
-        (None, false) => out.iter_mut().enumerate().for_each(|(b, o)| one(b, o, None)),
+        (None, false) => out
+            .iter_mut()
+            .enumerate()
+            .for_each(|(b, o)| one(b, o, None)),
         (None, true) => out
             .par_iter_mut()
             .with_min_len(8)

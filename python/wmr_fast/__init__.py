@@ -1,0 +1,23 @@
+"""wmr_fast: batched closed-loop rollouts of a differential-drive robot's tracking controller.
+
+The core (Rust, in ``wmr_fast._core``) simulates the tracking-error controller of the seed paper
+with the corrections of SPEC.md; this package is its thin, typed Python face.
+"""
+
+from ._core import InputError, Reference, ReferenceStopError, Robot, TooLargeError
+from ._core import __version__ as __version__
+from .config import Criteria, Law, Noise
+from .simulate import SimulationResult, simulate
+
+__all__ = [
+    "Criteria",
+    "InputError",
+    "Law",
+    "Noise",
+    "Reference",
+    "ReferenceStopError",
+    "Robot",
+    "SimulationResult",
+    "TooLargeError",
+    "simulate",
+]

@@ -1,0 +1,52 @@
+"""Array-likes to contiguous float64 arrays, once, with messages that name the argument."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+F64 = npt.NDArray[np.float64]
+
+
+def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
+    """``value`` as a C-contiguous float64 array; a TypeError for what is not real numbers."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise TypeError(f"{name}: expected an array of real numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # ragged lists and the like
+        raise TypeError(f"{name}: cannot be read as an array ({exc})") from None
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.floating)
+        or np.issubdtype(arr.dtype, np.integer)
+        or arr.dtype == np.bool_
+    ):
+        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    out = np.ascontiguousarray(arr, dtype=np.float64)
+    if finite and out.size and not np.isfinite(out).all():
+        bad = np.argwhere(~np.isfinite(out))[0]
+        where = tuple(int(i) for i in bad)
+        raise ValueError(f"{name}: must be finite, got {out[tuple(bad)]} at index {where}")
+    return out
+
+
+def check_threads(threads: object) -> int | None:
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+        raise TypeError(f"threads: expected an int or None, got {type(threads).__name__}")
+    if threads < 1:
+        raise ValueError(f"threads: must be >= 1, got {threads}")
+    return int(threads)
+
+
+def memory_limit() -> int:
+    """Half the machine's physical memory: what one request may ask for."""
+    try:
+        import os
+
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) // 2
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30

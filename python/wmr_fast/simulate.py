@@ -1,0 +1,180 @@
+"""``simulate``: a batch of closed-loop rollouts (SPEC §7) run by the Rust core."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._arrays import F64, as_f64, check_threads, memory_limit
+from .config import Criteria, Law, Noise
+
+__all__ = ["SimulationResult", "simulate", "normalize_batch"]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Per-rollout metrics of a batch of B rollouts.
+
+    Attributes
+    ----------
+    ise : (B,) float64
+        ``sum_k Ts * |e_k|^2`` over ``k = 0..N-1``; ``inf`` for a diverged rollout.
+    final_error : (B, 3) float64
+        ``e_N`` in the robot's frame; for a diverged rollout the last finite error.
+    diverged, converged : (B,) bool
+        See :class:`wmr_fast.Criteria`.
+    settling_time : (B,) float64
+        Time from the start after which the error stays within tolerance; ``inf`` if never.
+    saturated_fraction : (B,) float64
+        Fraction of steps in which the velocity saturation or an acceleration limit acted.
+    poses : (B, N+1, 3) float64 or None
+        With ``record=True``: the robot's poses (NaN after a divergence).
+    inputs : (B, N, 2) float64 or None
+        With ``record=True``: the ``(v, w)`` the robot drove with, after the limits.
+    """
+
+    ise: F64
+    final_error: F64
+    diverged: npt.NDArray[np.bool_]
+    converged: npt.NDArray[np.bool_]
+    settling_time: F64
+    saturated_fraction: F64
+    poses: F64 | None = None
+    inputs: F64 | None = None
+
+    def __len__(self) -> int:
+        return int(self.ise.shape[0])
+
+
+def normalize_batch(gains: Any, initial_poses: Any) -> tuple[F64, F64]:
+    """Gains as ``(G, 6)`` and poses as ``(P, 3)`` float64, with G and P 1 or the batch size."""
+    k = as_f64("gains", gains)
+    if k.shape == (2, 3):
+        k = k.reshape(1, 6)
+    elif k.ndim == 3 and k.shape[1:] == (2, 3):
+        k = k.reshape(-1, 6)
+    else:
+        raise ValueError(f"gains: expected shape (2, 3) or (B, 2, 3), got {k.shape}")
+    p = as_f64("initial_poses", initial_poses)
+    if p.shape == (3,):
+        p = p.reshape(1, 3)
+    elif not (p.ndim == 2 and p.shape[1] == 3):
+        raise ValueError(f"initial_poses: expected shape (3,) or (B, 3), got {p.shape}")
+    if k.shape[0] == 0:
+        raise ValueError("gains: the batch is empty")
+    if p.shape[0] == 0:
+        raise ValueError("initial_poses: the batch is empty")
+    if k.shape[0] != p.shape[0] and 1 not in (k.shape[0], p.shape[0]):
+        raise ValueError(
+            f"gains: batch of {k.shape[0]} does not match initial_poses' batch of {p.shape[0]}"
+        )
+    return k, p
+
+
+def _check_reference(reference: object) -> _core.Reference:
+    if not isinstance(reference, _core.Reference):
+        raise TypeError(f"reference: expected a wmr_fast.Reference, got {type(reference).__name__}")
+    return reference
+
+
+def _check_robot(robot: object) -> _core.Robot | None:
+    if robot is not None and not isinstance(robot, _core.Robot):
+        raise TypeError(f"robot: expected a wmr_fast.Robot or None, got {type(robot).__name__}")
+    return robot
+
+
+def core_options(
+    *,
+    robot: _core.Robot | None,
+    law: str | Law,
+    criteria: Criteria | None,
+    noise: Noise | None,
+    seed: int,
+) -> dict[str, Any]:
+    """Keyword arguments of ``_core.simulate`` for these options (checked)."""
+    law = Law.coerce(law)
+    criteria = Criteria() if criteria is None else criteria
+    noise = Noise() if noise is None else noise
+    if not isinstance(criteria, Criteria):
+        raise TypeError(f"criteria: expected a Criteria, got {type(criteria).__name__}")
+    if not isinstance(noise, Noise):
+        raise TypeError(f"noise: expected a Noise, got {type(noise).__name__}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
+    if not 0 <= seed < 2**64:
+        raise ValueError(f"seed: must be in [0, 2**64), got {seed}")
+    return {
+        "robot": _check_robot(robot),
+        "law": law.name,
+        "zeta": law.zeta,
+        "g": law.g,
+        "position_tol": criteria.position_tol,
+        "heading_tol": criteria.heading_tol,
+        "window": criteria.window,
+        "divergence_bound": criteria.divergence_bound,
+        "pose_std": noise.pose_std,
+        "slip_std": noise.slip_std,
+        "lag_tau": noise.lag_tau,
+        "seed": int(seed),
+    }
+
+
+def simulate(
+    reference: _core.Reference,
+    gains: Any,
+    initial_poses: Any,
+    *,
+    robot: _core.Robot | None = None,
+    law: str | Law = "linear",
+    record: bool = False,
+    threads: int | None = None,
+    criteria: Criteria | None = None,
+    noise: Noise | None = None,
+    seed: int = 0,
+) -> SimulationResult:
+    """Run B closed-loop rollouts of SPEC §7 along ``reference``.
+
+    Parameters
+    ----------
+    reference
+        The reference to track (:class:`wmr_fast.Reference`).
+    gains
+        ``K`` as ``(2, 3)`` (shared) or ``(B, 2, 3)`` (one per rollout); any array-like.
+    initial_poses
+        Start poses ``(x, y, theta)`` as ``(3,)`` or ``(B, 3)``.
+    robot
+        Limits of the robot; ``None`` means no limits.
+    law
+        ``"linear"``, ``"scheduled"``, ``"nonlinear"`` or a :class:`wmr_fast.Law`.
+    record
+        Also return the poses ``(B, N+1, 3)`` and driven inputs ``(B, N, 2)``.
+    threads
+        ``None`` uses every core, ``1`` runs serially; results are bit-identical for any count.
+    criteria
+        Convergence and divergence criteria (:class:`wmr_fast.Criteria`).
+    noise, seed
+        Disturbances (:class:`wmr_fast.Noise`), drawn from streams keyed by ``(seed, b)`` for
+        rollout ``b``.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    ref = _check_reference(reference)
+    if not isinstance(record, (bool, np.bool_)):
+        raise TypeError(f"record: expected a bool, got {type(record).__name__}")
+    k, p = normalize_batch(gains, initial_poses)
+    out = _core.simulate(
+        ref,
+        k,
+        p,
+        record=bool(record),
+        threads=check_threads(threads),
+        record_limit=memory_limit(),
+        **core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed),
+    )
+    return SimulationResult(**out)

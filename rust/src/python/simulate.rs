@@ -1,0 +1,159 @@
+//! `simulate`: a batch of closed-loop rollouts with the GIL released, in blocks so that Ctrl-C is
+//! seen between them.
+
+use super::objects::{PyReference, PyRobot};
+use super::{slice2, InputError};
+use crate::control::{Gains, Law};
+use crate::robot::Robot;
+use crate::rollout::{self, Batch, Config, Criteria, Noise, Outcome};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// Robot-steps per block between two looks at pending signals (about 0.1–1 s of work).
+const BLOCK_STEPS: usize = 1 << 24;
+
+pub(crate) fn parse_law(law: &str, zeta: f64, g: f64) -> PyResult<Law> {
+    match law {
+        "linear" => Ok(Law::Linear),
+        "scheduled" => Ok(Law::Scheduled { zeta, g }),
+        "nonlinear" => Ok(Law::Nonlinear { g }),
+        other => Err(InputError::new_err(format!(
+            "law: unknown law {other:?}; expected 'linear', 'scheduled' or 'nonlinear'"
+        ))),
+    }
+}
+
+/// Rows of 6 gains from a flat slice (shape checked by the caller).
+pub(crate) fn gains_rows(flat: &[f64]) -> &[Gains] {
+    let (rows, rest) = flat.as_chunks::<6>();
+    debug_assert!(rest.is_empty());
+    rows
+}
+
+pub(crate) fn pose_rows(flat: &[f64]) -> &[[f64; 3]] {
+    let (rows, rest) = flat.as_chunks::<3>();
+    debug_assert!(rest.is_empty());
+    rows
+}
+
+#[allow(clippy::too_many_arguments)]
+#[pyfunction]
+#[pyo3(signature = (
+    reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G,
+    record=false, threads=None, grid=false, position_tol=0.02, heading_tol=0.05, window=1.0,
+    divergence_bound=10.0, pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0,
+    record_limit=None,
+))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray2<'py, f64>,
+    initial_poses: PyReadonlyArray2<'py, f64>,
+    robot: Option<&PyRobot>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+    record: bool,
+    threads: Option<usize>,
+    grid: bool,
+    position_tol: f64,
+    heading_tol: f64,
+    window: f64,
+    divergence_bound: f64,
+    pose_std: (f64, f64, f64),
+    slip_std: f64,
+    lag_tau: f64,
+    seed: u64,
+    record_limit: Option<u128>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let reference = reference.inner.clone();
+    let cfg = Config {
+        robot: robot.map_or_else(Robot::unlimited, |r| r.inner),
+        law: parse_law(law, zeta, g)?,
+        criteria: Criteria {
+            position_tol,
+            heading_tol,
+            window,
+            divergence_bound,
+        },
+        noise: Noise {
+            pose_std: pose_std.into(),
+            slip_std,
+            lag_tau,
+        },
+        seed,
+    };
+    let gains = gains_rows(slice2("gains", &gains, 6)?);
+    let poses = pose_rows(slice2("initial_poses", &initial_poses, 3)?);
+    let batch = if grid {
+        Batch::Grid { gains, poses }
+    } else {
+        Batch::Broadcast { gains, poses }
+    };
+    let b = rollout::validate(
+        &reference,
+        &cfg,
+        &batch,
+        record,
+        record_limit.unwrap_or(u128::MAX),
+    )?;
+    if threads == Some(0) {
+        return Err(InputError::new_err("threads: must be >= 1, got 0"));
+    }
+    let n = reference.steps();
+    let mut outcomes = vec![Outcome::default(); b];
+    let mut rec_poses = if record {
+        vec![0.0; b * 3 * (n + 1)]
+    } else {
+        vec![]
+    };
+    let mut rec_inputs = if record { vec![0.0; b * 2 * n] } else { vec![] };
+    let block = (BLOCK_STEPS / n).max(1);
+    let mut start = 0;
+    while start < b {
+        let end = (start + block).min(b);
+        let out = &mut outcomes[start..end];
+        let rec = record.then(|| {
+            (
+                &mut rec_poses[start * 3 * (n + 1)..end * 3 * (n + 1)],
+                &mut rec_inputs[start * 2 * n..end * 2 * n],
+            )
+        });
+        let (reference, cfg, batch) = (&*reference, &cfg, &batch);
+        py.detach(|| {
+            rollout::with_threads(threads, |par| {
+                rollout::run_range(reference, cfg, batch, start, out, rec, par)
+            })
+        })?;
+        py.check_signals()?;
+        start = end;
+    }
+
+    let d = PyDict::new(py);
+    let col = |f: fn(&Outcome) -> f64| PyArray1::from_vec(py, outcomes.iter().map(f).collect());
+    d.set_item("ise", col(|o| o.ise))?;
+    d.set_item("settling_time", col(|o| o.settling_time))?;
+    d.set_item("saturated_fraction", col(|o| o.saturated_fraction))?;
+    let fe: Vec<f64> = outcomes.iter().flat_map(|o| o.final_error).collect();
+    d.set_item("final_error", PyArray1::from_vec(py, fe).reshape([b, 3])?)?;
+    let flag = |f: fn(&Outcome) -> bool| PyArray1::from_vec(py, outcomes.iter().map(f).collect());
+    d.set_item("diverged", flag(|o| o.diverged))?;
+    d.set_item("converged", flag(|o| o.converged))?;
+    if record {
+        d.set_item(
+            "poses",
+            PyArray1::from_vec(py, rec_poses).reshape([b, n + 1, 3])?,
+        )?;
+        d.set_item(
+            "inputs",
+            PyArray1::from_vec(py, rec_inputs).reshape([b, n, 2])?,
+        )?;
+    }
+    Ok(d)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    Ok(())
+}
