@@ -13,6 +13,7 @@ __all__ = [
     "Reference",
     "Robot",
     "simulate",
+    "initial_poses",
 ]
 
 __version__: str
@@ -208,3 +209,11 @@ def simulate(
     """The raw batch kernel behind :func:`wmr_fast.simulate`: gains ``(G, 6)`` and poses
     ``(P, 3)`` as contiguous float64. ``grid=True`` runs every gain row against every pose (rollout
     ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast."""
+
+def initial_poses(
+    reference: Reference, spread: tuple[float, float, float], seed: int, samples: int
+) -> npt.NDArray[np.float64]:
+    """Initial poses ``(samples, 3)`` of a map's scenarios: an error ``d`` uniform in
+    ``[-spread, spread]`` in the reference's frame at ``t_0`` (along, across, heading), so
+    ``q_0 = q_r(0) - (R(theta_r)^T (d1, d2), d3)``; sample ``s`` is drawn from ChaCha8 keyed by
+    ``seed`` on stream ``s``, the same whatever else is drawn."""

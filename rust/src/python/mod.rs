@@ -3,6 +3,7 @@
 //! [`WmrError`] into Python exceptions in one place.
 
 mod objects;
+mod scenario;
 mod simulate;
 
 use crate::error::WmrError;
@@ -73,5 +74,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TooLargeError", py.get_type::<TooLargeError>())?;
     objects::register(m)?;
     simulate::register(m)?;
+    scenario::register(m)?;
     Ok(())
 }

@@ -1,0 +1,187 @@
+"""matplotlib pictures: a stability map, and one rollout's paths, errors and wheel speeds."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ._arrays import F64
+
+__all__ = ["plot_map", "plot_rollout"]
+
+
+def _figure(*args: Any, **kwargs: Any) -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display is assumed
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(*args, **kwargs)
+
+
+def _close(fig: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def _edges(c: F64, log: bool) -> F64:
+    """Cell edges around centres, geometric on a log axis."""
+    if c.size == 1:
+        return np.array([c[0] * 0.9, c[0] * 1.1]) if log else np.array([c[0] - 0.5, c[0] + 0.5])
+    x = np.log(c) if log else c
+    mid = (x[1:] + x[:-1]) / 2
+    e = np.concatenate([[x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]])
+    return np.exp(e) if log else e
+
+
+def _is_log(c: F64) -> bool:
+    if c.size < 3 or (c <= 0).any():
+        return False
+    r = c[1:] / c[:-1]
+    return bool(np.allclose(r, r[0], rtol=1e-6)) and not np.allclose(np.diff(c), c[1] - c[0])
+
+
+def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
+    """Heatmaps of converged fraction, median ISE and the sampled spectral radius over
+    ``(k11, k23)``, with the paper's k11 rule (dashed) and the sampled-loop line
+    ``k11 Ts = 2`` (dotted) on top."""
+    from matplotlib.colors import LogNorm, TwoSlopeNorm
+    from matplotlib.lines import Line2D
+
+    k11 = ds["k11"].values
+    k23 = ds["k23"].values
+    log11, log23 = _is_log(k11), _is_log(k23)
+    e11, e23 = _edges(k11, log11), _edges(k23, log23)
+    ts = float(ds.attrs.get("ts", np.nan))
+    fig, axes = _figure(1, 3, figsize=(17, 5.2), constrained_layout=True)
+    ise = ds["ise_median"].values.T
+    finite = ise[np.isfinite(ise) & (ise > 0)]
+    panels: list[tuple[str, F64, dict[str, Any]]] = [
+        (
+            "converged fraction",
+            ds["converged_fraction"].values.T,
+            {"cmap": "viridis", "vmin": 0.0, "vmax": 1.0},
+        ),
+        (
+            "median ISE [m² s] (white: diverged)",
+            np.where(np.isfinite(ise), ise, np.nan),
+            {
+                "cmap": "magma_r",
+                "norm": LogNorm(finite.min(), max(finite.max(), finite.min() * 1.01))
+                if finite.size
+                else None,
+            },
+        ),
+    ]
+    if "sampled_spectral_radius" in ds:
+        rho = ds["sampled_spectral_radius"].values.T
+        lr = np.log10(np.clip(rho, 1e-300, None))
+        lo, hi = float(np.nanmin(lr)), float(np.nanmax(lr))
+        panels.append(
+            (
+                "log10 sampled spectral radius (over the run)",
+                lr,
+                {
+                    "cmap": "RdBu_r",
+                    "norm": TwoSlopeNorm(0.0, min(lo, -1e-6), max(hi, 1e-6)),
+                },
+            )
+        )
+    for ax, (title, z, kw) in zip(axes, panels, strict=False):
+        mesh = ax.pcolormesh(e11, e23, z, shading="flat", **kw)
+        fig.colorbar(mesh, ax=ax)
+        ax.set_title(title)
+        ax.set_xlabel("k11 [1/s]")
+        ax.set_ylabel("k23 [1/s]")
+        if log11:
+            ax.set_xscale("log")
+        if log23:
+            ax.set_yscale("log")
+        if np.isfinite(ts) and e11[0] < 2 / ts < e11[-1]:
+            ax.axvline(2 / ts, color="k", ls=":", lw=1.5, label="k11·Ts = 2")
+        if "paper_ok" in ds and k11.size > 1 and k23.size > 1:
+            ok = ds["paper_ok"].values.T.astype(float)
+            if 0 < ok.sum() < ok.size:
+                ax.contour(k11, k23, ok, levels=[0.5], colors="w", linestyles="--", linewidths=1.5)
+        if "sampled_spectral_radius" in ds and k11.size > 1 and k23.size > 1:
+            ax.contour(
+                k11,
+                k23,
+                ds["sampled_spectral_radius"].values.T,
+                levels=[1.0],
+                colors="c",
+                linewidths=1.0,
+            )
+    handles = [
+        Line2D([], [], color=c, ls=s, label=lbl)
+        for c, s, lbl in (
+            ("k", ":", "k11·Ts = 2 (sampled-loop bound of the e1 channel)"),
+            ("gray", "--", "the paper's k11 rule (eqs. 15-17), white dashed"),
+            ("c", "-", "sampled spectral radius = 1"),
+        )
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=3, bbox_to_anchor=(0.5, -0.08))
+    fig.suptitle(
+        f"{ds.attrs.get('title', 'stability map')}: {ds.sizes['sample']} scenarios per cell"
+    )
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    _close(fig)
+
+
+def plot_rollout(
+    reference: Any,
+    poses: F64,
+    inputs: F64,
+    robot: Any,
+    path: str | os.PathLike[str],
+    *,
+    labels: list[str] | None = None,
+) -> None:
+    """Reference and robot paths, the errors over time, and the wheel speeds against their
+    limits, for one or a few recorded rollouts (``poses (B, N+1, 3)``, ``inputs (B, N, 2)``)."""
+    from .tracking import tracking_errors
+
+    t = reference.t
+    fig, ax = _figure(2, 2, figsize=(12, 9), constrained_layout=True)
+    a = ax[0, 0]
+    a.plot(reference.x, reference.y, "k--", lw=1.2, label="reference")
+    for b in range(poses.shape[0]):
+        name = labels[b] if labels else f"rollout {b}"
+        a.plot(poses[b, :, 0], poses[b, :, 1], lw=1.2, label=name)
+        a.plot(poses[b, 0, 0], poses[b, 0, 1], "o", ms=4)
+    a.set_aspect("equal", adjustable="datalim")
+    a.set_xlabel("x [m]")
+    a.set_ylabel("y [m]")
+    a.set_title("paths")
+    a.legend(fontsize=8)
+    e = tracking_errors(reference, poses)
+    for i, (label, unit) in enumerate((("e1", "m"), ("e2", "m"), ("e3", "rad"))):
+        ax[0, 1].plot(t, e[0, :, i], label=f"{label} [{unit}]")
+    ax[0, 1].set_xlabel("t [s]")
+    ax[0, 1].set_title("tracking error in the robot's frame (first rollout)")
+    ax[0, 1].legend()
+    L = robot.wheel_base if robot is not None else 0.16
+    vr = inputs[0, :, 0] + inputs[0, :, 1] * L / 2
+    vl = inputs[0, :, 0] - inputs[0, :, 1] * L / 2
+    ax[1, 0].step(t[:-1], vr, where="post", label="right wheel v_R")
+    ax[1, 0].step(t[:-1], vl, where="post", label="left wheel v_L")
+    if robot is not None and np.isfinite(robot.v_max):
+        for s in (1, -1):
+            ax[1, 0].axhline(s * robot.v_max, color="r", ls=":", lw=1)
+    ax[1, 0].set_xlabel("t [s]")
+    ax[1, 0].set_ylabel("wheel speed [m/s]")
+    ax[1, 0].set_title("wheel speeds (red: v_max)")
+    ax[1, 0].legend()
+    ax[1, 1].step(t[:-1], inputs[0, :, 0], where="post", label="v [m/s]")
+    ax[1, 1].step(t[:-1], inputs[0, :, 1], where="post", label="w [rad/s]")
+    ax[1, 1].plot(t, reference.v, "k--", lw=0.8, label="v_r")
+    ax[1, 1].plot(t, reference.w, "k:", lw=0.8, label="w_r")
+    ax[1, 1].set_xlabel("t [s]")
+    ax[1, 1].set_title("driven inputs after the limits")
+    ax[1, 1].legend()
+    fig.savefig(path, dpi=110)
+    _close(fig)

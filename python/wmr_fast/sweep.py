@@ -1,0 +1,370 @@
+"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` (SPEC §8).
+
+The grid is cut into tiles of cells; each tile runs every one of its cells against the same ``S``
+scenarios in Rust with the GIL released, and is reduced to per-cell statistics at once, so no
+rollout is held longer than its tile. Tiles run locally or as tasks on a Dask cluster, and each
+finished tile can go to a checkpoint, so an interrupted sweep resumes where it stopped. Every
+random number is keyed by ``(seed, sample)``: a map is the same to the bit whatever the thread
+count, tile size or executor.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from . import _core
+from ._arrays import F64, as_f64, check_threads, memory_limit
+from .checkpoint import Checkpoint
+from .config import Criteria, Law, Noise
+from .maps import reduce_tile, to_dataset
+from .simulate import core_options
+
+__all__ = ["sweep", "run_tile", "TileJob", "grid_values"]
+
+#: Robot-steps a tile aims at when no tile size is given: big enough to amortise the call,
+#: small enough that a checkpoint loses little and a progress bar moves.
+TILE_STEPS = 1 << 22
+
+
+@dataclass(frozen=True)
+class TileJob:
+    """What every tile of one sweep shares (pickled once per Dask worker)."""
+
+    reference: _core.Reference
+    poses: F64
+    options: dict[str, Any]
+    threads: int | None
+
+
+def run_tile(job: TileJob, gains: F64) -> dict[str, F64]:
+    """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell, with the
+    linear verdicts for the same gains."""
+    opts = job.options
+    out = _core.simulate(job.reference, gains, job.poses, grid=True, threads=job.threads, **opts)
+    cells = reduce_tile(out, gains.shape[0], job.poses.shape[0])
+    lin = _core.linear_map(
+        job.reference,
+        gains,
+        law=opts["law"],
+        zeta=opts["zeta"],
+        g=opts["g"],
+        threads=job.threads,
+    )
+    cells.update({k: np.asarray(v) for k, v in lin.items()})
+    return cells
+
+
+def grid_values(name: str, values: Any) -> F64:
+    """A grid axis: 1-D, non-empty, finite and strictly increasing."""
+    a = as_f64(name, values)
+    if a.ndim == 0:
+        a = a.reshape(1)
+    if a.ndim != 1:
+        raise ValueError(f"{name}: expected a 1-D array of gains, got shape {a.shape}")
+    if a.size == 0:
+        raise ValueError(f"{name}: the grid is empty")
+    steps = np.diff(a)
+    if (steps <= 0).any():
+        i = int(np.argmax(steps <= 0))
+        raise ValueError(
+            f"{name}: must be strictly increasing (sorted, no repeats); "
+            f"got {a[i]} then {a[i + 1]} at index {i + 1}"
+        )
+    return a
+
+
+def _int(name: str, x: Any, lo: int, hi: int) -> int:
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)):
+        raise TypeError(f"{name}: expected an int, got {type(x).__name__} {x!r}")
+    if not lo <= x <= hi:
+        raise ValueError(f"{name}: must be in [{lo}, {hi}], got {x}")
+    return int(x)
+
+
+def _spread(init_spread: Any) -> tuple[float, float, float]:
+    s = as_f64("init_spread", init_spread)
+    if s.shape != (3,):
+        raise ValueError(f"init_spread: expected 3 values (along, across, heading), got {s.shape}")
+    if (s < 0).any():
+        raise ValueError(f"init_spread: must be >= 0, got {s.tolist()}")
+    return (float(s[0]), float(s[1]), float(s[2]))
+
+
+def _reference_state(ref: _core.Reference) -> dict[str, Any]:
+    return {
+        "kind": ref.kind,
+        "params": dict(ref.params),
+        "ts": ref.ts,
+        "steps": ref.steps,
+        "direction": ref.direction,
+        "period": ref.period,
+    }
+
+
+def _robot_state(robot: _core.Robot | None) -> dict[str, float] | None:
+    if robot is None:
+        return None
+    return {
+        "wheel_base": robot.wheel_base,
+        "v_max": robot.v_max,
+        "w_max": robot.w_max,
+        "a_max": robot.a_max,
+    }
+
+
+def _fingerprint(inputs: dict[str, Any], arrays: list[F64]) -> str:
+    h = hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode())
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+@contextlib.contextmanager
+def _progress(enabled: bool | None, total: int, done: int) -> Iterator[Any]:
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    with Progress(
+        TextColumn("sweep"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("tiles"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+    ) as bar:
+        task = bar.add_task("sweep", total=total, completed=done)
+        yield lambda: bar.advance(task)
+
+
+def sweep(
+    reference: _core.Reference,
+    k11: Any,
+    k23: Any,
+    *,
+    samples: int = 128,
+    seed: int = 0,
+    base_gains: Any = None,
+    robot: _core.Robot | None = None,
+    law: str | Law = "linear",
+    init_spread: Any = (0.2, 0.2, 0.5),
+    noise: Noise | None = None,
+    threads: int | None = None,
+    executor: Any = None,
+    checkpoint: str | None = None,
+    progress: bool | None = None,
+    criteria: Criteria | None = None,
+    tile_cells: int | None = None,
+    resume: bool = True,
+) -> xr.Dataset:
+    """A Monte-Carlo stability map over ``(k11, k23)``.
+
+    Parameters
+    ----------
+    reference
+        The reference to track.
+    k11, k23
+        The grid axes: 1-D, finite, strictly increasing.
+    samples
+        Scenarios per cell ``S``; every cell runs the same ones (common random numbers).
+    seed
+        Key of the counter-based scenario streams.
+    base_gains
+        ``(2, 3)`` gains for the entries not swept (default zeros); ``k11`` and ``k23``
+        overwrite theirs.
+    robot
+        The robot's limits; ``None`` means no limits, as in :func:`wmr_fast.simulate`.
+    law
+        A law name or :class:`wmr_fast.Law`; ``"scheduled"`` ignores the gains and is refused.
+    init_spread
+        Half-widths of the uniform initial error (along [m], across [m], heading [rad]) in the
+        reference's frame at ``t_0``.
+    noise
+        Disturbances per scenario (:class:`wmr_fast.Noise`), off by default.
+    threads
+        Threads per tile (``None``: every core); the map does not depend on it.
+    executor
+        A ``dask.distributed.Client``: tiles run as tasks on its cluster.
+    checkpoint
+        A folder for finished tiles; a rerun with the same inputs and folder skips them.
+    progress
+        A progress bar on stderr: ``None`` when stderr is a terminal, ``True``/``False`` to force.
+    criteria
+        Convergence and divergence criteria (:class:`wmr_fast.Criteria`).
+    tile_cells
+        Cells per tile (default: about ``2**22`` robot-steps per tile).
+    resume
+        With a checkpoint: keep its finished tiles (``False`` starts afresh).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims ``(k11, k23)``; the variables of :data:`wmr_fast.maps.ROLLOUT_VARS` and
+        :data:`wmr_fast.maps.LINEAR_VARS`, ``initial_pose (sample, component)``, the reference's
+        samples, and attributes recording every input.
+    """
+    t_start = time.perf_counter()
+    if not isinstance(reference, _core.Reference):
+        raise TypeError(f"reference: expected a wmr_fast.Reference, got {type(reference).__name__}")
+    g11 = grid_values("k11", k11)
+    g23 = grid_values("k23", k23)
+    n_samples = _int("samples", samples, 1, 10_000_000)
+    law = Law.coerce(law)
+    if law.name == "scheduled":
+        raise ValueError("law: 'scheduled' sets its own gains, so a (k11, k23) map means nothing")
+    base = np.zeros((2, 3)) if base_gains is None else as_f64("base_gains", base_gains)
+    if base.shape != (2, 3):
+        raise ValueError(f"base_gains: expected shape (2, 3), got {base.shape}")
+    spread = _spread(init_spread)
+    threads = check_threads(threads)
+    opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    n_cells = g11.size * g23.size
+    steps = reference.steps
+    if tile_cells is None:
+        tile_cells = max(1, TILE_STEPS // (n_samples * steps))
+    tile_cells = min(_int("tile_cells", tile_cells, 1, 2**40), n_cells)
+    per_rollout = 7 * 8  # the kernel's per-rollout outputs of one tile, bytes
+    need = tile_cells * n_samples * per_rollout + n_cells * 16 * 8
+    if need > memory_limit():
+        raise ValueError(
+            f"samples: a sweep of {n_cells} cells x {n_samples} samples needs about {need} bytes"
+            f" per tile, more than the limit of {memory_limit()}"
+        )
+    if executor is not None and not (hasattr(executor, "submit") and hasattr(executor, "scatter")):
+        raise TypeError(
+            f"executor: expected a dask.distributed.Client, got {type(executor).__name__}"
+        )
+
+    poses = _core.initial_poses(reference, spread, opts["seed"], n_samples)
+    gains = np.repeat(base.reshape(1, 6), n_cells, axis=0)
+    gains[:, 0] = np.repeat(g11, g23.size)
+    gains[:, 5] = np.tile(g23, g11.size)
+
+    inputs = {
+        "version": _core.__version__,
+        "reference": _reference_state(reference),
+        "robot": _robot_state(robot),
+        "law": asdict(law),
+        "criteria": asdict(criteria or Criteria()),
+        "noise": asdict(noise or Noise()),
+        "seed": opts["seed"],
+        "samples": n_samples,
+        "init_spread": list(spread),
+        "base_gains": base.tolist(),
+    }
+    fp = _fingerprint(
+        {**inputs, "tile_cells": tile_cells},
+        [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w],
+    )
+    store = None if checkpoint is None else Checkpoint(checkpoint, fp, resume=resume)
+
+    tiles = [
+        (t, t * tile_cells, min((t + 1) * tile_cells, n_cells))
+        for t in range(math.ceil(n_cells / tile_cells))
+    ]
+    results: dict[int, dict[str, F64]] = {}
+    if store is not None:
+        for t, a, b in tiles:
+            got = store.load(t)
+            if got is not None and all(v.shape == (b - a,) for v in got.values()):
+                results[t] = got
+    pending = [tile for tile in tiles if tile[0] not in results]
+    job = TileJob(reference=reference, poses=poses, options=opts, threads=threads)
+
+    def finish(t: int, cells: dict[str, F64]) -> None:
+        results[t] = cells
+        if store is not None:
+            store.save(t, cells)
+
+    t_roll = time.perf_counter()
+    with _progress(progress, len(tiles), len(tiles) - len(pending)) as advance:
+        if executor is None:
+            for t, a, b in pending:
+                finish(t, run_tile(job, gains[a:b]))
+                if advance:
+                    advance()
+        else:
+            _run_dask(executor, job, gains, pending, fp, finish, advance)
+    t_done = time.perf_counter()
+
+    names = list(results[tiles[0][0]].keys())
+    cells = {n: np.concatenate([results[t][n] for t, _, _ in tiles]) for n in names}
+    attrs = {k: json.dumps(v) for k, v in inputs.items()}
+    attrs.update(
+        seed=int(opts["seed"]),
+        samples=n_samples,
+        steps=steps,
+        ts=reference.ts,
+        fingerprint=fp,
+        title="wmr_fast Monte-Carlo stability map over (k11, k23)",
+    )
+    ds = to_dataset(g11, g23, cells, poses, attrs)
+    ds = ds.assign(
+        reference_x=("time", reference.x, {"units": "m"}),
+        reference_y=("time", reference.y, {"units": "m"}),
+        reference_theta=("time", reference.theta, {"units": "rad"}),
+        reference_v=("time", reference.v, {"units": "m/s"}),
+        reference_w=("time", reference.w, {"units": "rad/s"}),
+    ).assign_coords(time=("time", reference.t, {"units": "s"}))
+    ds.attrs["timings"] = json.dumps(
+        {
+            "setup_s": t_roll - t_start,
+            "tiles_s": t_done - t_roll,
+            "tiles_run": len(pending),
+            "tiles_total": len(tiles),
+            "robot_steps": n_cells * n_samples * steps,
+        }
+    )
+    return ds
+
+
+def _run_dask(
+    client: Any,
+    job: TileJob,
+    gains: F64,
+    pending: list[tuple[int, int, int]],
+    fp: str,
+    finish: Any,
+    advance: Any,
+) -> None:
+    from dask.distributed import as_completed
+
+    shared = client.scatter(job, broadcast=True)
+    futures = {
+        client.submit(
+            run_tile, shared, gains[a:b], key=f"wmr-fast-tile-{fp[:16]}-{t}", retries=3
+        ): t
+        for t, a, b in pending
+    }
+    try:
+        for fut in as_completed(futures):
+            finish(futures[fut], fut.result())
+            if advance:
+                advance()
+    except BaseException:
+        client.cancel(list(futures))
+        raise
