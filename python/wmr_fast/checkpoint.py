@@ -66,6 +66,8 @@ class Checkpoint:
                 self.clear()
             elif not resume:
                 self.clear()
+        for stale in self.folder.glob(".tile-*.tmp"):
+            stale.unlink(missing_ok=True)  # left by a killed writer; never a finished tile
         if not os.access(self.folder, os.W_OK):
             raise ValueError(f"checkpoint: {str(self.folder)!r} is not writable")
         atomic_write_bytes(manifest, json.dumps({"fingerprint": fingerprint}).encode())

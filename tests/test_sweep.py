@@ -1,0 +1,241 @@
+"""Maps: each cell is a simulate run of the map's own scenarios, and a map is the same to the bit
+whatever the threads, tiles, executor or interruptions."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import wmr_fast as w
+from wmr_fast.maps import ROLLOUT_VARS
+from wmr_fast.sweep import sweep
+
+REF = w.Reference.figure_eight(duration=6.0)
+K11 = np.array([0.5, 2.0, 8.0])
+K23 = np.array([1.0, 5.0])
+BASE = [[0.0, 0.0, 0.0], [0.0, 5.0, 0.0]]
+
+
+def small_map(**kw: object) -> xr.Dataset:
+    args: dict[str, object] = dict(samples=12, seed=3, base_gains=BASE, robot=w.Robot.small())
+    args.update(kw)
+    return sweep(REF, K11, K23, **args)  # type: ignore[arg-type]
+
+
+def assert_same_map(a: xr.Dataset, b: xr.Dataset) -> None:
+    for name in a.data_vars:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+def test_every_cell_is_a_simulate_run_of_its_scenarios() -> None:
+    ds = small_map()
+    poses = ds["initial_pose"].values
+    assert poses.shape == (12, 3)
+    for k11 in K11:
+        for k23 in K23:
+            gains = np.array(BASE)
+            gains[0, 0], gains[1, 2] = k11, k23
+            r = w.simulate(REF, gains, poses, robot=w.Robot.small())
+            cell = ds.sel(k11=k11, k23=k23)
+            assert float(cell["converged_fraction"]) == r.converged.mean()
+            assert float(cell["diverged_fraction"]) == r.diverged.mean()
+            assert float(cell["saturated_fraction_mean"]) == r.saturated_fraction.mean()
+            ise = np.sort(r.ise)
+            # inverted_cdf: the ceil(q*S)-th order statistic.
+            assert float(cell["ise_median"]) == ise[int(np.ceil(0.5 * 12)) - 1]
+            assert float(cell["ise_p95"]) == ise[int(np.ceil(0.95 * 12)) - 1]
+            fe = np.sort(np.hypot(r.final_error[:, 0], r.final_error[:, 1]))
+            assert float(cell["final_error_median"]) == fe[5]
+            lin = w.analysis.linear_map(REF, gains.reshape(1, 2, 3))
+            assert float(cell["sampled_spectral_radius"]) == lin["sampled_spectral_radius"][0]
+
+
+def test_scenarios_lie_in_the_spread_and_depend_on_the_seed() -> None:
+    a = small_map()["initial_pose"].values
+    b = small_map(seed=4)["initial_pose"].values
+    assert not np.array_equal(a, b)
+    e = np.array([w.simulate(REF, np.zeros((2, 3)), p, record=True).poses[0, 0] for p in a])
+    np.testing.assert_array_equal(e, a)
+
+
+def test_bit_identical_across_threads_and_tiles() -> None:
+    ref = small_map(threads=1, tile_cells=1)
+    assert_same_map(ref, small_map(threads=2, tile_cells=4))
+    assert_same_map(ref, small_map(threads=None, tile_cells=6))
+
+
+def test_noise_is_common_across_cells_and_reproducible() -> None:
+    noise = w.Noise(pose_std=(0.002, 0.002, 0.01), slip_std=0.05, lag_tau=0.05)
+    a = small_map(noise=noise, tile_cells=1, threads=1)
+    assert_same_map(a, small_map(noise=noise, tile_cells=5, threads=2))
+    assert not np.array_equal(a["ise_median"].values, small_map()["ise_median"].values)
+
+
+def test_dask_local_cluster_gives_the_same_map() -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        got = small_map(executor=client, tile_cells=2)
+    assert_same_map(small_map(), got)
+
+
+def test_checkpoint_resume_skips_finished_tiles(tmp_path: Path) -> None:
+    full = small_map(checkpoint=str(tmp_path / "c"), tile_cells=2)
+    files = sorted((tmp_path / "c").glob("tile-*.npz"))
+    assert len(files) == 3
+    # A resumed run reads the tiles instead of running them.
+    again = small_map(checkpoint=str(tmp_path / "c"), tile_cells=2)
+    assert json.loads(again.attrs["timings"])["tiles_run"] == 0
+    assert_same_map(full, again)
+    # A different sweep refuses the folder rather than mixing tiles.
+    with pytest.raises(ValueError, match="checkpoint"):
+        small_map(checkpoint=str(tmp_path / "c"), tile_cells=2, seed=99)
+
+
+def _run_cli(out: Path, *extra: str) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "wmr_fast", "sweep", "--out", str(out), "--k11", "0.5:80:6",
+         "--k23", "1:20:4", "--log", "--samples", "48", "--tile-cells", "1", "--threads", "1",
+         "--duration", "10", *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )  # fmt: skip
+
+
+def test_kill_9_then_resume_gives_the_same_map(tmp_path: Path) -> None:
+    clean = _run_cli(tmp_path / "clean")
+    assert clean.wait(timeout=120) == 0, clean.stderr.read()  # type: ignore[union-attr]
+    want = xr.load_dataset(tmp_path / "clean" / "map.nc")
+    out = tmp_path / "killed"
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        p = _run_cli(out, "--resume")
+        time.sleep(float(rng.uniform(0.8, 2.0)))
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        # Never a partial file under a final name: every tile there loads.
+        for f in (out / "checkpoint").glob("tile-*.npz"):
+            np.load(f)
+        assert not (out / "map.nc").exists() or xr.load_dataset(out / "map.nc").equals(want)
+    done = _run_cli(out, "--resume")
+    assert done.wait(timeout=120) == 0, done.stderr.read()  # type: ignore[union-attr]
+    got = xr.load_dataset(out / "map.nc")
+    assert_same_map(want, got)
+
+
+def test_ctrl_c_exits_130_and_keeps_finished_tiles(tmp_path: Path) -> None:
+    p = _run_cli(tmp_path / "o")
+    deadline = time.time() + 60
+    while time.time() < deadline and not list((tmp_path / "o" / "checkpoint").glob("tile-*")):
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=60) == 130
+    assert list((tmp_path / "o" / "checkpoint").glob("tile-*.npz"))
+
+
+def test_divergence_starts_at_the_sampled_bound() -> None:
+    ts = 0.033
+    k11 = np.arange(50.0, 72.0, 1.0)  # cells 1 apart around 2/Ts = 60.6
+    ds = sweep(
+        w.Reference.figure_eight(),
+        k11,
+        [5.0],
+        samples=16,
+        base_gains=[[0, 0, 0], [0, 5.0, 0]],
+        robot=None,
+    )
+    div = ds["diverged_fraction"].values[:, 0]
+    first = k11[np.argmax(div > 0.5)]
+    assert div.max() == 1.0 and div.min() == 0.0
+    assert abs(first - 2 / ts) <= 1.0 + 1e-9, (first, 2 / ts)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        (dict(k11=[]), "k11"),
+        (dict(k11=[1.0, np.nan]), "k11"),
+        (dict(k23=[2.0, 1.0]), "k23"),
+        (dict(k23=[[1.0, 2.0]]), "k23"),
+        (dict(samples=0), "samples"),
+        (dict(samples=2.5), "samples"),
+        (dict(base_gains=np.zeros(6)), "base_gains"),
+        (dict(init_spread=(0.1, -1.0, 0.0)), "init_spread"),
+        (dict(law="scheduled"), "law"),
+        (dict(law="pid"), "law"),
+        (dict(threads=0), "threads"),
+        (dict(executor=object()), "executor"),
+        (dict(tile_cells=0), "tile_cells"),
+    ],
+)
+def test_bad_sweeps_raise(kw: dict[str, object], match: str) -> None:
+    args: dict[str, object] = dict(k11=K11, k23=K23, samples=4)
+    args.update(kw)
+    with pytest.raises((ValueError, TypeError), match=match):
+        sweep(REF, **args)  # type: ignore[arg-type]
+
+
+def test_cli_default_files_and_bad_input(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('k11 = "1:10:3"\nk23 = [2.0, 6.0]\nsamples = 8\nduration = 5.0\n')
+    r = subprocess.run(
+        [sys.executable, "-m", "wmr_fast", "sweep", "--config", str(cfg), "--out", str(out)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    for name in ("map.nc", "map.png", "summary.json"):
+        assert (out / name).stat().st_size > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["inputs"]["samples"] == 8
+    ds = xr.load_dataset(out / "map.nc")
+    assert ds.sizes["k11"] == 3 and ds.sizes["k23"] == 2
+    assert set(ROLLOUT_VARS) <= set(ds.data_vars)
+    bad = [
+        ["--k11", "1:2"],
+        ["--k11", "5:1:3"],
+        ["--samples", "0"],
+        ["--samples", "x"],
+        ["--config", str(tmp_path / "missing.toml")],
+        ["--out", "/proc/forbidden"],
+    ]
+    cfg_bad = tmp_path / "bad.toml"
+    cfg_bad.write_text("sampels = 3\n")
+    bad.append(["--config", str(cfg_bad)])
+    cfg_broken = tmp_path / "broken.toml"
+    cfg_broken.write_text("k11 = [1, 2\n")
+    bad.append(["--config", str(cfg_broken)])
+    for extra in bad:
+        r = subprocess.run(
+            [sys.executable, "-m", "wmr_fast", "sweep", "--out", str(out), *extra],
+            capture_output=True, text=True,
+        )  # fmt: skip
+        assert r.returncode == 2, (extra, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1, (extra, r.stderr)
+        assert r.stderr.startswith("wmr-fast: error:"), r.stderr
+
+
+def test_simulate_cli_writes_png_and_csv(tmp_path: Path) -> None:
+    r = subprocess.run(
+        [sys.executable, "-m", "wmr_fast", "simulate", "--out", str(tmp_path), "--pose",
+         "1.1,0.8,0", "--pose", "1.0,0.9,0.5"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    data = np.genfromtxt(tmp_path / "rollout.csv", delimiter=",", names=True)
+    assert data.shape == (2 * 910,)
+    assert (tmp_path / "rollout.png").stat().st_size > 0
+    os.remove(tmp_path / "rollout.png")
