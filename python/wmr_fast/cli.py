@@ -60,13 +60,13 @@ def _reference(opts: dict[str, Any]) -> Any:
     kind = opts.get("reference") or "figure-eight"
     if kind not in _REFERENCES:
         raise UsageError(f"reference: expected one of {_REFERENCES}, got {kind!r}")
-    make = {
+    make: dict[str, Callable[..., Any]] = {
         "figure-eight": Reference.figure_eight,
         "circle": Reference.circle,
         "line": Reference.line,
-    }[kind]
+    }
     kw = {k: opts[k] for k in ("ts", "duration", "direction") if opts.get(k) is not None}
-    return make(**kw)
+    return make[kind](**kw)
 
 
 def _robot(opts: dict[str, Any]) -> Any:

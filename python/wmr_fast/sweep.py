@@ -313,7 +313,7 @@ def sweep(
 
     names = list(results[tiles[0][0]].keys())
     cells = {n: np.concatenate([results[t][n] for t, _, _ in tiles]) for n in names}
-    attrs = {k: json.dumps(v) for k, v in inputs.items()}
+    attrs: dict[str, Any] = {k: json.dumps(v) for k, v in inputs.items()}
     attrs.update(
         seed=int(opts["seed"]),
         samples=n_samples,
@@ -322,7 +322,7 @@ def sweep(
         fingerprint=fp,
         title="wmr_fast Monte-Carlo stability map over (k11, k23)",
     )
-    ds = to_dataset(g11, g23, cells, poses, attrs)
+    ds: xr.Dataset = to_dataset(g11, g23, cells, poses, attrs)
     ds = ds.assign(
         reference_x=("time", reference.x, {"units": "m"}),
         reference_y=("time", reference.y, {"units": "m"}),
