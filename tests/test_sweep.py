@@ -239,3 +239,30 @@ def test_simulate_cli_writes_png_and_csv(tmp_path: Path) -> None:
     assert data.shape == (2 * 910,)
     assert (tmp_path / "rollout.png").stat().st_size > 0
     os.remove(tmp_path / "rollout.png")
+
+
+def test_cli_scheduler_matches_local(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    args = ["--k11", "1:20:3", "--k23", "1:20:2", "--samples", "8", "--duration", "4"]
+    local = subprocess.run(
+        [sys.executable, "-m", "wmr_fast", "sweep", "--out", str(tmp_path / "a"), *args],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert local.returncode == 0, local.stderr
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        remote = subprocess.run(
+            [sys.executable, "-m", "wmr_fast", "sweep", "--out", str(tmp_path / "b"),
+             "--scheduler", cluster.scheduler_address, *args],
+            capture_output=True, text=True,
+        )  # fmt: skip
+    assert remote.returncode == 0, remote.stderr
+    assert_same_map(xr.load_dataset(tmp_path / "a" / "map.nc"),
+                    xr.load_dataset(tmp_path / "b" / "map.nc"))  # fmt: skip
+    bad = subprocess.run(
+        [sys.executable, "-m", "wmr_fast", "sweep", "--out", str(tmp_path / "c"),
+         "--scheduler", "tcp://127.0.0.1:9", *args],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
