@@ -8,6 +8,7 @@ from ._core import InputError, Reference, ReferenceStopError, Robot, TooLargeErr
 from ._core import __version__ as __version__
 from .config import Criteria, Law, Noise
 from .simulate import SimulationResult, simulate
+from .sweep import sweep  # the function; the module stays importable as wmr_fast.sweep
 
 __all__ = [
     "Criteria",
@@ -20,4 +21,5 @@ __all__ = [
     "SimulationResult",
     "TooLargeError",
     "simulate",
+    "sweep",
 ]
