@@ -4,6 +4,7 @@
 //! closed-loop rollouts ([`rollout`]) → per-rollout metrics. [`analysis`] gives the linear
 //! answers for the same gains. Only [`python`] (behind the `python` feature) knows Python exists.
 
+pub mod analysis;
 pub mod control;
 pub mod error;
 pub mod math;

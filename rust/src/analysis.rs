@@ -1,0 +1,942 @@
+//! Linear analysis of the error model (SPEC §5, paper eqs. 10–17): the linearisation and its
+//! controllability, frozen-time poles of the closed loop, the paper's own `k11` rule, and the two
+//! exact linear verdicts: the sampled loop of SPEC §7 (product of per-step Jacobians) and, for a
+//! periodic reference, the Floquet multipliers of the continuous loop.
+
+use crate::control::{Gains, Law};
+use crate::error::{all_finite, invalid, Result};
+use crate::math::{sinc, sinc_prime};
+use crate::reference::Reference;
+use crate::rollout::{with_threads, Config};
+use nalgebra::{Complex, Matrix2, Matrix3, Matrix3x2, Matrix3x6, Vector2, Vector3};
+use rayon::prelude::*;
+
+pub type C64 = Complex<f64>;
+
+/// Default relative tolerance of [`controllability_rank`]: a singular value counts when it exceeds
+/// `RANK_RTOL · σ_max`, NumPy's `matrix_rank` default `max(3, 6)·ε` for a 3×6 matrix.
+pub const RANK_RTOL: f64 = 6.0 * f64::EPSILON;
+
+/// Magnus steps per period in [`floquet_multipliers`] and [`linear_map`]. The exact matrix
+/// exponential keeps each step stable for any gain. On the book's figure-eight (P = 30 s,
+/// h = 0.05 s) the monodromy is within a relative 3e-11 of a 6000-step one for the book's gains
+/// (300 steps: 2e-9); for stiff gains (k11 = 60, k23 = 90, h·|A_cl| ≈ 4.5) within 1e-6.
+pub const FLOQUET_STEPS: usize = 600;
+
+/// `A` and `B` of the linearised error model (SPEC §5, paper eq. 10).
+pub fn linearize(v_r: f64, w_r: f64) -> (Matrix3<f64>, Matrix3x2<f64>) {
+    (
+        Matrix3::new(0.0, w_r, 0.0, -w_r, 0.0, v_r, 0.0, 0.0, 0.0),
+        Matrix3x2::new(-1.0, 0.0, 0.0, 0.0, 0.0, -1.0),
+    )
+}
+
+/// `[B, AB, A²B]` (paper eq. 11).
+pub fn controllability_matrix(v_r: f64, w_r: f64) -> Matrix3x6<f64> {
+    let (a, b) = linearize(v_r, w_r);
+    let ab = a * b;
+    let aab = a * ab;
+    let mut c = Matrix3x6::zeros();
+    c.fixed_columns_mut::<2>(0).copy_from(&b);
+    c.fixed_columns_mut::<2>(2).copy_from(&ab);
+    c.fixed_columns_mut::<2>(4).copy_from(&aab);
+    c
+}
+
+/// Rank of [`controllability_matrix`] by SVD: the number of singular values above `rtol · σ_max`.
+pub fn controllability_rank(v_r: f64, w_r: f64, rtol: f64) -> usize {
+    let s = controllability_matrix(v_r, w_r).singular_values();
+    let cut = rtol * s.max();
+    s.iter().filter(|&&x| x > cut).count()
+}
+
+/// `K` as a 2×3 matrix from row-major gains.
+fn gain_matrix(k: &Gains) -> nalgebra::Matrix2x3<f64> {
+    nalgebra::Matrix2x3::from_row_slice(k)
+}
+
+/// `A_cl = A + B K = [[−k11, w_r − k12, −k13], [−w_r, 0, v_r], [−k21, −k22, −k23]]`.
+///
+/// The paper's eq. 15 prints the last row as `+k21 +k22 +k23`: a sign slip, since `B`'s second
+/// column is `(0, 0, −1)` (eq. 10); its eq. 16 inherits it. [`paper_matrix`] keeps the slip.
+pub fn closed_loop(k: &Gains, v_r: f64, w_r: f64) -> Matrix3<f64> {
+    let (a, b) = linearize(v_r, w_r);
+    a + b * gain_matrix(k)
+}
+
+/// The closed loop as the paper's eq. 15 prints it, last row `+k21 +k22 +k23`.
+pub fn paper_matrix(k: &Gains, v_r: f64, w_r: f64) -> Matrix3<f64> {
+    Matrix3::new(-k[0], w_r - k[1], -k[2], -w_r, 0.0, v_r, k[3], k[4], k[5])
+}
+
+/// `(a, b, c)` of the characteristic polynomial `λ³ + aλ² + bλ + c` of a 3×3 matrix.
+fn charpoly(m: &Matrix3<f64>) -> (f64, f64, f64) {
+    let minors = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)] + m[(0, 0)] * m[(2, 2)]
+        - m[(0, 2)] * m[(2, 0)]
+        + m[(1, 1)] * m[(2, 2)]
+        - m[(1, 2)] * m[(2, 1)];
+    (-m.trace(), minors, -m.determinant())
+}
+
+/// The depressed form `y³ + p y + q` of `λ³ + aλ² + bλ + c` under `λ = y − a/3`: `(p, q)`.
+fn depressed(a: f64, b: f64, c: f64) -> (f64, f64) {
+    let a3 = a / 3.0;
+    (b - a * a3, (2.0 * a3 * a3 - b) * a3 + c)
+}
+
+/// `λ³ + aλ² + bλ + c` at `r`.
+#[inline]
+fn cubic_at(r: f64, a: f64, b: f64, c: f64) -> f64 {
+    ((r + a) * r + b) * r + c
+}
+
+/// One real root of `λ³ + aλ² + bλ + c` in closed form: Cardano's formula (its cancellation-free
+/// branch) with one real root, the trigonometric form (the largest root) with three.
+fn closed_form_root(a: f64, b: f64, c: f64) -> f64 {
+    let (p, q) = depressed(a, b, c);
+    let (hq, p3) = (0.5 * q, p / 3.0);
+    let disc = hq * hq + p3 * p3 * p3;
+    let y = if disc > 0.0 {
+        let u = -(hq + disc.sqrt().copysign(hq)).cbrt();
+        if u == 0.0 {
+            0.0
+        } else {
+            u - p3 / u
+        }
+    } else {
+        trig_root(p, q)
+    };
+    y - a / 3.0
+}
+
+/// The largest root `2√(−p/3) cos(acos(·)/3)` of `y³ + p y + q` when all three are real.
+fn trig_root(p: f64, q: f64) -> f64 {
+    let m = (-p / 3.0).sqrt();
+    if m == 0.0 {
+        return 0.0;
+    }
+    let cos3 = (-0.5 * q / (m * m * m)).clamp(-1.0, 1.0);
+    2.0 * m * (cos3.acos() / 3.0).cos()
+}
+
+/// Newton steps on the cubic from `r` while they reduce the residual; returns the root and
+/// whether the residual reached rounding level.
+fn newton(mut r: f64, a: f64, b: f64, c: f64) -> (f64, bool) {
+    let scale = |r: f64| ((r.abs() + a.abs()) * r.abs() + b.abs()) * r.abs() + c.abs();
+    for _ in 0..6 {
+        let f = cubic_at(r, a, b, c);
+        if f.abs() <= 4.0 * f64::EPSILON * scale(r) {
+            return (r, true);
+        }
+        let df = (3.0 * r + 2.0 * a) * r + b;
+        if df == 0.0 {
+            break;
+        }
+        let next = r - f / df;
+        if cubic_at(next, a, b, c).abs() >= f.abs() {
+            break;
+        }
+        r = next;
+    }
+    let ok = cubic_at(r, a, b, c).abs() <= 4.0 * f64::EPSILON * scale(r);
+    (r, ok)
+}
+
+/// The other two roots after deflating the real root `r`, the quadratic's constant term taken
+/// from whichever of `b` or `c` loses fewer digits; returned after `r`.
+fn deflate(r: f64, a: f64, b: f64, c: f64) -> [C64; 3] {
+    let sum = -(a + r);
+    let prod = if r * r * r.abs() > c.abs() {
+        -c / r
+    } else {
+        b - r * sum
+    };
+    let h = 0.5 * sum;
+    let d = h * h - prod;
+    let (z1, z2) = if d >= 0.0 {
+        let big = h + d.sqrt().copysign(h);
+        let small = if big == 0.0 { 0.0 } else { prod / big };
+        (C64::new(big, 0.0), C64::new(small, 0.0))
+    } else {
+        let im = (-d).sqrt();
+        (C64::new(h, im), C64::new(h, -im))
+    };
+    [C64::new(r, 0.0), z1, z2]
+}
+
+/// The three roots of `λ³ + aλ² + bλ + c`: a closed-form real root polished by Newton, then the
+/// deflated quadratic. The first root returned is real.
+pub fn cubic_roots(a: f64, b: f64, c: f64) -> [C64; 3] {
+    deflate(newton(closed_form_root(a, b, c), a, b, c).0, a, b, c)
+}
+
+/// Roots of a sequence of slowly varying cubics (one per reference sample): Newton from the
+/// previous sample's real root, which needs no transcendental function, falling back to
+/// [`cubic_roots`] when it does not converge. Results depend only on the sequence, never on
+/// threads.
+#[derive(Default)]
+struct Tracker(Option<f64>);
+
+impl Tracker {
+    fn roots(&mut self, a: f64, b: f64, c: f64) -> [C64; 3] {
+        let r = match self.0.map(|r0| newton(r0, a, b, c)) {
+            Some((r, true)) => r,
+            _ => newton(closed_form_root(a, b, c), a, b, c).0,
+        };
+        self.0 = Some(r);
+        deflate(r, a, b, c)
+    }
+}
+
+/// Sorted by decreasing real part (then decreasing imaginary part).
+fn sorted(mut z: [C64; 3]) -> [C64; 3] {
+    // `+ 0.0` makes −0 and +0 equal.
+    z.sort_by(|x, y| {
+        (y.re + 0.0)
+            .total_cmp(&(x.re + 0.0))
+            .then(y.im.total_cmp(&x.im))
+    });
+    z
+}
+
+/// Eigenvalues of a 3×3 matrix from its characteristic polynomial, sorted as [`sorted`].
+pub fn eigenvalues3(m: &Matrix3<f64>) -> [C64; 3] {
+    let (a, b, c) = charpoly(m);
+    sorted(cubic_roots(a, b, c))
+}
+
+/// Frozen poles of the exact closed loop at one sample, from a tracker.
+fn tracked_poles(tracker: &mut Tracker, g: &Gains, v: f64, w: f64) -> [C64; 3] {
+    let (a, b, c) = charpoly(&closed_loop(g, v, w));
+    tracker.roots(a, b, c)
+}
+
+fn max_re(z: &[C64; 3]) -> f64 {
+    z[0].re.max(z[1].re).max(z[2].re)
+}
+
+/// Checks a law's constants and a gain row.
+fn check(law: &Law, k: &Gains) -> Result<()> {
+    Config {
+        law: *law,
+        ..Config::default()
+    }
+    .validate()?;
+    all_finite("gains", k)
+}
+
+/// Frozen-time eigenvalues of `A_cl` along a reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrozenPoles {
+    /// Per sample `k = 0..N`, sorted as [`eigenvalues3`].
+    pub poles: Vec<[C64; 3]>,
+    /// The largest real part over all samples, and the first sample where it occurs.
+    pub worst_real: f64,
+    pub worst_index: usize,
+}
+
+/// Eigenvalues of `A_cl(t_k)` with the law's gain at zero error (`K` itself for the linear law).
+pub fn frozen_poles(reference: &Reference, law: &Law, k: &Gains) -> Result<FrozenPoles> {
+    check(law, k)?;
+    let mut tracker = Tracker::default();
+    let poles: Vec<[C64; 3]> = (0..reference.t.len())
+        .map(|i| {
+            let (v, w) = (reference.v[i], reference.w[i]);
+            sorted(tracked_poles(
+                &mut tracker,
+                &law.gain_at_zero(k, v, w),
+                v,
+                w,
+            ))
+        })
+        .collect();
+    let (worst_index, worst_real) =
+        poles
+            .iter()
+            .map(|p| p[0].re)
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |best, (i, x)| {
+                if x > best.1 {
+                    (i, x)
+                } else {
+                    best
+                }
+            });
+    Ok(FrozenPoles {
+        poles,
+        worst_real,
+        worst_index,
+    })
+}
+
+/// The paper's time-varying part `t = σ2 + σ3/σ2` (eqs. 16–17) at one sample, from Cardano's
+/// formula on its printed matrix (eq. 15, sign slip included) with its assumption `k23 = 0`.
+///
+/// With `λ = y + tr/3` and `y³ + p y + q = 0`: `σ3 = −p/3`, `σ2 = ∛(−q/2 + √(q²/4 + p³/27))`, the
+/// real cube root when the radicand is real. When it is not (three real roots) `σ2` is the
+/// principal complex root, as MATLAB gives it, and `t = 2 Re σ2` is still real; the paper's
+/// "σ1 is the imaginary part" is then false, which is one way its rule fails. Where `σ2 = 0`
+/// (only when `p = 0`) the formula reads 0/0 and `t` is its limit, the real root `∛(−q)`.
+pub fn paper_t(k: &Gains, v_r: f64, w_r: f64) -> f64 {
+    paper_t_with(&mut Tracker::default(), k, v_r, w_r)
+}
+
+/// [`paper_t`] with tracked roots. With three real roots MATLAB's principal `σ2` gives
+/// `t = 2√(−p/3) cos(acos(−q/2 / √(−p³/27))/3)`, the largest root of the depressed cubic; with one,
+/// Cardano's real root. Either is read off the tracked roots; only a disagreement between the
+/// discriminant and the roots (a near-double root) falls back to the formula itself.
+fn paper_t_with(tracker: &mut Tracker, k: &Gains, v_r: f64, w_r: f64) -> f64 {
+    let mut k0 = *k;
+    k0[5] = 0.0;
+    let m = paper_matrix(&k0, v_r, w_r);
+    let (a, b, c) = charpoly(&m);
+    let (p, q) = depressed(a, b, c);
+    let shift = m.trace() / 3.0;
+    let disc = 0.25 * q * q + p * p * p / 27.0;
+    let [r, z1, z2] = tracker.roots(a, b, c);
+    let pair_is_complex = z1.im != 0.0;
+    if disc < 0.0 {
+        if pair_is_complex {
+            trig_root(p, q)
+        } else {
+            r.re.max(z1.re).max(z2.re) - shift
+        }
+    } else if pair_is_complex {
+        r.re - shift
+    } else {
+        let s2 = (-0.5 * q + disc.sqrt()).cbrt();
+        if s2 == 0.0 {
+            (-q).cbrt()
+        } else {
+            s2 - p / (3.0 * s2)
+        }
+    }
+}
+
+/// The paper's rule (its second eq. 15) at one sample: `k11 > 3t` if `t > 0`, `k11 > −3t/2` if
+/// `t < 0` (and `k11 > 0` at `t = 0`, where both read so). Returns `(t, bound, k11 > bound)`.
+pub fn paper_rule(k: &Gains, v_r: f64, w_r: f64) -> (f64, f64, bool) {
+    paper_rule_with(&mut Tracker::default(), k, v_r, w_r)
+}
+
+fn paper_rule_with(tracker: &mut Tracker, k: &Gains, v_r: f64, w_r: f64) -> (f64, f64, bool) {
+    let t = paper_t_with(tracker, k, v_r, w_r);
+    let bound = if t > 0.0 { 3.0 * t } else { -1.5 * t };
+    (t, bound, k[0] > bound)
+}
+
+/// The paper's rule along a reference, beside the exact frozen-time answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaperCriterion {
+    /// Per sample: the paper's `t`, its bound on `k11`, and whether `k11` exceeds it.
+    pub t: Vec<f64>,
+    pub bound: Vec<f64>,
+    pub ok: Vec<bool>,
+    /// Per sample: whether every exact frozen pole (correct signs, actual `k23`) has real part < 0.
+    pub frozen_ok: Vec<bool>,
+}
+
+impl PaperCriterion {
+    /// The paper's verdict: its rule holds at every sample.
+    pub fn holds(&self) -> bool {
+        self.ok.iter().all(|&b| b)
+    }
+}
+
+/// [`paper_rule`] at every sample, with the law's gain at zero error.
+pub fn paper_criterion(reference: &Reference, law: &Law, k: &Gains) -> Result<PaperCriterion> {
+    check(law, k)?;
+    let n = reference.t.len();
+    let mut out = PaperCriterion {
+        t: Vec::with_capacity(n),
+        bound: Vec::with_capacity(n),
+        ok: Vec::with_capacity(n),
+        frozen_ok: Vec::with_capacity(n),
+    };
+    let (mut exact, mut paper) = (Tracker::default(), Tracker::default());
+    for i in 0..n {
+        let (v, w) = (reference.v[i], reference.w[i]);
+        let g = law.gain_at_zero(k, v, w);
+        let (t, bound, ok) = paper_rule_with(&mut paper, &g, v, w);
+        out.t.push(t);
+        out.bound.push(bound);
+        out.ok.push(ok);
+        out.frozen_ok
+            .push(max_re(&tracked_poles(&mut exact, &g, v, w)) < 0.0);
+    }
+    Ok(out)
+}
+
+/// `R(θ)` of SPEC §3 restricted to the plane, and its derivative.
+fn rot(theta: f64) -> (Matrix2<f64>, Matrix2<f64>) {
+    let (s, c) = theta.sin_cos();
+    (Matrix2::new(c, s, -s, c), Matrix2::new(-s, c, -c, -s))
+}
+
+/// The Jacobian of one SPEC §7 step (limits off) at zero error, split by what depends on the
+/// gains: `J = base + a G_vᵀ + b G_wᵀ`, with `G = ∂u/∂e` the law's gain at zero error.
+#[derive(Clone, Copy, Debug)]
+struct StepTerms {
+    base: Matrix3<f64>,
+    a: Vector3<f64>,
+    b: Vector3<f64>,
+    v_r: f64,
+    w_r: f64,
+}
+
+impl StepTerms {
+    /// Step `k → k+1` of `reference`. The chain: `q(e)` by `pose_from_error` (`θ = θ_r − e3`,
+    /// `p = p_r − R(θ)ᵀ e12`), `u(e)` by the law, the arc `θ' = θ + wTs`, `φ = θ + wTs/2`,
+    /// `s = vTs sinc(wTs/2)`, `p' = p + s(cos φ, sin φ)`, then `e'12 = R(θ')(p_r' − p')`,
+    /// `e'3 = θ_r' − θ'`. The nominal arc from the reference pose with `(v_r, w_r)` misses sample
+    /// `k+1` by `d = p_r' − p'`, so `∂e'12/∂θ'` keeps the term `R'(θ')d`.
+    fn new(reference: &Reference, k: usize) -> Self {
+        let ts = reference.ts;
+        let (v, w, th) = (reference.v[k], reference.w[k], reference.theta[k]);
+        let half = 0.5 * w * ts;
+        let s0 = v * ts * sinc(half);
+        let phi = th + half;
+        let (sp, cp) = phi.sin_cos();
+        let (c_phi, n_phi) = (Vector2::new(cp, sp), Vector2::new(-sp, cp));
+        let d = Vector2::new(reference.x[k + 1], reference.y[k + 1])
+            - (Vector2::new(reference.x[k], reference.y[k]) + s0 * c_phi);
+        let (r0, _) = rot(th);
+        let (r1, dr1) = rot(th + w * ts);
+        // ∂s/∂e = α G_v + β G_w.
+        let alpha = ts * sinc(half);
+        let beta = v * ts * sinc_prime(half) * 0.5 * ts;
+
+        let mut base = Matrix3::zeros();
+        base.fixed_view_mut::<2, 2>(0, 0)
+            .copy_from(&(r1 * r0.transpose()));
+        base.fixed_view_mut::<2, 1>(0, 2)
+            .copy_from(&(r1 * (s0 * n_phi) - dr1 * d));
+        base[(2, 2)] = 1.0;
+        let a2 = -alpha * (r1 * c_phi);
+        let b2 = -(r1 * (beta * c_phi + 0.5 * ts * s0 * n_phi)) + ts * (dr1 * d);
+        Self {
+            base,
+            a: Vector3::new(a2[0], a2[1], 0.0),
+            b: Vector3::new(b2[0], b2[1], -ts),
+            v_r: v,
+            w_r: w,
+        }
+    }
+
+    #[inline]
+    fn jacobian(&self, g: &Gains) -> Matrix3<f64> {
+        let gv = nalgebra::RowVector3::new(g[0], g[1], g[2]);
+        let gw = nalgebra::RowVector3::new(g[3], g[4], g[5]);
+        self.base + self.a * gv + self.b * gw
+    }
+}
+
+/// `∂e_{k+1}/∂e_k` at `e_k = 0` of the SPEC §7 step with limits off.
+pub fn step_jacobian(
+    reference: &Reference,
+    law: &Law,
+    k: &Gains,
+    step: usize,
+) -> Result<Matrix3<f64>> {
+    check(law, k)?;
+    if step >= reference.steps() {
+        return Err(invalid(
+            "step",
+            format!(
+                "must be < {} (the number of steps), got {step}",
+                reference.steps()
+            ),
+        ));
+    }
+    let t = StepTerms::new(reference, step);
+    Ok(t.jacobian(&law.gain_at_zero(k, t.v_r, t.w_r)))
+}
+
+fn all_step_terms(reference: &Reference) -> Vec<StepTerms> {
+    (0..reference.steps())
+        .map(|k| StepTerms::new(reference, k))
+        .collect()
+}
+
+/// Largest modulus of the eigenvalues of a 3×3 matrix (Schur, for robustness on products).
+fn spectral_radius(m: &Matrix3<f64>) -> f64 {
+    m.complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+/// Spectral radius of `J_{N−1}···J_0`. The running product is rescaled by powers of two whenever
+/// it leaves `[2^-400, 2^400]` (exact, no rounding), the exponent kept apart, so it neither
+/// overflows nor underflows; the result itself is `inf` or 0 only beyond `f64`'s range.
+fn sampled_radius(terms: &[StepTerms], law: &Law, k: &Gains) -> f64 {
+    const BIG: f64 = 2.582249878086908e120; // 2^400
+    let mut p = Matrix3::identity();
+    let mut exp2 = 0i32;
+    for t in terms {
+        p = t.jacobian(&law.gain_at_zero(k, t.v_r, t.w_r)) * p;
+        let m = p.amax();
+        if !(1.0 / BIG..=BIG).contains(&m) {
+            if m == 0.0 || !m.is_finite() {
+                return if m == 0.0 { 0.0 } else { f64::NAN };
+            }
+            let e = m.log2().round() as i32;
+            p *= 2f64.powi(-e);
+            exp2 += e;
+        }
+    }
+    spectral_radius(&p) * 2f64.powi(exp2)
+}
+
+/// The spectral radius of the product of the per-step Jacobians over the whole reference: for a
+/// periodic reference sampled over one period, the exact linear verdict on the sampled loop
+/// (< 1 stable, > 1 unstable).
+pub fn sampled_spectral_radius(reference: &Reference, law: &Law, k: &Gains) -> Result<f64> {
+    check(law, k)?;
+    Ok(sampled_radius(&all_step_terms(reference), law, k))
+}
+
+/// The reference's period, or an error naming it.
+fn period_of(reference: &Reference) -> Result<f64> {
+    reference.period().ok_or_else(|| {
+        invalid(
+            "reference",
+            format!(
+                "Floquet multipliers need a periodic reference (figure_eight or circle), got {:?}",
+                reference.kind()
+            ),
+        )
+    })
+}
+
+/// Feedforward at the three Gauss–Legendre nodes `1/2 ∓ √15/10, 1/2` of each of `steps` steps
+/// over `[0, period]`.
+fn gauss_nodes(reference: &Reference, period: f64, steps: usize) -> Vec<[(f64, f64); 3]> {
+    let h = period / steps as f64;
+    let off = 15f64.sqrt() / 10.0;
+    (0..steps)
+        .map(|j| {
+            let t = j as f64 * h;
+            [0.5 - off, 0.5, 0.5 + off].map(|c| reference.feedforward_at(t + c * h))
+        })
+        .collect()
+}
+
+/// `exp(m)` of a 3×3 matrix: scaled by `2^-s` to 1-norm ≤ 1/2, the degree-16 Taylor polynomial
+/// (truncation below 2e-20 relative) by Paterson–Stockmeyer in `X⁴` (six products), squared back.
+fn expm3(m: &Matrix3<f64>) -> Matrix3<f64> {
+    let norm = (0..3).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max);
+    let s = if norm > 0.5 {
+        (norm / 0.5).log2().ceil() as i32
+    } else {
+        0
+    };
+    let x = m * 2f64.powi(-s);
+    let (x2, eye) = (x * x, Matrix3::identity());
+    let x3 = x2 * x;
+    let x4 = x2 * x2;
+    // 1/j! for j = 0..=16.
+    let mut f = [1.0; 17];
+    for j in 1..17 {
+        f[j] = f[j - 1] / j as f64;
+    }
+    let block =
+        |i: usize| eye * f[4 * i] + x * f[4 * i + 1] + x2 * f[4 * i + 2] + x3 * f[4 * i + 3];
+    let mut e = block(3) + x4 * f[16];
+    for i in (0..3).rev() {
+        e = block(i) + x4 * e;
+    }
+    for _ in 0..s {
+        e *= e;
+    }
+    e
+}
+
+/// Monodromy matrix of `ė = A_cl(t) e` over one period by the sixth-order Magnus integrator on
+/// three Gauss nodes (Blanes, Casas & Ros 2000): with `A_i` at the nodes,
+/// `α1 = hA2`, `α2 = √15h/3 (A3 − A1)`, `α3 = 10h/3 (A3 − 2A2 + A1)`, `C1 = [α1, α2]`,
+/// `C2 = −[α1, 2α3 + C1]/60`, `Ω = α1 + α3/12 + [−20α1 − α3 + C1, α2 + C2]/240`, `Φ ← exp(Ω) Φ`.
+/// The exact exponential keeps every step stable however stiff the gains make `A_cl`.
+fn monodromy_on(nodes: &[[(f64, f64); 3]], period: f64, law: &Law, k: &Gains) -> Matrix3<f64> {
+    let h = period / nodes.len() as f64;
+    let comm = |x: &Matrix3<f64>, y: &Matrix3<f64>| x * y - y * x;
+    let a_at = |(v, w): (f64, f64)| closed_loop(&law.gain_at_zero(k, v, w), v, w);
+    let mut phi = Matrix3::identity();
+    for &[n1, n2, n3] in nodes {
+        let (a1, a2, a3) = (a_at(n1), a_at(n2), a_at(n3));
+        let al1 = a2 * h;
+        let al2 = (a3 - a1) * (15f64.sqrt() * h / 3.0);
+        let al3 = (a3 - a2 * 2.0 + a1) * (10.0 * h / 3.0);
+        let c1 = comm(&al1, &al2);
+        let c2 = comm(&al1, &(al3 * 2.0 + c1)) * (-1.0 / 60.0);
+        let omega = al1 + al3 / 12.0 + comm(&(al1 * -20.0 - al3 + c1), &(al2 + c2)) / 240.0;
+        phi = expm3(&omega) * phi;
+    }
+    phi
+}
+
+/// The monodromy matrix over one period with `steps` Magnus steps.
+pub fn monodromy(
+    reference: &Reference,
+    law: &Law,
+    k: &Gains,
+    steps: usize,
+) -> Result<Matrix3<f64>> {
+    check(law, k)?;
+    let period = period_of(reference)?;
+    if steps == 0 {
+        return Err(invalid("steps", "must be >= 1, got 0"));
+    }
+    Ok(monodromy_on(
+        &gauss_nodes(reference, period, steps),
+        period,
+        law,
+        k,
+    ))
+}
+
+/// Floquet multipliers of the continuous closed loop over one period, by decreasing modulus
+/// ([`FLOQUET_STEPS`] Magnus steps; the feedforward is exact for the analytic families).
+pub fn floquet_multipliers(reference: &Reference, law: &Law, k: &Gains) -> Result<[C64; 3]> {
+    let m = monodromy(reference, law, k, FLOQUET_STEPS)?;
+    let e = m.complex_eigenvalues();
+    let mut z = [e[0], e[1], e[2]];
+    z.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
+    Ok(z)
+}
+
+/// One cell of a gain map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapCell {
+    /// Max over samples of the largest real part of the frozen poles.
+    pub frozen_max_real: f64,
+    pub sampled_spectral_radius: f64,
+    /// The paper's rule holds at every sample.
+    pub paper_ok: bool,
+    /// Spectral radius of the monodromy matrix; NaN for a non-periodic reference.
+    pub floquet_radius: f64,
+}
+
+/// The linear figures for many gain rows on one reference, parallel over rows. What depends on
+/// the reference alone (step terms, Gauss-node feedforward) is computed once.
+pub fn linear_map(
+    reference: &Reference,
+    law: &Law,
+    gains: &[Gains],
+    threads: Option<usize>,
+) -> Result<Vec<MapCell>> {
+    Config {
+        law: *law,
+        ..Config::default()
+    }
+    .validate()?;
+    all_finite("gains", gains.as_flattened())?;
+    let terms = all_step_terms(reference);
+    let period = reference.period();
+    let nodes = period.map(|p| gauss_nodes(reference, p, FLOQUET_STEPS));
+    let cell = |k: &Gains| {
+        let mut frozen = f64::NEG_INFINITY;
+        let mut paper_ok = true;
+        let (mut exact, mut paper) = (Tracker::default(), Tracker::default());
+        for (&v, &w) in reference.v.iter().zip(&reference.w) {
+            let g = law.gain_at_zero(k, v, w);
+            frozen = frozen.max(max_re(&tracked_poles(&mut exact, &g, v, w)));
+            paper_ok &= paper_rule_with(&mut paper, &g, v, w).2;
+        }
+        MapCell {
+            frozen_max_real: frozen,
+            sampled_spectral_radius: sampled_radius(&terms, law, k),
+            paper_ok,
+            floquet_radius: match (&nodes, period) {
+                (Some(n), Some(p)) => spectral_radius(&monodromy_on(n, p, law, k)),
+                _ => f64::NAN,
+            },
+        }
+    };
+    with_threads(threads, |par| {
+        if par {
+            gains.par_iter().map(cell).collect()
+        } else {
+            gains.iter().map(cell).collect()
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::arc_step;
+    use crate::tracking::{pose_from_error, tracking_error};
+    use proptest::prelude::*;
+
+    const LAWS: [Law; 3] = [
+        Law::Linear,
+        Law::Scheduled { zeta: 0.9, g: 85.0 },
+        Law::Nonlinear { g: 85.0 },
+    ];
+    const BOOK: Gains = [2.0, 0.0, 0.0, 0.0, 5.0, 5.0];
+
+    fn fig8() -> Reference {
+        Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap()
+    }
+
+    fn sorted_schur(m: &Matrix3<f64>) -> Vec<C64> {
+        let mut z: Vec<C64> = m.complex_eigenvalues().iter().copied().collect();
+        z.sort_by(|x, y| y.re.total_cmp(&x.re).then(y.im.total_cmp(&x.im)));
+        z
+    }
+
+    #[test]
+    fn eigenvalues_of_a_are_zero_and_plus_minus_i_w() {
+        for (v, w) in [(0.3, 0.7), (-0.2, -1.5), (0.0, 2.0), (1.0, 0.0)] {
+            let (a, _) = linearize(v, w);
+            let z = eigenvalues3(&a);
+            for want in [C64::new(0.0, w), C64::new(0.0, 0.0), C64::new(0.0, -w)] {
+                assert!(
+                    z.iter().any(|g| (g - want).norm() < 1e-12),
+                    "{v} {w}: {z:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn rank_is_three_unless_standing_still() {
+        assert_eq!(controllability_rank(0.0, 0.0, RANK_RTOL), 2);
+        for (v, w) in [(0.3, 0.0), (0.0, 0.4), (-0.2, 1.0), (1e-6, 0.0)] {
+            assert_eq!(controllability_rank(v, w, RANK_RTOL), 3, "{v} {w}");
+        }
+        // A tolerance above the small singular value drops it.
+        assert_eq!(controllability_rank(1e-6, 0.0, 1e-3), 2);
+    }
+
+    #[test]
+    fn closed_loop_has_the_spec_signs_and_the_paper_does_not() {
+        let k = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let (v, w) = (0.3, 0.7);
+        let want = Matrix3::new(-1.0, w - 2.0, -3.0, -w, 0.0, v, -4.0, -5.0, -6.0);
+        assert_eq!(closed_loop(&k, v, w), want);
+        let p = paper_matrix(&k, v, w);
+        assert_eq!(p.fixed_rows::<2>(0), want.fixed_rows::<2>(0));
+        assert_eq!(p.row(2), -want.row(2));
+    }
+
+    proptest! {
+        #[test]
+        fn closed_form_eigenvalues_match_schur(m in proptest::array::uniform9(-5.0..5.0f64)) {
+            let m = Matrix3::from_row_slice(&m);
+            let ours = eigenvalues3(&m);
+            let theirs = sorted_schur(&m);
+            for (a, b) in ours.iter().zip(&theirs) {
+                prop_assert!((a - b).norm() < 1e-8 * (1.0 + m.norm()), "{ours:?} vs {theirs:?}");
+            }
+        }
+
+        #[test]
+        fn expm_matches_nalgebra(m in proptest::array::uniform9(-20.0..20.0f64)) {
+            let m = Matrix3::from_row_slice(&m) * 0.2;
+            let (ours, theirs) = (expm3(&m), m.exp());
+            prop_assert!((ours - theirs).norm() <= 1e-12 * theirs.norm(), "{ours} vs {theirs}");
+        }
+    }
+
+    #[test]
+    fn cubic_handles_repeated_and_zero_roots() {
+        // (λ − 1)³, λ³, λ²(λ + 2), (λ − 2)(λ² + 1).
+        for (abc, want) in [
+            ((-3.0, 3.0, -1.0), [1.0, 1.0, 1.0]),
+            ((0.0, 0.0, 0.0), [0.0, 0.0, 0.0]),
+            ((2.0, 0.0, 0.0), [0.0, 0.0, -2.0]),
+        ] {
+            let mut z = cubic_roots(abc.0, abc.1, abc.2);
+            z.sort_by(|x, y| y.re.total_cmp(&x.re));
+            for (g, w) in z.iter().zip(want) {
+                assert!((g - C64::new(w, 0.0)).norm() < 1e-5, "{abc:?}: {z:?}");
+            }
+        }
+        let z = cubic_roots(-2.0, 1.0, -2.0);
+        assert!(z.iter().any(|r| (r - C64::new(2.0, 0.0)).norm() < 1e-14));
+        assert!(z.iter().any(|r| (r - C64::new(0.0, 1.0)).norm() < 1e-14));
+    }
+
+    #[test]
+    fn frozen_poles_along_a_circle_are_constant_and_match_schur() {
+        let c = Reference::circle(0.05, 5.0, [0.0, 0.0], 1.0, 5.0, 1).unwrap();
+        let f = frozen_poles(&c, &Law::Linear, &BOOK).unwrap();
+        assert_eq!(f.poles.len(), c.t.len());
+        let want = sorted_schur(&closed_loop(&BOOK, c.v[0], c.w[0]));
+        for p in &f.poles {
+            for (a, b) in p.iter().zip(&want) {
+                assert!((a - b).norm() < 1e-12);
+            }
+        }
+        assert!((f.worst_real - want[0].re).abs() < 1e-12);
+    }
+
+    #[test]
+    fn paper_t_is_the_papers_real_eigenvalue() {
+        // With one real root, −k11/3 + t is the real eigenvalue of eq. 15 with k23 = 0.
+        let r = fig8();
+        let k = [2.0, 0.3, 0.1, 0.2, 5.0, 5.0];
+        for i in (0..r.t.len()).step_by(37) {
+            let (v, w) = (r.v[i], r.w[i]);
+            let mut k0 = k;
+            k0[5] = 0.0;
+            let z = sorted_schur(&paper_matrix(&k0, v, w));
+            let t = paper_t(&k, v, w);
+            let lambda = -k[0] / 3.0 + t;
+            let complex_pair = z.iter().filter(|x| x.im.abs() > 1e-9).count() == 2;
+            if complex_pair {
+                assert!(z.iter().any(|x| (x - C64::new(lambda, 0.0)).norm() < 1e-9));
+            }
+            // With three real roots, t = 2 Re σ2 is one of them too (the trigonometric root).
+            assert!(
+                z.iter().any(|x| (x.re - lambda).abs() < 1e-9),
+                "{z:?} vs {lambda}"
+            );
+            let (_, bound, ok) = paper_rule(&k, v, w);
+            assert_eq!(ok, k[0] > bound);
+        }
+    }
+
+    /// `e_{k+1}` of the SPEC §7 step with limits off, from `e_k`, by the actual step functions.
+    fn step(r: &Reference, law: &Law, k: &Gains, i: usize, e: [f64; 3]) -> [f64; 3] {
+        let q = pose_from_error(r.pose(i), e);
+        let (v, w) = law.command(k, e, r.v[i], r.w[i]);
+        tracking_error(arc_step(q, v, w, r.ts), r.pose(i + 1))
+    }
+
+    #[test]
+    fn step_jacobian_matches_finite_differences() {
+        let refs = [
+            fig8(),
+            Reference::figure_eight(0.1, 30.0, [0.0, 0.0], [1.0, 0.5], 30.0, -1).unwrap(),
+            Reference::circle(0.2, 10.0, [0.0, 0.0], 1.0, 7.0, 1).unwrap(),
+        ];
+        let k = [2.0, 0.4, -0.3, 0.2, 5.0, 5.0];
+        for r in &refs {
+            for law in &LAWS {
+                for i in [0, 3, r.steps() / 3, r.steps() - 1] {
+                    let j = step_jacobian(r, law, &k, i).unwrap();
+                    let h = 1e-6;
+                    for c in 0..3 {
+                        let (mut ep, mut em) = ([0.0; 3], [0.0; 3]);
+                        ep[c] = h;
+                        em[c] = -h;
+                        let (p, m) = (step(r, law, &k, i, ep), step(r, law, &k, i, em));
+                        for row in 0..3 {
+                            let fd = (p[row] - m[row]) / (2.0 * h);
+                            assert!(
+                                (fd - j[(row, c)]).abs() < 1e-7,
+                                "{law:?} step {i} J[{row},{c}] = {} vs fd {fd}",
+                                j[(row, c)]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sampled_radius_is_the_radius_of_the_plain_product() {
+        let r = Reference::figure_eight(0.033, 3.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+        let mut p = Matrix3::identity();
+        for i in 0..r.steps() {
+            p = step_jacobian(&r, &Law::Linear, &BOOK, i).unwrap() * p;
+        }
+        let got = sampled_spectral_radius(&r, &Law::Linear, &BOOK).unwrap();
+        assert!((got - spectral_radius(&p)).abs() < 1e-12 * got);
+        // Far past k·Ts = 2: ρ ≈ |1 − k11 Ts|^N, near f64's top, reached without overflow.
+        let k = [150.0, 0.0, 0.0, 0.0, 5.0, 5.0];
+        let long = Reference::figure_eight(0.033, 16.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+        let rho = sampled_spectral_radius(&long, &Law::Linear, &k).unwrap();
+        let per_step = rho.ln() / long.steps() as f64;
+        assert!(rho.is_finite() && rho > 1e200, "{rho}");
+        assert!(
+            (per_step - (150.0f64 * 0.033 - 1.0).ln()).abs() < 0.05,
+            "{per_step}"
+        );
+    }
+
+    #[test]
+    fn sampled_boundary_is_near_k_ts_two() {
+        let r = fig8();
+        let rho = |k11: f64| {
+            sampled_spectral_radius(&r, &Law::Linear, &[k11, 0.0, 0.0, 0.0, 5.0, 5.0]).unwrap()
+        };
+        let edge = 2.0 / r.ts;
+        assert!(rho(0.99 * edge) < 1.0 && rho(1.01 * edge) > 1.0);
+    }
+
+    #[test]
+    fn floquet_on_a_circle_is_the_exponential() {
+        // Constant feedforward: the monodromy is exp(A_cl P) exactly.
+        let c = Reference::circle(0.033, 12.0, [0.0, 0.0], 0.8, 12.0, 1).unwrap();
+        let k = [0.3, 0.1, 0.0, 0.0, 0.8, 0.4];
+        let m = monodromy(&c, &Law::Linear, &k, 50).unwrap();
+        let want = (closed_loop(&k, c.v[0], c.w[0]) * 12.0).exp();
+        assert!((m - want).norm() < 1e-12 * want.norm());
+        let z = floquet_multipliers(&c, &Law::Linear, &k).unwrap();
+        assert!((z[0].norm() - spectral_radius(&want)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn floquet_converges_with_steps() {
+        let r = fig8();
+        let k = [0.5, 0.0, 0.0, 0.0, 2.0, 1.0];
+        let fine = monodromy(&r, &Law::Linear, &k, 4 * FLOQUET_STEPS).unwrap();
+        let ours = monodromy(&r, &Law::Linear, &k, FLOQUET_STEPS).unwrap();
+        let rho = spectral_radius(&fine);
+        let err = (fine - ours).norm();
+        assert!(err < 1e-10 * rho, "{err} vs {rho} {}", fine.norm());
+    }
+
+    #[test]
+    fn map_agrees_with_the_functions_for_every_law_and_thread_count() {
+        let r = Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+        let gains = [
+            BOOK,
+            [10.0, 0.5, 0.0, 0.1, 3.0, 2.0],
+            [70.0, 0.0, 0.0, 0.0, 5.0, 5.0],
+        ];
+        for law in &LAWS {
+            let one = linear_map(&r, law, &gains, Some(1)).unwrap();
+            assert_eq!(one, linear_map(&r, law, &gains, Some(2)).unwrap());
+            for (c, k) in one.iter().zip(&gains) {
+                let f = frozen_poles(&r, law, k).unwrap();
+                assert_eq!(c.frozen_max_real, f.worst_real);
+                assert_eq!(
+                    c.sampled_spectral_radius,
+                    sampled_spectral_radius(&r, law, k).unwrap()
+                );
+                assert_eq!(c.paper_ok, paper_criterion(&r, law, k).unwrap().holds());
+                let z = floquet_multipliers(&r, law, k).unwrap();
+                assert!((c.floquet_radius - z[0].norm()).abs() <= 1e-14 * z[0].norm());
+            }
+        }
+        let line = Reference::line(0.1, 2.0, [0.0, 0.0], 0.0, 0.3, 1).unwrap();
+        assert!(linear_map(&line, &Law::Linear, &gains, None).unwrap()[0]
+            .floquet_radius
+            .is_nan());
+    }
+
+    #[test]
+    fn bad_input_is_named() {
+        let line = Reference::line(0.1, 2.0, [0.0, 0.0], 0.0, 0.3, 1).unwrap();
+        let e = floquet_multipliers(&line, &Law::Linear, &BOOK).unwrap_err();
+        assert!(e.to_string().starts_with("reference"), "{e}");
+        let nan = [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert!(frozen_poles(&line, &Law::Linear, &nan)
+            .unwrap_err()
+            .to_string()
+            .starts_with("gains"));
+        let bad_law = Law::Scheduled {
+            zeta: -1.0,
+            g: 85.0,
+        };
+        assert!(sampled_spectral_radius(&line, &bad_law, &BOOK).is_err());
+        assert!(step_jacobian(&line, &Law::Linear, &BOOK, line.steps()).is_err());
+        assert!(linear_map(&line, &Law::Linear, &[BOOK], Some(0)).is_err());
+    }
+}
