@@ -6,18 +6,44 @@ with the corrections of SPEC.md; this package is its thin, typed Python face.
 
 from ._core import InputError, Reference, ReferenceStopError, Robot, TooLargeError
 from ._core import __version__ as __version__
+from .analysis import (
+    FrozenPoles,
+    PaperCriterion,
+    closed_loop_matrix,
+    controllability_matrix,
+    controllability_rank,
+    floquet_multipliers,
+    frozen_poles,
+    linear_map,
+    linearize,
+    paper_criterion,
+    sampled_spectral_radius,
+    step_jacobians,
+)
 from .config import Criteria, Law, Noise
 from .simulate import SimulationResult, simulate
 
 __all__ = [
     "Criteria",
+    "FrozenPoles",
     "InputError",
     "Law",
     "Noise",
+    "PaperCriterion",
     "Reference",
     "ReferenceStopError",
     "Robot",
     "SimulationResult",
     "TooLargeError",
+    "closed_loop_matrix",
+    "controllability_matrix",
+    "controllability_rank",
+    "floquet_multipliers",
+    "frozen_poles",
+    "linear_map",
+    "linearize",
+    "paper_criterion",
+    "sampled_spectral_radius",
     "simulate",
+    "step_jacobians",
 ]

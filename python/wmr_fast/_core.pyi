@@ -13,6 +13,16 @@ __all__ = [
     "Reference",
     "Robot",
     "simulate",
+    "linearize",
+    "controllability_matrix",
+    "controllability_rank",
+    "closed_loop_matrix",
+    "frozen_poles",
+    "paper_criterion",
+    "step_jacobians",
+    "sampled_spectral_radius",
+    "floquet_multipliers",
+    "linear_map",
 ]
 
 __version__: str
@@ -208,3 +218,87 @@ def simulate(
     """The raw batch kernel behind :func:`wmr_fast.simulate`: gains ``(G, 6)`` and poses
     ``(P, 3)`` as contiguous float64. ``grid=True`` runs every gain row against every pose (rollout
     ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast."""
+
+# --- linear analysis (wmr_fast.analysis wraps these) ---------------------------------------------
+
+def linearize(
+    v_r: npt.NDArray[np.float64], w_r: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """``A`` ``(n, 3, 3)`` and ``B`` ``(n, 3, 2)`` for 1-D ``v_r, w_r`` of length n."""
+
+def controllability_matrix(
+    v_r: npt.NDArray[np.float64], w_r: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """``[B, AB, A^2 B]`` as ``(n, 3, 6)``."""
+
+def controllability_rank(
+    v_r: npt.NDArray[np.float64], w_r: npt.NDArray[np.float64], *, tol: float = ...
+) -> npt.NDArray[np.int64]:
+    """Ranks ``(n,)``: singular values above ``tol * sigma_max`` (default ``6 eps``)."""
+
+def closed_loop_matrix(
+    gains: npt.NDArray[np.float64], v_r: npt.NDArray[np.float64], w_r: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """``A + B K`` ``(n, 3, 3)`` for gains ``(n, 6)`` and 1-D ``v_r, w_r``."""
+
+def frozen_poles(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    *,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+) -> tuple[npt.NDArray[np.complex128], float, int]:
+    """Poles ``(N+1, 3)``, the worst real part and the first sample where it occurs."""
+
+def paper_criterion(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    *,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+) -> dict[str, Any]:
+    """``holds`` and per-sample ``t``, ``bound``, ``ok``, ``frozen_ok``."""
+
+def step_jacobians(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    *,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+) -> npt.NDArray[np.float64]:
+    """Per-step Jacobians ``(N, 3, 3)`` of the sampled loop at zero error."""
+
+def sampled_spectral_radius(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    *,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+) -> float:
+    """Spectral radius of the product of the per-step Jacobians."""
+
+def floquet_multipliers(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    *,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+) -> npt.NDArray[np.complex128]:
+    """Floquet multipliers ``(3,)`` over one period, by decreasing modulus."""
+
+def linear_map(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    *,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+    threads: int | None = None,
+) -> dict[str, npt.NDArray[Any]]:
+    """Per gain row of ``(C, 6)``: ``frozen_max_real``, ``sampled_spectral_radius``,
+    ``paper_ok`` (bool), ``floquet_radius`` (NaN for a non-periodic reference)."""

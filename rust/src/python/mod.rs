@@ -2,6 +2,7 @@
 //! It checks shapes, converts arrays once, releases the GIL around the kernels and turns
 //! [`WmrError`] into Python exceptions in one place.
 
+mod analysis;
 mod objects;
 mod simulate;
 
@@ -73,5 +74,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TooLargeError", py.get_type::<TooLargeError>())?;
     objects::register(m)?;
     simulate::register(m)?;
+    analysis::register(m)?;
     Ok(())
 }

@@ -1,0 +1,299 @@
+//! The linear analysis of `crate::analysis`: shape checks, GIL released around the kernels,
+//! matrices returned row-major with the batch first.
+
+use super::objects::PyReference;
+use super::simulate::{gains_rows, parse_law};
+use super::{slice1, slice2, InputError};
+use crate::analysis;
+use crate::control::{Gains, Law};
+use crate::error::{all_finite, Result};
+use numpy::{Complex64, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::ops::Index;
+
+type Arr<'py, T> = Bound<'py, numpy::PyArrayDyn<T>>;
+
+/// `v_r` and `w_r` as finite slices of one length.
+fn speeds<'a>(
+    v_r: &'a PyReadonlyArray1<'_, f64>,
+    w_r: &'a PyReadonlyArray1<'_, f64>,
+) -> PyResult<(&'a [f64], &'a [f64])> {
+    let (v, w) = (slice1("v_r", v_r)?, slice1("w_r", w_r)?);
+    if v.len() != w.len() {
+        return Err(InputError::new_err(format!(
+            "w_r: has {} entries, v_r has {}",
+            w.len(),
+            v.len()
+        )));
+    }
+    all_finite("v_r", v)?;
+    all_finite("w_r", w)?;
+    Ok((v, w))
+}
+
+/// One gain row `k11 k12 k13 k21 k22 k23`.
+fn gain_row(gains: &PyReadonlyArray1<'_, f64>) -> PyResult<Gains> {
+    let k = slice1("gains", gains)?;
+    let k: Gains = k.try_into().map_err(|_| {
+        InputError::new_err(format!(
+            "gains: expected 6 values (k11 k12 k13 k21 k22 k23), got {}",
+            k.len()
+        ))
+    })?;
+    all_finite("gains", &k)?;
+    Ok(k)
+}
+
+/// A batch of `rows × cols` matrices as an array of shape `(n, rows, cols)` (nalgebra is
+/// column-major, numpy row-major: the entries are copied by index).
+fn stack<'py, M: Index<(usize, usize), Output = f64>>(
+    py: Python<'py>,
+    mats: &[M],
+    rows: usize,
+    cols: usize,
+) -> PyResult<Arr<'py, f64>> {
+    let mut flat = Vec::with_capacity(mats.len() * rows * cols);
+    for m in mats {
+        for i in 0..rows {
+            flat.extend((0..cols).map(|j| m[(i, j)]));
+        }
+    }
+    PyArray1::from_vec(py, flat).reshape(vec![mats.len(), rows, cols])
+}
+
+#[pyfunction]
+fn linearize<'py>(
+    py: Python<'py>,
+    v_r: PyReadonlyArray1<'py, f64>,
+    w_r: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Arr<'py, f64>, Arr<'py, f64>)> {
+    let (v, w) = speeds(&v_r, &w_r)?;
+    let (a, b): (Vec<_>, Vec<_>) = v
+        .iter()
+        .zip(w)
+        .map(|(&v, &w)| analysis::linearize(v, w))
+        .unzip();
+    Ok((stack(py, &a, 3, 3)?, stack(py, &b, 3, 2)?))
+}
+
+#[pyfunction]
+fn controllability_matrix<'py>(
+    py: Python<'py>,
+    v_r: PyReadonlyArray1<'py, f64>,
+    w_r: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Arr<'py, f64>> {
+    let (v, w) = speeds(&v_r, &w_r)?;
+    let c: Vec<_> = v
+        .iter()
+        .zip(w)
+        .map(|(&v, &w)| analysis::controllability_matrix(v, w))
+        .collect();
+    stack(py, &c, 3, 6)
+}
+
+#[pyfunction]
+#[pyo3(signature = (v_r, w_r, *, tol=analysis::RANK_RTOL))]
+fn controllability_rank<'py>(
+    py: Python<'py>,
+    v_r: PyReadonlyArray1<'py, f64>,
+    w_r: PyReadonlyArray1<'py, f64>,
+    tol: f64,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let (v, w) = speeds(&v_r, &w_r)?;
+    if !(tol.is_finite() && (0.0..1.0).contains(&tol)) {
+        return Err(InputError::new_err(format!(
+            "tol: must be finite and in [0, 1), got {tol}"
+        )));
+    }
+    let ranks = py.detach(|| {
+        v.iter()
+            .zip(w)
+            .map(|(&v, &w)| analysis::controllability_rank(v, w, tol) as i64)
+            .collect()
+    });
+    Ok(PyArray1::from_vec(py, ranks))
+}
+
+#[pyfunction]
+fn closed_loop_matrix<'py>(
+    py: Python<'py>,
+    gains: PyReadonlyArray2<'py, f64>,
+    v_r: PyReadonlyArray1<'py, f64>,
+    w_r: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Arr<'py, f64>> {
+    let (v, w) = speeds(&v_r, &w_r)?;
+    let k = slice2("gains", &gains, 6)?;
+    all_finite("gains", k)?;
+    let k = gains_rows(k);
+    if k.len() != v.len() {
+        return Err(InputError::new_err(format!(
+            "gains: has {} rows, v_r has {} entries",
+            k.len(),
+            v.len()
+        )));
+    }
+    let m: Vec<_> = k
+        .iter()
+        .zip(v.iter().zip(w))
+        .map(|(k, (&v, &w))| analysis::closed_loop(k, v, w))
+        .collect();
+    stack(py, &m, 3, 3)
+}
+
+/// The law, the reference and the gain row of a per-reference call.
+fn setup(
+    reference: &PyReference,
+    gains: &PyReadonlyArray1<'_, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+) -> PyResult<(std::sync::Arc<crate::Reference>, Law, Gains)> {
+    Ok((
+        reference.inner.clone(),
+        parse_law(law, zeta, g)?,
+        gain_row(gains)?,
+    ))
+}
+
+fn complex_rows<'py>(py: Python<'py>, rows: &[[Complex64; 3]]) -> PyResult<Arr<'py, Complex64>> {
+    let flat: Vec<Complex64> = rows.iter().flatten().copied().collect();
+    PyArray1::from_vec(py, flat).reshape(vec![rows.len(), 3])
+}
+
+#[pyfunction]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+fn frozen_poles<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray1<'py, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+) -> PyResult<(Arr<'py, Complex64>, f64, usize)> {
+    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let f = py.detach(|| analysis::frozen_poles(&r, &law, &k))?;
+    Ok((complex_rows(py, &f.poles)?, f.worst_real, f.worst_index))
+}
+
+#[pyfunction]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+fn paper_criterion<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray1<'py, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let p = py.detach(|| analysis::paper_criterion(&r, &law, &k))?;
+    let d = PyDict::new(py);
+    d.set_item("holds", p.holds())?;
+    d.set_item("t", PyArray1::from_vec(py, p.t))?;
+    d.set_item("bound", PyArray1::from_vec(py, p.bound))?;
+    d.set_item("ok", PyArray1::from_vec(py, p.ok))?;
+    d.set_item("frozen_ok", PyArray1::from_vec(py, p.frozen_ok))?;
+    Ok(d)
+}
+
+#[pyfunction]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+fn step_jacobians<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray1<'py, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+) -> PyResult<Arr<'py, f64>> {
+    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let j = py.detach(|| {
+        (0..r.steps())
+            .map(|i| analysis::step_jacobian(&r, &law, &k, i))
+            .collect::<Result<Vec<_>>>()
+    })?;
+    stack(py, &j, 3, 3)
+}
+
+#[pyfunction]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+fn sampled_spectral_radius(
+    py: Python<'_>,
+    reference: &PyReference,
+    gains: PyReadonlyArray1<'_, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+) -> PyResult<f64> {
+    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    Ok(py.detach(|| analysis::sampled_spectral_radius(&r, &law, &k))?)
+}
+
+#[pyfunction]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+fn floquet_multipliers<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray1<'py, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+) -> PyResult<Bound<'py, PyArray1<Complex64>>> {
+    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let z = py.detach(|| analysis::floquet_multipliers(&r, &law, &k))?;
+    Ok(PyArray1::from_vec(py, z.to_vec()))
+}
+
+#[pyfunction]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, threads=None))]
+fn linear_map<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray2<'py, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+    threads: Option<i64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let r = reference.inner.clone();
+    let law = parse_law(law, zeta, g)?;
+    let threads = match threads {
+        Some(n) if n < 1 => {
+            return Err(InputError::new_err(format!(
+                "threads: must be >= 1, got {n}"
+            )))
+        }
+        n => n.map(|n| n as usize),
+    };
+    let k = gains_rows(slice2("gains", &gains, 6)?);
+    let cells = py.detach(|| analysis::linear_map(&r, &law, k, threads))?;
+    let d = PyDict::new(py);
+    let col =
+        |f: fn(&analysis::MapCell) -> f64| PyArray1::from_vec(py, cells.iter().map(f).collect());
+    d.set_item("frozen_max_real", col(|c| c.frozen_max_real))?;
+    d.set_item(
+        "sampled_spectral_radius",
+        col(|c| c.sampled_spectral_radius),
+    )?;
+    d.set_item(
+        "paper_ok",
+        PyArray1::from_vec(py, cells.iter().map(|c| c.paper_ok).collect()),
+    )?;
+    d.set_item("floquet_radius", col(|c| c.floquet_radius))?;
+    Ok(d)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(linearize, m)?)?;
+    m.add_function(wrap_pyfunction!(controllability_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(controllability_rank, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(frozen_poles, m)?)?;
+    m.add_function(wrap_pyfunction!(paper_criterion, m)?)?;
+    m.add_function(wrap_pyfunction!(step_jacobians, m)?)?;
+    m.add_function(wrap_pyfunction!(sampled_spectral_radius, m)?)?;
+    m.add_function(wrap_pyfunction!(floquet_multipliers, m)?)?;
+    m.add_function(wrap_pyfunction!(linear_map, m)?)?;
+    Ok(())
+}
