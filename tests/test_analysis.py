@@ -345,3 +345,43 @@ def test_bad_input_names_the_argument() -> None:
         w.frozen_poles("2 5 5", ref)
     with pytest.raises(ValueError, match="tol"):
         w.controllability_rank(0.3, 0.1, tol=-1.0)
+
+
+# --- the command line ----------------------------------------------------------------------------
+
+
+def test_cli_analyze_prints_the_table_and_json(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from wmr_fast.cli import main
+
+    assert main(["analyze", "--k11", "3", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    ref = w.Reference.figure_eight()
+    k = [[3.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
+    assert r["sampled_spectral_radius"] == w.sampled_spectral_radius(k, ref)
+    assert r["frozen"]["worst_real"] == w.frozen_poles(k, ref).worst_real
+    assert r["paper_rule"]["holds"] == w.paper_criterion(k, ref).holds
+    assert r["floquet_multipliers"][0]["abs"] == abs(w.floquet_multipliers(k, ref)[0])
+    assert r["controllability_rank"] == {"min": 3, "max": 3}
+    assert main(["analyze", "--reference", "line"]) == 0
+    out = capsys.readouterr().out
+    assert "not periodic" in out and "sampled loop" in out and "paper's rule" in out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["analyze", "--k11", "nan"],
+        ["analyze", "--reference", "square"],
+        ["analyze", "--law", "pid"],
+    ],
+)
+def test_cli_analyze_bad_input_is_one_line_and_status_2(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    from wmr_fast.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("wmr-fast: error:")

@@ -48,7 +48,8 @@ C128 = npt.NDArray[np.complex128]
 
 def _real(name: str, value: Any) -> F64:
     """``as_f64`` keeping the input's shape (it returns scalars as shape ``(1,)``)."""
-    return as_f64(name, value).reshape(np.shape(value))
+    out: F64 = as_f64(name, value).reshape(np.shape(value))
+    return out
 
 
 def _speeds(v_r: Any, w_r: Any) -> tuple[F64, F64, tuple[int, ...]]:
