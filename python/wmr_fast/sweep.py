@@ -353,11 +353,10 @@ def _run_dask(
 ) -> None:
     from dask.distributed import as_completed
 
-    shared = client.scatter(job, broadcast=True)
+    # The job travels inside each task rather than scattered once: a scattered value dies with
+    # its worker, while a task's own arguments let the scheduler rerun it anywhere.
     futures = {
-        client.submit(
-            run_tile, shared, gains[a:b], key=f"wmr-fast-tile-{fp[:16]}-{t}", retries=3
-        ): t
+        client.submit(run_tile, job, gains[a:b], key=f"wmr-fast-tile-{fp[:16]}-{t}", retries=3): t
         for t, a, b in pending
     }
     try:

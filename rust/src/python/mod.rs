@@ -2,6 +2,7 @@
 //! It checks shapes, converts arrays once, releases the GIL around the kernels and turns
 //! [`WmrError`] into Python exceptions in one place.
 
+mod analysis;
 mod objects;
 mod scenario;
 mod simulate;
@@ -75,5 +76,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     objects::register(m)?;
     simulate::register(m)?;
     scenario::register(m)?;
+    analysis::register(m)?;
     Ok(())
 }

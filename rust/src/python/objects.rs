@@ -1,9 +1,9 @@
 //! `Reference` and `Robot` as frozen Python classes wrapping the core's values.
 
-use super::{slice1, InputError};
+use super::InputError;
 use crate::reference::{Reference, Shape};
 use crate::robot::Robot;
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyReadonlyArray1};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use std::sync::Arc;
@@ -135,7 +135,7 @@ impl PyReference {
         params: Vec<f64>,
         ts: f64,
         direction: f64,
-        arrays: [PyReadonlyArray1<'_, f64>; 6],
+        arrays: [Like<'_>; 6],
     ) -> PyResult<Self> {
         let p = |i: usize| params.get(i).copied().unwrap_or(f64::NAN);
         let shape = match kind {
@@ -157,12 +157,13 @@ impl PyReference {
             "samples" => Shape::Samples,
             k => return Err(InputError::new_err(format!("kind: unknown {k:?}"))),
         };
-        let names = ["t", "x", "y", "theta", "v", "w"];
-        let mut cols: Vec<Vec<f64>> = Vec::with_capacity(6);
-        for (a, n) in arrays.iter().zip(names) {
-            cols.push(slice1(n, a)?.to_vec());
+        // Any layout: pickles that travel (Dask) may come back as views.
+        let [t, x, y, theta, v, w] = arrays.map(|a| vec_of(&a));
+        if t.len() < 2 || [&x, &y, &theta, &v, &w].iter().any(|a| a.len() != t.len()) {
+            return Err(InputError::new_err(
+                "state: arrays of unequal or too short length",
+            ));
         }
-        let [t, x, y, theta, v, w]: [Vec<f64>; 6] = cols.try_into().expect("six columns");
         Ok(Self {
             inner: Arc::new(Reference {
                 ts,
