@@ -15,7 +15,7 @@ fn initial_poses<'py>(
     samples: usize,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let poses = scenario::initial_poses(&reference.inner, spread.into(), seed, samples)?;
-    Ok(PyArray1::from_vec(py, poses).reshape([samples, 3])?)
+    PyArray1::from_vec(py, poses).reshape([samples, 3])
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
