@@ -79,11 +79,12 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
     ]
     if "sampled_spectral_radius" in ds:
         rho = ds["sampled_spectral_radius"].values.T
-        lr = np.log10(np.clip(rho, 1e-300, None))
+        # Clipped to 1e-4..1e4: beyond, the colour says no more than "very (un)stable".
+        lr = np.clip(np.log10(np.clip(rho, 1e-300, None)), -4.0, 4.0)
         lo, hi = float(np.nanmin(lr)), float(np.nanmax(lr))
         panels.append(
             (
-                "log10 sampled spectral radius (over the run)",
+                "log10 sampled spectral radius over the run (clipped to ±4)",
                 lr,
                 {
                     "cmap": "RdBu_r",
@@ -91,6 +92,12 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
                 },
             )
         )
+    paper = ds["paper_ok"].values.T.astype(bool) if "paper_ok" in ds else None
+    paper_label = "the paper's k11 rule (eqs. 15-17): boundary, white dashed"
+    if paper is not None and not paper.any():
+        paper_label = "the paper's k11 rule (eqs. 15-17): holds nowhere on this grid"
+    elif paper is not None and paper.all():
+        paper_label = "the paper's k11 rule (eqs. 15-17): holds everywhere on this grid"
     for ax, (title, z, kw) in zip(axes, panels, strict=False):
         mesh = ax.pcolormesh(e11, e23, z, shading="flat", **kw)
         fig.colorbar(mesh, ax=ax)
@@ -103,10 +110,16 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
             ax.set_yscale("log")
         if np.isfinite(ts) and e11[0] < 2 / ts < e11[-1]:
             ax.axvline(2 / ts, color="k", ls=":", lw=1.5, label="k11·Ts = 2")
-        if "paper_ok" in ds and k11.size > 1 and k23.size > 1:
-            ok = ds["paper_ok"].values.T.astype(float)
-            if 0 < ok.sum() < ok.size:
-                ax.contour(k11, k23, ok, levels=[0.5], colors="w", linestyles="--", linewidths=1.5)
+        if paper is not None and k11.size > 1 and k23.size > 1 and 0 < paper.sum() < paper.size:
+            ax.contour(
+                k11,
+                k23,
+                paper.astype(float),
+                levels=[0.5],
+                colors="w",
+                linestyles="--",
+                linewidths=1.5,
+            )
         if "sampled_spectral_radius" in ds and k11.size > 1 and k23.size > 1:
             ax.contour(
                 k11,
@@ -120,7 +133,7 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
         Line2D([], [], color=c, ls=s, label=lbl)
         for c, s, lbl in (
             ("k", ":", "k11·Ts = 2 (sampled-loop bound of the e1 channel)"),
-            ("gray", "--", "the paper's k11 rule (eqs. 15-17), white dashed"),
+            ("gray", "--", paper_label),
             ("c", "-", "sampled spectral radius = 1"),
         )
     ]
