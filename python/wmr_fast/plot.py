@@ -187,7 +187,7 @@ def plot_rollout(
             ax[1, 0].axhline(s * robot.v_max, color="r", ls=":", lw=1)
     ax[1, 0].set_xlabel("t [s]")
     ax[1, 0].set_ylabel("wheel speed [m/s]")
-    ax[1, 0].set_title("wheel speeds (red: v_max)")
+    ax[1, 0].set_title("wheel speeds (red: ±v_max; σ bounds v and w, not each wheel)")
     ax[1, 0].legend()
     ax[1, 1].step(t[:-1], inputs[0, :, 0], where="post", label="v [m/s]")
     ax[1, 1].step(t[:-1], inputs[0, :, 1], where="post", label="w [rad/s]")
