@@ -260,7 +260,9 @@ pub fn rollout(
     let measure_noise = noise.pose_std != [0.0; 3];
     let mut pose_rng = measure_noise.then(|| Stream::new(cfg.seed, Purpose::PoseNoise, sample));
     let mut slip_rng = (noise.slip_std > 0.0).then(|| Stream::new(cfg.seed, Purpose::Slip, sample));
-    let window_steps = ((crit.window / ts).round() as usize).min(n);
+    // The samples of the last `window` seconds: t_N − t_k ≤ window (1e-9 absorbs the rounding
+    // of window/ts when the window is a whole number of steps).
+    let window_steps = ((crit.window / ts + 1e-9).floor() as usize).min(n);
     let bound2 = crit.divergence_bound * crit.divergence_bound;
 
     let mut q = pose0;
