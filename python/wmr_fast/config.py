@@ -72,7 +72,7 @@ class Criteria:
         tolerance (and it did not diverge).
     divergence_bound
         A rollout has diverged, and is frozen, once its position error exceeds this [m] or its
-        state stops being finite.
+        state stops being finite (or the squared error or the ISE so far overflows).
     """
 
     position_tol: float = 0.02

@@ -22,7 +22,8 @@ pub struct Criteria {
     pub heading_tol: f64,
     /// A rollout has converged when every sample of the last `window` seconds is within tolerance.
     pub window: f64,
-    /// A rollout has diverged when its position error exceeds this [m] or stops being finite.
+    /// A rollout has diverged when its position error exceeds this [m] or stops being finite
+    /// (with its square and the ISE so far).
     pub divergence_bound: f64,
 }
 
@@ -268,7 +269,7 @@ pub fn rollout(
     let mut q = pose0;
     let mut cmd_prev = (0.0, 0.0); // wheel commands start at rest (SPEC §6.3)
     let mut actual = (0.0, 0.0); // wheel speeds after the lag
-    let mut ise = 0.0;
+    let mut ise = 0.0_f64;
     let mut saturated_steps = 0usize;
     let mut last_violation: Option<usize> = None;
     let mut e_final = [0.0; 3];
@@ -280,7 +281,9 @@ pub fn rollout(
     for kk in 0..=n {
         let e = tracking_error(q, reference.pose(kk));
         let d2 = e[0] * e[0] + e[1] * e[1];
-        if !(d2 <= bound2 && e[2].is_finite()) {
+        // Diverged: past the bound, or not finite — the state, the squared error (it overflows
+        // first when the bound is near float64's limit) or the ISE so far.
+        if !(d2 <= bound2 && d2.is_finite() && e[2].is_finite() && ise.is_finite()) {
             diverged_at = Some(kk);
             break;
         }
