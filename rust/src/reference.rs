@@ -98,6 +98,11 @@ impl Reference {
     ) -> Result<Self> {
         let n = step_count(ts, duration)?;
         let d = check_direction(direction)?;
+        let params = match shape {
+            Shape::FigureEight { .. } => "amplitude, period and ts",
+            Shape::Circle { .. } => "radius, period and ts",
+            _ => "start, speed and duration",
+        };
         let mut r = Self::empty(ts, d, shape, n + 1);
         for k in 0..=n {
             let t = k as f64 * ts;
@@ -116,7 +121,86 @@ impl Reference {
             };
             r.push(t, x, y, theta, v, w);
         }
+        r.check_finite(params)?;
         Ok(r)
+    }
+
+    /// An error when a sample or its feedforward is not finite (an overflow of extreme but finite
+    /// arguments), naming the arguments to look at; never a silent NaN downstream.
+    fn check_finite(&self, params: &str) -> Result<()> {
+        let cols = [
+            ("x", &self.x),
+            ("y", &self.y),
+            ("theta", &self.theta),
+            ("v", &self.v),
+            ("w", &self.w),
+        ];
+        for (col, a) in cols {
+            if let Some(k) = a.iter().position(|x| !x.is_finite()) {
+                return Err(invalid(
+                    "reference",
+                    format!(
+                        "{col} is {} at t={}: out of float64's range, check {params}",
+                        a[k], self.t[k]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks a reference built field by field (its fields are public, and pickles rebuild it):
+    /// at least 2 samples, equal lengths, `ts` finite and > 0, `direction` ±1, finite samples.
+    pub fn validate(&self) -> Result<()> {
+        positive("ts", self.ts)?;
+        if self.direction != 1.0 && self.direction != -1.0 {
+            return Err(invalid(
+                "direction",
+                format!("must be 1 or -1, got {}", self.direction),
+            ));
+        }
+        if self.t.len() < 2 {
+            return Err(invalid(
+                "reference",
+                format!("needs at least 2 samples, got {}", self.t.len()),
+            ));
+        }
+        Self::check_same_len(
+            &self.t,
+            &[
+                ("t", &self.t),
+                ("x", &self.x),
+                ("y", &self.y),
+                ("theta", &self.theta),
+                ("v", &self.v),
+                ("w", &self.w),
+            ],
+        )?;
+        let finite_params = match self.shape {
+            Shape::FigureEight {
+                center,
+                amplitude,
+                period,
+            } => center.iter().chain(&amplitude).all(|x| x.is_finite()) && period > 0.0,
+            Shape::Circle {
+                center,
+                radius,
+                period,
+            } => center.iter().all(|x| x.is_finite()) && radius > 0.0 && period > 0.0,
+            Shape::Line {
+                start,
+                heading,
+                speed,
+            } => start.iter().all(|x| x.is_finite()) && heading.is_finite() && speed >= 0.0,
+            Shape::Samples => true,
+        };
+        if !finite_params || self.period().is_some_and(|p| !p.is_finite()) {
+            return Err(invalid(
+                "reference",
+                "its shape parameters are out of range",
+            ));
+        }
+        Ok(())
     }
 
     fn empty(ts: f64, direction: f64, shape: Shape, cap: usize) -> Self {
@@ -348,6 +432,7 @@ impl Reference {
             };
             r.push(t[k], x[k], y[k], th, v, w);
         }
+        r.check_finite("t, x and y (their derivatives overflow)")?;
         Ok(r)
     }
 

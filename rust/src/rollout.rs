@@ -428,6 +428,7 @@ pub fn validate(
     record: bool,
     record_limit: u128,
 ) -> Result<usize> {
+    reference.validate()?;
     cfg.validate()?;
     let b = batch.validate()?;
     if record {

@@ -163,19 +163,20 @@ impl PyReference {
             cols.push(slice1(n, a)?.to_vec());
         }
         let [t, x, y, theta, v, w]: [Vec<f64>; 6] = cols.try_into().expect("six columns");
-        Ok(Self {
-            inner: Arc::new(Reference {
-                ts,
-                direction,
-                shape,
-                t,
-                x,
-                y,
-                theta,
-                v,
-                w,
-            }),
-        })
+        let r = Reference {
+            ts,
+            direction,
+            shape,
+            t,
+            x,
+            y,
+            theta,
+            v,
+            w,
+        };
+        // A pickle may come from anywhere: the state must be a valid reference.
+        r.validate()?;
+        Ok(Self { inner: Arc::new(r) })
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
