@@ -3,16 +3,76 @@
 use super::{slice1, InputError};
 use crate::reference::{Reference, Shape};
 use crate::robot::Robot;
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
+use pyo3::Borrowed;
 use std::sync::Arc;
 
-/// Any 1-D array-like, converted to float64 by numpy.
-type Like<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
+/// A float argument. Like `f64`, but an int beyond float64's range is a `ValueError` instead of
+/// an `OverflowError` (pyo3 notes which argument it was).
+#[derive(Clone, Copy)]
+pub(crate) struct Real(pub f64);
 
-fn vec_of(a: &Like<'_>) -> Vec<f64> {
-    a.as_array().iter().copied().collect()
+impl<'py> FromPyObject<'_, 'py> for Real {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        obj.extract::<f64>().map(Real).map_err(|e| {
+            if e.is_instance_of::<PyOverflowError>(obj.py()) {
+                PyValueError::new_err(format!("out of float64's range ({e})"))
+            } else {
+                e
+            }
+        })
+    }
+}
+
+/// The driving direction: an int, 1 or -1; any other int (however large) is an `InputError`.
+#[derive(Clone, Copy)]
+pub(crate) struct Direction(pub i64);
+
+impl<'py> FromPyObject<'_, 'py> for Direction {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'_, 'py, PyAny>) -> PyResult<Self> {
+        obj.extract::<i64>().map(Direction).map_err(|e| {
+            if e.is_instance_of::<PyOverflowError>(obj.py()) {
+                InputError::new_err(format!(
+                    "direction: must be 1 or -1, got {}",
+                    obj.to_owned()
+                ))
+            } else {
+                e
+            }
+        })
+    }
+}
+
+/// A 1-D array of real numbers (ints or floats; not bools, strings, objects or complex) as
+/// float64, any layout; the errors name the argument.
+fn real_vec(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let np = ob.py().import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (ob,))
+        .map_err(|e| PyTypeError::new_err(format!("{name}: cannot be read as an array ({e})")))?;
+    let dtype = arr.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u") {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected real numbers, got dtype {dtype}"
+        )));
+    }
+    let ndim: usize = arr.getattr("ndim")?.extract()?;
+    if ndim != 1 {
+        return Err(InputError::new_err(format!(
+            "{name}: expected a 1-D array, got shape {}",
+            arr.getattr("shape")?
+        )));
+    }
+    let arr = np.call_method1("asarray", (arr, "float64"))?;
+    let arr = arr.cast_into::<PyArray1<f64>>().map_err(PyErr::from)?;
+    let ro = arr.readonly();
+    Ok(ro.as_array().iter().copied().collect())
 }
 
 #[pyclass(frozen, name = "Reference", module = "wmr_fast._core")]
@@ -29,102 +89,111 @@ fn wrap(r: crate::Result<Reference>) -> PyResult<PyReference> {
 #[pymethods]
 impl PyReference {
     #[staticmethod]
-    #[pyo3(signature = (ts=0.033, duration=30.0, center=(1.1, 0.9), amplitude=(0.7, 0.7), period=30.0, direction=1))]
+    #[pyo3(
+        signature = (ts=Real(0.033), duration=Real(30.0), center=(Real(1.1), Real(0.9)), amplitude=(Real(0.7), Real(0.7)), period=Real(30.0), direction=Direction(1)),
+        text_signature = "(ts=0.033, duration=30.0, center=..., amplitude=..., period=30.0, direction=1)"
+    )]
     fn figure_eight(
-        ts: f64,
-        duration: f64,
-        center: (f64, f64),
-        amplitude: (f64, f64),
-        period: f64,
-        direction: i64,
+        ts: Real,
+        duration: Real,
+        center: (Real, Real),
+        amplitude: (Real, Real),
+        period: Real,
+        direction: Direction,
     ) -> PyResult<Self> {
         wrap(Reference::figure_eight(
-            ts,
-            duration,
-            center.into(),
-            amplitude.into(),
-            period,
-            direction,
+            ts.0,
+            duration.0,
+            [center.0 .0, center.1 .0],
+            [amplitude.0 .0, amplitude.1 .0],
+            period.0,
+            direction.0,
         ))
     }
 
     #[staticmethod]
-    #[pyo3(signature = (ts=0.033, duration=20.0, center=(0.0, 0.0), radius=1.0, period=20.0, direction=1))]
+    #[pyo3(
+        signature = (ts=Real(0.033), duration=Real(20.0), center=(Real(0.0), Real(0.0)), radius=Real(1.0), period=Real(20.0), direction=Direction(1)),
+        text_signature = "(ts=0.033, duration=20.0, center=..., radius=1.0, period=20.0, direction=1)"
+    )]
     fn circle(
-        ts: f64,
-        duration: f64,
-        center: (f64, f64),
-        radius: f64,
-        period: f64,
-        direction: i64,
+        ts: Real,
+        duration: Real,
+        center: (Real, Real),
+        radius: Real,
+        period: Real,
+        direction: Direction,
     ) -> PyResult<Self> {
         wrap(Reference::circle(
-            ts,
-            duration,
-            center.into(),
-            radius,
-            period,
-            direction,
+            ts.0,
+            duration.0,
+            [center.0 .0, center.1 .0],
+            radius.0,
+            period.0,
+            direction.0,
         ))
     }
 
     #[staticmethod]
-    #[pyo3(signature = (ts=0.033, duration=10.0, start=(0.0, 0.0), heading=0.0, speed=0.3, direction=1))]
+    #[pyo3(
+        signature = (ts=Real(0.033), duration=Real(10.0), start=(Real(0.0), Real(0.0)), heading=Real(0.0), speed=Real(0.3), direction=Direction(1)),
+        text_signature = "(ts=0.033, duration=10.0, start=..., heading=0.0, speed=0.3, direction=1)"
+    )]
     fn line(
-        ts: f64,
-        duration: f64,
-        start: (f64, f64),
-        heading: f64,
-        speed: f64,
-        direction: i64,
+        ts: Real,
+        duration: Real,
+        start: (Real, Real),
+        heading: Real,
+        speed: Real,
+        direction: Direction,
     ) -> PyResult<Self> {
         wrap(Reference::line(
-            ts,
-            duration,
-            start.into(),
-            heading,
-            speed,
-            direction,
+            ts.0,
+            duration.0,
+            [start.0 .0, start.1 .0],
+            heading.0,
+            speed.0,
+            direction.0,
         ))
     }
 
     /// A reference from uniformly spaced samples (see the stub for the derivative rule).
     #[staticmethod]
-    #[pyo3(signature = (t, x, y, theta=None, direction=1))]
+    #[pyo3(signature = (t, x, y, theta=None, direction=Direction(1)), text_signature = "(t, x, y, theta=None, direction=1)")]
     fn from_samples(
-        t: Like<'_>,
-        x: Like<'_>,
-        y: Like<'_>,
-        theta: Option<Like<'_>>,
-        direction: i64,
+        t: &Bound<'_, PyAny>,
+        x: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        theta: Option<&Bound<'_, PyAny>>,
+        direction: Direction,
     ) -> PyResult<Self> {
-        let th = theta.map(|a| vec_of(&a));
+        let th = theta.map(|a| real_vec("theta", a)).transpose()?;
         wrap(Reference::from_samples(
-            &vec_of(&t),
-            &vec_of(&x),
-            &vec_of(&y),
+            &real_vec("t", t)?,
+            &real_vec("x", x)?,
+            &real_vec("y", y)?,
             th.as_deref(),
-            direction,
+            direction.0,
         ))
     }
 
     /// A reference from explicit poses and feedforward.
     #[staticmethod]
     fn from_arrays(
-        t: Like<'_>,
-        x: Like<'_>,
-        y: Like<'_>,
-        theta: Like<'_>,
-        v: Like<'_>,
-        w: Like<'_>,
+        t: &Bound<'_, PyAny>,
+        x: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        theta: &Bound<'_, PyAny>,
+        v: &Bound<'_, PyAny>,
+        w: &Bound<'_, PyAny>,
     ) -> PyResult<Self> {
         wrap(Reference::from_arrays(
-            &vec_of(&t),
-            &vec_of(&x),
-            &vec_of(&y),
-            &vec_of(&theta),
-            &vec_of(&v),
-            &vec_of(&w),
+            &real_vec("t", t)?,
+            &real_vec("x", x)?,
+            &real_vec("y", y)?,
+            &real_vec("theta", theta)?,
+            &real_vec("v", v)?,
+            &real_vec("w", w)?,
         ))
     }
 
@@ -323,23 +392,23 @@ pub struct PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (*, wheel_base=Robot::DEFAULT_WHEEL_BASE, v_max=f64::INFINITY, w_max=f64::INFINITY, a_max=f64::INFINITY))]
-    fn new(wheel_base: f64, v_max: f64, w_max: f64, a_max: f64) -> PyResult<Self> {
+    #[pyo3(signature = (*, wheel_base=Real(Robot::DEFAULT_WHEEL_BASE), v_max=Real(f64::INFINITY), w_max=Real(f64::INFINITY), a_max=Real(f64::INFINITY)))]
+    fn new(wheel_base: Real, v_max: Real, w_max: Real, a_max: Real) -> PyResult<Self> {
         Ok(Self {
-            inner: Robot::new(wheel_base, v_max, w_max, a_max)?,
+            inner: Robot::new(wheel_base.0, v_max.0, w_max.0, a_max.0)?,
         })
     }
 
     #[staticmethod]
-    #[pyo3(signature = (*, wheel_radius, wheel_speed_max, wheel_base, a_max=f64::INFINITY))]
+    #[pyo3(signature = (*, wheel_radius, wheel_speed_max, wheel_base, a_max=Real(f64::INFINITY)))]
     fn from_wheels(
-        wheel_radius: f64,
-        wheel_speed_max: f64,
-        wheel_base: f64,
-        a_max: f64,
+        wheel_radius: Real,
+        wheel_speed_max: Real,
+        wheel_base: Real,
+        a_max: Real,
     ) -> PyResult<Self> {
         Ok(Self {
-            inner: Robot::from_wheels(wheel_radius, wheel_speed_max, wheel_base, a_max)?,
+            inner: Robot::from_wheels(wheel_radius.0, wheel_speed_max.0, wheel_base.0, a_max.0)?,
         })
     }
 
@@ -351,7 +420,7 @@ impl PyRobot {
     }
 
     #[staticmethod]
-    fn _from_tuple(state: (f64, f64, f64, f64)) -> PyResult<Self> {
+    fn _from_tuple(state: (Real, Real, Real, Real)) -> PyResult<Self> {
         Self::new(state.0, state.1, state.2, state.3)
     }
 
