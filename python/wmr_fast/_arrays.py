@@ -18,10 +18,9 @@ def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
         arr = np.asarray(value)
     except Exception as exc:  # ragged lists and the like
         raise TypeError(f"{name}: cannot be read as an array ({exc})") from None
+    # Booleans are not real numbers here: a bool array of gains or poses is a mistake.
     if arr.dtype == object or not (
-        np.issubdtype(arr.dtype, np.floating)
-        or np.issubdtype(arr.dtype, np.integer)
-        or arr.dtype == np.bool_
+        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
     ):
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
     out = np.ascontiguousarray(arr, dtype=np.float64)
@@ -32,13 +31,17 @@ def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
     return out
 
 
+#: Most threads one call may ask for: the core starts a pool of that many OS threads and keeps it.
+MAX_THREADS = 1024
+
+
 def check_threads(threads: object) -> int | None:
     if threads is None:
         return None
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
         raise TypeError(f"threads: expected an int or None, got {type(threads).__name__}")
-    if threads < 1:
-        raise ValueError(f"threads: must be >= 1, got {threads}")
+    if not 1 <= threads <= MAX_THREADS:
+        raise ValueError(f"threads: must be >= 1 and <= {MAX_THREADS}, got {threads}")
     return int(threads)
 
 

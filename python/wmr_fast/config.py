@@ -13,7 +13,10 @@ _LAWS = ("linear", "scheduled", "nonlinear")
 def _nonneg(name: str, x: float) -> float:
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         raise TypeError(f"{name}: expected a real number, got {type(x).__name__} {x!r}")
-    x = float(x)
+    try:
+        x = float(x)
+    except OverflowError:  # an int beyond float64
+        raise ValueError(f"{name}: must be finite and >= 0, got {x}") from None
     if not (math.isfinite(x) and x >= 0.0):
         raise ValueError(f"{name}: must be finite and >= 0, got {x}")
     return x
@@ -111,7 +114,12 @@ class Noise:
     lag_tau: float = 0.0
 
     def __post_init__(self) -> None:
-        ps = tuple(self.pose_std)
+        try:
+            ps = tuple(self.pose_std)
+        except TypeError:
+            raise TypeError(
+                f"pose_std: expected 3 values (x, y, theta), got {type(self.pose_std).__name__}"
+            ) from None
         if len(ps) != 3:
             raise ValueError(f"pose_std: expected 3 values (x, y, theta), got {ps!r}")
         object.__setattr__(

@@ -386,6 +386,10 @@ pub fn record_bytes(batch: usize, steps: usize) -> u128 {
     (batch as u128) * ((steps as u128 + 1) * 3 + steps as u128 * 2) * 8
 }
 
+/// Most threads a call may ask for: each size asked for starts a pool of that many OS threads,
+/// kept for the life of the process.
+pub const MAX_THREADS: usize = 1024;
+
 /// A thread pool of `n` threads, built once per size and kept.
 fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>> {
     static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
@@ -414,6 +418,10 @@ pub fn with_threads<R: Send>(
 ) -> Result<R> {
     match threads {
         Some(0) => Err(invalid("threads", "must be >= 1, got 0")),
+        Some(n) if n > MAX_THREADS => Err(invalid(
+            "threads",
+            format!("must be <= {MAX_THREADS}, got {n}"),
+        )),
         Some(1) => Ok(f(false)),
         Some(n) => Ok(pool(n)?.install(|| f(true))),
         None => Ok(f(rayon::current_num_threads() > 1)),
