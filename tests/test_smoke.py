@@ -5,7 +5,6 @@ import pickle
 
 import numpy as np
 import pytest
-
 import wmr_fast as w
 
 
