@@ -254,6 +254,9 @@ def test_recorded_poses_are_the_exact_motion_under_the_held_inputs(ref, robot, e
     wheels = np.stack([v + om * robot.wheel_base / 2, v - om * robot.wheel_base / 2], axis=-1)
     steps = np.diff(wheels, axis=1, prepend=0.0)
     assert np.all(np.abs(steps) <= robot.a_max * ref.ts * (1 + 1e-9) + 1e-15)
+    if robot is TIGHT:  # the acceleration limit itself binds, not only the saturation
+        at_limit = np.abs(steps).max(axis=-1) >= robot.a_max * ref.ts * (1 - 1e-9)
+        assert at_limit.mean() > 0.05
     exact = replay(p0, r.inputs, ref.ts)
     np.testing.assert_allclose(r.poses[..., :2], exact[..., :2], rtol=0, atol=1e-9)
     assert np.all(np.abs(wrap(r.poses[..., 2] - exact[..., 2])) <= 1e-9)
@@ -279,6 +282,23 @@ def test_metrics_match_the_numpy_spec_loop(case: str, law: str, limits: bool) ->
     np.testing.assert_allclose(r.poses[..., :2], o.poses[..., :2], rtol=0, atol=1e-9)
     # Every one of these smooth cases converges: the comparison covers settling and convergence.
     assert r.converged.all(), (case, law, r.final_error)
+
+
+def test_laws_read_only_their_gains() -> None:
+    """Law docs: "scheduled" ignores the given gains, "nonlinear" reads only k11 and k23."""
+    ref = w.Reference.figure_eight(duration=10.0)
+    p0 = start_poses(ref, ERRORS)
+    rng = np.random.default_rng(5)
+    other = rng.uniform(-3, 3, (len(p0), 2, 3))
+    base = np.broadcast_to(np.asarray(BOOK_K), other.shape).copy()
+    sched = [w.simulate(ref, g, p0, law="scheduled", record=True) for g in (base, other)]
+    assert _bits(sched[0]) == _bits(sched[1])
+    mixed = other.copy()
+    mixed[:, 0, 0], mixed[:, 1, 2] = base[:, 0, 0], base[:, 1, 2]
+    nonlin = [w.simulate(ref, g, p0, law="nonlinear", record=True) for g in (base, mixed)]
+    assert _bits(nonlin[0]) == _bits(nonlin[1])
+    # ...and the linear law does read them all.
+    assert not np.array_equal(w.simulate(ref, base, p0).ise, w.simulate(ref, mixed, p0).ise)
 
 
 def test_metrics_match_under_binding_limits_and_other_criteria() -> None:
