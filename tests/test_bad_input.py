@@ -295,7 +295,6 @@ def test_float32_views_and_lists_are_accepted_and_equal() -> None:
     # Values exact in float32, so the float64 reference run sees the very same numbers.
     gains64 = np.round(rng.uniform(0, 8, (6, 2, 3)) * 64) / 64
     poses64 = np.round((np.array(P) + rng.uniform(-0.2, 0.2, (6, 3))) * 1024) / 1024
-    want = w.simulate(REF, gains64, poses64, robot=w.Robot.small())
     bigger_g = np.zeros((6, 2, 3, 2))
     bigger_g[..., 0] = gains64
     bigger_p = np.zeros((12, 3))
@@ -305,12 +304,14 @@ def test_float32_views_and_lists_are_accepted_and_equal() -> None:
         (gains64.tolist(), poses64.tolist()),
         (bigger_g[..., 0], bigger_p[::2]),  # non-contiguous views
         (np.asfortranarray(gains64), np.asfortranarray(poses64)),
-        (gains64[::-1][::-1], poses64.T.copy().T),
+        (gains64[::-1].copy()[::-1], poses64[::-1].copy()[::-1]),  # negative strides
     ]
-    assert not variants[2][0].flags.c_contiguous and not variants[2][1].flags.c_contiguous
+    for g, p in variants[2:]:
+        assert not g.flags.c_contiguous and not p.flags.c_contiguous
+    want = w.simulate(REF, gains64, poses64, robot=w.Robot.small(), record=True)
     for g, p in variants:
-        got = w.simulate(REF, g, p, robot=w.Robot.small())
-        for name in ("ise", "final_error", "settling_time", "saturated_fraction", "converged"):
+        got = w.simulate(REF, g, p, robot=w.Robot.small(), record=True)
+        for name in ("ise", "final_error", "settling_time", "saturated_fraction", "poses"):
             np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
     # Integer arrays are real numbers too.
     got = w.simulate(REF, np.array(K, dtype=np.int32), np.array([1, 1, 0], dtype=np.int16))

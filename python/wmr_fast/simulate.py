@@ -153,7 +153,8 @@ def simulate(
     record
         Also return the poses ``(B, N+1, 3)`` and driven inputs ``(B, N, 2)``.
     threads
-        ``None`` uses every core, ``1`` runs serially; results are bit-identical for any count.
+        ``None`` uses every core, ``1`` runs serially (at most 1024); results are bit-identical
+        for any count.
     criteria
         Convergence and divergence criteria (:class:`wmr_fast.Criteria`).
     noise, seed
