@@ -22,7 +22,8 @@ pub struct Criteria {
     pub heading_tol: f64,
     /// A rollout has converged when every sample of the last `window` seconds is within tolerance.
     pub window: f64,
-    /// A rollout has diverged when its position error exceeds this [m] or stops being finite.
+    /// A rollout has diverged when its position error exceeds this [m] or stops being finite
+    /// (with its square and the ISE so far).
     pub divergence_bound: f64,
 }
 
@@ -260,13 +261,15 @@ pub fn rollout(
     let measure_noise = noise.pose_std != [0.0; 3];
     let mut pose_rng = measure_noise.then(|| Stream::new(cfg.seed, Purpose::PoseNoise, sample));
     let mut slip_rng = (noise.slip_std > 0.0).then(|| Stream::new(cfg.seed, Purpose::Slip, sample));
-    let window_steps = ((crit.window / ts).round() as usize).min(n);
+    // The samples of the last `window` seconds: t_N − t_k ≤ window (1e-9 absorbs the rounding
+    // of window/ts when the window is a whole number of steps).
+    let window_steps = ((crit.window / ts + 1e-9).floor() as usize).min(n);
     let bound2 = crit.divergence_bound * crit.divergence_bound;
 
     let mut q = pose0;
     let mut cmd_prev = (0.0, 0.0); // wheel commands start at rest (SPEC §6.3)
     let mut actual = (0.0, 0.0); // wheel speeds after the lag
-    let mut ise = 0.0;
+    let mut ise = 0.0_f64;
     let mut saturated_steps = 0usize;
     let mut last_violation: Option<usize> = None;
     let mut e_final = [0.0; 3];
@@ -278,7 +281,9 @@ pub fn rollout(
     for kk in 0..=n {
         let e = tracking_error(q, reference.pose(kk));
         let d2 = e[0] * e[0] + e[1] * e[1];
-        if !(d2 <= bound2 && e[2].is_finite()) {
+        // Diverged: past the bound, or not finite — the state, the squared error (it overflows
+        // first when the bound is near float64's limit) or the ISE so far.
+        if !(d2 <= bound2 && d2.is_finite() && e[2].is_finite() && ise.is_finite()) {
             diverged_at = Some(kk);
             break;
         }
@@ -381,6 +386,10 @@ pub fn record_bytes(batch: usize, steps: usize) -> u128 {
     (batch as u128) * ((steps as u128 + 1) * 3 + steps as u128 * 2) * 8
 }
 
+/// Most threads a call may ask for: each size asked for starts a pool of that many OS threads,
+/// kept for the life of the process.
+pub const MAX_THREADS: usize = 1024;
+
 /// A thread pool of `n` threads, built once per size and kept.
 fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>> {
     static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
@@ -409,6 +418,10 @@ pub fn with_threads<R: Send>(
 ) -> Result<R> {
     match threads {
         Some(0) => Err(invalid("threads", "must be >= 1, got 0")),
+        Some(n) if n > MAX_THREADS => Err(invalid(
+            "threads",
+            format!("must be <= {MAX_THREADS}, got {n}"),
+        )),
         Some(1) => Ok(f(false)),
         Some(n) => Ok(pool(n)?.install(|| f(true))),
         None => Ok(f(rayon::current_num_threads() > 1)),
@@ -423,6 +436,7 @@ pub fn validate(
     record: bool,
     record_limit: u128,
 ) -> Result<usize> {
+    reference.validate()?;
     cfg.validate()?;
     let b = batch.validate()?;
     if record {
