@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-import wmr_fast as w
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+
+import wmr_fast as w
 
 K = [[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
 P = [1.1, 0.8, 0.0]

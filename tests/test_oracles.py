@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-import wmr_fast as w
 from scipy.integrate import solve_ivp
+
+import wmr_fast as w
 
 BOOK_K = [[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
 # Reverse driving: v_r < 0, so k22 must change sign for the e2-e3 loop to stay stable (SPEC §4).
