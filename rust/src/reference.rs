@@ -53,6 +53,9 @@ fn check_direction(direction: i64) -> Result<f64> {
     }
 }
 
+/// The most steps an analytic reference may have.
+pub const MAX_STEPS: usize = 10_000_000;
+
 /// `N = round(duration / ts)`, at least 1.
 fn step_count(ts: f64, duration: f64) -> Result<usize> {
     positive("ts", ts)?;
@@ -64,10 +67,14 @@ fn step_count(ts: f64, duration: f64) -> Result<usize> {
             format!("must hold at least one step of ts={ts}, got {duration}"),
         ));
     }
-    if n > 1e8 {
+    if n > MAX_STEPS as f64 {
+        // Six f64 columns per sample: the cap keeps a reference under ~0.5 GB.
         return Err(invalid(
             "duration",
-            format!("gives {n} steps of ts={ts}; at most 1e8 are allowed"),
+            format!(
+                "gives {n} steps of ts={ts} (about {:.1} GB of samples); at most {MAX_STEPS} are allowed",
+                n * 48.0 / 1e9
+            ),
         ));
     }
     Ok(n as usize)
