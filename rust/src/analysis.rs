@@ -50,18 +50,23 @@ pub fn controllability_rank(v_r: f64, w_r: f64, rtol: f64) -> usize {
     s.iter().filter(|&&x| x > cut).count()
 }
 
-/// `K` as a 2×3 matrix from row-major gains.
-fn gain_matrix(k: &Gains) -> nalgebra::Matrix2x3<f64> {
-    nalgebra::Matrix2x3::from_row_slice(k)
-}
-
 /// `A_cl = A + B K = [[−k11, w_r − k12, −k13], [−w_r, 0, v_r], [−k21, −k22, −k23]]`.
 ///
 /// The paper's eq. 15 prints the last row as `+k21 +k22 +k23`: a sign slip, since `B`'s second
 /// column is `(0, 0, −1)` (eq. 10); its eq. 16 inherits it. [`paper_matrix`] keeps the slip.
+#[inline]
 pub fn closed_loop(k: &Gains, v_r: f64, w_r: f64) -> Matrix3<f64> {
-    let (a, b) = linearize(v_r, w_r);
-    a + b * gain_matrix(k)
+    Matrix3::new(
+        -k[0],
+        w_r - k[1],
+        -k[2],
+        -w_r,
+        0.0,
+        v_r,
+        -k[3],
+        -k[4],
+        -k[5],
+    )
 }
 
 /// The closed loop as the paper's eq. 15 prints it, last row `+k21 +k22 +k23`.
@@ -120,26 +125,24 @@ fn trig_root(p: f64, q: f64) -> f64 {
 }
 
 /// Newton steps on the cubic from `r` while they reduce the residual; returns the root and
-/// whether the residual reached rounding level.
+/// whether the residual reached rounding level (Horner's error bound, about `6ε` times the sum
+/// of the terms' moduli).
 fn newton(mut r: f64, a: f64, b: f64, c: f64) -> (f64, bool) {
-    let scale = |r: f64| ((r.abs() + a.abs()) * r.abs() + b.abs()) * r.abs() + c.abs();
-    for _ in 0..6 {
-        let f = cubic_at(r, a, b, c);
-        if f.abs() <= 4.0 * f64::EPSILON * scale(r) {
-            return (r, true);
-        }
+    let mut f = cubic_at(r, a, b, c);
+    for _ in 0..8 {
         let df = (3.0 * r + 2.0 * a) * r + b;
-        if df == 0.0 {
+        if f == 0.0 || df == 0.0 {
             break;
         }
         let next = r - f / df;
-        if cubic_at(next, a, b, c).abs() >= f.abs() {
+        let f_next = cubic_at(next, a, b, c);
+        if !(f_next.abs() < f.abs()) {
             break;
         }
-        r = next;
+        (r, f) = (next, f_next);
     }
-    let ok = cubic_at(r, a, b, c).abs() <= 4.0 * f64::EPSILON * scale(r);
-    (r, ok)
+    let scale = ((r.abs() + a.abs()) * r.abs() + b.abs()) * r.abs() + c.abs();
+    (r, f.abs() <= 8.0 * f64::EPSILON * scale)
 }
 
 /// The other two roots after deflating the real root `r`, the quadratic's constant term taken
