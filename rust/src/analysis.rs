@@ -136,7 +136,7 @@ fn newton(mut r: f64, a: f64, b: f64, c: f64) -> (f64, bool) {
         }
         let next = r - f / df;
         let f_next = cubic_at(next, a, b, c);
-        if !(f_next.abs() < f.abs()) {
+        if f_next.abs() >= f.abs() {
             break;
         }
         (r, f) = (next, f_next);
