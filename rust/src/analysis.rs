@@ -529,20 +529,13 @@ fn gauss_nodes(reference: &Reference, period: f64, steps: usize) -> Vec<[(f64, f
 /// (truncation below 2e-20 relative) by Paterson–Stockmeyer in `X⁴` (six products), squared back.
 fn expm3(m: &Matrix3<f64>) -> Matrix3<f64> {
     let norm = (0..3).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max);
-    let s = if norm > 0.5 {
-        (norm / 0.5).log2().ceil() as i32
-    } else {
-        0
-    };
-    let x = m * 2f64.powi(-s);
+    let s = halvings(norm);
+    // 2^-s, exactly.
+    let x = m * f64::from_bits(((1023 - s) as u64) << 52);
     let (x2, eye) = (x * x, Matrix3::identity());
     let x3 = x2 * x;
     let x4 = x2 * x2;
-    // 1/j! for j = 0..=16.
-    let mut f = [1.0; 17];
-    for j in 1..17 {
-        f[j] = f[j - 1] / j as f64;
-    }
+    let f = &INV_FACT;
     let block =
         |i: usize| eye * f[4 * i] + x * f[4 * i + 1] + x2 * f[4 * i + 2] + x3 * f[4 * i + 3];
     let mut e = block(3) + x4 * f[16];
@@ -553,6 +546,34 @@ fn expm3(m: &Matrix3<f64>) -> Matrix3<f64> {
         e *= e;
     }
     e
+}
+
+/// 1/j! for j = 0..=16.
+const INV_FACT: [f64; 17] = {
+    let mut f = [1.0; 17];
+    let mut j = 1;
+    while j < 17 {
+        f[j] = f[j - 1] / j as f64;
+        j += 1;
+    }
+    f
+};
+
+/// The fewest halvings `s` with `norm / 2^s ≤ 1/2`, read off the binary exponent (no `log2`),
+/// capped where `2^-s` stays a normal number.
+fn halvings(norm: f64) -> i32 {
+    if norm <= 0.5 {
+        return 0;
+    }
+    // norm = f · 2^e with f in [1/2, 1): e + 1 halvings, or e when f = 1/2 exactly.
+    let bits = norm.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i32 - 1022;
+    let s = if bits & ((1u64 << 52) - 1) == 0 {
+        e
+    } else {
+        e + 1
+    };
+    s.min(1000)
 }
 
 /// Monodromy matrix of `ė = A_cl(t) e` over one period by the sixth-order Magnus integrator on
@@ -733,6 +754,13 @@ mod tests {
             for (a, b) in ours.iter().zip(&theirs) {
                 prop_assert!((a - b).norm() < 1e-8 * (1.0 + m.norm()), "{ours:?} vs {theirs:?}");
             }
+        }
+
+        #[test]
+        fn halvings_bring_the_norm_to_one_half(x in 1e-3..1e6f64) {
+            let s = halvings(x);
+            prop_assert!(x / 2f64.powi(s) <= 0.5);
+            prop_assert!(s == 0 || x / 2f64.powi(s - 1) > 0.5);
         }
 
         #[test]
