@@ -207,6 +207,15 @@ def test_floquet_matches_scipy_on_the_figure_eight(law: str) -> None:
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10 * rho)
 
 
+def test_floquet_converges_to_scipy_for_stiff_gains_with_more_steps() -> None:
+    ref = w.Reference.figure_eight()
+    k = np.array([[10.0, 0.0, 0.0], [0.0, 5.0, 20.0]])
+    phi = scipy_monodromy(lambda v, om: k, figure_eight_feedforward, 30.0)
+    rho = np.abs(np.linalg.eigvals(phi)).max()
+    err = [abs(abs(w.floquet_multipliers(k, ref, steps=s)[0]) - rho) / rho for s in (600, 1200)]
+    assert err[1] < 1e-9 and err[1] < err[0] / 20  # sixth order: 64 times smaller in theory
+
+
 def test_floquet_on_a_circle_is_the_exponential_of_the_constant_loop() -> None:
     from scipy.linalg import expm
 
@@ -329,6 +338,8 @@ def test_bad_input_names_the_argument() -> None:
         w.controllability_rank([np.nan], [0.0])
     with pytest.raises(ValueError, match="reference"):
         w.floquet_multipliers(BOOK, w.Reference.line())
+    with pytest.raises(ValueError, match="steps"):
+        w.floquet_multipliers(BOOK, ref, steps=0)
     with pytest.raises(ValueError, match="law"):
         w.linear_map(ref, np.zeros((1, 6)), law="pid")
     with pytest.raises(ValueError, match="law"):

@@ -13,6 +13,8 @@ __all__ = [
     "Reference",
     "Robot",
     "simulate",
+    "FLOQUET_STEPS",
+    "RANK_TOL",
     "linearize",
     "controllability_matrix",
     "controllability_rank",
@@ -221,6 +223,9 @@ def simulate(
 
 # --- linear analysis (wmr_fast.analysis wraps these) ---------------------------------------------
 
+FLOQUET_STEPS: int
+RANK_TOL: float
+
 def linearize(
     v_r: npt.NDArray[np.float64], w_r: npt.NDArray[np.float64]
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
@@ -288,8 +293,10 @@ def floquet_multipliers(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    steps: int = ...,
 ) -> npt.NDArray[np.complex128]:
-    """Floquet multipliers ``(3,)`` over one period, by decreasing modulus."""
+    """Floquet multipliers ``(3,)`` over one period, by decreasing modulus (``steps`` Magnus
+    steps per period)."""
 
 def linear_map(
     reference: Reference,

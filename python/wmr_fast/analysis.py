@@ -24,6 +24,7 @@ from .config import Law
 from .simulate import _check_reference
 
 __all__ = [
+    "FLOQUET_STEPS",
     "RANK_TOL",
     "FrozenPoles",
     "PaperCriterion",
@@ -41,7 +42,10 @@ __all__ = [
 
 #: Default relative tolerance of :func:`controllability_rank` (NumPy's ``matrix_rank`` default
 #: for a 3x6 matrix, ``6 * eps``).
-RANK_TOL = 6.0 * float(np.finfo(np.float64).eps)
+RANK_TOL: float = _core.RANK_TOL
+
+#: Magnus steps per period of :func:`linear_map`, the default of :func:`floquet_multipliers`.
+FLOQUET_STEPS: int = _core.FLOQUET_STEPS
 
 C128 = npt.NDArray[np.complex128]
 
@@ -258,22 +262,37 @@ def sampled_spectral_radius(
 
 
 def floquet_multipliers(
-    gains: Any, reference: _core.Reference, *, law: str | Law = "linear"
+    gains: Any, reference: _core.Reference, *, law: str | Law = "linear", steps: int = FLOQUET_STEPS
 ) -> C128:
     """Floquet multipliers of the continuous loop ``e' = A_cl(t) e`` over one period, ``(3,)``.
 
     The eigenvalues of the monodromy matrix, by decreasing modulus: all inside the unit circle
-    iff the linearised continuous loop is asymptotically stable. The monodromy is integrated by
-    the sixth-order Magnus method with 600 steps per period and the exact matrix exponential,
-    from the analytic feedforward. Parameters are as in :func:`frozen_poles`.
+    iff the linearised continuous loop is asymptotically stable. The monodromy is integrated from
+    the analytic feedforward by the sixth-order Magnus method with the exact matrix exponential,
+    stable for any gains.
+
+    Parameters
+    ----------
+    gains, reference, law
+        As in :func:`frozen_poles`.
+    steps
+        Magnus steps per period. The default, also what :func:`linear_map` uses, gives the largest
+        multiplier on the book's figure-eight to a relative 3e-11 for gains of order 1, 6e-9
+        for ``k11 = 10, k23 = 20``, 1e-6 for ``k11 = 60, k23 = 90``; the error falls as
+        ``steps**-6``.
 
     Raises
     ------
     ValueError
-        If ``reference`` is not periodic (only ``figure_eight`` and ``circle`` are).
+        If ``reference`` is not periodic (only ``figure_eight`` and ``circle`` are), or
+        ``steps < 1``.
     """
     ref = _check_reference(reference)
-    return _core.floquet_multipliers(ref, _gain_row(gains), **_law(law))
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
+        raise TypeError(f"steps: expected an int, got {type(steps).__name__}")
+    if steps < 1:
+        raise ValueError(f"steps: must be >= 1, got {steps}")
+    return _core.floquet_multipliers(ref, _gain_row(gains), steps=int(steps), **_law(law))
 
 
 def linear_map(

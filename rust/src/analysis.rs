@@ -17,10 +17,11 @@ pub type C64 = Complex<f64>;
 /// `RANK_RTOL · σ_max`, NumPy's `matrix_rank` default `max(3, 6)·ε` for a 3×6 matrix.
 pub const RANK_RTOL: f64 = 6.0 * f64::EPSILON;
 
-/// Magnus steps per period in [`floquet_multipliers`] and [`linear_map`]. The exact matrix
-/// exponential keeps each step stable for any gain. On the book's figure-eight (P = 30 s,
-/// h = 0.05 s) the monodromy is within a relative 3e-11 of a 6000-step one for the book's gains
-/// (300 steps: 2e-9); for stiff gains (k11 = 60, k23 = 90, h·|A_cl| ≈ 4.5) within 1e-6.
+/// Magnus steps per period of [`linear_map`] and the default of [`floquet_multipliers`]. The
+/// exact matrix exponential keeps each step stable for any gain; the error grows with `h·|A_cl|`.
+/// On the book's figure-eight (P = 30 s, h = 0.05 s) the largest multiplier is within a relative
+/// 3e-11 of a tight `solve_ivp` for gains of order 1 (the book's; 300 steps: 2e-9), 6e-9 for
+/// k11 = 10, k23 = 20, and 1e-6 for k11 = 60, k23 = 90: ample for a stability map.
 pub const FLOQUET_STEPS: usize = 600;
 
 /// `A` and `B` of the linearised error model (SPEC §5, paper eq. 10).
@@ -619,10 +620,16 @@ pub fn monodromy(
     ))
 }
 
-/// Floquet multipliers of the continuous closed loop over one period, by decreasing modulus
-/// ([`FLOQUET_STEPS`] Magnus steps; the feedforward is exact for the analytic families).
-pub fn floquet_multipliers(reference: &Reference, law: &Law, k: &Gains) -> Result<[C64; 3]> {
-    let m = monodromy(reference, law, k, FLOQUET_STEPS)?;
+/// Floquet multipliers of the continuous closed loop over one period, by decreasing modulus, with
+/// `steps` Magnus steps ([`FLOQUET_STEPS`] is what [`linear_map`] uses; stiffer gains need more
+/// for the same accuracy). The feedforward is exact for the analytic families.
+pub fn floquet_multipliers(
+    reference: &Reference,
+    law: &Law,
+    k: &Gains,
+    steps: usize,
+) -> Result<[C64; 3]> {
+    let m = monodromy(reference, law, k, steps)?;
     let e = m.complex_eigenvalues();
     let mut z = [e[0], e[1], e[2]];
     z.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
@@ -908,7 +915,7 @@ mod tests {
         let m = monodromy(&c, &Law::Linear, &k, 50).unwrap();
         let want = (closed_loop(&k, c.v[0], c.w[0]) * 12.0).exp();
         assert!((m - want).norm() < 1e-12 * want.norm());
-        let z = floquet_multipliers(&c, &Law::Linear, &k).unwrap();
+        let z = floquet_multipliers(&c, &Law::Linear, &k, FLOQUET_STEPS).unwrap();
         assert!((z[0].norm() - spectral_radius(&want)).abs() < 1e-12);
     }
 
@@ -942,7 +949,7 @@ mod tests {
                     sampled_spectral_radius(&r, law, k).unwrap()
                 );
                 assert_eq!(c.paper_ok, paper_criterion(&r, law, k).unwrap().holds());
-                let z = floquet_multipliers(&r, law, k).unwrap();
+                let z = floquet_multipliers(&r, law, k, FLOQUET_STEPS).unwrap();
                 assert!((c.floquet_radius - z[0].norm()).abs() <= 1e-14 * z[0].norm());
             }
         }
@@ -955,7 +962,7 @@ mod tests {
     #[test]
     fn bad_input_is_named() {
         let line = Reference::line(0.1, 2.0, [0.0, 0.0], 0.0, 0.3, 1).unwrap();
-        let e = floquet_multipliers(&line, &Law::Linear, &BOOK).unwrap_err();
+        let e = floquet_multipliers(&line, &Law::Linear, &BOOK, FLOQUET_STEPS).unwrap_err();
         assert!(e.to_string().starts_with("reference"), "{e}");
         let nan = [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0];
         assert!(frozen_poles(&line, &Law::Linear, &nan)

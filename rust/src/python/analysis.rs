@@ -231,7 +231,7 @@ fn sampled_spectral_radius(
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, steps=analysis::FLOQUET_STEPS))]
 fn floquet_multipliers<'py>(
     py: Python<'py>,
     reference: &PyReference,
@@ -239,9 +239,10 @@ fn floquet_multipliers<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    steps: usize,
 ) -> PyResult<Bound<'py, PyArray1<Complex64>>> {
     let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
-    let z = py.detach(|| analysis::floquet_multipliers(&r, &law, &k))?;
+    let z = py.detach(|| analysis::floquet_multipliers(&r, &law, &k, steps))?;
     Ok(PyArray1::from_vec(py, z.to_vec()))
 }
 
@@ -285,6 +286,8 @@ fn linear_map<'py>(
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("FLOQUET_STEPS", analysis::FLOQUET_STEPS)?;
+    m.add("RANK_TOL", analysis::RANK_RTOL)?;
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_function(wrap_pyfunction!(controllability_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(controllability_rank, m)?)?;
