@@ -470,26 +470,45 @@ fn spectral_radius(m: &Matrix3<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Spectral radius of `J_{N−1}···J_0`. The running product is rescaled by powers of two whenever
-/// it leaves `[2^-400, 2^400]` (exact, no rounding), the exponent kept apart, so it neither
-/// overflows nor underflows; the result itself is `inf` or 0 only beyond `f64`'s range.
-fn sampled_radius(terms: &[StepTerms], law: &Law, k: &Gains) -> f64 {
+/// Spectral radii of `J_{N−1}···J_0` for `L` gain rows. The running product is rescaled by
+/// powers of two whenever it leaves `[2^-400, 2^400]` (exact, no rounding), the exponent kept
+/// apart, so it neither overflows nor underflows; a result is `inf` or 0 only beyond `f64`'s
+/// range.
+#[inline(always)]
+fn sampled_lanes<const L: usize>(terms: &[StepTerms], law: &Law, k: &[Gains; L]) -> [f64; L] {
     const BIG: f64 = 2.582249878086908e120; // 2^400
-    let mut p = Matrix3::identity();
-    let mut exp2 = 0i32;
+    let mut p = identity::<L>();
+    let mut exp2 = [0i32; L];
     for t in terms {
-        p = t.jacobian(&law.gain_at_zero(k, t.v_r, t.w_r)) * p;
-        let m = p.amax();
-        if !(1.0 / BIG..=BIG).contains(&m) {
-            if m == 0.0 || !m.is_finite() {
-                return if m == 0.0 { 0.0 } else { f64::NAN };
+        let mut j = [[0.0; L]; 9];
+        for (l, k) in k.iter().enumerate() {
+            let g = law.gain_at_zero(k, t.v_r, t.w_r);
+            for (i, row) in j.iter_mut().enumerate() {
+                let (r, c) = (i / 3, i % 3);
+                row[l] = t.base[(r, c)] + t.a[r] * g[c] + t.b[r] * g[3 + c];
             }
-            let e = m.log2().round() as i32;
-            p *= 2f64.powi(-e);
-            exp2 += e;
+        }
+        p = mul(&j, &p);
+        for l in 0..L {
+            let m = p.iter().map(|row| row[l].abs()).fold(0.0, f64::max);
+            // A zero product stays zero; a non-finite one ends as NaN.
+            if m.is_finite() && m > 0.0 && !(1.0 / BIG..=BIG).contains(&m) {
+                let e = m.log2().round() as i32;
+                for row in p.iter_mut() {
+                    row[l] *= 2f64.powi(-e);
+                }
+                exp2[l] += e;
+            }
         }
     }
-    spectral_radius(&p) * 2f64.powi(exp2)
+    std::array::from_fn(|l| {
+        let m = Matrix3::from_fn(|i, j| p[3 * i + j][l]);
+        if m.iter().all(|x| x.is_finite()) {
+            spectral_radius(&m) * 2f64.powi(exp2[l])
+        } else {
+            f64::NAN
+        }
+    })
 }
 
 /// The spectral radius of the product of the per-step Jacobians over the whole reference: for a
@@ -497,7 +516,8 @@ fn sampled_radius(terms: &[StepTerms], law: &Law, k: &Gains) -> f64 {
 /// (< 1 stable, > 1 unstable).
 pub fn sampled_spectral_radius(reference: &Reference, law: &Law, k: &Gains) -> Result<f64> {
     check(law, k)?;
-    Ok(sampled_radius(&all_step_terms(reference), law, k))
+    let [rho] = sampled_lanes(&all_step_terms(reference), law, &[*k]);
+    Ok(rho)
 }
 
 /// The reference's period, or an error naming it.
@@ -513,6 +533,9 @@ fn period_of(reference: &Reference) -> Result<f64> {
     })
 }
 
+/// Feedforward `(v_r, w_r)` at the Gauss nodes of each Magnus step.
+type Nodes = [[(f64, f64); 3]];
+
 /// Feedforward at the three Gauss–Legendre nodes `1/2 ∓ √15/10, 1/2` of each of `steps` steps
 /// over `[0, period]`.
 fn gauss_nodes(reference: &Reference, period: f64, steps: usize) -> Vec<[(f64, f64); 3]> {
@@ -524,29 +547,6 @@ fn gauss_nodes(reference: &Reference, period: f64, steps: usize) -> Vec<[(f64, f
             [0.5 - off, 0.5, 0.5 + off].map(|c| reference.feedforward_at(t + c * h))
         })
         .collect()
-}
-
-/// `exp(m)` of a 3×3 matrix: scaled by `2^-s` to 1-norm ≤ 1/2, the degree-16 Taylor polynomial
-/// (truncation below 2e-20 relative) by Paterson–Stockmeyer in `X⁴` (six products), squared back.
-fn expm3(m: &Matrix3<f64>) -> Matrix3<f64> {
-    let norm = (0..3).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max);
-    let s = halvings(norm);
-    // 2^-s, exactly.
-    let x = m * f64::from_bits(((1023 - s) as u64) << 52);
-    let (x2, eye) = (x * x, Matrix3::identity());
-    let x3 = x2 * x;
-    let x4 = x2 * x2;
-    let f = &INV_FACT;
-    let block =
-        |i: usize| eye * f[4 * i] + x * f[4 * i + 1] + x2 * f[4 * i + 2] + x3 * f[4 * i + 3];
-    let mut e = block(3) + x4 * f[16];
-    for i in (0..3).rev() {
-        e = block(i) + x4 * e;
-    }
-    for _ in 0..s {
-        e *= e;
-    }
-    e
 }
 
 /// 1/j! for j = 0..=16.
@@ -577,27 +577,195 @@ fn halvings(norm: f64) -> i32 {
     s.min(1000)
 }
 
-/// Monodromy matrix of `ė = A_cl(t) e` over one period by the sixth-order Magnus integrator on
-/// three Gauss nodes (Blanes, Casas & Ros 2000): with `A_i` at the nodes,
+/// `L` 3×3 matrices side by side, `m[i][l]` entry `i` (row-major) of lane `l`, so that the
+/// compiler turns each operation into vector instructions across the lanes. Each lane sees the
+/// same IEEE operations in the same order whatever `L` and the instruction set (no fused
+/// multiply-add), so a lane of a group gives the same bits as a group of one.
+type Lanes<const L: usize> = [[f64; L]; 9];
+
+/// Gain rows integrated together by [`linear_map`] (one AVX2 register of f64).
+const LANES: usize = 4;
+
+#[inline(always)]
+fn zip<const L: usize>(a: &Lanes<L>, b: &Lanes<L>, f: impl Fn(f64, f64) -> f64) -> Lanes<L> {
+    let mut c = [[0.0; L]; 9];
+    for i in 0..9 {
+        for l in 0..L {
+            c[i][l] = f(a[i][l], b[i][l]);
+        }
+    }
+    c
+}
+
+#[inline(always)]
+fn mul<const L: usize>(a: &Lanes<L>, b: &Lanes<L>) -> Lanes<L> {
+    let mut c = [[0.0; L]; 9];
+    for i in 0..3 {
+        for j in 0..3 {
+            for l in 0..L {
+                c[3 * i + j][l] = a[3 * i][l] * b[j][l]
+                    + a[3 * i + 1][l] * b[3 + j][l]
+                    + a[3 * i + 2][l] * b[6 + j][l];
+            }
+        }
+    }
+    c
+}
+
+#[inline(always)]
+fn identity<const L: usize>() -> Lanes<L> {
+    let mut m = [[0.0; L]; 9];
+    for i in [0, 4, 8] {
+        m[i] = [1.0; L];
+    }
+    m
+}
+
+#[inline(always)]
+fn comm<const L: usize>(a: &Lanes<L>, b: &Lanes<L>) -> Lanes<L> {
+    zip(&mul(a, b), &mul(b, a), |x, y| x - y)
+}
+
+/// `exp` of each lane: scaled by `2^-s` to 1-norm ≤ 1/2, the degree-16 Taylor polynomial
+/// (truncation below 2e-20 relative) by Paterson–Stockmeyer in `X⁴` (six products), squared back
+/// `s` times (a lane needing fewer squarings keeps its value).
+#[inline(always)]
+fn expm<const L: usize>(m: &Lanes<L>) -> Lanes<L> {
+    let mut s = [0i32; L];
+    let mut x = *m;
+    for l in 0..L {
+        let norm = (0..3)
+            .map(|j| m[j][l].abs() + m[3 + j][l].abs() + m[6 + j][l].abs())
+            .fold(0.0, f64::max);
+        s[l] = halvings(norm);
+        // 2^-s, exactly.
+        let down = f64::from_bits(((1023 - s[l]) as u64) << 52);
+        for row in x.iter_mut() {
+            row[l] *= down;
+        }
+    }
+    let x2 = mul(&x, &x);
+    let x3 = mul(&x2, &x);
+    let x4 = mul(&x2, &x2);
+    let f = &INV_FACT;
+    let block = |b: usize| -> Lanes<L> {
+        let mut c = [[0.0; L]; 9];
+        for i in 0..9 {
+            let one = if i % 4 == 0 { f[4 * b] } else { 0.0 };
+            for l in 0..L {
+                c[i][l] = one
+                    + x[i][l] * f[4 * b + 1]
+                    + x2[i][l] * f[4 * b + 2]
+                    + x3[i][l] * f[4 * b + 3];
+            }
+        }
+        c
+    };
+    let mut e = zip(&block(3), &x4, |p, q| p + q * f[16]);
+    for b in (0..3).rev() {
+        e = zip(&block(b), &mul(&x4, &e), |p, q| p + q);
+    }
+    let rounds = s.iter().copied().max().unwrap_or(0);
+    for round in 0..rounds {
+        let sq = mul(&e, &e);
+        for i in 0..9 {
+            for l in 0..L {
+                if round < s[l] {
+                    e[i][l] = sq[i][l];
+                }
+            }
+        }
+    }
+    e
+}
+
+/// Monodromy matrices of `ė = A_cl(t) e` over one period for `L` gain rows by the sixth-order
+/// Magnus integrator on three Gauss nodes (Blanes, Casas & Ros 2000): with `A_i` at the nodes,
 /// `α1 = hA2`, `α2 = √15h/3 (A3 − A1)`, `α3 = 10h/3 (A3 − 2A2 + A1)`, `C1 = [α1, α2]`,
 /// `C2 = −[α1, 2α3 + C1]/60`, `Ω = α1 + α3/12 + [−20α1 − α3 + C1, α2 + C2]/240`, `Φ ← exp(Ω) Φ`.
 /// The exact exponential keeps every step stable however stiff the gains make `A_cl`.
-fn monodromy_on(nodes: &[[(f64, f64); 3]], period: f64, law: &Law, k: &Gains) -> Matrix3<f64> {
+#[inline(always)]
+fn monodromy_lanes<const L: usize>(
+    nodes: &Nodes,
+    period: f64,
+    law: &Law,
+    k: &[Gains; L],
+) -> [Matrix3<f64>; L] {
     let h = period / nodes.len() as f64;
-    let comm = |x: &Matrix3<f64>, y: &Matrix3<f64>| x * y - y * x;
-    let a_at = |(v, w): (f64, f64)| closed_loop(&law.gain_at_zero(k, v, w), v, w);
-    let mut phi = Matrix3::identity();
+    let (c2, c3) = (15f64.sqrt() * h / 3.0, 10.0 * h / 3.0);
+    let a_at = |(v, w): (f64, f64)| -> Lanes<L> {
+        let mut a = [[0.0; L]; 9];
+        for l in 0..L {
+            let m = closed_loop(&law.gain_at_zero(&k[l], v, w), v, w);
+            for (i, row) in a.iter_mut().enumerate() {
+                row[l] = m[(i / 3, i % 3)];
+            }
+        }
+        a
+    };
+    let mut phi = identity::<L>();
     for &[n1, n2, n3] in nodes {
         let (a1, a2, a3) = (a_at(n1), a_at(n2), a_at(n3));
-        let al1 = a2 * h;
-        let al2 = (a3 - a1) * (15f64.sqrt() * h / 3.0);
-        let al3 = (a3 - a2 * 2.0 + a1) * (10.0 * h / 3.0);
-        let c1 = comm(&al1, &al2);
-        let c2 = comm(&al1, &(al3 * 2.0 + c1)) * (-1.0 / 60.0);
-        let omega = al1 + al3 / 12.0 + comm(&(al1 * -20.0 - al3 + c1), &(al2 + c2)) / 240.0;
-        phi = expm3(&omega) * phi;
+        let al1 = zip(&a2, &a2, |p, _| p * h);
+        let al2 = zip(&a3, &a1, |p, q| (p - q) * c2);
+        let al3 = zip(&zip(&a3, &a2, |p, q| p - 2.0 * q), &a1, |p, q| (p + q) * c3);
+        let k1 = comm(&al1, &al2);
+        let k2 = zip(
+            &comm(&al1, &zip(&al3, &k1, |p, q| 2.0 * p + q)),
+            &k1,
+            |p, _| p * (-1.0 / 60.0),
+        );
+        let left = zip(&zip(&al1, &al3, |p, q| -20.0 * p - q), &k1, |p, q| p + q);
+        let right = zip(&al2, &k2, |p, q| p + q);
+        let tail = comm(&left, &right);
+        let omega = zip(&zip(&al1, &al3, |p, q| p + q / 12.0), &tail, |p, q| {
+            p + q / 240.0
+        });
+        phi = mul(&expm(&omega), &phi);
     }
-    phi
+    std::array::from_fn(|l| Matrix3::from_fn(|i, j| phi[3 * i + j][l]))
+}
+
+/// The sampled-loop radii and the monodromy matrices (with `Some` nodes) of a full group, with
+/// AVX2 where the CPU has it: the same bits either way, since the lanes' operations and their
+/// order do not change and nothing is fused.
+type Group = ([f64; LANES], Option<[Matrix3<f64>; LANES]>);
+
+fn group_kernels(
+    terms: &[StepTerms],
+    floquet: Option<(&Nodes, f64)>,
+    law: &Law,
+    k: &[Gains; LANES],
+) -> Group {
+    #[inline(always)]
+    fn run(
+        terms: &[StepTerms],
+        floquet: Option<(&Nodes, f64)>,
+        law: &Law,
+        k: &[Gains; LANES],
+    ) -> Group {
+        (
+            sampled_lanes(terms, law, k),
+            floquet.map(|(nodes, period)| monodromy_lanes(nodes, period, law, k)),
+        )
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn avx2(
+            terms: &[StepTerms],
+            floquet: Option<(&Nodes, f64)>,
+            law: &Law,
+            k: &[Gains; LANES],
+        ) -> Group {
+            run(terms, floquet, law, k)
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { avx2(terms, floquet, law, k) };
+        }
+    }
+    run(terms, floquet, law, k)
 }
 
 /// The monodromy matrix over one period with `steps` Magnus steps.
@@ -612,12 +780,8 @@ pub fn monodromy(
     if steps == 0 {
         return Err(invalid("steps", "must be >= 1, got 0"));
     }
-    Ok(monodromy_on(
-        &gauss_nodes(reference, period, steps),
-        period,
-        law,
-        k,
-    ))
+    let [m] = monodromy_lanes(&gauss_nodes(reference, period, steps), period, law, &[*k]);
+    Ok(m)
 }
 
 /// Floquet multipliers of the continuous closed loop over one period, by decreasing modulus, with
@@ -665,30 +829,41 @@ pub fn linear_map(
     let terms = all_step_terms(reference);
     let period = reference.period();
     let nodes = period.map(|p| gauss_nodes(reference, p, FLOQUET_STEPS));
-    let cell = |k: &Gains| {
-        let mut frozen = f64::NEG_INFINITY;
-        let mut paper_ok = true;
-        let (mut exact, mut paper) = (Tracker::default(), Tracker::default());
-        for (&v, &w) in reference.v.iter().zip(&reference.w) {
-            let g = law.gain_at_zero(k, v, w);
-            frozen = frozen.max(max_re(&tracked_poles(&mut exact, &g, v, w)));
-            paper_ok &= paper_rule_with(&mut paper, &g, v, w).2;
-        }
-        MapCell {
-            frozen_max_real: frozen,
-            sampled_spectral_radius: sampled_radius(&terms, law, k),
-            paper_ok,
-            floquet_radius: match (&nodes, period) {
-                (Some(n), Some(p)) => spectral_radius(&monodromy_on(n, p, law, k)),
-                _ => f64::NAN,
-            },
-        }
+    // A group of up to LANES rows, the last padded by repeating its final row.
+    let group = |ks: &[Gains]| -> Vec<MapCell> {
+        let lanes: [Gains; LANES] = std::array::from_fn(|l| ks[l.min(ks.len() - 1)]);
+        let floquet = nodes.as_deref().zip(period);
+        let (sampled, monodromies) = group_kernels(&terms, floquet, law, &lanes);
+        let floquet = monodromies.map_or([f64::NAN; LANES], |m| m.map(|m| spectral_radius(&m)));
+        ks.iter()
+            .zip(sampled.into_iter().zip(floquet))
+            .map(|(k, (sampled_spectral_radius, floquet_radius))| {
+                let mut frozen = f64::NEG_INFINITY;
+                let mut paper_ok = true;
+                let (mut exact, mut paper) = (Tracker::default(), Tracker::default());
+                for (&v, &w) in reference.v.iter().zip(&reference.w) {
+                    let g = law.gain_at_zero(k, v, w);
+                    frozen = frozen.max(max_re(&tracked_poles(&mut exact, &g, v, w)));
+                    paper_ok &= paper_rule_with(&mut paper, &g, v, w).2;
+                }
+                MapCell {
+                    frozen_max_real: frozen,
+                    sampled_spectral_radius,
+                    paper_ok,
+                    floquet_radius,
+                }
+            })
+            .collect()
     };
     with_threads(threads, |par| {
         if par {
-            gains.par_iter().map(cell).collect()
+            gains
+                .par_chunks(LANES)
+                .map(group)
+                .collect::<Vec<_>>()
+                .concat()
         } else {
-            gains.iter().map(cell).collect()
+            gains.chunks(LANES).flat_map(group).collect()
         }
     })
 }
@@ -771,10 +946,22 @@ mod tests {
         }
 
         #[test]
-        fn expm_matches_nalgebra(m in proptest::array::uniform9(-20.0..20.0f64)) {
-            let m = Matrix3::from_row_slice(&m) * 0.2;
-            let (ours, theirs) = (expm3(&m), m.exp());
-            prop_assert!((ours - theirs).norm() <= 1e-12 * theirs.norm(), "{ours} vs {theirs}");
+        fn expm_matches_nalgebra_in_every_lane(
+            m in proptest::array::uniform9(-20.0..20.0f64), s in 0.001..1.0f64,
+        ) {
+            // Lanes of different norms (different squaring counts) side by side.
+            let lanes: Lanes<3> = std::array::from_fn(|i| [m[i] * s, m[i] * 0.01, m[8 - i] * 0.2]);
+            let e = expm(&lanes);
+            for l in 0..3 {
+                let one: Lanes<1> = std::array::from_fn(|i| [lanes[i][l]]);
+                let single = expm(&one);
+                let theirs = Matrix3::from_fn(|i, j| lanes[3 * i + j][l]).exp();
+                for i in 0..9 {
+                    prop_assert_eq!(e[i][l].to_bits(), single[i][0].to_bits());
+                    let t = theirs[(i / 3, i % 3)];
+                    prop_assert!((e[i][l] - t).abs() <= 1e-12 * theirs.norm(), "{} {}", l, i);
+                }
+            }
         }
     }
 
@@ -937,6 +1124,8 @@ mod tests {
             BOOK,
             [10.0, 0.5, 0.0, 0.1, 3.0, 2.0],
             [70.0, 0.0, 0.0, 0.0, 5.0, 5.0],
+            [0.5, 0.0, 0.0, 0.0, 2.0, 1.0],
+            [30.0, 0.2, 0.1, 0.3, 4.0, 50.0],
         ];
         for law in &LAWS {
             let one = linear_map(&r, law, &gains, Some(1)).unwrap();
@@ -949,6 +1138,8 @@ mod tests {
                     sampled_spectral_radius(&r, law, k).unwrap()
                 );
                 assert_eq!(c.paper_ok, paper_criterion(&r, law, k).unwrap().holds());
+                let m = monodromy(&r, law, k, FLOQUET_STEPS).unwrap();
+                assert_eq!(c.floquet_radius, spectral_radius(&m));
                 let z = floquet_multipliers(&r, law, k, FLOQUET_STEPS).unwrap();
                 assert!((c.floquet_radius - z[0].norm()).abs() <= 1e-14 * z[0].norm());
             }
