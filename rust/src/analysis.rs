@@ -679,6 +679,19 @@ fn expm<const L: usize>(m: &Lanes<L>) -> Lanes<L> {
     e
 }
 
+/// `A_cl` of each lane's gain row at the feedforward `(v, w)`.
+#[inline(always)]
+fn closed_loop_lanes<const L: usize>(law: &Law, k: &[Gains; L], (v, w): (f64, f64)) -> Lanes<L> {
+    let mut a = [[0.0; L]; 9];
+    for l in 0..L {
+        let m = closed_loop(&law.gain_at_zero(&k[l], v, w), v, w);
+        for (i, row) in a.iter_mut().enumerate() {
+            row[l] = m[(i / 3, i % 3)];
+        }
+    }
+    a
+}
+
 /// Monodromy matrices of `ė = A_cl(t) e` over one period for `L` gain rows by the sixth-order
 /// Magnus integrator on three Gauss nodes (Blanes, Casas & Ros 2000): with `A_i` at the nodes,
 /// `α1 = hA2`, `α2 = √15h/3 (A3 − A1)`, `α3 = 10h/3 (A3 − 2A2 + A1)`, `C1 = [α1, α2]`,
@@ -693,19 +706,13 @@ fn monodromy_lanes<const L: usize>(
 ) -> [Matrix3<f64>; L] {
     let h = period / nodes.len() as f64;
     let (c2, c3) = (15f64.sqrt() * h / 3.0, 10.0 * h / 3.0);
-    let a_at = |(v, w): (f64, f64)| -> Lanes<L> {
-        let mut a = [[0.0; L]; 9];
-        for l in 0..L {
-            let m = closed_loop(&law.gain_at_zero(&k[l], v, w), v, w);
-            for (i, row) in a.iter_mut().enumerate() {
-                row[l] = m[(i / 3, i % 3)];
-            }
-        }
-        a
-    };
     let mut phi = identity::<L>();
     for &[n1, n2, n3] in nodes {
-        let (a1, a2, a3) = (a_at(n1), a_at(n2), a_at(n3));
+        let (a1, a2, a3) = (
+            closed_loop_lanes(law, k, n1),
+            closed_loop_lanes(law, k, n2),
+            closed_loop_lanes(law, k, n3),
+        );
         let al1 = zip(&a2, &a2, |p, _| p * h);
         let al2 = zip(&a3, &a1, |p, q| (p - q) * c2);
         let al3 = zip(&zip(&a3, &a2, |p, q| p - 2.0 * q), &a1, |p, q| (p + q) * c3);
@@ -744,10 +751,14 @@ fn group_kernels(
         law: &Law,
         k: &[Gains; LANES],
     ) -> Group {
-        (
-            sampled_lanes(terms, law, k),
-            floquet.map(|(nodes, period)| monodromy_lanes(nodes, period, law, k)),
-        )
+        // A `match`, not `Option::map`: a closure is not compiled with the caller's target
+        // features.
+        #[allow(clippy::manual_map)]
+        let monodromies = match floquet {
+            Some((nodes, period)) => Some(monodromy_lanes(nodes, period, law, k)),
+            None => None,
+        };
+        (sampled_lanes(terms, law, k), monodromies)
     }
     #[cfg(target_arch = "x86_64")]
     {
@@ -844,7 +855,8 @@ pub fn linear_map(
                 for (&v, &w) in reference.v.iter().zip(&reference.w) {
                     let g = law.gain_at_zero(k, v, w);
                     frozen = frozen.max(max_re(&tracked_poles(&mut exact, &g, v, w)));
-                    paper_ok &= paper_rule_with(&mut paper, &g, v, w).2;
+                    // The verdict is settled at the first sample that fails.
+                    paper_ok = paper_ok && paper_rule_with(&mut paper, &g, v, w).2;
                 }
                 MapCell {
                     frozen_max_real: frozen,
