@@ -462,12 +462,27 @@ fn all_step_terms(reference: &Reference) -> Vec<StepTerms> {
         .collect()
 }
 
-/// Largest modulus of the eigenvalues of a 3×3 matrix (Schur, for robustness on products).
+/// Eigenvalues of a 3×3 matrix by Schur (robust on the ill-conditioned products and monodromy
+/// matrices), or NaN where it is not finite or the iteration does not converge: nalgebra's
+/// unbounded Schur iteration never ends on NaN entries.
+fn schur_eigenvalues(m: &Matrix3<f64>) -> [C64; 3] {
+    let nan = [C64::new(f64::NAN, f64::NAN); 3];
+    if !m.iter().all(|x| x.is_finite()) {
+        return nan;
+    }
+    match nalgebra::Schur::try_new(*m, f64::EPSILON, 10_000) {
+        Some(s) => {
+            let e = s.complex_eigenvalues();
+            [e[0], e[1], e[2]]
+        }
+        None => nan,
+    }
+}
+
+/// Largest modulus of the eigenvalues of a 3×3 matrix, NaN as [`schur_eigenvalues`].
 fn spectral_radius(m: &Matrix3<f64>) -> f64 {
-    m.complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max)
+    let z = schur_eigenvalues(m);
+    z[0].norm().max(z[1].norm()).max(z[2].norm())
 }
 
 /// Spectral radii of `J_{N−1}···J_0` for `L` gain rows. The running product is rescaled by
@@ -797,16 +812,15 @@ pub fn monodromy(
 
 /// Floquet multipliers of the continuous closed loop over one period, by decreasing modulus, with
 /// `steps` Magnus steps ([`FLOQUET_STEPS`] is what [`linear_map`] uses; stiffer gains need more
-/// for the same accuracy). The feedforward is exact for the analytic families.
+/// for the same accuracy). The feedforward is exact for the analytic families. NaN when the
+/// integration overflows: gains so stiff that `h·|A_cl|` is in the thousands.
 pub fn floquet_multipliers(
     reference: &Reference,
     law: &Law,
     k: &Gains,
     steps: usize,
 ) -> Result<[C64; 3]> {
-    let m = monodromy(reference, law, k, steps)?;
-    let e = m.complex_eigenvalues();
-    let mut z = [e[0], e[1], e[2]];
+    let mut z = schur_eigenvalues(&monodromy(reference, law, k, steps)?);
     z.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
     Ok(z)
 }
@@ -1160,6 +1174,17 @@ mod tests {
         assert!(linear_map(&line, &Law::Linear, &gains, None).unwrap()[0]
             .floquet_radius
             .is_nan());
+    }
+
+    #[test]
+    fn absurdly_stiff_gains_give_nan_not_a_hang() {
+        let r = fig8();
+        let k = [1e6, 0.0, 0.0, 0.0, 5.0, 5.0];
+        let z = floquet_multipliers(&r, &Law::Linear, &k, 10).unwrap();
+        assert!(z.iter().all(|z| z.re.is_nan() || z.norm().is_finite()));
+        let cell = linear_map(&r, &Law::Linear, &[k], Some(1)).unwrap()[0];
+        assert!(cell.floquet_radius.is_nan() || cell.floquet_radius.is_finite());
+        assert!(spectral_radius(&Matrix3::from_element(f64::NAN)).is_nan());
     }
 
     #[test]
