@@ -293,8 +293,9 @@ def test_linear_map_agrees_with_the_functions(law: str) -> None:
     m = w.linear_map(ref, rows, law=law, threads=1)
     assert set(m) == {"frozen_max_real", "sampled_spectral_radius", "paper_ok", "floquet_radius"}
     assert m["paper_ok"].dtype == np.bool_
-    for key, val in w.linear_map(ref, rows.reshape(-1, 2, 3), law=law, threads=2).items():
-        np.testing.assert_array_equal(val, m[key])
+    for again in (rows.reshape(-1, 2, 3), np.asfortranarray(rows)):
+        for key, val in w.linear_map(ref, again, law=law, threads=2).items():
+            np.testing.assert_array_equal(val, m[key])
     for i, row in enumerate(rows):
         k = row.reshape(2, 3)
         assert m["frozen_max_real"][i] == w.frozen_poles(k, ref, law=law).worst_real
@@ -350,6 +351,8 @@ def test_bad_input_names_the_argument() -> None:
         w._core.linear_map(ref, np.zeros((1, 6)), threads=0)
     with pytest.raises(ValueError, match="gains"):
         w._core.linear_map(ref, np.zeros((2, 5)))
+    with pytest.raises(ValueError, match="gains: must be C-contiguous"):
+        w._core.linear_map(ref, np.asfortranarray(np.ones((3, 6))))
     with pytest.raises(TypeError, match="reference"):
         w.frozen_poles(BOOK, "figure-eight")  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="gains"):

@@ -7,7 +7,9 @@ use super::{slice1, slice2, InputError};
 use crate::analysis;
 use crate::control::{Gains, Law};
 use crate::error::{all_finite, Result};
-use numpy::{Complex64, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{
+    Complex64, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::ops::Index;
@@ -30,6 +32,18 @@ fn speeds<'a>(
     all_finite("v_r", v)?;
     all_finite("w_r", w)?;
     Ok((v, w))
+}
+
+/// Gain rows `(n, 6)`, refusing a Fortran-ordered array, which `slice2` would read in memory
+/// order (the numpy crate's `as_slice` accepts either contiguity).
+fn gain_rows<'a>(gains: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [Gains]> {
+    let k = slice2("gains", gains, 6)?;
+    if !gains.is_c_contiguous() {
+        return Err(InputError::new_err(
+            "gains: must be C-contiguous (row-major), got a Fortran-ordered array",
+        ));
+    }
+    Ok(gains_rows(k))
 }
 
 /// One gain row `k11 k12 k13 k21 k22 k23`.
@@ -123,9 +137,8 @@ fn closed_loop_matrix<'py>(
     w_r: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Arr<'py, f64>> {
     let (v, w) = speeds(&v_r, &w_r)?;
-    let k = slice2("gains", &gains, 6)?;
-    all_finite("gains", k)?;
-    let k = gains_rows(k);
+    let k = gain_rows(&gains)?;
+    all_finite("gains", k.as_flattened())?;
     if k.len() != v.len() {
         return Err(InputError::new_err(format!(
             "gains: has {} rows, v_r has {} entries",
@@ -267,7 +280,7 @@ fn linear_map<'py>(
         }
         n => n.map(|n| n as usize),
     };
-    let k = gains_rows(slice2("gains", &gains, 6)?);
+    let k = gain_rows(&gains)?;
     let cells = py.detach(|| analysis::linear_map(&r, &law, k, threads))?;
     let d = PyDict::new(py);
     let col =
