@@ -308,17 +308,18 @@ def test_linear_map_agrees_with_the_functions(law: str) -> None:
     assert np.isnan(line["floquet_radius"]).all()
 
 
-def test_linear_map_is_fast_enough_to_sweep() -> None:
-    import time
-
+def test_linear_map_over_a_map_sized_grid_shows_both_sampled_bounds() -> None:
+    # Speed lives in the benches; here the 48x48 grid of the default map must show the analytic
+    # boundaries of the sampled loop: k11*Ts = 2 (e1 channel) and k23*Ts = 2 (e3 channel).
     ref = w.Reference.figure_eight()
     k11, k23 = np.meshgrid(np.linspace(0, 80, 48), np.linspace(0, 80, 48), indexing="ij")
     rows = np.zeros((k11.size, 6))
     rows[:, 0], rows[:, 4], rows[:, 5] = k11.ravel(), 5.0, k23.ravel()
-    t = time.perf_counter()
-    m = w.linear_map(ref, rows)
-    assert time.perf_counter() - t < 5.0  # a loose guard; the measured figure is in the report
-    assert m["sampled_spectral_radius"].shape == (2304,)
+    rho = w.linear_map(ref, rows)["sampled_spectral_radius"].reshape(48, 48)
+    bound = 2 / ref.ts
+    assert (rho[(k11 > 1.05 * bound) | (k23 > 1.05 * bound)] > 1).all()
+    inside = (k11 >= 1) & (k11 <= 0.8 * bound) & (k23 >= 1) & (k23 <= 0.8 * bound)
+    assert (rho[inside] < 1).all()
 
 
 # --- bad input -----------------------------------------------------------------------------------

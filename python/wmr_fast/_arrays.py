@@ -23,7 +23,8 @@ def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
         np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
     ):
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    out = np.ascontiguousarray(arr, dtype=np.float64)
+    # ascontiguousarray makes a 0-d input 1-d; keep the caller's shape.
+    out = np.ascontiguousarray(arr, dtype=np.float64).reshape(arr.shape)
     if finite and out.size and not np.isfinite(out).all():
         bad = np.argwhere(~np.isfinite(out))[0]
         where = tuple(int(i) for i in bad)

@@ -50,15 +50,9 @@ FLOQUET_STEPS: int = _core.FLOQUET_STEPS
 C128 = npt.NDArray[np.complex128]
 
 
-def _real(name: str, value: Any) -> F64:
-    """``as_f64`` keeping the input's shape (it returns scalars as shape ``(1,)``)."""
-    out: F64 = as_f64(name, value).reshape(np.shape(value))
-    return out
-
-
 def _speeds(v_r: Any, w_r: Any) -> tuple[F64, F64, tuple[int, ...]]:
     """``v_r`` and ``w_r`` broadcast together and flattened, with their common shape."""
-    v, w = _real("v_r", v_r), _real("w_r", w_r)
+    v, w = as_f64("v_r", v_r), as_f64("w_r", w_r)
     try:
         shape = np.broadcast_shapes(v.shape, w.shape)
     except ValueError:
@@ -136,10 +130,10 @@ def closed_loop_matrix(gains: Any, v_r: Any, w_r: Any) -> F64:
     v_r, w_r
         As in :func:`linearize`.
     """
-    k = _real("gains", gains)
+    k = as_f64("gains", gains)
     if k.ndim < 2 or k.shape[-2:] != (2, 3):
         raise ValueError(f"gains: expected shape (2, 3) or (..., 2, 3), got {k.shape}")
-    v, w = _real("v_r", v_r), _real("w_r", w_r)
+    v, w = as_f64("v_r", v_r), as_f64("w_r", w_r)
     try:
         shape = np.broadcast_shapes(k.shape[:-2], v.shape, w.shape)
     except ValueError:

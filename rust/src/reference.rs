@@ -465,7 +465,13 @@ impl Reference {
         };
         let mut r = Self::empty(ts, d, Shape::Samples, t.len());
         for k in 0..t.len() {
-            r.push(t[k], x[k], y[k], wrap_angle(theta[k]), v[k], w[k]);
+            // Re-wrapping an angle already in range could move its last bit.
+            let th = if theta[k] > -PI && theta[k] <= PI {
+                theta[k]
+            } else {
+                wrap_angle(theta[k])
+            };
+            r.push(t[k], x[k], y[k], th, v[k], w[k]);
         }
         Ok(r)
     }

@@ -62,6 +62,10 @@ pub(crate) fn slice2<'a>(
             shape[0], shape[1]
         )));
     }
+    // `as_slice` also takes a Fortran-ordered array, whose flat order is not row-major.
+    if !a.is_c_contiguous() {
+        return Err(InputError::new_err(format!("{name}: must be C-contiguous")));
+    }
     a.as_slice()
         .map_err(|_| InputError::new_err(format!("{name}: must be C-contiguous")))
 }
