@@ -57,7 +57,9 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
     log11, log23 = _is_log(k11), _is_log(k23)
     e11, e23 = _edges(k11, log11), _edges(k23, log23)
     ts = float(ds.attrs.get("ts", np.nan))
-    fig, axes = _figure(1, 3, figsize=(17, 5.2), constrained_layout=True)
+    # A fixed layout: constrained layout and tight bounding boxes cost most of the drawing time.
+    fig, axes = _figure(1, 3, figsize=(17, 5.8))
+    fig.subplots_adjust(left=0.045, right=0.975, bottom=0.2, top=0.87, wspace=0.28)
     ise = ds["ise_median"].values.T
     finite = ise[np.isfinite(ise) & (ise > 0)]
     panels: list[tuple[str, F64, dict[str, Any]]] = [
@@ -84,7 +86,7 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
         lo, hi = float(np.nanmin(lr)), float(np.nanmax(lr))
         panels.append(
             (
-                "log10 sampled spectral radius over the run (clipped to ±4)",
+                "log10 sampled spectral radius over the run (clipped ±4)",
                 lr,
                 {
                     "cmap": "RdBu_r",
@@ -137,11 +139,11 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
             ("c", "-", "sampled spectral radius = 1"),
         )
     ]
-    fig.legend(handles=handles, loc="lower center", ncol=3, bbox_to_anchor=(0.5, -0.08))
+    fig.legend(handles=handles, loc="lower center", ncol=3, bbox_to_anchor=(0.5, 0.01))
     fig.suptitle(
         f"{ds.attrs.get('title', 'stability map')}: {ds.sizes['sample']} scenarios per cell"
     )
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    fig.savefig(path, dpi=110)
     _close(fig)
 
 
