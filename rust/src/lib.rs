@@ -1,11 +1,12 @@
 //! wmr_fast: the tracking-error controller of a differential-drive robot, simulated in batches.
 //!
 //! The data path runs one way: a [`reference::Reference`] and a [`robot::Robot`] → a batch of
-//! closed-loop rollouts ([`rollout`]) → per-rollout metrics. [`analysis`] gives the linear
+//! closed-loop rollouts ([`rollout`], vectorised in [`kernel`]) → per-rollout metrics. [`analysis`] gives the linear
 //! answers for the same gains. Only [`python`] (behind the `python` feature) knows Python exists.
 
 pub mod control;
 pub mod error;
+pub mod kernel;
 pub mod math;
 pub mod reference;
 pub mod robot;

@@ -5,6 +5,7 @@
 
 use crate::control::{Gains, Law};
 use crate::error::{all_finite, invalid, Result, WmrError};
+use crate::kernel;
 use crate::reference::Reference;
 use crate::robot::{accel_limit, arc_step, body_to_wheels, saturate, wheels_to_body, Robot};
 use crate::scenario::{Purpose, Stream};
@@ -230,6 +231,51 @@ impl Default for Outcome {
     }
 }
 
+impl Outcome {
+    /// The metrics of a rollout of `n` steps from what it accumulated: `ise`, the last finite
+    /// error, the steps taken with a limit active, the last sample out of tolerance and the sample
+    /// at which it diverged, if any. Shared by the scalar and the lane kernel.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn finish(
+        n: usize,
+        window_steps: usize,
+        ts: f64,
+        ise: f64,
+        final_error: [f64; 3],
+        saturated_steps: usize,
+        last_violation: Option<usize>,
+        diverged_at: Option<usize>,
+    ) -> Self {
+        if let Some(kd) = diverged_at {
+            return Outcome {
+                ise: f64::INFINITY,
+                final_error,
+                diverged: true,
+                converged: false,
+                settling_time: f64::INFINITY,
+                saturated_fraction: if kd == 0 {
+                    0.0
+                } else {
+                    saturated_steps as f64 / kd as f64
+                },
+            };
+        }
+        let settling_time = match last_violation {
+            None => 0.0,
+            Some(j) if j == n => f64::INFINITY,
+            Some(j) => (j + 1) as f64 * ts,
+        };
+        Outcome {
+            ise,
+            final_error,
+            diverged: false,
+            converged: last_violation.is_none_or(|j| j + window_steps < n),
+            settling_time,
+            saturated_fraction: saturated_steps as f64 / n as f64,
+        }
+    }
+}
+
 /// Per-step storage of one rollout: `poses` `(N+1)·3`, `inputs` `N·2` (what the robot drove with).
 pub struct Record<'a> {
     pub poses: &'a mut [f64],
@@ -311,10 +357,15 @@ pub fn rollout(
             let (vl, al) = accel_limit(vl, cmd_prev.1, dv_max);
             cmd_prev = (vr, vl);
             limited |= ar || al;
-            actual = (
-                actual.0 + lag * (vr - actual.0),
-                actual.1 + lag * (vl - actual.1),
-            );
+            // Without lag the wheels drive at their commands (`a + 1·(b − a)` need not be `b`).
+            actual = if noise.lag_tau > 0.0 {
+                (
+                    actual.0 + lag * (vr - actual.0),
+                    actual.1 + lag * (vl - actual.1),
+                )
+            } else {
+                (vr, vl)
+            };
             let (mut dr, mut dl) = actual;
             if let Some(g) = slip_rng.as_mut() {
                 let (s0, s1) = g.normal_pair();
@@ -332,38 +383,21 @@ pub fn rollout(
         }
     }
 
-    if let Some(kd) = diverged_at {
-        if let Some(r) = record {
-            // Steps never taken are NaN; `diverged` says why.
-            r.poses[3 * (kd + 1)..].fill(f64::NAN);
-            r.inputs[2 * kd..].fill(f64::NAN);
-        }
-        return Outcome {
-            ise: f64::INFINITY,
-            final_error: e_final,
-            diverged: true,
-            converged: false,
-            settling_time: f64::INFINITY,
-            saturated_fraction: if kd == 0 {
-                0.0
-            } else {
-                saturated_steps as f64 / kd as f64
-            },
-        };
+    if let (Some(kd), Some(r)) = (diverged_at, record) {
+        // Steps never taken are NaN; `diverged` says why.
+        r.poses[3 * (kd + 1)..].fill(f64::NAN);
+        r.inputs[2 * kd..].fill(f64::NAN);
     }
-    let settling_time = match last_violation {
-        None => 0.0,
-        Some(j) if j == n => f64::INFINITY,
-        Some(j) => (j + 1) as f64 * ts,
-    };
-    Outcome {
+    Outcome::finish(
+        n,
+        window_steps,
+        ts,
         ise,
-        final_error: e_final,
-        diverged: false,
-        converged: last_violation.is_none_or(|j| j + window_steps < n),
-        settling_time,
-        saturated_fraction: saturated_steps as f64 / n as f64,
-    }
+        e_final,
+        saturated_steps,
+        last_violation,
+        diverged_at,
+    )
 }
 
 /// A batch's outcomes, and its per-step record when one was asked for.
@@ -439,7 +473,8 @@ pub fn validate(
 }
 
 /// Rollouts `start..start + out.len()` of a validated batch, written into `out` (and `record`,
-/// laid out for exactly those rollouts). Parallel over rollouts when `parallel`.
+/// laid out for exactly those rollouts). Parallel over rollouts when `parallel`. Noise-free runs
+/// without a record go to the lane kernel ([`crate::kernel`]), the rest to [`rollout`].
 pub fn run_range(
     reference: &Reference,
     cfg: &Config,
@@ -449,6 +484,17 @@ pub fn run_range(
     record: Option<(&mut [f64], &mut [f64])>,
     parallel: bool,
 ) {
+    if record.is_none() && kernel::supports(cfg) {
+        return kernel::run_range(
+            kernel::Path::detect(),
+            reference,
+            cfg,
+            batch,
+            start,
+            out,
+            parallel,
+        );
+    }
     let n = reference.steps();
     let one = |b: usize, o: &mut Outcome, rec: Option<Record<'_>>| {
         let (k, p, s) = batch.rollout(start + b);

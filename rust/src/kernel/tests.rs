@@ -1,0 +1,307 @@
+//! The lane kernel against the libm scalar kernel, and its bits across splits, lanes, threads and
+//! CPU paths.
+
+use super::{run_range, Path};
+use crate::control::{Gains, Law};
+use crate::reference::Reference;
+use crate::robot::Robot;
+use crate::rollout::{self, rollout, Batch, Config, Criteria, Outcome};
+use crate::tracking::pose_from_error;
+use rand_chacha::ChaCha8Rng;
+use rand_core::{Rng, SeedableRng};
+
+fn fig8() -> Reference {
+    Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap()
+}
+
+fn laws() -> [Law; 3] {
+    [
+        Law::Linear,
+        Law::Scheduled {
+            zeta: Law::BOOK_ZETA,
+            g: Law::BOOK_G,
+        },
+        Law::Nonlinear { g: Law::BOOK_G },
+    ]
+}
+
+fn robots() -> [Robot; 3] {
+    [
+        Robot::unlimited(),
+        Robot::small(),
+        Robot::new(0.16, 0.4, 3.0, f64::INFINITY).unwrap(),
+    ]
+}
+
+fn uniform(g: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * ((g.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+}
+
+/// `b` random gains `k11, k22, k23` in `[0, kmax]` (the map's structure; the cross gains stay 0)
+/// and poses with errors up to `spread` (x, y, θ) from the reference's start. With random cross
+/// gains too, some bounded rollouts are chaotic: a 1e-15 m change of the start changes their ISE by
+/// 30% in the scalar kernel itself, so no two implementations can agree on them.
+fn random_batch(
+    r: &Reference,
+    b: usize,
+    kmax: f64,
+    spread: [f64; 3],
+    seed: u64,
+) -> (Vec<Gains>, Vec<[f64; 3]>) {
+    let mut g = ChaCha8Rng::seed_from_u64(seed);
+    let gains = (0..b)
+        .map(|_| {
+            let [k11, k22, k23] = std::array::from_fn(|_| uniform(&mut g, 0.0, kmax));
+            [k11, 0.0, 0.0, 0.0, k22, k23]
+        })
+        .collect();
+    let poses = (0..b)
+        .map(|_| {
+            let e = std::array::from_fn(|i| uniform(&mut g, -spread[i], spread[i]));
+            pose_from_error(r.pose(0), e)
+        })
+        .collect();
+    (gains, poses)
+}
+
+fn scalar(r: &Reference, cfg: &Config, batch: &Batch<'_>, b: usize) -> Vec<Outcome> {
+    (0..b)
+        .map(|i| {
+            let (k, p, s) = batch.rollout(i);
+            rollout(r, cfg, k, p, s, None)
+        })
+        .collect()
+}
+
+fn fast(path: Path, r: &Reference, cfg: &Config, batch: &Batch<'_>, b: usize) -> Vec<Outcome> {
+    let mut out = vec![Outcome::default(); b];
+    run_range(path, r, cfg, batch, 0, &mut out, false);
+    out
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}
+
+/// Relative difference of ISE and of the final error (against its scale: it may be ~0 itself).
+fn diff(x: &Outcome, y: &Outcome) -> f64 {
+    let scale = x.final_error.iter().fold(1e-3, |m: f64, e| m.max(e.abs()));
+    x.final_error
+        .iter()
+        .zip(y.final_error)
+        .fold(rel(x.ise, y.ise), |m, (p, q)| m.max((p - q).abs() / scale))
+}
+
+/// The largest [`diff`]; flags, settling and saturation agree.
+fn compare(a: &[Outcome], b: &[Outcome]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert_eq!(
+            (x.diverged, x.converged),
+            (y.diverged, y.converged),
+            "rollout {i}"
+        );
+        assert_eq!(x.settling_time, y.settling_time, "rollout {i}");
+        assert_eq!(x.saturated_fraction, y.saturated_fraction, "rollout {i}");
+        worst = worst.max(diff(x, y));
+    }
+    worst
+}
+
+fn bits(o: &[Outcome]) -> Vec<[u64; 8]> {
+    o.iter()
+        .map(|o| {
+            [
+                o.ise.to_bits(),
+                o.final_error[0].to_bits(),
+                o.final_error[1].to_bits(),
+                o.final_error[2].to_bits(),
+                o.settling_time.to_bits(),
+                o.saturated_fraction.to_bits(),
+                o.diverged as u64,
+                o.converged as u64,
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn typical_rollouts_agree_with_libm_to_1e_12() {
+    let r = fig8();
+    let gains: Vec<Gains> = vec![
+        [2.0, 0.0, 0.0, 0.0, 5.0, 5.0],
+        [1.0, 0.0, 0.0, 0.0, 3.0, 2.0],
+        [4.0, 0.5, 0.0, 0.0, 8.0, 6.0],
+    ];
+    let poses: Vec<[f64; 3]> = [[0.0, -0.1, 0.0], [0.2, 0.1, -0.5], [-0.1, 0.05, 0.3]]
+        .iter()
+        .map(|e| pose_from_error(r.pose(0), *e))
+        .collect();
+    let grid = Batch::Grid {
+        gains: &gains,
+        poses: &poses,
+    };
+    for law in laws() {
+        for robot in robots() {
+            let cfg = Config {
+                robot,
+                law,
+                ..Config::default()
+            };
+            let want = scalar(&r, &cfg, &grid, 9);
+            assert!(want.iter().all(|o| !o.diverged));
+            let worst = compare(&fast(Path::detect(), &r, &cfg, &grid, 9), &want);
+            assert!(worst <= 1e-12, "{law:?} {robot:?}: {worst:e}");
+        }
+    }
+}
+
+/// How much the libm kernel's own result moves when the start moves by 1e-15 (in x, then in θ):
+/// the conditioning of a rollout, which bounds how closely any two implementations can agree.
+fn sensitivity(r: &Reference, cfg: &Config, k: &Gains, p: [f64; 3], base: &Outcome) -> f64 {
+    [[1e-15, 0.0, 0.0], [0.0, 0.0, 1e-15]]
+        .iter()
+        .map(|d| {
+            let q = [p[0] + d[0], p[1], p[2] + d[2]];
+            diff(&rollout(r, cfg, k, q, 0, None), base)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Gains up to 20: well-conditioned rollouts agree to 1e-7 and in every flag. A few saturated,
+/// never-settling ones are ill-conditioned — the libm kernel itself moves by more than 1e-9 when
+/// the start moves by 1e-15 (here: 3 of 4096, nonlinear law with limits on); on those the lane
+/// kernel stays within 100× that sensitivity.
+#[test]
+fn stiff_random_batch_agrees_with_libm_to_1e_7() {
+    let r = fig8();
+    let (gains, poses) = random_batch(&r, 4096, 20.0, [0.5, 0.5, 1.0], 7);
+    let batch = Batch::Broadcast {
+        gains: &gains,
+        poses: &poses,
+    };
+    for law in laws() {
+        for robot in [Robot::unlimited(), Robot::small()] {
+            let cfg = Config {
+                robot,
+                law,
+                ..Config::default()
+            };
+            let want = scalar(&r, &cfg, &batch, 4096);
+            let got = fast(Path::detect(), &r, &cfg, &batch, 4096);
+            let (mut worst, mut ill) = (0.0f64, 0);
+            for (i, (x, y)) in got.iter().zip(&want).enumerate() {
+                let d = diff(x, y);
+                if d <= 1e-7 {
+                    worst = worst.max(d);
+                    compare(&[*x], &[*y]);
+                    continue;
+                }
+                let sens = sensitivity(&r, &cfg, &gains[i], poses[i], y);
+                assert!(
+                    sens > 1e-9 && d <= 100.0 * sens,
+                    "{law:?} {robot:?} {i}: {d:e} vs {sens:e}"
+                );
+                ill += 1;
+            }
+            assert!(
+                ill <= 16,
+                "{law:?} {robot:?}: {ill} ill-conditioned rollouts"
+            );
+            eprintln!("{law:?} {robot:?}: worst {worst:e}, {ill} ill-conditioned");
+        }
+    }
+}
+
+#[test]
+fn divergence_is_caught_at_the_same_sample() {
+    let r = fig8();
+    let gains: Vec<Gains> = vec![
+        [-1.0, 0.0, 0.0, 0.0, -3.0, 5.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    ];
+    let poses = vec![
+        pose_from_error(r.pose(0), [0.3, 0.3, 0.2]),
+        [40.0, 0.0, 0.0],
+    ];
+    let grid = Batch::Grid {
+        gains: &gains,
+        poses: &poses,
+    };
+    let cfg = Config {
+        robot: Robot::small(),
+        criteria: Criteria {
+            divergence_bound: 1.0,
+            ..Criteria::default()
+        },
+        ..Config::default()
+    };
+    let want = scalar(&r, &cfg, &grid, 4);
+    assert_eq!(want.iter().filter(|o| o.diverged).count(), 3);
+    let got = fast(Path::detect(), &r, &cfg, &grid, 4);
+    assert!(compare(&got, &want) <= 1e-12);
+    // Diverged at sample 0: nothing was taken.
+    assert_eq!(got[1].saturated_fraction, 0.0);
+    assert_eq!(got[1].final_error, [0.0; 3]);
+}
+
+#[test]
+fn arguments_out_of_range_fall_back_to_libm() {
+    let r = fig8();
+    let gains: Vec<Gains> = vec![
+        [2.0, 0.0, 0.0, 0.0, 5.0, 5.0],
+        [0.0, 0.0, 0.0, 3e8, 0.0, 0.0],
+    ];
+    let poses = vec![[1.1, 0.8, 1e6], [1.1, 0.85, 0.0]];
+    let grid = Batch::Grid {
+        gains: &gains,
+        poses: &poses,
+    };
+    let cfg = Config::default();
+    let want = scalar(&r, &cfg, &grid, 4);
+    let got = fast(Path::detect(), &r, &cfg, &grid, 4);
+    for i in [0, 2, 3] {
+        assert_eq!(bits(&got[i..=i]), bits(&want[i..=i]), "rollout {i}");
+    }
+    assert!(compare(&got[1..2], &want[1..2]) <= 1e-12);
+}
+
+#[test]
+fn bits_do_not_depend_on_split_lane_threads_or_path() {
+    let r = Reference::figure_eight(0.033, 6.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+    let b = 203;
+    let (gains, poses) = random_batch(&r, b, 12.0, [0.4, 0.4, 1.0], 3);
+    let batch = Batch::Broadcast {
+        gains: &gains,
+        poses: &poses,
+    };
+    for law in laws() {
+        let cfg = Config {
+            robot: Robot::small(),
+            law,
+            ..Config::default()
+        };
+        let whole = bits(&fast(Path::detect(), &r, &cfg, &batch, b));
+        for path in Path::available() {
+            assert_eq!(bits(&fast(path, &r, &cfg, &batch, b)), whole, "{path:?}");
+            // Sub-ranges that put each rollout in other lanes, groups and partial groups.
+            for cut in [1, 7, 9, 63, 64, 65, 130] {
+                let mut out = vec![Outcome::default(); b];
+                let (head, tail) = out.split_at_mut(cut);
+                run_range(path, &r, &cfg, &batch, 0, head, false);
+                for (i, piece) in tail.chunks_mut(37).enumerate() {
+                    run_range(path, &r, &cfg, &batch, cut + 37 * i, piece, true);
+                }
+                assert_eq!(bits(&out), whole, "{path:?} cut at {cut}");
+            }
+        }
+        for threads in [1, 2] {
+            let sim = rollout::simulate(&r, &cfg, &batch, false, Some(threads)).unwrap();
+            assert_eq!(bits(&sim.outcomes), whole, "threads={threads}");
+        }
+    }
+}
