@@ -8,6 +8,7 @@
 //! still does stays on ordinary numbers.
 
 use super::law::LaneLaw;
+use super::simd::Vector;
 use super::trig::{sin_cos, sinc, wrap, ARG_LIMIT};
 use crate::control::Gains;
 use crate::reference::Reference;
@@ -35,182 +36,198 @@ pub(super) struct Limits {
     pub dv_max: f64,
 }
 
-/// The state and running metrics of up to [`GROUP`] rollouts, one array per quantity.
-pub(super) struct Group {
+/// The state and running metrics of [`PAD`] rollouts, one array per quantity: the unit the
+/// lane loop turns into one vector per quantity (a fixed trip count, no bounds checks).
+pub(super) struct Chunk {
     /// Gains, `k[i][lane]`.
-    pub k: [[f64; GROUP]; 6],
-    pub x: [f64; GROUP],
-    pub y: [f64; GROUP],
-    pub th: [f64; GROUP],
+    pub k: [[f64; PAD]; 6],
+    pub x: [f64; PAD],
+    pub y: [f64; PAD],
+    pub th: [f64; PAD],
     /// Previous wheel commands (right, left).
-    pub prev_r: [f64; GROUP],
-    pub prev_l: [f64; GROUP],
-    pub ise: [f64; GROUP],
+    pub prev_r: [f64; PAD],
+    pub prev_l: [f64; PAD],
+    pub ise: [f64; PAD],
     /// The last error seen while alive.
-    pub e: [[f64; GROUP]; 3],
+    pub e: [[f64; PAD]; 3],
     /// Steps with a limit active, as an exact integer.
-    pub saturated: [f64; GROUP],
+    pub saturated: [f64; PAD],
     /// Last sample out of tolerance; −1 for none.
-    pub last_violation: [f64; GROUP],
+    pub last_violation: [f64; PAD],
     /// Sample at which the rollout diverged; [`ALIVE`] while it has not.
-    pub dead_at: [f64; GROUP],
+    pub dead_at: [f64; PAD],
     /// Set when an argument left the range where [`super::trig`] is accurate: such a lane's
-    /// result is thrown away and recomputed by the scalar kernel.
-    pub out_of_range: [bool; GROUP],
+    /// result is thrown away and recomputed by the scalar kernel (1 = set).
+    pub out_of_range: [f64; PAD],
+}
+
+impl Chunk {
+    const EMPTY: Chunk = Chunk {
+        k: [[0.0; PAD]; 6],
+        x: [0.0; PAD],
+        y: [0.0; PAD],
+        th: [0.0; PAD],
+        prev_r: [0.0; PAD],
+        prev_l: [0.0; PAD],
+        ise: [0.0; PAD],
+        e: [[0.0; PAD]; 3],
+        saturated: [0.0; PAD],
+        last_violation: [-1.0; PAD],
+        dead_at: [ALIVE; PAD],
+        out_of_range: [0.0; PAD],
+    };
+}
+
+/// Up to [`GROUP`] rollouts in chunks of [`PAD`].
+pub(super) struct Group {
+    chunks: Vec<Chunk>,
 }
 
 impl Group {
-    /// An empty group; fill its lanes with [`Group::set`].
-    pub fn new() -> Box<Self> {
-        Box::new(Self {
-            k: [[0.0; GROUP]; 6],
-            x: [0.0; GROUP],
-            y: [0.0; GROUP],
-            th: [0.0; GROUP],
-            prev_r: [0.0; GROUP],
-            prev_l: [0.0; GROUP],
-            ise: [0.0; GROUP],
-            e: [[0.0; GROUP]; 3],
-            saturated: [0.0; GROUP],
-            last_violation: [-1.0; GROUP],
-            dead_at: [ALIVE; GROUP],
-            out_of_range: [false; GROUP],
-        })
+    /// A group of `lanes` (a multiple of [`PAD`]) empty lanes; fill them with [`Group::set`].
+    pub fn new(lanes: usize) -> Self {
+        debug_assert!(lanes.is_multiple_of(PAD) && lanes <= GROUP);
+        Self {
+            chunks: (0..lanes / PAD).map(|_| Chunk::EMPTY).collect(),
+        }
+    }
+
+    /// Lane `l`: its chunk and its index there.
+    pub fn lane(&self, l: usize) -> (&Chunk, usize) {
+        (&self.chunks[l / PAD], l % PAD)
     }
 
     /// Puts a rollout with gains `k` from `pose` in lane `l`; wheels start at rest (SPEC §6.3).
     pub fn set(&mut self, l: usize, k: &Gains, pose: [f64; 3]) {
-        for (i, ki) in k.iter().enumerate() {
-            self.k[i][l] = *ki;
+        let (c, i) = (&mut self.chunks[l / PAD], l % PAD);
+        for (kc, ki) in c.k.iter_mut().zip(k) {
+            kc[i] = *ki;
         }
-        self.x[l] = pose[0];
-        self.y[l] = pose[1];
-        self.out_of_range[l] = !(pose[2].abs() <= ARG_LIMIT);
-        self.th[l] = if self.out_of_range[l] { 0.0 } else { pose[2] };
+        c.x[i] = pose[0];
+        c.y[i] = pose[1];
+        let tame = pose[2].abs() <= ARG_LIMIT;
+        c.out_of_range[i] = if tame { 0.0 } else { 1.0 };
+        c.th[i] = if tame { pose[2] } else { 0.0 };
     }
 }
 
-/// Runs the first `m` lanes of `g` (a multiple of [`PAD`], at most [`GROUP`]) through all steps.
+/// Runs every lane of `g` through all steps, `V::WIDTH` lanes at a time.
 #[inline(always)]
-pub(super) fn run<L: LaneLaw, const WHEELS: bool>(
+pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     law: L,
     r: &Reference,
     lim: &Limits,
     g: &mut Group,
-    m: usize,
 ) {
-    let m = m.min(GROUP);
+    let c = V::splat;
     let n = r.steps();
     for kk in 0..n {
-        let target = [r.x[kk], r.y[kk], r.theta[kk]];
+        let target = [r.x[kk], r.y[kk], r.theta[kk]].map(c);
         let feed = law.feed(r.v[kk], r.w[kk]);
-        for l in 0..m {
-            let (x, th) = ((g.x[l], g.y[l]), g.th[l]);
-            let (e, d2, live) = observe(g, l, lim, target, kk as f64);
-            let ise = g.ise[l] + lim.ts * (d2 + e[2] * e[2]);
-            g.ise[l] = if live { ise } else { g.ise[l] };
+        let kf = c(kk as f64);
+        let mut any_alive = false;
+        for ch in g.chunks.iter_mut() {
+            for j in (0..PAD).step_by(V::WIDTH) {
+                let ld = |a: &[f64; PAD]| V::load(&a[j..]);
+                let (x, y, th) = (ld(&ch.x), ld(&ch.y), ld(&ch.th));
+                let (e, d2, live) = observe::<V>(ch, j, lim, target, kf);
+                any_alive |= V::any(live);
+                let ise = ld(&ch.ise);
+                V::select(live, ise + c(lim.ts) * (d2 + e[2] * e[2]), ise).store(&mut ch.ise[j..]);
 
-            // Command and limits (SPEC §4, §6); dividing by σ = 1 is exact, so no select.
-            let k = [
-                g.k[0][l], g.k[1][l], g.k[2][l], g.k[3][l], g.k[4][l], g.k[5][l],
-            ];
-            let (v, w) = law.command(&k, e, &feed);
-            let sigma = max(max(1.0, v.abs() / lim.v_max), w.abs() / lim.w_max);
-            let (mut v, mut w) = (v / sigma, w / sigma);
-            let mut limited = sigma > 1.0;
-            if WHEELS {
-                let half = 0.5 * w * lim.wheel_base;
-                let (vr, ar) = accel_limit(v + half, g.prev_r[l], lim.dv_max);
-                let (vl, al) = accel_limit(v - half, g.prev_l[l], lim.dv_max);
-                g.prev_r[l] = vr;
-                g.prev_l[l] = vl;
-                limited |= ar || al;
-                v = 0.5 * (vr + vl);
-                w = (vr - vl) / lim.wheel_base;
+                // Command and limits (SPEC §4, §6); dividing by σ = 1 is exact, so no select.
+                let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
+                let (v, w) = law.command(&k, e, &feed);
+                let sigma = max(max(c(1.0), v.abs() / c(lim.v_max)), w.abs() / c(lim.w_max));
+                let (mut v, mut w) = (v / sigma, w / sigma);
+                let mut limited = sigma.gt(c(1.0));
+                if WHEELS {
+                    let half = c(0.5) * w * c(lim.wheel_base);
+                    let dv_max = c(lim.dv_max);
+                    let (vr, ar) = accel_limit(v + half, ld(&ch.prev_r), dv_max);
+                    let (vl, al) = accel_limit(v - half, ld(&ch.prev_l), dv_max);
+                    vr.store(&mut ch.prev_r[j..]);
+                    vl.store(&mut ch.prev_l[j..]);
+                    limited = limited | ar | al;
+                    v = c(0.5) * (vr + vl);
+                    w = (vr - vl) / c(lim.wheel_base);
+                }
+                let saturated = ld(&ch.saturated);
+                V::select(live & limited, saturated + c(1.0), saturated)
+                    .store(&mut ch.saturated[j..]);
+
+                // The exact arc (SPEC §7).
+                let ts = c(lim.ts);
+                let half = c(0.5) * w * ts;
+                let arc = v * ts * sinc(half);
+                let (sp, cp) = sin_cos(th + half);
+                let th_new = wrap(th + w * ts);
+                let tame = (w * ts).abs().le(c(ARG_LIMIT));
+                let flagged = ld(&ch.out_of_range);
+                V::select(live & !tame, c(1.0), flagged).store(&mut ch.out_of_range[j..]);
+                let move_on = live & tame;
+                V::select(move_on, x + arc * cp, target[0]).store(&mut ch.x[j..]);
+                V::select(move_on, y + arc * sp, target[1]).store(&mut ch.y[j..]);
+                V::select(move_on, th_new, target[2]).store(&mut ch.th[j..]);
             }
-            let saturated = g.saturated[l] + 1.0;
-            g.saturated[l] = if live && limited {
-                saturated
-            } else {
-                g.saturated[l]
-            };
-
-            // The exact arc (SPEC §7).
-            let half = 0.5 * w * lim.ts;
-            let arc = v * lim.ts * sinc(half);
-            let (sp, cp) = sin_cos(th + half);
-            let th_new = wrap(th + w * lim.ts);
-            let huge = !((w * lim.ts).abs() <= ARG_LIMIT);
-            g.out_of_range[l] |= live && huge;
-            let move_on = live && !huge;
-            g.x[l] = if move_on { x.0 + arc * cp } else { target[0] };
-            g.y[l] = if move_on { x.1 + arc * sp } else { target[1] };
-            g.th[l] = if move_on { th_new } else { target[2] };
         }
-        if g.dead_at[..m].iter().all(|&d| d != ALIVE) {
+        if !any_alive {
             return;
         }
     }
-    let target = [r.x[n], r.y[n], r.theta[n]];
-    for l in 0..m {
-        observe(g, l, lim, target, n as f64);
+    let target = [r.x[n], r.y[n], r.theta[n]].map(c);
+    for ch in g.chunks.iter_mut() {
+        for j in (0..PAD).step_by(V::WIDTH) {
+            observe::<V>(ch, j, lim, target, c(n as f64));
+        }
     }
 }
 
-/// The tracking error of lane `l` at sample `kf` (SPEC §3) and the checks of SPEC §7: marks the
-/// lane diverged, or records the error and any violation. Returns the error, `e1² + e2²`, and
-/// whether the lane is alive after the check.
+/// The tracking error of lanes `j..j + WIDTH` of a chunk at sample `kf` (SPEC §3) and the checks
+/// of SPEC §7: marks lanes diverged, or records their error and any violation. Returns the error,
+/// `e1² + e2²`, and which lanes are alive after the check.
 #[inline(always)]
-fn observe(
-    g: &mut Group,
-    l: usize,
+fn observe<V: Vector>(
+    ch: &mut Chunk,
+    j: usize,
     lim: &Limits,
-    target: [f64; 3],
-    kf: f64,
-) -> ([f64; 3], f64, bool) {
-    let (x, y, th) = (g.x[l], g.y[l], g.th[l]);
-    let (s, c) = sin_cos(th);
+    target: [V; 3],
+    kf: V,
+) -> ([V; 3], V, V::Mask) {
+    let c = V::splat;
+    let ld = |a: &[f64; PAD]| V::load(&a[j..]);
+    let (x, y, th) = (ld(&ch.x), ld(&ch.y), ld(&ch.th));
+    let (s, co) = sin_cos(th);
     let dx = target[0] - x;
     let dy = target[1] - y;
-    let e = [c * dx + s * dy, -s * dx + c * dy, wrap(target[2] - th)];
+    let e = [co * dx + s * dy, -s * dx + co * dy, wrap(target[2] - th)];
     let d2 = e[0] * e[0] + e[1] * e[1];
-    let ok = d2 <= lim.bound2 && e[2].is_finite();
-    let alive = g.dead_at[l] == ALIVE;
-    let live = alive && ok;
-    g.dead_at[l] = if alive && !ok { kf } else { g.dead_at[l] };
-    for (ei, e_new) in g.e.iter_mut().zip(e) {
-        ei[l] = if live { e_new } else { ei[l] };
+    let ok = d2.le(c(lim.bound2)) & e[2].abs().lt(c(f64::INFINITY));
+    let dead_at = ld(&ch.dead_at);
+    let alive = dead_at.eq(c(ALIVE));
+    let live = alive & ok;
+    V::select(alive & !ok, kf, dead_at).store(&mut ch.dead_at[j..]);
+    for (ei, e_new) in ch.e.iter_mut().zip(e) {
+        V::select(live, e_new, V::load(&ei[j..])).store(&mut ei[j..]);
     }
-    let violated = d2 > lim.position_tol2 || e[2].abs() > lim.heading_tol;
-    g.last_violation[l] = if live && violated {
-        kf
-    } else {
-        g.last_violation[l]
-    };
+    let violated = d2.gt(c(lim.position_tol2)) | e[2].abs().gt(c(lim.heading_tol));
+    let last = ld(&ch.last_violation);
+    V::select(live & violated, kf, last).store(&mut ch.last_violation[j..]);
     (e, d2, live)
 }
 
 /// `f64::max` for operands of which only `b` may be NaN (then `a`), as a select.
 #[inline(always)]
-fn max(a: f64, b: f64) -> f64 {
-    if b > a {
-        b
-    } else {
-        a
-    }
+fn max<V: Vector>(a: V, b: V) -> V {
+    V::select(b.gt(a), b, a)
 }
 
-/// [`crate::robot::accel_limit`] as selects.
+/// [`crate::robot::accel_limit`] as selects; `prev ± dv_max` is `prev + dv_max.copysign(dv)`
+/// wherever the limit acts (there `dv` is neither 0 nor NaN).
 #[inline(always)]
-fn accel_limit(cmd: f64, prev: f64, dv_max: f64) -> (f64, bool) {
+fn accel_limit<V: Vector>(cmd: V, prev: V, dv_max: V) -> (V, V::Mask) {
     let dv = cmd - prev;
-    let active = dv.abs() > dv_max;
-    (
-        if active {
-            prev + dv_max.copysign(dv)
-        } else {
-            cmd
-        },
-        active,
-    )
+    let active = dv.abs().gt(dv_max);
+    let limited = V::select(dv.lt(V::splat(0.0)), prev - dv_max, prev + dv_max);
+    (V::select(active, limited, cmd), active)
 }

@@ -1,9 +1,9 @@
 //! The control laws of [`crate::control::Law`] for the lane kernel: the same expressions in the
-//! same order, with the vectorisable trigonometry, one type per law so that each lane loop is
+//! same order on [`Vector`]s, one type per law so that each lane loop is
 //! compiled for one law with no branch inside.
 
+use super::simd::Vector;
 use super::trig::{sin_cos, sinc};
-use crate::control::Gains;
 
 /// The reference's feedforward at one step and what a law derives from it once per step.
 #[derive(Clone, Copy)]
@@ -19,7 +19,7 @@ pub(super) struct Feed {
 pub(super) trait LaneLaw: Copy {
     fn feed(&self, v_r: f64, w_r: f64) -> Feed;
     /// `(v, w)` before any limit, as [`crate::control::Law::command`].
-    fn command(&self, k: &Gains, e: [f64; 3], f: &Feed) -> (f64, f64);
+    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], f: &Feed) -> (V, V);
 }
 
 #[derive(Clone, Copy)]
@@ -48,11 +48,11 @@ impl LaneLaw for Linear {
     }
 
     #[inline(always)]
-    fn command(&self, k: &Gains, e: [f64; 3], f: &Feed) -> (f64, f64) {
-        let v_f = f.v_r * sin_cos(e[2]).1;
+    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], f: &Feed) -> (V, V) {
+        let v_f = V::splat(f.v_r) * sin_cos(e[2]).1;
         (
             v_f + k[0] * e[0] + k[1] * e[1] + k[2] * e[2],
-            f.w_r + k[3] * e[0] + k[4] * e[1] + k[5] * e[2],
+            V::splat(f.w_r) + k[3] * e[0] + k[4] * e[1] + k[5] * e[2],
         )
     }
 }
@@ -70,9 +70,13 @@ impl LaneLaw for Scheduled {
     }
 
     #[inline(always)]
-    fn command(&self, _: &Gains, e: [f64; 3], f: &Feed) -> (f64, f64) {
-        let v_f = f.v_r * sin_cos(e[2]).1;
-        (v_f + f.k1 * e[0], f.w_r + f.gv * e[1] + f.k1 * e[2])
+    fn command<V: Vector>(&self, _: &[V; 6], e: [V; 3], f: &Feed) -> (V, V) {
+        let v_f = V::splat(f.v_r) * sin_cos(e[2]).1;
+        let k1 = V::splat(f.k1);
+        (
+            v_f + k1 * e[0],
+            V::splat(f.w_r) + V::splat(f.gv) * e[1] + k1 * e[2],
+        )
     }
 }
 
@@ -88,11 +92,11 @@ impl LaneLaw for Nonlinear {
     }
 
     #[inline(always)]
-    fn command(&self, k: &Gains, e: [f64; 3], f: &Feed) -> (f64, f64) {
-        let v_f = f.v_r * sin_cos(e[2]).1;
+    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], f: &Feed) -> (V, V) {
+        let v_f = V::splat(f.v_r) * sin_cos(e[2]).1;
         (
             v_f + k[0] * e[0],
-            f.w_r + f.gv * sinc(e[2]) * e[1] + k[5] * e[2],
+            V::splat(f.w_r) + V::splat(f.gv) * sinc(e[2]) * e[1] + k[5] * e[2],
         )
     }
 }

@@ -15,6 +15,7 @@
 
 mod lanes;
 mod law;
+mod simd;
 mod trig;
 
 #[cfg(test)]
@@ -25,6 +26,7 @@ use crate::reference::Reference;
 use crate::rollout::{rollout, Batch, Config, Outcome};
 use lanes::{Group, Limits, GROUP, PAD};
 use rayon::prelude::*;
+use simd::Vector;
 
 /// An instruction set the kernel is compiled for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,7 +114,7 @@ fn run_group(
 ) {
     let count = out.len();
     let lanes = count.div_ceil(PAD) * PAD;
-    let mut g = Group::new();
+    let mut g = Group::new(lanes);
     for l in 0..lanes {
         // Padding lanes repeat the last rollout: ordinary work, thrown away.
         let (k, pose, _) = batch.rollout(first + l.min(count - 1));
@@ -134,17 +136,18 @@ fn run_group(
     match path {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `run_range` picks this path only where the CPU reports AVX-512F.
-        Path::Avx512 => unsafe { run_avx512(cfg.law, wheels, reference, &lim, &mut g, lanes) },
+        Path::Avx512 => unsafe { run_avx512(cfg.law, wheels, reference, &lim, &mut g) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `run_range` picks this path only where the CPU reports AVX2 and FMA.
-        Path::Avx2 => unsafe { run_avx2(cfg.law, wheels, reference, &lim, &mut g, lanes) },
-        _ => run_any(cfg.law, wheels, reference, &lim, &mut g, lanes),
+        Path::Avx2 => unsafe { run_avx2(cfg.law, wheels, reference, &lim, &mut g) },
+        _ => run_baseline(cfg.law, wheels, reference, &lim, &mut g),
     }
 
     let n = reference.steps();
     let window_steps = ((crit.window / ts).round() as usize).min(n);
     for (l, o) in out.iter_mut().enumerate() {
-        *o = if g.out_of_range[l] {
+        let (c, i) = g.lane(l);
+        *o = if c.out_of_range[i] != 0.0 {
             let (k, pose, sample) = batch.rollout(first + l);
             rollout(reference, cfg, k, pose, sample, None)
         } else {
@@ -153,45 +156,56 @@ fn run_group(
                 n,
                 window_steps,
                 ts,
-                g.ise[l],
-                [g.e[0][l], g.e[1][l], g.e[2][l]],
-                g.saturated[l] as usize,
-                index(g.last_violation[l]),
-                index(g.dead_at[l]),
+                c.ise[i],
+                [c.e[0][i], c.e[1][i], c.e[2][i]],
+                c.saturated[i] as usize,
+                index(c.last_violation[i]),
+                index(c.dead_at[i]),
             )
         };
     }
 }
 
-/// The lane loop for one law and wheel path, inlined into each instruction set's function.
+/// The lane loop for one law and wheel path on vectors `V`, inlined into each instruction set's
+/// function.
 #[inline(always)]
-fn run_any(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group, m: usize) {
+fn run_any<V: Vector>(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
     match (law, wheels) {
-        (Law::Linear, false) => lanes::run::<_, false>(law::Linear, r, lim, g, m),
-        (Law::Linear, true) => lanes::run::<_, true>(law::Linear, r, lim, g, m),
+        (Law::Linear, false) => lanes::run::<V, _, false>(law::Linear, r, lim, g),
+        (Law::Linear, true) => lanes::run::<V, _, true>(law::Linear, r, lim, g),
         (Law::Scheduled { zeta, g: gain }, false) => {
-            lanes::run::<_, false>(law::Scheduled { zeta, g: gain }, r, lim, g, m)
+            lanes::run::<V, _, false>(law::Scheduled { zeta, g: gain }, r, lim, g)
         }
         (Law::Scheduled { zeta, g: gain }, true) => {
-            lanes::run::<_, true>(law::Scheduled { zeta, g: gain }, r, lim, g, m)
+            lanes::run::<V, _, true>(law::Scheduled { zeta, g: gain }, r, lim, g)
         }
         (Law::Nonlinear { g: gain }, false) => {
-            lanes::run::<_, false>(law::Nonlinear { g: gain }, r, lim, g, m)
+            lanes::run::<V, _, false>(law::Nonlinear { g: gain }, r, lim, g)
         }
         (Law::Nonlinear { g: gain }, true) => {
-            lanes::run::<_, true>(law::Nonlinear { g: gain }, r, lim, g, m)
+            lanes::run::<V, _, true>(law::Nonlinear { g: gain }, r, lim, g)
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_avx512(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group, m: usize) {
-    run_any(law, wheels, r, lim, g, m)
+fn run_avx512(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
+    run_any::<simd::Avx512>(law, wheels, r, lim, g)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_avx2(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group, m: usize) {
-    run_any(law, wheels, r, lim, g, m)
+fn run_avx2(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
+    run_any::<simd::Avx2>(law, wheels, r, lim, g)
+}
+
+#[cfg(target_arch = "x86_64")]
+fn run_baseline(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
+    run_any::<simd::Sse2>(law, wheels, r, lim, g)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn run_baseline(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
+    run_any::<f64>(law, wheels, r, lim, g)
 }

@@ -1,6 +1,6 @@
-//! Branch-free `sin`/`cos`, `sinc` and angle wrapping that the compiler can vectorise (libm's are
-//! calls it cannot), written so that every lane, vector width and CPU path gives the same bits:
-//! only IEEE-rounded `+ − × ÷`, exact bit operations, no `mul_add`, no `round` (a libm call on
+//! Branch-free `sin`/`cos`, `sinc` and angle wrapping on [`Vector`]s (libm's are calls that cannot
+//! be vectorised), written so that every lane, vector width and CPU path gives the same bits:
+//! only IEEE-rounded `+ − × ÷`, compares and selects, no `mul_add`, no `round` (a libm call on
 //! baseline x86-64) — rounding to an integer uses the `1.5·2⁵²` trick, which is exact.
 //!
 //! Accuracy, for `|x| ≤ ARG_LIMIT`: Cody–Waite reduction by π/2 in three parts (fdlibm's
@@ -10,71 +10,67 @@
 //! value; the tests measure it against libm. Beyond `ARG_LIMIT` the results stay finite but lose
 //! accuracy: the rollout kernel hands such rollouts to the libm kernel.
 
+use super::simd::Vector;
+
 /// Largest argument for which the error bound above holds (quadrant < 2¹⁷, far from 2²⁰).
 pub(super) const ARG_LIMIT: f64 = 2.0e5;
 
-/// `1.5·2⁵²`: adding and subtracting it rounds `|x| < 2⁵¹` to the nearest integer (ties to even),
-/// and the integer's low bits sit in the low mantissa bits of the sum.
+/// `1.5·2⁵²`: adding and subtracting it rounds `|x| < 2⁵¹` to the nearest integer (ties to even).
 const ROUNDER: f64 = 6_755_399_441_055_744.0;
 
-const FRAC_2_PI: f64 = 6.366_197_723_675_813_824_33e-1;
-const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
-const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
-const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
+/// π/2 in three parts: 33 bits, the next 33 bits, the rest (fdlibm).
+const PIO2_1: f64 = f64::from_bits(0x3ff9_21fb_5440_0000);
+const PIO2_2: f64 = f64::from_bits(0x3dd0_b461_1a60_0000);
+const PIO2_2T: f64 = f64::from_bits(0x3ba3_198a_2e03_7073);
 
-const S1: f64 = -1.666_666_666_666_663_243_48e-1;
-const S2: f64 = 8.333_333_333_322_489_461_24e-3;
-const S3: f64 = -1.984_126_982_985_794_931_34e-4;
-const S4: f64 = 2.755_731_370_707_006_767_89e-6;
-const S5: f64 = -2.505_076_025_340_686_341_95e-8;
-const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+/// musl's `__sin` and `__cos` minimax coefficients.
+const S1: f64 = f64::from_bits(0xbfc5_5555_5555_5549);
+const S2: f64 = f64::from_bits(0x3f81_1111_1110_f8a6);
+const S3: f64 = f64::from_bits(0xbf2a_01a0_19c1_61d5);
+const S4: f64 = f64::from_bits(0x3ec7_1de3_57b1_fe7d);
+const S5: f64 = f64::from_bits(0xbe5a_e5e6_8a2b_9ceb);
+const S6: f64 = f64::from_bits(0x3de5_d93a_5acf_d57c);
 
-const C1: f64 = 4.166_666_666_666_660_190_37e-2;
-const C2: f64 = -1.388_888_888_887_410_957_49e-3;
-const C3: f64 = 2.480_158_728_947_672_941_78e-5;
-const C4: f64 = -2.755_731_435_139_066_330_35e-7;
-const C5: f64 = 2.087_572_321_298_174_827_90e-9;
-const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+const C1: f64 = f64::from_bits(0x3fa5_5555_5555_554c);
+const C2: f64 = f64::from_bits(0xbf56_c16c_16c1_5177);
+const C3: f64 = f64::from_bits(0x3efa_01a0_19cb_1590);
+const C4: f64 = f64::from_bits(0xbe92_7e4f_809c_52ad);
+const C5: f64 = f64::from_bits(0x3e21_ee9e_bdb4_b1c4);
+const C6: f64 = f64::from_bits(0xbda8_fae9_be88_38d4);
 
-/// `(sin x, cos x)`; NaN for a non-finite `x`.
+/// `(sin x, cos x)` lane by lane; NaN for a non-finite `x`.
 #[inline(always)]
-pub(super) fn sin_cos(x: f64) -> (f64, f64) {
-    let t = x * FRAC_2_PI + ROUNDER;
-    let j = t - ROUNDER;
-    let q = t.to_bits(); // low two bits: the quadrant j mod 4, also for negative j
-                         // j·PIO2_1 and j·PIO2_2 are exact, and x − j·PIO2_1 is exact (Sterbenz).
-    let r = ((x - j * PIO2_1) - j * PIO2_2) - j * PIO2_2T;
+pub(super) fn sin_cos<V: Vector>(x: V) -> (V, V) {
+    let c = V::splat;
+    let j = (x * c(std::f64::consts::FRAC_2_PI) + c(ROUNDER)) - c(ROUNDER);
+    // j·PIO2_1 and j·PIO2_2 are exact, and x − j·PIO2_1 is exact (Sterbenz).
+    let r = ((x - j * c(PIO2_1)) - j * c(PIO2_2)) - j * c(PIO2_2T);
 
     let z = r * r;
     let w = z * z;
-    let ps = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let sin_r = r + z * r * (S1 + z * ps);
-    let pc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let one_hz = 1.0 - hz;
-    let cos_r = one_hz + (((1.0 - one_hz) - hz) + z * pc);
+    let ps = c(S2) + z * (c(S3) + z * c(S4)) + z * w * (c(S5) + z * c(S6));
+    let sin_r = r + z * r * (c(S1) + z * ps);
+    let pc = z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
+    let hz = c(0.5) * z;
+    let one_hz = c(1.0) - hz;
+    let cos_r = one_hz + (((c(1.0) - one_hz) - hz) + z * pc);
 
-    // Quadrant q: sin = (s, c, −s, −c)[q], cos = (c, −s, −c, s)[q].
-    let odd = q & 1 == 1;
-    let (s, c) = if odd { (cos_r, sin_r) } else { (sin_r, cos_r) };
-    let sin_sign = (q & 2) << 62;
-    let cos_sign = (q.wrapping_add(1) & 2) << 62;
-    (
-        f64::from_bits(s.to_bits() ^ sin_sign),
-        f64::from_bits(c.to_bits() ^ cos_sign),
-    )
+    // The quadrant q = j mod 4 as rem = j − 4·round(j/4) ∈ {−2, …, 2} (exact integers):
+    // sin = (s, c, −s, −c)[q], cos = (c, −s, −c, s)[q].
+    let rem = j - c(4.0) * ((j * c(0.25) + c(ROUNDER)) - c(ROUNDER));
+    let odd = rem.abs().eq(c(1.0));
+    let (s, co) = (V::select(odd, cos_r, sin_r), V::select(odd, sin_r, cos_r));
+    let sin_flip = rem.lt(c(-0.5)) | rem.gt(c(1.5)); // q ∈ {2, 3}
+    let cos_flip = rem.gt(c(0.5)) | rem.lt(c(-1.5)); // q ∈ {1, 2}
+    (V::select(sin_flip, -s, s), V::select(cos_flip, -co, co))
 }
 
 /// `sin z / z` with the series `1 − z²/6` for `|z| < 1e-4`, as [`crate::math::sinc`] (SPEC §7).
 #[inline(always)]
-pub(super) fn sinc(z: f64) -> f64 {
-    let series = 1.0 - z * z / 6.0;
-    let quotient = sin_cos(z).0 / z;
-    if z.abs() < 1e-4 {
-        series
-    } else {
-        quotient
-    }
+pub(super) fn sinc<V: Vector>(z: V) -> V {
+    let c = V::splat;
+    let series = c(1.0) - z * z / c(6.0);
+    V::select(z.abs().lt(c(1e-4)), series, sin_cos(z).0 / z)
 }
 
 const TAU_1: f64 = 4.0 * PIO2_1;
@@ -90,15 +86,12 @@ const TAU: f64 = std::f64::consts::TAU;
 /// within 1 ulp of the exact wrap, as `atan2` is. A rounded quotient that lands on the wrong side
 /// of ±π is moved back by one turn.
 #[inline(always)]
-pub(super) fn wrap(a: f64) -> f64 {
-    let k = (a * FRAC_1_TAU + ROUNDER) - ROUNDER;
-    let r = ((a - k * TAU_1) - k * TAU_2) - k * TAU_2T;
-    let r = if r > PI { r - TAU } else { r };
-    if r < -PI {
-        r + TAU
-    } else {
-        r
-    }
+pub(super) fn wrap<V: Vector>(a: V) -> V {
+    let c = V::splat;
+    let k = (a * c(FRAC_1_TAU) + c(ROUNDER)) - c(ROUNDER);
+    let r = ((a - k * c(TAU_1)) - k * c(TAU_2)) - k * c(TAU_2T);
+    let r = V::select(r.gt(c(PI)), r - c(TAU), r);
+    V::select(r.lt(c(-PI)), r + c(TAU), r)
 }
 
 #[cfg(test)]
