@@ -1,0 +1,306 @@
+"""One closed loop (SPEC §7) in NumPy, numba and JAX beside ``wmr_fast.simulate``, in one process.
+
+Workload: the figure-eight (Ts = 0.033 s, N steps), ``Robot.small()`` limits (saturation and the
+wheel acceleration limit), the book's gains, B rollouts from random initial errors; only ISE and
+the final error are kept. Each peer is skipped when it is not installed. Prints robot-steps/s,
+ratios, the largest relative ISE difference against wmr_fast, and then the per-call overhead at
+B = 1, the peak memory of a B = 1,000,000 call and the thread scaling.
+
+    python benches/peers.py [--batch 4096] [--steps 1000] [--repeat 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+import wmr_fast as w
+
+TS = 0.033
+GAINS = np.array([[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]])
+
+
+def setup(batch: int, steps: int) -> tuple[w.Reference, np.ndarray, w.Robot]:
+    ref = w.Reference.figure_eight(ts=TS, duration=steps * TS)
+    assert ref.steps == steps
+    rng = np.random.default_rng(0)
+    e = rng.uniform(-1, 1, (batch, 3)) * [0.3, 0.3, 0.5]
+    x0, y0, th0 = ref.x[0], ref.y[0], ref.theta[0]
+    th = th0 - e[:, 2]
+    poses = np.stack(
+        [
+            x0 - (np.cos(th) * e[:, 0] - np.sin(th) * e[:, 1]),
+            y0 - (np.sin(th) * e[:, 0] + np.cos(th) * e[:, 1]),
+            np.arctan2(np.sin(th), np.cos(th)),
+        ],
+        axis=1,
+    )
+    return ref, poses, w.Robot.small()
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+def numpy_loop(
+    ref: w.Reference, poses: np.ndarray, robot: w.Robot
+) -> tuple[np.ndarray, np.ndarray]:
+    """SPEC §6–§7 vectorised over the batch, one Python iteration per step."""
+    xr, yr, thr, vr, wr = ref.x, ref.y, ref.theta, ref.v, ref.w
+    wb, vmax, wmax, dv = robot.wheel_base, robot.v_max, robot.w_max, robot.a_max * TS
+    x, y, th = (poses[:, i].copy() for i in range(3))
+    prev_r = np.zeros_like(x)
+    prev_l = np.zeros_like(x)
+    ise = np.zeros_like(x)
+    for k in range(ref.steps):
+        s, c = np.sin(th), np.cos(th)
+        dx, dy = xr[k] - x, yr[k] - y
+        e1, e2, e3 = c * dx + s * dy, -s * dx + c * dy, wrap(thr[k] - th)
+        ise += TS * (e1 * e1 + e2 * e2 + e3 * e3)
+        v = vr[k] * np.cos(e3) + GAINS[0, 0] * e1 + GAINS[0, 1] * e2 + GAINS[0, 2] * e3
+        om = wr[k] + GAINS[1, 0] * e1 + GAINS[1, 1] * e2 + GAINS[1, 2] * e3
+        sigma = np.maximum(np.maximum(1.0, np.abs(v) / vmax), np.abs(om) / wmax)
+        v, om = v / sigma, om / sigma
+        right, left = v + 0.5 * om * wb, v - 0.5 * om * wb
+        right = np.where(
+            np.abs(right - prev_r) > dv, prev_r + np.copysign(dv, right - prev_r), right
+        )
+        left = np.where(np.abs(left - prev_l) > dv, prev_l + np.copysign(dv, left - prev_l), left)
+        prev_r, prev_l = right, left
+        v, om = 0.5 * (right + left), (right - left) / wb
+        half = 0.5 * om * TS
+        sinc = np.where(np.abs(half) < 1e-4, 1.0 - half * half / 6.0, np.sin(half) / half)
+        arc = v * TS * sinc
+        x, y = x + arc * np.cos(th + half), y + arc * np.sin(th + half)
+        th = wrap(th + om * TS)
+    n = ref.steps
+    s, c = np.sin(th), np.cos(th)
+    dx, dy = xr[n] - x, yr[n] - y
+    final = np.stack([c * dx + s * dy, -s * dx + c * dy, wrap(thr[n] - th)], axis=1)
+    return ise, final
+
+
+def numba_loop() -> Callable[..., tuple[np.ndarray, np.ndarray]] | None:
+    if importlib.util.find_spec("numba") is None:
+        return None
+    import numba
+
+    @numba.njit(parallel=True, fastmath=False, cache=False)
+    def run(xr, yr, thr, vr, wr, poses, k, wb, vmax, wmax, dv, ts):  # type: ignore[no-untyped-def]
+        b = poses.shape[0]
+        n = xr.shape[0] - 1
+        ise = np.zeros(b)
+        final = np.zeros((b, 3))
+        for i in numba.prange(b):
+            x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+            prev_r = 0.0
+            prev_l = 0.0
+            acc = 0.0
+            for j in range(n + 1):
+                s, c = math.sin(th), math.cos(th)
+                dx, dy = xr[j] - x, yr[j] - y
+                e1 = c * dx + s * dy
+                e2 = -s * dx + c * dy
+                a = thr[j] - th
+                e3 = math.atan2(math.sin(a), math.cos(a))
+                if j == n:
+                    final[i, 0], final[i, 1], final[i, 2] = e1, e2, e3
+                    break
+                acc += ts * (e1 * e1 + e2 * e2 + e3 * e3)
+                v = vr[j] * math.cos(e3) + k[0, 0] * e1 + k[0, 1] * e2 + k[0, 2] * e3
+                om = wr[j] + k[1, 0] * e1 + k[1, 1] * e2 + k[1, 2] * e3
+                sigma = max(max(1.0, abs(v) / vmax), abs(om) / wmax)
+                v, om = v / sigma, om / sigma
+                right, left = v + 0.5 * om * wb, v - 0.5 * om * wb
+                if abs(right - prev_r) > dv:
+                    right = prev_r + math.copysign(dv, right - prev_r)
+                if abs(left - prev_l) > dv:
+                    left = prev_l + math.copysign(dv, left - prev_l)
+                prev_r, prev_l = right, left
+                v, om = 0.5 * (right + left), (right - left) / wb
+                half = 0.5 * om * ts
+                sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+                arc = v * ts * sinc
+                x += arc * math.cos(th + half)
+                y += arc * math.sin(th + half)
+                a = th + om * ts
+                th = math.atan2(math.sin(a), math.cos(a))
+            ise[i] = acc
+        return ise, final
+
+    def call(ref: w.Reference, poses: np.ndarray, robot: w.Robot) -> tuple[np.ndarray, np.ndarray]:
+        return run(  # type: ignore[no-any-return]
+            ref.x, ref.y, ref.theta, ref.v, ref.w, poses, GAINS,
+            robot.wheel_base, robot.v_max, robot.w_max, robot.a_max * TS, TS,
+        )  # fmt: skip
+
+    return call
+
+
+def jax_loop() -> Callable[..., tuple[np.ndarray, np.ndarray]] | None:
+    if importlib.util.find_spec("jax") is None:
+        return None
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp
+
+    def jwrap(a):  # type: ignore[no-untyped-def]
+        return jnp.arctan2(jnp.sin(a), jnp.cos(a))
+
+    def error(x, y, th, xr, yr, thr):  # type: ignore[no-untyped-def]
+        s, c = jnp.sin(th), jnp.cos(th)
+        dx, dy = xr - x, yr - y
+        return c * dx + s * dy, -s * dx + c * dy, jwrap(thr - th)
+
+    @jax.jit
+    def run(xr, yr, thr, vr, wr, poses, k, wb, vmax, wmax, dv):  # type: ignore[no-untyped-def]
+        def step(state, r):  # type: ignore[no-untyped-def]
+            x, y, th, prev_r, prev_l, ise = state
+            e1, e2, e3 = error(x, y, th, r[0], r[1], r[2])
+            ise = ise + TS * (e1 * e1 + e2 * e2 + e3 * e3)
+            v = r[3] * jnp.cos(e3) + k[0, 0] * e1 + k[0, 1] * e2 + k[0, 2] * e3
+            om = r[4] + k[1, 0] * e1 + k[1, 1] * e2 + k[1, 2] * e3
+            sigma = jnp.maximum(jnp.maximum(1.0, jnp.abs(v) / vmax), jnp.abs(om) / wmax)
+            v, om = v / sigma, om / sigma
+            right, left = v + 0.5 * om * wb, v - 0.5 * om * wb
+            dr, dl = right - prev_r, left - prev_l
+            right = jnp.where(jnp.abs(dr) > dv, prev_r + jnp.copysign(dv, dr), right)
+            left = jnp.where(jnp.abs(dl) > dv, prev_l + jnp.copysign(dv, dl), left)
+            v, om = 0.5 * (right + left), (right - left) / wb
+            half = 0.5 * om * TS
+            safe = jnp.where(jnp.abs(half) < 1e-4, 1.0, half)
+            sinc = jnp.where(jnp.abs(half) < 1e-4, 1.0 - half * half / 6.0, jnp.sin(safe) / safe)
+            arc = v * TS * sinc
+            x, y = x + arc * jnp.cos(th + half), y + arc * jnp.sin(th + half)
+            return (x, y, jwrap(th + om * TS), right, left, ise), None
+
+        zeros = jnp.zeros(poses.shape[0])
+        init = (poses[:, 0], poses[:, 1], poses[:, 2], zeros, zeros, zeros)
+        refs = jnp.stack([xr[:-1], yr[:-1], thr[:-1], vr[:-1], wr[:-1]], axis=1)
+        (x, y, th, _, _, ise), _ = jax.lax.scan(step, init, refs)
+        return ise, jnp.stack(error(x, y, th, xr[-1], yr[-1], thr[-1]), axis=1)
+
+    def call(ref: w.Reference, poses: np.ndarray, robot: w.Robot) -> tuple[np.ndarray, np.ndarray]:
+        ise, final = run(
+            ref.x, ref.y, ref.theta, ref.v, ref.w, poses, GAINS,
+            robot.wheel_base, robot.v_max, robot.w_max, robot.a_max * TS,
+        )  # fmt: skip
+        return np.asarray(ise), np.asarray(final)
+
+    return call
+
+
+def wmr(threads: int) -> Callable[..., tuple[np.ndarray, np.ndarray]]:
+    def call(ref: w.Reference, poses: np.ndarray, robot: w.Robot) -> tuple[np.ndarray, np.ndarray]:
+        r = w.simulate(ref, GAINS, poses, robot=robot, threads=threads)
+        return r.ise, r.final_error
+
+    return call
+
+
+def best_time(f: Callable[[], object], repeat: int) -> float:
+    f()  # warm-up: compilation, caches, thread pools
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def overhead(rate: float, repeat: int) -> tuple[float, float, float]:
+    """Best time of a B = 1 call of the default figure-eight (909 steps), that minus 909 steps at
+    the batch throughput `rate`, and the best time of a 1-step call (nearly all overhead)."""
+    ref = w.Reference.figure_eight()
+    one = w.Reference.figure_eight(duration=TS)
+    pose = np.array([1.1, 0.8, 0.0])
+    calls = 2000
+
+    def loop(r: w.Reference) -> Callable[[], None]:
+        def f() -> None:
+            for _ in range(calls):
+                w.simulate(r, GAINS, pose, robot=w.Robot.small(), threads=1)
+
+        return f
+
+    t909 = best_time(loop(ref), repeat) / calls
+    t1 = best_time(loop(one), repeat) / calls
+    return t909, t909 - ref.steps / rate, t1
+
+
+MEMORY_CHILD = """
+import resource, numpy as np, wmr_fast as w
+ref = w.Reference.figure_eight(duration=3.3)
+p = np.tile([1.1, 0.8, 0.0], ({b}, 1))
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+r = w.simulate(ref, [[2, 0, 0], [0, 5, 5]], p, robot=w.Robot.small())
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(before, after, len(r))
+"""
+
+
+def memory(b: int) -> tuple[float, float]:
+    """Peak resident memory [MB] of a fresh process before and after a B = `b` call (N = 100)."""
+    out = subprocess.run(
+        [sys.executable, "-c", MEMORY_CHILD.format(b=b)], capture_output=True, text=True, check=True
+    ).stdout.split()
+    return int(out[0]) / 1024, int(out[1]) / 1024
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--batch", type=int, default=4096)
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    ref, poses, robot = setup(args.batch, args.steps)
+    steps = args.batch * args.steps
+
+    peers: list[tuple[str, Callable[..., tuple[np.ndarray, np.ndarray]] | None, int]] = [
+        ("numpy", numpy_loop, max(1, args.repeat // 2)),
+        ("numba parallel", numba_loop(), args.repeat),
+        ("jax cpu", jax_loop(), args.repeat),
+        ("wmr_fast threads=1", wmr(1), args.repeat),
+        ("wmr_fast threads=2", wmr(2), args.repeat),
+    ]
+    want, _ = wmr(1)(ref, poses, robot)
+    rates: dict[str, float] = {}
+    print(f"B={args.batch} N={args.steps} cpus={os.cpu_count()} (best of {args.repeat}, wall time)")
+    print(f"{'implementation':<20} {'time [s]':>10} {'M steps/s':>10} {'max rel ISE diff':>17}")
+    for name, f, repeat in peers:
+        if f is None:
+            print(f"{name:<20} {'not installed':>10}")
+            continue
+        ise, final = f(ref, poses, robot)
+        assert np.isfinite(final).all()
+        diff = float(np.max(np.abs(ise - want) / np.abs(want)))
+        t = best_time(lambda f=f: f(ref, poses, robot), repeat)
+        rates[name] = steps / t
+        print(f"{name:<20} {t:>10.4f} {steps / t / 1e6:>10.1f} {diff:>17.2e}")
+    fast = rates["wmr_fast threads=2"]
+    print()
+    for name, r in rates.items():
+        if not name.startswith("wmr_fast"):
+            print(f"wmr_fast threads=2 / {name:<15} {fast / r:6.1f}x")
+    print(f"thread scaling 1 -> 2: {fast / rates['wmr_fast threads=1']:.2f}x")
+
+    t909, beyond, t1 = overhead(rates["wmr_fast threads=1"], args.repeat)
+    print(
+        f"B=1, N=909: {t909 * 1e6:.1f} us per call, {beyond * 1e6:.1f} us beyond 909 steps at the"
+        f" batch rate; N=1 call: {t1 * 1e6:.1f} us"
+    )
+    before, after = memory(1_000_000)
+    print(f"B=1,000,000 (N=100): peak RSS {after:.0f} MB (before the call: {before:.0f} MB)")
+
+
+if __name__ == "__main__":
+    main()
