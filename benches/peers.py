@@ -4,7 +4,7 @@ Workload: the figure-eight (Ts = 0.033 s, N steps), ``Robot.small()`` limits (sa
 wheel acceleration limit), the book's gains, B rollouts from random initial errors; only ISE and
 the final error are kept. Each peer is skipped when it is not installed. Prints robot-steps/s,
 ratios, the largest relative ISE difference against wmr_fast, and then the per-call overhead at
-B = 1, the peak memory of a B = 1,000,000 call and the thread scaling.
+B = 1, the peak memory of a B = 1,000,000 call (Linux) and the thread scaling.
 
     python benches/peers.py [--batch 4096] [--steps 1000] [--repeat 5]
 """
@@ -238,18 +238,24 @@ def overhead(rate: float, repeat: int) -> tuple[float, float, float]:
 
 
 MEMORY_CHILD = """
-import resource, numpy as np, wmr_fast as w
+import numpy as np, wmr_fast as w
+
+def peak():
+    # VmHWM, not ru_maxrss: Linux carries ru_maxrss over from the forking parent across exec.
+    with open("/proc/self/status") as f:
+        return next(int(x.split()[1]) for x in f if x.startswith("VmHWM"))
+
 ref = w.Reference.figure_eight(duration=3.3)
 p = np.tile([1.1, 0.8, 0.0], ({b}, 1))
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+before = peak()
 r = w.simulate(ref, [[2, 0, 0], [0, 5, 5]], p, robot=w.Robot.small())
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(before, after, len(r))
+print(before, peak(), len(r))
 """
 
 
 def memory(b: int) -> tuple[float, float]:
-    """Peak resident memory [MB] of a fresh process before and after a B = `b` call (N = 100)."""
+    """Peak resident memory [MB] of a fresh process before and after a B = `b` call (N = 100),
+    the poses already made."""
     out = subprocess.run(
         [sys.executable, "-c", MEMORY_CHILD.format(b=b)], capture_output=True, text=True, check=True
     ).stdout.split()

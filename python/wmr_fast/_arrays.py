@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -18,11 +19,8 @@ def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
         arr = np.asarray(value)
     except Exception as exc:  # ragged lists and the like
         raise TypeError(f"{name}: cannot be read as an array ({exc})") from None
-    if arr.dtype == object or not (
-        np.issubdtype(arr.dtype, np.floating)
-        or np.issubdtype(arr.dtype, np.integer)
-        or arr.dtype == np.bool_
-    ):
+    # Kinds f, i, u, b: floating, signed and unsigned integer, bool (faster than issubdtype).
+    if arr.dtype.kind not in "fiub":
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
     out = np.ascontiguousarray(arr, dtype=np.float64)
     if finite and out.size and not np.isfinite(out).all():
@@ -42,6 +40,7 @@ def check_threads(threads: object) -> int | None:
     return int(threads)
 
 
+@functools.cache
 def memory_limit() -> int:
     """Half the machine's physical memory: what one request may ask for."""
     try:

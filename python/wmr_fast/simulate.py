@@ -87,6 +87,12 @@ def _check_robot(robot: object) -> _core.Robot | None:
     return robot
 
 
+# Built once: constructing and checking them cost more than a small simulation.
+_BY_NAME = {name: Law(name) for name in ("linear", "scheduled", "nonlinear")}
+_DEFAULT_CRITERIA = Criteria()
+_DEFAULT_NOISE = Noise()
+
+
 def core_options(
     *,
     robot: _core.Robot | None,
@@ -96,9 +102,9 @@ def core_options(
     seed: int,
 ) -> dict[str, Any]:
     """Keyword arguments of ``_core.simulate`` for these options (checked)."""
-    law = Law.coerce(law)
-    criteria = Criteria() if criteria is None else criteria
-    noise = Noise() if noise is None else noise
+    law = _BY_NAME.get(law) or Law.coerce(law) if isinstance(law, str) else Law.coerce(law)
+    criteria = _DEFAULT_CRITERIA if criteria is None else criteria
+    noise = _DEFAULT_NOISE if noise is None else noise
     if not isinstance(criteria, Criteria):
         raise TypeError(f"criteria: expected a Criteria, got {type(criteria).__name__}")
     if not isinstance(noise, Noise):
