@@ -3,13 +3,16 @@
 //! goes through the same arithmetic as every other (its bits do not depend on its lane or group).
 //!
 //! The loop mirrors [`crate::rollout::rollout`] expression for expression; the differences are
-//! the trigonometry and wrap of [`super::trig`], and that a diverged lane is frozen rather than
-//! left: its metrics stop changing and its pose is put back on the reference so that the work it
-//! still does stays on ordinary numbers.
+//! rounding-level: the trigonometry and wrap of [`super::trig`], `sin θ`/`cos θ` carried from the
+//! previous step by angle addition, `cos e3` by angle subtraction, and multiplications by
+//! reciprocals where the scalar kernel
+//! divides (`1/σ`, `1/L`, `1/v_max`, `1/w_max`). A diverged lane is frozen rather than left: its
+//! metrics stop changing and its pose is put back on the reference so that the work it still does
+//! stays on ordinary numbers.
 
 use super::law::LaneLaw;
 use super::simd::Vector;
-use super::trig::{sin_cos, sinc, wrap, ARG_LIMIT};
+use super::trig::{sin_cos, sin_cos_small, sinc, wrap, ARG_LIMIT};
 use crate::control::Gains;
 use crate::reference::Reference;
 
@@ -44,6 +47,9 @@ pub(super) struct Chunk {
     pub x: [f64; PAD],
     pub y: [f64; PAD],
     pub th: [f64; PAD],
+    /// `sin θ` and `cos θ`, carried from the step that made `θ` (see [`run`]).
+    pub sin_th: [f64; PAD],
+    pub cos_th: [f64; PAD],
     /// Previous wheel commands (right, left).
     pub prev_r: [f64; PAD],
     pub prev_l: [f64; PAD],
@@ -67,6 +73,8 @@ impl Chunk {
         x: [0.0; PAD],
         y: [0.0; PAD],
         th: [0.0; PAD],
+        sin_th: [0.0; PAD],
+        cos_th: [1.0; PAD],
         prev_r: [0.0; PAD],
         prev_l: [0.0; PAD],
         ise: [0.0; PAD],
@@ -108,6 +116,8 @@ impl Group {
         let tame = pose[2].abs() <= ARG_LIMIT;
         c.out_of_range[i] = if tame { 0.0 } else { 1.0 };
         c.th[i] = if tame { pose[2] } else { 0.0 };
+        // The one-lane instance of the vector code: the same bits as any lane of a vector.
+        (c.sin_th[i], c.cos_th[i]) = sin_cos(c.th[i]);
     }
 }
 
@@ -120,9 +130,14 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     g: &mut Group,
 ) {
     let c = V::splat;
+    // Reciprocals once: a multiply is much cheaper than a divide, and within an ulp of it.
+    let (inv_v_max, inv_w_max) = (c(1.0 / lim.v_max), c(1.0 / lim.w_max));
+    let inv_wheel_base = c(1.0 / lim.wheel_base);
     let n = r.steps();
     for kk in 0..n {
         let target = [r.x[kk], r.y[kk], r.theta[kk]].map(c);
+        let target_sc = sin_cos(r.theta[kk]);
+        let target_sc = (c(target_sc.0), c(target_sc.1));
         let feed = law.feed(r.v[kk], r.w[kk]);
         let kf = c(kk as f64);
         let mut any_alive = false;
@@ -130,16 +145,17 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
             for j in (0..PAD).step_by(V::WIDTH) {
                 let ld = |a: &[f64; PAD]| V::load(&a[j..]);
                 let (x, y, th) = (ld(&ch.x), ld(&ch.y), ld(&ch.th));
-                let (e, d2, live) = observe::<V>(ch, j, lim, target, kf);
+                let (e, cos_e3, d2, live) = observe::<V>(ch, j, lim, target, target_sc, kf);
                 any_alive |= V::any(live);
                 let ise = ld(&ch.ise);
                 V::select(live, ise + c(lim.ts) * (d2 + e[2] * e[2]), ise).store(&mut ch.ise[j..]);
 
                 // Command and limits (SPEC §4, §6); dividing by σ = 1 is exact, so no select.
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
-                let (v, w) = law.command(&k, e, &feed);
-                let sigma = max(max(c(1.0), v.abs() / c(lim.v_max)), w.abs() / c(lim.w_max));
-                let (mut v, mut w) = (v / sigma, w / sigma);
+                let (v, w) = law.command(&k, e, cos_e3, &feed);
+                let sigma = max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max);
+                let inv_sigma = c(1.0) / sigma; // exactly 1 when not saturated
+                let (mut v, mut w) = (v * inv_sigma, w * inv_sigma);
                 let mut limited = sigma.gt(c(1.0));
                 if WHEELS {
                     let half = c(0.5) * w * c(lim.wheel_base);
@@ -150,7 +166,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                     vl.store(&mut ch.prev_l[j..]);
                     limited = limited | ar | al;
                     v = c(0.5) * (vr + vl);
-                    w = (vr - vl) / c(lim.wheel_base);
+                    w = (vr - vl) * inv_wheel_base;
                 }
                 let saturated = ld(&ch.saturated);
                 V::select(live & limited, saturated + c(1.0), saturated)
@@ -159,9 +175,14 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 // The exact arc (SPEC §7).
                 let ts = c(lim.ts);
                 let half = c(0.5) * w * ts;
-                let arc = v * ts * sinc(half);
+                let (sh, ch_) = sin_cos_small(half);
+                let arc = v * ts * sinc(half, sh);
                 let (sp, cp) = sin_cos(th + half);
                 let th_new = wrap(th + w * ts);
+                // sin and cos of the next heading θ + 2·half by angle addition: a few ulp from
+                // sin_cos(θ'), for 6 operations instead of a third evaluation.
+                let s_new = sp * ch_ + cp * sh;
+                let c_new = cp * ch_ - sp * sh;
                 let tame = (w * ts).abs().le(c(ARG_LIMIT));
                 let flagged = ld(&ch.out_of_range);
                 V::select(live & !tame, c(1.0), flagged).store(&mut ch.out_of_range[j..]);
@@ -169,6 +190,8 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 V::select(move_on, x + arc * cp, target[0]).store(&mut ch.x[j..]);
                 V::select(move_on, y + arc * sp, target[1]).store(&mut ch.y[j..]);
                 V::select(move_on, th_new, target[2]).store(&mut ch.th[j..]);
+                V::select(move_on, s_new, target_sc.0).store(&mut ch.sin_th[j..]);
+                V::select(move_on, c_new, target_sc.1).store(&mut ch.cos_th[j..]);
             }
         }
         if !any_alive {
@@ -176,28 +199,32 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
         }
     }
     let target = [r.x[n], r.y[n], r.theta[n]].map(c);
+    let target_sc = sin_cos(r.theta[n]);
+    let target_sc = (c(target_sc.0), c(target_sc.1));
     for ch in g.chunks.iter_mut() {
         for j in (0..PAD).step_by(V::WIDTH) {
-            observe::<V>(ch, j, lim, target, c(n as f64));
+            observe::<V>(ch, j, lim, target, target_sc, c(n as f64));
         }
     }
 }
 
 /// The tracking error of lanes `j..j + WIDTH` of a chunk at sample `kf` (SPEC §3) and the checks
-/// of SPEC §7: marks lanes diverged, or records their error and any violation. Returns the error,
-/// `e1² + e2²`, and which lanes are alive after the check.
+/// of SPEC §7: marks lanes diverged, or records their error and any violation. `target_sc` is
+/// `(sin θ_r, cos θ_r)`. Returns the error, `cos e3 = cos(θ_r − θ)` by angle subtraction (the wrap
+/// does not change it), `e1² + e2²`, and which lanes are alive after the check.
 #[inline(always)]
 fn observe<V: Vector>(
     ch: &mut Chunk,
     j: usize,
     lim: &Limits,
     target: [V; 3],
+    target_sc: (V, V),
     kf: V,
-) -> ([V; 3], V, V::Mask) {
+) -> ([V; 3], V, V, V::Mask) {
     let c = V::splat;
     let ld = |a: &[f64; PAD]| V::load(&a[j..]);
     let (x, y, th) = (ld(&ch.x), ld(&ch.y), ld(&ch.th));
-    let (s, co) = sin_cos(th);
+    let (s, co) = (ld(&ch.sin_th), ld(&ch.cos_th));
     let dx = target[0] - x;
     let dy = target[1] - y;
     let e = [co * dx + s * dy, -s * dx + co * dy, wrap(target[2] - th)];
@@ -213,7 +240,8 @@ fn observe<V: Vector>(
     let violated = d2.gt(c(lim.position_tol2)) | e[2].abs().gt(c(lim.heading_tol));
     let last = ld(&ch.last_violation);
     V::select(live & violated, kf, last).store(&mut ch.last_violation[j..]);
-    (e, d2, live)
+    let cos_e3 = target_sc.1 * co + target_sc.0 * s;
+    (e, cos_e3, d2, live)
 }
 
 /// `f64::max` for operands of which only `b` may be NaN (then `a`), as a select.

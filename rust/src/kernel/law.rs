@@ -18,8 +18,8 @@ pub(super) struct Feed {
 
 pub(super) trait LaneLaw: Copy {
     fn feed(&self, v_r: f64, w_r: f64) -> Feed;
-    /// `(v, w)` before any limit, as [`crate::control::Law::command`].
-    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], f: &Feed) -> (V, V);
+    /// `(v, w)` before any limit, as [`crate::control::Law::command`]; `cos_e3` is `cos e3`.
+    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], cos_e3: V, f: &Feed) -> (V, V);
 }
 
 #[derive(Clone, Copy)]
@@ -48,8 +48,8 @@ impl LaneLaw for Linear {
     }
 
     #[inline(always)]
-    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], f: &Feed) -> (V, V) {
-        let v_f = V::splat(f.v_r) * sin_cos(e[2]).1;
+    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], cos_e3: V, f: &Feed) -> (V, V) {
+        let v_f = V::splat(f.v_r) * cos_e3;
         (
             v_f + k[0] * e[0] + k[1] * e[1] + k[2] * e[2],
             V::splat(f.w_r) + k[3] * e[0] + k[4] * e[1] + k[5] * e[2],
@@ -70,8 +70,8 @@ impl LaneLaw for Scheduled {
     }
 
     #[inline(always)]
-    fn command<V: Vector>(&self, _: &[V; 6], e: [V; 3], f: &Feed) -> (V, V) {
-        let v_f = V::splat(f.v_r) * sin_cos(e[2]).1;
+    fn command<V: Vector>(&self, _: &[V; 6], e: [V; 3], cos_e3: V, f: &Feed) -> (V, V) {
+        let v_f = V::splat(f.v_r) * cos_e3;
         let k1 = V::splat(f.k1);
         (
             v_f + k1 * e[0],
@@ -92,11 +92,14 @@ impl LaneLaw for Nonlinear {
     }
 
     #[inline(always)]
-    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], f: &Feed) -> (V, V) {
-        let v_f = V::splat(f.v_r) * sin_cos(e[2]).1;
+    /// `sin e3` is evaluated here (its quotient by a small `e3` needs it relatively accurate),
+    /// and `cos e3` with it.
+    fn command<V: Vector>(&self, k: &[V; 6], e: [V; 3], _: V, f: &Feed) -> (V, V) {
+        let (sin_e3, cos_e3) = sin_cos(e[2]);
+        let v_f = V::splat(f.v_r) * cos_e3;
         (
             v_f + k[0] * e[0],
-            V::splat(f.w_r) + V::splat(f.gv) * sinc(e[2]) * e[1] + k[5] * e[2],
+            V::splat(f.w_r) + V::splat(f.gv) * sinc(e[2], sin_e3) * e[1] + k[5] * e[2],
         )
     }
 }

@@ -42,19 +42,10 @@ const C6: f64 = f64::from_bits(0xbda8_fae9_be88_38d4);
 #[inline(always)]
 pub(super) fn sin_cos<V: Vector>(x: V) -> (V, V) {
     let c = V::splat;
-    let j = (x * c(std::f64::consts::FRAC_2_PI) + c(ROUNDER)) - c(ROUNDER);
+    let j = quadrant(x);
     // j·PIO2_1 and j·PIO2_2 are exact, and x − j·PIO2_1 is exact (Sterbenz).
     let r = ((x - j * c(PIO2_1)) - j * c(PIO2_2)) - j * c(PIO2_2T);
-
-    let z = r * r;
-    let w = z * z;
-    let ps = c(S2) + z * (c(S3) + z * c(S4)) + z * w * (c(S5) + z * c(S6));
-    let sin_r = r + z * r * (c(S1) + z * ps);
-    let pc = z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
-    let hz = c(0.5) * z;
-    let one_hz = c(1.0) - hz;
-    let cos_r = one_hz + (((c(1.0) - one_hz) - hz) + z * pc);
-
+    let (sin_r, cos_r) = kernels(r);
     // The quadrant q = j mod 4 as rem = j − 4·round(j/4) ∈ {−2, …, 2} (exact integers):
     // sin = (s, c, −s, −c)[q], cos = (c, −s, −c, s)[q].
     let rem = j - c(4.0) * ((j * c(0.25) + c(ROUNDER)) - c(ROUNDER));
@@ -65,12 +56,45 @@ pub(super) fn sin_cos<V: Vector>(x: V) -> (V, V) {
     (V::select(sin_flip, -s, s), V::select(cos_flip, -co, co))
 }
 
-/// `sin z / z` with the series `1 − z²/6` for `|z| < 1e-4`, as [`crate::math::sinc`] (SPEC §7).
+/// [`sin_cos`] for arguments that are nearly always in `[−π/4, π/4]` (a half step's turn): when
+/// every lane is, only the polynomials run — the bits `sin_cos` gives there, since its reduction
+/// and quadrant fix-up are then exact no-ops.
 #[inline(always)]
-pub(super) fn sinc<V: Vector>(z: V) -> V {
+pub(super) fn sin_cos_small<V: Vector>(x: V) -> (V, V) {
+    if V::any(!quadrant(x).eq(V::splat(0.0))) {
+        return sin_cos(x);
+    }
+    kernels(x)
+}
+
+/// `round(x·2/π)`: the multiple of π/2 nearest `x`.
+#[inline(always)]
+fn quadrant<V: Vector>(x: V) -> V {
     let c = V::splat;
-    let series = c(1.0) - z * z / c(6.0);
-    V::select(z.abs().lt(c(1e-4)), series, sin_cos(z).0 / z)
+    (x * c(std::f64::consts::FRAC_2_PI) + c(ROUNDER)) - c(ROUNDER)
+}
+
+/// musl's `__sin` and `__cos` on `[−π/4, π/4]`.
+#[inline(always)]
+fn kernels<V: Vector>(r: V) -> (V, V) {
+    let c = V::splat;
+    let z = r * r;
+    let w = z * z;
+    let ps = c(S2) + z * (c(S3) + z * c(S4)) + z * w * (c(S5) + z * c(S6));
+    let sin_r = r + z * r * (c(S1) + z * ps);
+    let pc = z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
+    let hz = c(0.5) * z;
+    let one_hz = c(1.0) - hz;
+    (sin_r, one_hz + (((c(1.0) - one_hz) - hz) + z * pc))
+}
+
+/// `sin z / z` given `sin_z = sin z`, with the series `1 − z²/6` for `|z| < 1e-4`, as
+/// [`crate::math::sinc`] (SPEC §7).
+#[inline(always)]
+pub(super) fn sinc<V: Vector>(z: V, sin_z: V) -> V {
+    let c = V::splat;
+    let series = c(1.0) - z * z * c(1.0 / 6.0); // a multiply: both sides of the select run
+    V::select(z.abs().lt(c(1e-4)), series, sin_z / z)
 }
 
 const TAU_1: f64 = 4.0 * PIO2_1;
@@ -139,9 +163,32 @@ mod tests {
     }
 
     #[test]
+    fn small_path_gives_the_same_bits() {
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            0.1,
+            -0.5,
+            0.78,
+            0.79,
+            -0.8,
+            3.0,
+            f64::NAN,
+        ] {
+            let (a, b) = (sin_cos(x), sin_cos_small(x));
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits()),
+                "{x}"
+            );
+        }
+    }
+
+    #[test]
     fn sinc_matches_the_scalar_one() {
         for z in [0.0, 1e-5, -9.9e-5, 1e-4, 0.3, -2.0, 10.0] {
-            assert!((sinc(z) - crate::math::sinc(z)).abs() <= 2.0 * f64::EPSILON);
+            assert!((sinc(z, sin_cos(z).0) - crate::math::sinc(z)).abs() <= 2.0 * f64::EPSILON);
         }
     }
 
