@@ -12,7 +12,7 @@
 
 use super::law::LaneLaw;
 use super::simd::Vector;
-use super::trig::{sin_cos, sin_cos_small, sinc, wrap, ARG_LIMIT};
+use super::trig::{sin_cos, sin_cos_sinc, wrap, ARG_LIMIT};
 use crate::control::Gains;
 use crate::reference::Reference;
 
@@ -154,9 +154,15 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
                 let (v, w) = law.command(&k, e, cos_e3, &feed);
                 let sigma = max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max);
-                let inv_sigma = c(1.0) / sigma; // exactly 1 when not saturated
+                // 1/σ is exactly 1 where nothing saturates: skip the divide when no lane does.
+                let saturating = sigma.gt(c(1.0));
+                let inv_sigma = if V::any(saturating) {
+                    c(1.0) / sigma
+                } else {
+                    c(1.0)
+                };
                 let (mut v, mut w) = (v * inv_sigma, w * inv_sigma);
-                let mut limited = sigma.gt(c(1.0));
+                let mut limited = saturating;
                 if WHEELS {
                     let half = c(0.5) * w * c(lim.wheel_base);
                     let dv_max = c(lim.dv_max);
@@ -175,8 +181,8 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 // The exact arc (SPEC §7).
                 let ts = c(lim.ts);
                 let half = c(0.5) * w * ts;
-                let (sh, ch_) = sin_cos_small(half);
-                let arc = v * ts * sinc(half, sh);
+                let (sh, ch_, sinc_half) = sin_cos_sinc(half);
+                let arc = v * ts * sinc_half;
                 let (sp, cp) = sin_cos(th + half);
                 let th_new = wrap(th + w * ts);
                 // sin and cos of the next heading θ + 2·half by angle addition: a few ulp from

@@ -45,7 +45,7 @@ pub(super) fn sin_cos<V: Vector>(x: V) -> (V, V) {
     let j = quadrant(x);
     // j·PIO2_1 and j·PIO2_2 are exact, and x − j·PIO2_1 is exact (Sterbenz).
     let r = ((x - j * c(PIO2_1)) - j * c(PIO2_2)) - j * c(PIO2_2T);
-    let (sin_r, cos_r) = kernels(r);
+    let (sin_r, cos_r, _) = kernels(r);
     // The quadrant q = j mod 4 as rem = j − 4·round(j/4) ∈ {−2, …, 2} (exact integers):
     // sin = (s, c, −s, −c)[q], cos = (c, −s, −c, s)[q].
     let rem = j - c(4.0) * ((j * c(0.25) + c(ROUNDER)) - c(ROUNDER));
@@ -56,15 +56,24 @@ pub(super) fn sin_cos<V: Vector>(x: V) -> (V, V) {
     (V::select(sin_flip, -s, s), V::select(cos_flip, -co, co))
 }
 
-/// [`sin_cos`] for arguments that are nearly always in `[−π/4, π/4]` (a half step's turn): when
-/// every lane is, only the polynomials run — the bits `sin_cos` gives there, since its reduction
-/// and quadrant fix-up are then exact no-ops.
+/// `(sin h, cos h, sinc h)` for a half step's turn `h`, nearly always in `[−π/4, π/4]`; when every
+/// lane is, only the polynomials run (the bits [`sin_cos`] gives there: its reduction and quadrant
+/// fix-up are exact no-ops). `sinc` is SPEC §7's: the series `1 − h²/6` for `|h| < 1e-4`, else
+/// `sin h / h` — on `[−π/4, π/4]` as the sine polynomial divided by `h` term by term, which
+/// saves a division and is as accurate.
 #[inline(always)]
-pub(super) fn sin_cos_small<V: Vector>(x: V) -> (V, V) {
-    if V::any(!quadrant(x).eq(V::splat(0.0))) {
-        return sin_cos(x);
-    }
-    kernels(x)
+pub(super) fn sin_cos_sinc<V: Vector>(h: V) -> (V, V, V) {
+    let c = V::splat;
+    let first = quadrant(h).eq(c(0.0));
+    let (s, co, poly_sinc) = kernels(h);
+    let (s, co, sinc) = if V::any(!first) {
+        let (s_all, co_all) = sin_cos(h);
+        (s_all, co_all, V::select(first, poly_sinc, s_all / h))
+    } else {
+        (s, co, poly_sinc)
+    };
+    let series = c(1.0) - h * h * c(1.0 / 6.0);
+    (s, co, V::select(h.abs().lt(c(1e-4)), series, sinc))
 }
 
 /// `round(x·2/π)`: the multiple of π/2 nearest `x`.
@@ -74,9 +83,9 @@ fn quadrant<V: Vector>(x: V) -> V {
     (x * c(std::f64::consts::FRAC_2_PI) + c(ROUNDER)) - c(ROUNDER)
 }
 
-/// musl's `__sin` and `__cos` on `[−π/4, π/4]`.
+/// musl's `__sin` and `__cos` on `[−π/4, π/4]`, and the sine's polynomial divided by `r`.
 #[inline(always)]
-fn kernels<V: Vector>(r: V) -> (V, V) {
+fn kernels<V: Vector>(r: V) -> (V, V, V) {
     let c = V::splat;
     let z = r * r;
     let w = z * z;
@@ -85,7 +94,8 @@ fn kernels<V: Vector>(r: V) -> (V, V) {
     let pc = z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
     let hz = c(0.5) * z;
     let one_hz = c(1.0) - hz;
-    (sin_r, one_hz + (((c(1.0) - one_hz) - hz) + z * pc))
+    let sinc_r = c(1.0) + z * (c(S1) + z * ps);
+    (sin_r, one_hz + (((c(1.0) - one_hz) - hz) + z * pc), sinc_r)
 }
 
 /// `sin z / z` given `sin_z = sin z`, with the series `1 − z²/6` for `|z| < 1e-4`, as
@@ -163,11 +173,12 @@ mod tests {
     }
 
     #[test]
-    fn small_path_gives_the_same_bits() {
+    fn half_step_path_gives_the_same_bits() {
         for x in [
             0.0,
             -0.0,
             1e-300,
+            5e-5,
             0.1,
             -0.5,
             0.78,
@@ -176,12 +187,13 @@ mod tests {
             3.0,
             f64::NAN,
         ] {
-            let (a, b) = (sin_cos(x), sin_cos_small(x));
+            let (a, (s, c, sc)) = (sin_cos(x), sin_cos_sinc(x));
             assert_eq!(
                 (a.0.to_bits(), a.1.to_bits()),
-                (b.0.to_bits(), b.1.to_bits()),
+                (s.to_bits(), c.to_bits()),
                 "{x}"
             );
+            assert!((sc - crate::math::sinc(x)).abs() <= 2.0 * f64::EPSILON || x.is_nan());
         }
     }
 
