@@ -40,6 +40,12 @@ pub(super) trait Vector:
     fn gt(self, o: Self) -> Self::Mask {
         o.lt(self)
     }
+
+    /// See [`super::trig::to_quadrant`]; every implementation gives the same bits.
+    #[inline(always)]
+    fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
+        super::trig::to_quadrant(t, sin_r, cos_r)
+    }
 }
 
 impl Vector for f64 {
@@ -322,6 +328,27 @@ mod x86 {
             // SAFETY: see the module comment.
             unsafe { _mm256_movemask_pd(m.0) != 0 }
         }
+
+        /// As AVX-512's: `blendv` reads the swap from bit 0 moved to the sign bit.
+        #[inline(always)]
+        fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
+            // SAFETY: see the module comment.
+            unsafe {
+                let q = _mm256_castpd_si256(t.0);
+                let one = _mm256_set1_epi64x(1);
+                let two = _mm256_set1_epi64x(2);
+                let odd = _mm256_castsi256_pd(_mm256_slli_epi64::<63>(q));
+                let s = _mm256_blendv_pd(sin_r.0, cos_r.0, odd);
+                let c = _mm256_blendv_pd(cos_r.0, sin_r.0, odd);
+                let sin_sign = _mm256_slli_epi64::<62>(_mm256_and_si256(q, two));
+                let cos_sign =
+                    _mm256_slli_epi64::<62>(_mm256_and_si256(_mm256_add_epi64(q, one), two));
+                (
+                    Self(_mm256_xor_pd(s, _mm256_castsi256_pd(sin_sign))),
+                    Self(_mm256_xor_pd(c, _mm256_castsi256_pd(cos_sign))),
+                )
+            }
+        }
     }
 
     /// Eight lanes in an AVX-512 register; masks in a mask register.
@@ -422,6 +449,28 @@ mod x86 {
         #[inline(always)]
         fn any(m: Avx512Mask) -> bool {
             m.0 != 0
+        }
+
+        /// The quadrant from the low two bits of `t`'s mantissa (`t` lies in [2⁵², 2⁵³), where the
+        /// mantissa is `2⁵¹ + j`): swap where bit 0 is set, then the sign bits from bit 1.
+        #[inline(always)]
+        fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
+            // SAFETY: see the module comment.
+            unsafe {
+                let q = _mm512_castpd_si512(t.0);
+                let one = _mm512_set1_epi64(1);
+                let two = _mm512_set1_epi64(2);
+                let odd = _mm512_test_epi64_mask(q, one);
+                let s = _mm512_mask_blend_pd(odd, sin_r.0, cos_r.0);
+                let c = _mm512_mask_blend_pd(odd, cos_r.0, sin_r.0);
+                let sin_sign = _mm512_slli_epi64::<62>(_mm512_and_si512(q, two));
+                let cos_sign =
+                    _mm512_slli_epi64::<62>(_mm512_and_si512(_mm512_add_epi64(q, one), two));
+                (
+                    Self(xor512(s, _mm512_castsi512_pd(sin_sign))),
+                    Self(xor512(c, _mm512_castsi512_pd(cos_sign))),
+                )
+            }
         }
     }
 }

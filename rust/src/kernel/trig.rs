@@ -42,12 +42,22 @@ const C6: f64 = f64::from_bits(0xbda8_fae9_be88_38d4);
 #[inline(always)]
 pub(super) fn sin_cos<V: Vector>(x: V) -> (V, V) {
     let c = V::splat;
-    let j = quadrant(x);
+    let t = x * c(std::f64::consts::FRAC_2_PI) + c(ROUNDER);
+    let j = t - c(ROUNDER);
     // j·PIO2_1 and j·PIO2_2 are exact, and x − j·PIO2_1 is exact (Sterbenz).
     let r = ((x - j * c(PIO2_1)) - j * c(PIO2_2)) - j * c(PIO2_2T);
     let (sin_r, cos_r, _) = kernels(r);
-    // The quadrant q = j mod 4 as rem = j − 4·round(j/4) ∈ {−2, …, 2} (exact integers):
-    // sin = (s, c, −s, −c)[q], cos = (c, −s, −c, s)[q].
+    V::to_quadrant(t, sin_r, cos_r)
+}
+
+/// `(sin x, cos x)` from `(sin r, cos r)` of the reduced argument, `t = x·2/π + 1.5·2⁵²`, whose
+/// quadrant is `q = j mod 4`, `j = t − 1.5·2⁵²`: sin = (s, c, −s, −c)[q], cos = (c, −s, −c, s)[q].
+/// With doubles alone: `rem = j − 4·round(j/4) ∈ {−2, …, 2}`, exact integers, stands for `q`.
+/// [`Vector`]s with integer instructions read `q` from the low bits of `t` instead.
+#[inline(always)]
+pub(super) fn to_quadrant<V: Vector>(t: V, sin_r: V, cos_r: V) -> (V, V) {
+    let c = V::splat;
+    let j = t - c(ROUNDER);
     let rem = j - c(4.0) * ((j * c(0.25) + c(ROUNDER)) - c(ROUNDER));
     let odd = rem.abs().eq(c(1.0));
     let (s, co) = (V::select(odd, cos_r, sin_r), V::select(odd, sin_r, cos_r));
