@@ -19,9 +19,9 @@ use crate::reference::Reference;
 /// Lanes in a group: enough independent work per step to hide the latency of one step's chain.
 pub(super) const GROUP: usize = 64;
 
-/// A partial group is padded to a multiple of this (the widest vector), so that its lanes run
+/// A partial group is padded to a multiple of this (two of the widest vectors), so that its lanes run
 /// through the vector body like all others.
-pub(super) const PAD: usize = 8;
+pub(super) const PAD: usize = 16;
 
 /// What a lane still alive has as `dead_at`.
 const ALIVE: f64 = f64::INFINITY;
@@ -40,7 +40,7 @@ pub(super) struct Limits {
 }
 
 /// The state and running metrics of [`PAD`] rollouts, one array per quantity: the unit the
-/// lane loop turns into one vector per quantity (a fixed trip count, no bounds checks).
+/// lane loop steps, one [`Vector`] at a time.
 pub(super) struct Chunk {
     /// Gains, `k[i][lane]`.
     pub k: [[f64; PAD]; 6],

@@ -191,18 +191,18 @@ fn run_any<V: Vector>(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &m
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_avx512(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
-    run_any::<simd::Avx512>(law, wheels, r, lim, g)
+    run_any::<simd::Pair<simd::Avx512>>(law, wheels, r, lim, g)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn run_avx2(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
-    run_any::<simd::Avx2>(law, wheels, r, lim, g)
+    run_any::<simd::Pair<simd::Avx2>>(law, wheels, r, lim, g)
 }
 
 #[cfg(target_arch = "x86_64")]
 fn run_baseline(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
-    run_any::<simd::Sse2>(law, wheels, r, lim, g)
+    run_any::<simd::Pair<simd::Sse2>>(law, wheels, r, lim, g)
 }
 
 #[cfg(not(target_arch = "x86_64"))]

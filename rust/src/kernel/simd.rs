@@ -474,3 +474,107 @@ mod x86 {
         }
     }
 }
+
+/// Two vectors stepped together: twice the independent work per instruction stream, which hides
+/// the latency of the step's long dependency chain.
+#[derive(Clone, Copy)]
+pub(super) struct Pair<V>(V, V);
+
+macro_rules! pair_op {
+    ($tr:ident, $f:ident) => {
+        impl<V: Vector> $tr for Pair<V> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Pair(self.0.$f(o.0), self.1.$f(o.1))
+            }
+        }
+    };
+}
+pair_op!(Add, add);
+pair_op!(Sub, sub);
+pair_op!(Mul, mul);
+pair_op!(Div, div);
+
+impl<V: Vector> Neg for Pair<V> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Pair(-self.0, -self.1)
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(super) struct PairMask<M>(M, M);
+
+impl<M: BitAnd<Output = M>> BitAnd for PairMask<M> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        PairMask(self.0 & o.0, self.1 & o.1)
+    }
+}
+impl<M: BitOr<Output = M>> BitOr for PairMask<M> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        PairMask(self.0 | o.0, self.1 | o.1)
+    }
+}
+impl<M: Not<Output = M>> Not for PairMask<M> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        PairMask(!self.0, !self.1)
+    }
+}
+
+impl<V: Vector> Vector for Pair<V> {
+    type Mask = PairMask<V::Mask>;
+    const WIDTH: usize = 2 * V::WIDTH;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Pair(V::splat(x), V::splat(x))
+    }
+    #[inline(always)]
+    fn load(a: &[f64]) -> Self {
+        Pair(V::load(a), V::load(&a[V::WIDTH..]))
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f64]) {
+        self.0.store(a);
+        self.1.store(&mut a[V::WIDTH..]);
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Pair(self.0.abs(), self.1.abs())
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self::Mask {
+        PairMask(self.0.lt(o.0), self.1.lt(o.1))
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Self::Mask {
+        PairMask(self.0.le(o.0), self.1.le(o.1))
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> Self::Mask {
+        PairMask(self.0.eq(o.0), self.1.eq(o.1))
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+        Pair(V::select(m.0, a.0, b.0), V::select(m.1, a.1, b.1))
+    }
+    #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        V::any(m.0) || V::any(m.1)
+    }
+    #[inline(always)]
+    fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
+        let (a, b) = (
+            V::to_quadrant(t.0, sin_r.0, cos_r.0),
+            V::to_quadrant(t.1, sin_r.1, cos_r.1),
+        );
+        (Pair(a.0, b.0), Pair(a.1, b.1))
+    }
+}
