@@ -19,8 +19,8 @@ use crate::reference::Reference;
 /// Lanes in a group: enough independent work per step to hide the latency of one step's chain.
 pub(super) const GROUP: usize = 64;
 
-/// A partial group is padded to a multiple of this (two of the widest vectors), so that its lanes run
-/// through the vector body like all others.
+/// A partial group is padded to a multiple of this (two of the widest vectors), so that its
+/// lanes run through the vector body like all others.
 pub(super) const PAD: usize = 16;
 
 /// What a lane still alive has as `dead_at`.
