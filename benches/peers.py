@@ -77,7 +77,8 @@ def numpy_loop(
         prev_r, prev_l = right, left
         v, om = 0.5 * (right + left), (right - left) / wb
         half = 0.5 * om * TS
-        sinc = np.where(np.abs(half) < 1e-4, 1.0 - half * half / 6.0, np.sin(half) / half)
+        with np.errstate(invalid="ignore"):  # 0/0 where the series is taken instead
+            sinc = np.where(np.abs(half) < 1e-4, 1.0 - half * half / 6.0, np.sin(half) / half)
         arc = v * TS * sinc
         x, y = x + arc * np.cos(th + half), y + arc * np.sin(th + half)
         th = wrap(th + om * TS)
@@ -262,6 +263,22 @@ def memory(b: int) -> tuple[float, float]:
     return int(out[0]) / 1024, int(out[1]) / 1024
 
 
+def map_sized(repeat: int) -> tuple[float, int]:
+    """Wall time of the rollouts of a default map (48×48 gains × 128 initial poses × 909 steps,
+    Robot.small()) as one grid batch through the core; the sweep itself (scenarios, reductions,
+    analysis, picture) is not on this branch."""
+    ref = w.Reference.figure_eight()
+    k11, k23 = np.meshgrid(np.linspace(0.2, 10, 48), np.linspace(0.2, 10, 48), indexing="ij")
+    gains = np.zeros((48 * 48, 6))
+    gains[:, 0], gains[:, 4], gains[:, 5] = k11.ravel(), 5.0, k23.ravel()
+    _, poses, robot = setup(128, ref.steps)
+
+    def run() -> None:
+        w._core.simulate(ref, gains, poses, grid=True, robot=robot)
+
+    return best_time(run, repeat), gains.shape[0] * poses.shape[0] * ref.steps
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=4096)
@@ -304,6 +321,8 @@ def main() -> None:
         f"B=1, N=909: {t909 * 1e6:.1f} us per call, {beyond * 1e6:.1f} us beyond 909 steps at the"
         f" batch rate; N=1 call: {t1 * 1e6:.1f} us"
     )
+    t_map, map_steps = map_sized(max(1, args.repeat // 2))
+    print(f"map-sized grid batch: {map_steps / 1e6:.0f} M robot-steps in {t_map:.2f} s")
     before, after = memory(1_000_000)
     print(f"B=1,000,000 (N=100): peak RSS {after:.0f} MB (before the call: {before:.0f} MB)")
 
