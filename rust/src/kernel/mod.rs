@@ -6,10 +6,13 @@
 //!
 //! **Determinism.** Every lane of every group on every path goes through the same IEEE-rounded
 //! operations in the same order: no fused multiply-add (none is written, and Rust never contracts
-//! `a * b + c` into one), rounding by an exact add-and-subtract trick, selects instead of
-//! branches. Results are therefore bit-identical whatever the thread count, the split of the
-//! batch, a rollout's lane or group, the padding of a partial group, and the CPU path (AVX-512,
-//! AVX2 or baseline): the tests check all of these. They differ from the libm scalar kernel by
+//! `a * b + c` into one; so no path needs FMA hardware and none pays for a software `mul_add`),
+//! rounding by an exact add-and-subtract trick, selects instead of branches — the two branches
+//! there are (skip `1/σ` when no lane of a chunk saturates, skip the reduction of a half-step turn
+//! when every lane's is within π/4) choose between computations with the same bits. Results are
+//! therefore bit-identical whatever the thread count, the split of the batch, a rollout's lane or
+//! group, the padding of a partial group, and the CPU path (AVX-512, AVX2 or baseline): the tests
+//! check all of these. They differ from the libm scalar kernel by
 //! the rounding of `sin`, `cos` and the wrap (about 1 ulp each), which a stiff loop amplifies
 //! (tests: 1e-12 relative on typical rollouts, 1e-7 on the worst of a stiff batch).
 
