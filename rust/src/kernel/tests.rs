@@ -174,8 +174,8 @@ fn sensitivity(r: &Reference, cfg: &Config, k: &Gains, p: [f64; 3], base: &Outco
 
 /// Gains up to 20: well-conditioned rollouts agree to 1e-7 and in every flag. A few saturated,
 /// never-settling ones are ill-conditioned — the libm kernel itself moves by more than 1e-9 when
-/// the start moves by 1e-15 (here: 3 of 4096, nonlinear law with limits on); on those the lane
-/// kernel stays within 100× that sensitivity.
+/// the start moves by 1e-15 (here 7 of 4096: 1 with the linear law, 6 with the nonlinear, all
+/// with limits on); on those the lane kernel stays within 100× that sensitivity, flags agreeing.
 #[test]
 fn stiff_random_batch_agrees_with_libm_to_1e_7() {
     let r = fig8();
@@ -201,6 +201,12 @@ fn stiff_random_batch_agrees_with_libm_to_1e_7() {
                     compare(&[*x], &[*y]);
                     continue;
                 }
+                // Flags agree on these too.
+                assert_eq!(
+                    (x.diverged, x.converged),
+                    (y.diverged, y.converged),
+                    "rollout {i}"
+                );
                 let sens = sensitivity(&r, &cfg, &gains[i], poses[i], y);
                 assert!(
                     sens > 1e-9 && d <= 100.0 * sens,
