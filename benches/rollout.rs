@@ -37,7 +37,8 @@ fn bench(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(2));
-    for (b, n) in [(64, 1000), (4096, 100), (4096, 1000)] {
+    // B = 1: the latency of one rollout (one padded chunk), what a B = 1 call of simulate waits for.
+    for (b, n) in [(1, 909), (64, 1000), (4096, 100), (4096, 1000)] {
         let (r, cfg, gains, poses) = setup(b, n);
         let batch = Batch::Broadcast {
             gains: &gains,

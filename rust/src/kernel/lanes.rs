@@ -19,8 +19,8 @@ use crate::reference::Reference;
 /// Lanes in a group: enough independent work per step to hide the latency of one step's chain.
 pub(super) const GROUP: usize = 64;
 
-/// A partial group is padded to a multiple of this (two of the widest vectors), so that its
-/// lanes run through the vector body like all others.
+/// Lanes per chunk (two of the widest vectors). A partial group is padded to whole vectors, so
+/// that its lanes run through the vector body like all others.
 pub(super) const PAD: usize = 16;
 
 /// What a lane still alive has as `dead_at`.
@@ -89,15 +89,24 @@ impl Chunk {
 /// Up to [`GROUP`] rollouts in chunks of [`PAD`].
 pub(super) struct Group {
     chunks: Vec<Chunk>,
+    /// Lanes holding a rollout; the last chunk's others are stepped only up to the vector width.
+    used: usize,
 }
 
 impl Group {
-    /// A group of `lanes` (a multiple of [`PAD`]) empty lanes; fill them with [`Group::set`].
-    pub fn new(lanes: usize) -> Self {
-        debug_assert!(lanes.is_multiple_of(PAD) && lanes <= GROUP);
+    /// A group for `used` rollouts, at most [`GROUP`], in empty lanes; fill every lane of its
+    /// chunks with [`Group::set`].
+    pub fn new(used: usize) -> Self {
+        debug_assert!(used <= GROUP);
         Self {
-            chunks: (0..lanes / PAD).map(|_| Chunk::EMPTY).collect(),
+            chunks: (0..used.div_ceil(PAD)).map(|_| Chunk::EMPTY).collect(),
+            used,
         }
+    }
+
+    /// Lanes of chunk `ci` that vectors of `width` step: the used ones, padded to the width.
+    fn stepped(&self, ci: usize, width: usize) -> usize {
+        (self.used - ci * PAD).min(PAD).next_multiple_of(width)
     }
 
     /// Lane `l`: its chunk and its index there.
@@ -141,8 +150,10 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
         let feed = law.feed(r.v[kk], r.w[kk]);
         let kf = c(kk as f64);
         let mut any_alive = false;
-        for ch in g.chunks.iter_mut() {
-            for j in (0..PAD).step_by(V::WIDTH) {
+        for ci in 0..g.chunks.len() {
+            let stepped = g.stepped(ci, V::WIDTH);
+            let ch = &mut g.chunks[ci];
+            for j in (0..stepped).step_by(V::WIDTH) {
                 let ld = |a: &[f64; PAD]| V::load(&a[j..]);
                 let (x, y, th) = (ld(&ch.x), ld(&ch.y), ld(&ch.th));
                 let (e, cos_e3, d2, live) = observe::<V>(ch, j, lim, target, target_sc, kf);
@@ -207,9 +218,10 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     let target = [r.x[n], r.y[n], r.theta[n]].map(c);
     let target_sc = sin_cos(r.theta[n]);
     let target_sc = (c(target_sc.0), c(target_sc.1));
-    for ch in g.chunks.iter_mut() {
-        for j in (0..PAD).step_by(V::WIDTH) {
-            observe::<V>(ch, j, lim, target, target_sc, c(n as f64));
+    for ci in 0..g.chunks.len() {
+        let stepped = g.stepped(ci, V::WIDTH);
+        for j in (0..stepped).step_by(V::WIDTH) {
+            observe::<V>(&mut g.chunks[ci], j, lim, target, target_sc, c(n as f64));
         }
     }
 }

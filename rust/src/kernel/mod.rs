@@ -117,7 +117,7 @@ fn run_group(
 ) {
     let count = out.len();
     let lanes = count.div_ceil(PAD) * PAD;
-    let mut g = Group::new(lanes);
+    let mut g = Group::new(count);
     for l in 0..lanes {
         // Padding lanes repeat the last rollout: ordinary work, thrown away.
         let (k, pose, _) = batch.rollout(first + l.min(count - 1));
