@@ -12,9 +12,10 @@
 //! when every lane's is within π/4) choose between computations with the same bits. Results are
 //! therefore bit-identical whatever the thread count, the split of the batch, a rollout's lane or
 //! group, the padding of a partial group, and the CPU path (AVX-512, AVX2 or baseline): the tests
-//! check all of these. They differ from the libm scalar kernel by
-//! the rounding of `sin`, `cos` and the wrap (about 1 ulp each), which a stiff loop amplifies
-//! (tests: 1e-12 relative on typical rollouts, 1e-7 on the worst of a stiff batch).
+//! check all of these. They differ from the libm scalar kernel by rounding only (`sin`, `cos`,
+//! the wrap, a few angle additions and reciprocals: an ulp or a few each, see [`lanes`]), which a
+//! stiff loop amplifies (tests: 1e-12 relative on typical rollouts, 1e-7 on the worst
+//! well-conditioned rollout of a stiff batch).
 
 mod lanes;
 mod law;
