@@ -161,7 +161,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let ise = ld(&ch.ise);
                 V::select(live, ise + c(lim.ts) * (d2 + e[2] * e[2]), ise).store(&mut ch.ise[j..]);
 
-                // Command and limits (SPEC §4, §6); dividing by σ = 1 is exact, so no select.
+                // Command and limits (SPEC §4, §6); multiplying by 1/σ = 1 is exact: no select.
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
                 let (v, w) = law.command(&k, e, cos_e3, &feed);
                 let sigma = max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max);
@@ -192,14 +192,14 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 // The exact arc (SPEC §7).
                 let ts = c(lim.ts);
                 let half = c(0.5) * w * ts;
-                let (sh, ch_, sinc_half) = sin_cos_sinc(half);
+                let (sin_half, cos_half, sinc_half) = sin_cos_sinc(half);
                 let arc = v * ts * sinc_half;
                 let (sp, cp) = sin_cos(th + half);
                 let th_new = wrap(th + w * ts);
                 // sin and cos of the next heading θ + 2·half by angle addition: a few ulp from
                 // sin_cos(θ'), for 6 operations instead of a third evaluation.
-                let s_new = sp * ch_ + cp * sh;
-                let c_new = cp * ch_ - sp * sh;
+                let s_new = sp * cos_half + cp * sin_half;
+                let c_new = cp * cos_half - sp * sin_half;
                 let tame = (w * ts).abs().le(c(ARG_LIMIT));
                 let flagged = ld(&ch.out_of_range);
                 V::select(live & !tame, c(1.0), flagged).store(&mut ch.out_of_range[j..]);
