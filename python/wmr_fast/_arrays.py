@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -18,10 +19,9 @@ def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
         arr = np.asarray(value)
     except Exception as exc:  # ragged lists and the like
         raise TypeError(f"{name}: cannot be read as an array ({exc})") from None
-    # Booleans are not real numbers here: a bool array of gains or poses is a mistake.
-    if arr.dtype == object or not (
-        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
-    ):
+    # Kinds f, i, u: floating, signed and unsigned integer (faster than issubdtype). Booleans
+    # are not real numbers here: a bool array of gains or poses is a mistake.
+    if arr.dtype.kind not in "fiu":
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
     # ascontiguousarray makes a 0-d input 1-d; keep the caller's shape.
     out = np.ascontiguousarray(arr, dtype=np.float64).reshape(arr.shape)
@@ -46,6 +46,7 @@ def check_threads(threads: object) -> int | None:
     return int(threads)
 
 
+@functools.cache
 def memory_limit() -> int:
     """Half the machine's physical memory: what one request may ask for."""
     try:
