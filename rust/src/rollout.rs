@@ -28,6 +28,15 @@ pub struct Criteria {
     pub divergence_bound: f64,
 }
 
+impl Criteria {
+    /// How many steps back the convergence window reaches: the samples `k` with
+    /// `t_N − t_k ≤ window` (1e-9 absorbs the rounding of `window / ts` when the window is a
+    /// whole number of steps). Shared by every kernel.
+    pub fn window_steps(&self, ts: f64, n: usize) -> usize {
+        ((self.window / ts + 1e-9).floor() as usize).min(n)
+    }
+}
+
 impl Default for Criteria {
     fn default() -> Self {
         Self {
@@ -307,9 +316,7 @@ pub fn rollout(
     let measure_noise = noise.pose_std != [0.0; 3];
     let mut pose_rng = measure_noise.then(|| Stream::new(cfg.seed, Purpose::PoseNoise, sample));
     let mut slip_rng = (noise.slip_std > 0.0).then(|| Stream::new(cfg.seed, Purpose::Slip, sample));
-    // The samples of the last `window` seconds: t_N − t_k ≤ window (1e-9 absorbs the rounding
-    // of window/ts when the window is a whole number of steps).
-    let window_steps = ((crit.window / ts + 1e-9).floor() as usize).min(n);
+    let window_steps = crit.window_steps(ts, n);
     let bound2 = crit.divergence_bound * crit.divergence_bound;
 
     let mut q = pose0;

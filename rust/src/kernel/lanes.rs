@@ -247,7 +247,10 @@ fn observe<V: Vector>(
     let dy = target[1] - y;
     let e = [co * dx + s * dy, -s * dx + co * dy, wrap(target[2] - th)];
     let d2 = e[0] * e[0] + e[1] * e[1];
-    let ok = d2.le(c(lim.bound2)) & e[2].abs().lt(c(f64::INFINITY));
+    // As the scalar kernel: past the bound, or not finite — the state, the squared error (it
+    // overflows first when the bound is near float64's limit) or the ISE so far.
+    let inf = c(f64::INFINITY);
+    let ok = d2.le(c(lim.bound2)) & d2.lt(inf) & e[2].abs().lt(inf) & ld(&ch.ise).lt(inf);
     let dead_at = ld(&ch.dead_at);
     let alive = dead_at.eq(c(ALIVE));
     let live = alive & ok;

@@ -148,7 +148,7 @@ fn run_group(
     }
 
     let n = reference.steps();
-    let window_steps = ((crit.window / ts).round() as usize).min(n);
+    let window_steps = crit.window_steps(ts, n);
     for (l, o) in out.iter_mut().enumerate() {
         let (c, i) = g.lane(l);
         *o = if c.out_of_range[i] != 0.0 {

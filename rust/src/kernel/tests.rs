@@ -255,6 +255,53 @@ fn divergence_is_caught_at_the_same_sample() {
     assert_eq!(got[1].final_error, [0.0; 3]);
 }
 
+/// The criteria's edges are the same in both kernels: a window that ends between two samples, and
+/// a squared error that overflows while the distance is within an enormous bound.
+#[test]
+fn criteria_edges_match_the_scalar_kernel() {
+    let r = fig8();
+    let n = r.steps();
+    let gains: Vec<Gains> = vec![[2.0, 0.0, 0.0, 0.0, 5.0, 5.0]];
+    let poses = vec![pose_from_error(r.pose(0), [0.1, 0.1, 0.3])];
+    let grid = Batch::Grid {
+        gains: &gains,
+        poses: &poses,
+    };
+    let base = scalar(&r, &Config::default(), &grid, 1)[0];
+    let last = (base.settling_time / r.ts).round() as usize - 1; // last sample out of tolerance
+                                                                 // The window reaches back to just after `last`, plus 0.6 of a step: rounding would count
+                                                                 // `last` in, the rule (samples with t_N − t_k ≤ window) does not.
+    let window = ((n - last - 1) as f64 + 0.6) * r.ts;
+    let cfg = Config {
+        criteria: Criteria {
+            window,
+            ..Criteria::default()
+        },
+        ..Config::default()
+    };
+    let want = scalar(&r, &cfg, &grid, 1);
+    assert!(want[0].converged);
+    assert!(compare(&fast(Path::detect(), &r, &cfg, &grid, 1), &want) <= 1e-12);
+
+    // Gains 0 keep every angle small, so no lane falls back to libm.
+    let gains: Vec<Gains> = vec![[0.0; 6]];
+    let poses = vec![[1e155, 0.0, 0.0]];
+    let far = Batch::Grid {
+        gains: &gains,
+        poses: &poses,
+    };
+    let cfg = Config {
+        criteria: Criteria {
+            divergence_bound: 1e200,
+            ..Criteria::default()
+        },
+        ..Config::default()
+    };
+    let want = scalar(&r, &cfg, &far, 1);
+    assert!(want[0].diverged);
+    assert!(compare(&fast(Path::detect(), &r, &cfg, &far, 1), &want) <= 1e-12);
+}
+
 #[test]
 fn arguments_out_of_range_fall_back_to_libm() {
     let r = fig8();
