@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -117,7 +118,7 @@ def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--resume", action="store_true", default=None, help="keep finished tiles")
     p.add_argument("--scheduler", help="address of a Dask scheduler to run the tiles on")
     p.add_argument("--threads", type=int, help="threads per tile (default: every core)")
-    p.add_argument("--tile-cells", type=int, help="cells per tile (default: ~4M steps)")
+    p.add_argument("--tile-cells", type=int, help="cells per tile (default: ~16M robot-steps)")
     p.add_argument(
         "--progress", action=argparse.BooleanOptionalAction, default=None,
         help="progress bar (default: when stderr is a terminal)",
@@ -179,6 +180,13 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
+def _import_matplotlib() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
+
+
 def _attr(ds: Any, key: str) -> Any:
     import json
 
@@ -235,6 +243,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"out: cannot create {str(out)!r}: {exc.strerror}") from None
     if not os.access(out, os.W_OK):
         raise UsageError(f"out: {str(out)!r} is not writable")
+    # matplotlib's import (~0.3 s) overlaps the tiles, which run in Rust without the GIL.
+    threading.Thread(target=_import_matplotlib, daemon=True).start()
     client = None
     if opts["scheduler"]:
         from dask.distributed import Client

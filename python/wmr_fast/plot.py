@@ -22,6 +22,18 @@ def _figure(*args: Any, **kwargs: Any) -> Any:
     return plt.subplots(*args, **kwargs)
 
 
+def _plain_log_ticks(axis: Any) -> None:
+    """Ticks at 1, 2, 5 per decade with plain labels, no minor ticks, on a log axis: mathtext
+    labels and minor ticks were most of the drawing time."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
+    if axis.get_scale() != "log":
+        return
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_locator(NullLocator())
+
+
 def _close(fig: Any) -> None:
     import matplotlib.pyplot as plt
 
@@ -102,14 +114,16 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
         paper_label = "the paper's k11 rule (eqs. 15-17): holds everywhere on this grid"
     for ax, (title, z, kw) in zip(axes, panels, strict=False):
         mesh = ax.pcolormesh(e11, e23, z, shading="flat", **kw)
-        fig.colorbar(mesh, ax=ax)
+        _plain_log_ticks(fig.colorbar(mesh, ax=ax).ax.yaxis)
         ax.set_title(title)
         ax.set_xlabel("k11 [1/s]")
         ax.set_ylabel("k23 [1/s]")
         if log11:
             ax.set_xscale("log")
+            _plain_log_ticks(ax.xaxis)
         if log23:
             ax.set_yscale("log")
+            _plain_log_ticks(ax.yaxis)
         if np.isfinite(ts) and e11[0] < 2 / ts < e11[-1]:
             ax.axvline(2 / ts, color="k", ls=":", lw=1.5, label="k11·Ts = 2")
         if paper is not None and k11.size > 1 and k23.size > 1 and 0 < paper.sum() < paper.size:

@@ -32,9 +32,9 @@ from .simulate import core_options
 
 __all__ = ["sweep", "run_tile", "TileJob", "grid_values"]
 
-#: Robot-steps a tile aims at when no tile size is given: big enough to amortise the call,
+#: Robot-steps a tile aims at when no tile size is given (~0.1 s): big enough to amortise the call,
 #: small enough that a checkpoint loses little and a progress bar moves.
-TILE_STEPS = 1 << 22
+TILE_STEPS = 1 << 24
 
 
 @dataclass(frozen=True)
@@ -216,7 +216,7 @@ def sweep(
     criteria
         Convergence and divergence criteria (:class:`wmr_fast.Criteria`).
     tile_cells
-        Cells per tile (default: about ``2**22`` robot-steps per tile).
+        Cells per tile (default: about ``2**24`` robot-steps per tile).
     resume
         With a checkpoint: keep its finished tiles (``False`` starts afresh).
 
