@@ -538,11 +538,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         run: Command = args.run
         return run(args)
-    except UsageError as exc:
-        print(f"wmr-fast: error: {exc}", file=sys.stderr)
-        return 2
-    except (ValueError, TypeError, OSError) as exc:
-        print(f"wmr-fast: error: {exc}".splitlines()[0], file=sys.stderr)
+    except (UsageError, ValueError, TypeError, OSError) as exc:
+        # One line, whatever the message holds (user text may carry newlines).
+        print("wmr-fast: error: " + " ".join(str(exc).split()), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("wmr-fast: interrupted", file=sys.stderr)
