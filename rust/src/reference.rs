@@ -83,15 +83,20 @@ fn step_count(ts: f64, duration: f64) -> Result<usize> {
 /// Feedforward from path derivatives (SPEC §2, eqs. 3–5).
 #[inline]
 fn feedforward(dx: f64, dy: f64, ddx: f64, ddy: f64, d: f64) -> (f64, f64, f64) {
-    let sq = dx * dx + dy * dy;
-    let v = d * sq.sqrt();
     let theta = if d < 0.0 {
         wrap_angle(dy.atan2(dx) + PI)
     } else {
         dy.atan2(dx)
     };
-    let w = (dx * ddy - dy * ddx) / sq;
+    let (v, w) = speed_and_turn(dx, dy, ddx, ddy, d);
     (theta, v, w)
+}
+
+/// `(v_r, w_r)` alone, for evaluations between samples that need no heading.
+#[inline]
+fn speed_and_turn(dx: f64, dy: f64, ddx: f64, ddy: f64, d: f64) -> (f64, f64) {
+    let sq = dx * dx + dy * dy;
+    (d * sq.sqrt(), (dx * ddy - dy * ddx) / sq)
 }
 
 impl Reference {
@@ -518,14 +523,13 @@ impl Reference {
                 let om = TAU / period;
                 let (s1, c1) = (om * t).sin_cos();
                 let (s2, c2) = (2.0 * om * t).sin_cos();
-                let (_, v, w) = feedforward(
+                speed_and_turn(
                     ax * om * c1,
                     2.0 * ay * om * c2,
                     -ax * om * om * s1,
                     -4.0 * ay * om * om * s2,
                     d,
-                );
-                (v, w)
+                )
             }
             Shape::Circle { radius, period, .. } => (d * TAU * radius / period, TAU / period),
             Shape::Line { speed, .. } => (d * speed, 0.0),
