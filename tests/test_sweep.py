@@ -10,14 +10,16 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 import xarray as xr
 
 import wmr_fast as w
+from wmr_fast import _core
 from wmr_fast.maps import ROLLOUT_VARS
-from wmr_fast.sweep import sweep
+from wmr_fast.sweep import run_sweep, sweep
 
 REF = w.Reference.figure_eight(duration=6.0)
 K11 = np.array([0.5, 2.0, 8.0])
@@ -34,6 +36,56 @@ def small_map(**kw: object) -> xr.Dataset:
 def assert_same_map(a: xr.Dataset, b: xr.Dataset) -> None:
     for name in a.data_vars:
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+def _quantiles(a: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
+    # An order statistic, not an interpolation: inf (diverged) stays inf and never becomes NaN.
+    return np.quantile(a, qs, axis=1, method="inverted_cdf")
+
+
+def reduce_tile(out: dict[str, Any], cells: int, samples: int) -> dict[str, np.ndarray]:
+    """The per-cell statistics in plain NumPy from a grid tile's rollouts (cell-major): the
+    oracle of ``_core.grid_stats``."""
+    div = out["diverged"].reshape(cells, samples)
+    conv = out["converged"].reshape(cells, samples)
+    fe = out["final_error"].reshape(cells, samples, 3)
+    pos = np.where(div, np.inf, np.hypot(fe[..., 0], fe[..., 1]))
+    head = np.where(div, np.inf, np.abs(fe[..., 2]))
+    ise_q = _quantiles(out["ise"].reshape(cells, samples), (0.5, 0.95))
+    fe_q = _quantiles(pos, (0.5, 0.95))
+    st_q = _quantiles(out["settling_time"].reshape(cells, samples), (0.5, 0.95))
+    return {
+        "converged_fraction": conv.mean(axis=1),
+        "diverged_fraction": div.mean(axis=1),
+        "ise_median": ise_q[0],
+        "ise_p95": ise_q[1],
+        "final_error_median": fe_q[0],
+        "final_error_p95": fe_q[1],
+        "final_heading_error_median": _quantiles(head, (0.5,))[0],
+        "settling_time_median": st_q[0],
+        "settling_time_p95": st_q[1],
+        "saturated_fraction_mean": out["saturated_fraction"].reshape(cells, samples).mean(axis=1),
+    }
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_grid_stats_agree_with_numpy_reductions_of_the_rollouts(threads: int) -> None:
+    # S = 128 as the default map; gains reach past k11 Ts = 2 (diverged scenarios, inf order
+    # statistics) and k23 = 0 (cells that never settle).
+    ref = w.Reference.figure_eight(duration=8.0)
+    gains = np.zeros((6, 6))
+    gains[:, 0] = [0.3, 2.0, 9.0, 40.0, 70.0, 200.0]
+    gains[:, 4] = 5.0
+    gains[:, 5] = [0.0, 3.0, 10.0, 30.0, 0.5, 80.0]
+    poses = _core.initial_poses(ref, (0.3, 0.3, 1.0), 11, 128)
+    opts = dict(robot=None, law="linear", threads=threads)
+    out = _core.simulate(ref, gains, poses, grid=True, **opts)
+    assert out["diverged"].any() and not out["diverged"].all()
+    want = reduce_tile(out, 6, 128)
+    got = _core.grid_stats(ref, gains, poses, **opts)
+    assert set(got) == set(want) == set(ROLLOUT_VARS)
+    for name in want:  # to the bit: Rust sorts and sums as NumPy does
+        np.testing.assert_array_equal(got[name], want[name], err_msg=name)
 
 
 def test_every_cell_is_a_simulate_run_of_its_scenarios() -> None:
@@ -186,6 +238,33 @@ def test_bad_sweeps_raise(kw: dict[str, object], match: str) -> None:
     args.update(kw)
     with pytest.raises((ValueError, TypeError), match=match):
         sweep(REF, **args)  # type: ignore[arg-type]
+
+
+def test_netcdf_written_without_xarray_reads_as_xarray_writes_it(tmp_path: Path) -> None:
+    import netCDF4
+
+    m = run_sweep(REF, K11, K23, samples=12, seed=3, base_gains=BASE, robot=w.Robot.small())
+    ds = m.to_dataset()
+    assert_same_map(ds, small_map())
+    m.to_netcdf(tmp_path / "direct.nc")
+    ds.to_netcdf(tmp_path / "xarray.nc", engine="netcdf4")
+    xr.testing.assert_identical(
+        xr.load_dataset(tmp_path / "direct.nc"), xr.load_dataset(tmp_path / "xarray.nc")
+    )
+    # The files themselves, as a netCDF tool sees them: dims, dtypes, fill values, attributes.
+    with netCDF4.Dataset(tmp_path / "direct.nc") as a, netCDF4.Dataset(tmp_path / "xarray.nc") as b:
+        assert a.file_format == b.file_format
+        assert {k: len(d) for k, d in a.dimensions.items()} == {
+            k: len(d) for k, d in b.dimensions.items()
+        }
+        assert list(a.variables) == list(b.variables)
+        for name, va in a.variables.items():
+            vb = b.variables[name]
+            assert (va.dtype, va.dimensions) == (vb.dtype, vb.dimensions), name
+            assert va.ncattrs() == vb.ncattrs(), name
+            for k in va.ncattrs():
+                np.testing.assert_array_equal(va.getncattr(k), vb.getncattr(k), err_msg=name)
+        assert {k: a.getncattr(k) for k in a.ncattrs()} == {k: b.getncattr(k) for k in b.ncattrs()}
 
 
 def test_cli_default_files_and_bad_input(tmp_path: Path) -> None:

@@ -21,14 +21,16 @@ from .analysis import (
     step_jacobians,
 )
 from .config import Criteria, Law, Noise
+from .maps import MapData
 from .simulate import SimulationResult, simulate
-from .sweep import sweep  # the function; the module stays importable as wmr_fast.sweep
+from .sweep import run_sweep, sweep  # the function; the module stays importable as wmr_fast.sweep
 
 __all__ = [
     "Criteria",
     "FrozenPoles",
     "InputError",
     "Law",
+    "MapData",
     "Noise",
     "PaperCriterion",
     "Reference",
@@ -44,6 +46,7 @@ __all__ = [
     "linear_map",
     "linearize",
     "paper_criterion",
+    "run_sweep",
     "sampled_spectral_radius",
     "simulate",
     "sweep",

@@ -13,6 +13,7 @@ __all__ = [
     "Reference",
     "Robot",
     "simulate",
+    "grid_stats",
     "initial_poses",
     "FLOQUET_STEPS",
     "RANK_TOL",
@@ -221,6 +222,29 @@ def simulate(
     """The raw batch kernel behind :func:`wmr_fast.simulate`: gains ``(G, 6)`` and poses
     ``(P, 3)`` as contiguous float64. ``grid=True`` runs every gain row against every pose (rollout
     ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast."""
+
+def grid_stats(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    initial_poses: npt.NDArray[np.float64],
+    *,
+    robot: Robot | None = None,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+    threads: int | None = None,
+    position_tol: float = 0.02,
+    heading_tol: float = 0.05,
+    window: float = 1.0,
+    divergence_bound: float = 10.0,
+    pose_std: tuple[float, float, float] = ...,
+    slip_std: float = 0.0,
+    lag_tau: float = 0.0,
+    seed: int = 0,
+) -> dict[str, npt.NDArray[np.float64]]:
+    """A map's tile: every gain row of ``(C, 6)`` against every pose of ``(S, 3)`` (sample ``s``
+    of each cell starts from pose ``s``), reduced per row to the statistics of
+    :data:`wmr_fast.maps.ROLLOUT_VARS` (``(C,)`` each; quantiles as NumPy's ``inverted_cdf``)."""
 
 def initial_poses(
     reference: Reference, spread: tuple[float, float, float], seed: int, samples: int

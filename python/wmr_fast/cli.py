@@ -180,11 +180,10 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
-def _import_matplotlib() -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401
+def _import_writers() -> None:
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+    import netCDF4  # noqa: F401
 
 
 def _attr(ds: Any, key: str) -> Any:
@@ -204,7 +203,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from .config import Law, Noise
     from .maps import best_cell
     from .plot import plot_map
-    from .sweep import sweep
+    from .sweep import run_sweep
 
     t0 = time.perf_counter()
     cfg = _load_config(args.config)
@@ -243,8 +242,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"out: cannot create {str(out)!r}: {exc.strerror}") from None
     if not os.access(out, os.W_OK):
         raise UsageError(f"out: {str(out)!r} is not writable")
-    # matplotlib's import (~0.3 s) overlaps the tiles, which run in Rust without the GIL.
-    threading.Thread(target=_import_matplotlib, daemon=True).start()
+    # The writers' imports (matplotlib ~0.4 s, netCDF4 ~0.1 s) overlap the tiles, which run in
+    # Rust without the GIL.
+    threading.Thread(target=_import_writers, daemon=True).start()
     client = None
     if opts["scheduler"]:
         from dask.distributed import Client
@@ -254,7 +254,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise UsageError(f"scheduler: cannot reach {opts['scheduler']!r}: {exc}") from None
     try:
-        ds = sweep(
+        ds = run_sweep(
             ref,
             k11,
             k23,
@@ -278,7 +278,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     t_map = time.perf_counter()
     tmp = out / ".map.nc.tmp"
     try:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        ds.to_netcdf(tmp)
         os.replace(tmp, out / "map.nc")
         plot_map(ds, out / ".map.png.tmp.png")
         os.replace(out / ".map.png.tmp.png", out / "map.png")
@@ -290,6 +290,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
         {"files_s": t_end - t_map, "total_s": t_end - t0,
          "robot_steps_per_s": timings["robot_steps"] / max(timings["tiles_s"], 1e-9)}
     )  # fmt: skip
+    if "rollouts_s" in timings:  # tiles run here (not on a cluster)
+        timings["non_rollout_share"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
     summary = {
         "best": best_cell(ds),
         "score": "lexicographic: max converged_fraction, then min ise_p95, then min "
@@ -303,13 +305,21 @@ def _run_sweep(args: argparse.Namespace) -> int:
     atomic_write_bytes(out / "summary.json", json.dumps(_json_safe(summary), indent=2).encode())
     b = summary["best"]
     print(
-        f"map of {k11.size}x{k23.size} cells x {ds.sizes['sample']} scenarios in "
+        f"map of {k11.size}x{k23.size} cells x {ds.initial_pose.shape[0]} scenarios in "
         f"{timings['tiles_s']:.2f} s ({timings['robot_steps_per_s'] / 1e6:.0f} M robot-steps/s)"
     )
     print(
         f"best gains: k11={b['k11']:.4g} k23={b['k23']:.4g} "
         f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g})"
     )
+    if "rollouts_s" in timings:
+        parts = {k: timings[f"{k}_s"] for k in ("total", "rollouts", "analysis", "files")}
+        rest = parts["total"] - parts["rollouts"] - parts["analysis"] - parts["files"]
+        print(
+            f"of {parts['total']:.2f} s: rollouts {parts['rollouts']:.2f} s, linear analysis "
+            f"{parts['analysis']:.2f} s, map and picture files {parts['files']:.2f} s, "
+            f"the rest {rest:.2f} s"
+        )
     print(f"wrote {out / 'map.nc'}, {out / 'map.png'}, {out / 'summary.json'}")
     return 0
 

@@ -1,16 +1,21 @@
-"""Reductions of a tile's rollouts into per-cell statistics, the labelled map, and the robustness
-ranking that picks the best gains."""
+"""The labelled map of a sweep's per-cell statistics (reduced in Rust, ``_core.grid_stats``), and
+the robustness ranking that picks the best gains."""
 
 from __future__ import annotations
 
-from typing import Any
+import os
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
+import numpy.typing as npt
 
 from ._arrays import F64
 
-__all__ = ["ROLLOUT_VARS", "LINEAR_VARS", "reduce_tile", "to_dataset", "best_cell"]
+if TYPE_CHECKING:
+    import xarray as xr
+
+__all__ = ["ROLLOUT_VARS", "LINEAR_VARS", "REFERENCE_VARS", "MapData", "best_cell"]
 
 #: Per-cell statistics of the nonlinear rollouts (SPEC §8).
 ROLLOUT_VARS: dict[str, str] = {
@@ -35,70 +40,145 @@ LINEAR_VARS: dict[str, str] = {
 }
 
 
-def _quantiles(a: F64, qs: tuple[float, ...]) -> F64:
-    # An order statistic, not an interpolation: inf (diverged) stays inf and never becomes NaN.
-    return np.quantile(a, qs, axis=1, method="inverted_cdf")
+_POSE = "initial pose (x [m], y [m], theta [rad]) of each scenario"
+_GAIN_ATTRS = {
+    "k11": {"units": "1/s", "long_name": "gain k11 (e1 -> v)"},
+    "k23": {"units": "1/s", "long_name": "gain k23 (e3 -> w)"},
+}
+#: The reference's samples kept with a map, and their units.
+REFERENCE_VARS: dict[str, str] = {
+    "reference_x": "m",
+    "reference_y": "m",
+    "reference_theta": "rad",
+    "reference_v": "m/s",
+    "reference_w": "rad/s",
+}
 
 
-def reduce_tile(out: dict[str, Any], cells: int, samples: int) -> dict[str, F64]:
-    """Per-cell statistics from the per-rollout results of a grid tile (cell-major)."""
-    div = out["diverged"].reshape(cells, samples)
-    conv = out["converged"].reshape(cells, samples)
-    fe = out["final_error"].reshape(cells, samples, 3)
-    pos = np.where(div, np.inf, np.hypot(fe[..., 0], fe[..., 1]))
-    head = np.where(div, np.inf, np.abs(fe[..., 2]))
-    ise_q = _quantiles(out["ise"].reshape(cells, samples), (0.5, 0.95))
-    fe_q = _quantiles(pos, (0.5, 0.95))
-    st_q = _quantiles(out["settling_time"].reshape(cells, samples), (0.5, 0.95))
-    return {
-        "converged_fraction": conv.mean(axis=1),
-        "diverged_fraction": div.mean(axis=1),
-        "ise_median": ise_q[0],
-        "ise_p95": ise_q[1],
-        "final_error_median": fe_q[0],
-        "final_error_p95": fe_q[1],
-        "final_heading_error_median": _quantiles(head, (0.5,))[0],
-        "settling_time_median": st_q[0],
-        "settling_time_p95": st_q[1],
-        "saturated_fraction_mean": out["saturated_fraction"].reshape(cells, samples).mean(axis=1),
-    }
+@dataclass(frozen=True)
+class MapData:
+    """A sweep's map as plain NumPy arrays: what :class:`xarray.Dataset` labels, without importing
+    xarray (the CLI writes and draws it directly).
+
+    Attributes
+    ----------
+    k11, k23
+        The grid axes.
+    cells
+        Each per-cell variable on ``(k11, k23)``; ``paper_ok`` as int8 (NetCDF has no bool).
+    initial_pose
+        ``(sample, 3)``: each scenario's initial pose.
+    time, reference
+        The reference's sample times and its samples (:data:`REFERENCE_VARS`).
+    attrs
+        Every input, JSON-encoded where not a number, and the timings.
+    """
+
+    k11: F64
+    k23: F64
+    cells: dict[str, npt.NDArray[Any]]
+    initial_pose: F64
+    time: F64
+    reference: dict[str, F64]
+    attrs: dict[str, Any]
+
+    @classmethod
+    def from_cells(
+        cls,
+        k11: F64,
+        k23: F64,
+        flat: dict[str, npt.NDArray[Any]],
+        initial_pose: F64,
+        time: F64,
+        reference: dict[str, F64],
+        attrs: dict[str, Any],
+    ) -> MapData:
+        """A map from per-cell columns in row-major (``k11``, then ``k23``) order."""
+        shape = (k11.size, k23.size)
+        cells = {
+            name: (a.astype(np.int8) if a.dtype == np.bool_ else a).reshape(shape)
+            for name, a in flat.items()
+        }
+        return cls(k11, k23, cells, initial_pose, time, reference, attrs)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.cells or name in ("k11", "k23", "initial_pose", "time")
+
+    def __getitem__(self, name: str) -> npt.NDArray[Any]:
+        fixed = {"k11": self.k11, "k23": self.k23, "initial_pose": self.initial_pose}
+        if name in fixed:
+            return fixed[name]
+        if name == "time":
+            return self.time
+        return self.cells[name] if name in self.cells else self.reference[name]
+
+    def _long_name(self, name: str) -> str:
+        return {**ROLLOUT_VARS, **LINEAR_VARS}.get(name, name)
+
+    def to_dataset(self) -> xr.Dataset:
+        """The labelled map: every per-cell variable on ``(k11, k23)``, the scenarios on
+        ``(sample, component)``, the reference on ``time``."""
+        import xarray as xr
+
+        data_vars: dict[str, Any] = {
+            name: (("k11", "k23"), a, {"long_name": self._long_name(name)})
+            for name, a in self.cells.items()
+        }
+        pose = (("sample", "component"), self.initial_pose, {"long_name": _POSE})
+        data_vars["initial_pose"] = pose
+        for name, units in REFERENCE_VARS.items():
+            data_vars[name] = ("time", self.reference[name], {"units": units})
+        return xr.Dataset(
+            data_vars,
+            coords={
+                "k11": ("k11", self.k11, _GAIN_ATTRS["k11"]),
+                "k23": ("k23", self.k23, _GAIN_ATTRS["k23"]),
+                "sample": np.arange(self.initial_pose.shape[0]),
+                "component": ["x", "y", "theta"],
+                "time": ("time", self.time, {"units": "s"}),
+            },
+            attrs=self.attrs,
+        )
+
+    def to_netcdf(self, path: str | os.PathLike[str]) -> None:
+        """Writes the map with netCDF4 as ``to_dataset().to_netcdf(path)`` would (the tests check
+        that xarray reads both the same), without importing xarray."""
+        import netCDF4
+
+        with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
+            sizes = {
+                "k11": self.k11.size,
+                "k23": self.k23.size,
+                "sample": self.initial_pose.shape[0],
+                "component": 3,
+                "time": self.time.size,
+            }
+            for dim, size in sizes.items():
+                nc.createDimension(dim, size)
+
+            def var(name: str, dims: tuple[str, ...], a: Any, attrs: dict[str, str]) -> None:
+                a = np.asarray(a)
+                # As xarray: floats get a NaN fill value, integers and strings none.
+                fill = np.nan if a.dtype.kind == "f" else None
+                v = nc.createVariable(name, a.dtype if a.dtype.kind != "U" else str, dims,
+                                      fill_value=fill)  # fmt: skip
+                v.setncatts(attrs)
+                v[:] = a
+
+            for name, a in self.cells.items():
+                var(name, ("k11", "k23"), a, {"long_name": self._long_name(name)})
+            var("initial_pose", ("sample", "component"), self.initial_pose, {"long_name": _POSE})
+            for name, units in REFERENCE_VARS.items():
+                var(name, ("time",), self.reference[name], {"units": units})
+            for name in ("k11", "k23"):
+                var(name, (name,), self[name], _GAIN_ATTRS[name])
+            var("sample", ("sample",), np.arange(sizes["sample"]), {})
+            var("component", ("component",), np.array(["x", "y", "theta"]), {})
+            var("time", ("time",), self.time, {"units": "s"})
+            nc.setncatts(self.attrs)
 
 
-def to_dataset(
-    k11: F64,
-    k23: F64,
-    cells: dict[str, F64],
-    initial_pose: F64,
-    attrs: dict[str, Any],
-) -> xr.Dataset:
-    """The labelled map: every per-cell variable on ``(k11, k23)``, the scenarios on
-    ``(sample, component)``."""
-    shape = (k11.size, k23.size)
-    descr = {**ROLLOUT_VARS, **LINEAR_VARS}
-    data_vars: dict[str, Any] = {}
-    for name, flat in cells.items():
-        arr = flat.reshape(shape)
-        if arr.dtype == np.bool_:
-            arr = arr.astype(np.int8)  # NetCDF has no bool
-        data_vars[name] = (("k11", "k23"), arr, {"long_name": descr.get(name, name)})
-    data_vars["initial_pose"] = (
-        ("sample", "component"),
-        initial_pose,
-        {"long_name": "initial pose (x [m], y [m], theta [rad]) of each scenario"},
-    )
-    return xr.Dataset(
-        data_vars,
-        coords={
-            "k11": ("k11", k11, {"units": "1/s", "long_name": "gain k11 (e1 -> v)"}),
-            "k23": ("k23", k23, {"units": "1/s", "long_name": "gain k23 (e3 -> w)"}),
-            "sample": np.arange(initial_pose.shape[0]),
-            "component": ["x", "y", "theta"],
-        },
-        attrs=attrs,
-    )
-
-
-def best_cell(ds: xr.Dataset) -> dict[str, float]:
+def best_cell(ds: xr.Dataset | MapData) -> dict[str, float]:
     """The most robust cell of a map.
 
     Robustness score, lexicographic: the largest ``converged_fraction`` first (the gains that
@@ -106,15 +186,16 @@ def best_cell(ds: xr.Dataset) -> dict[str, float]:
     cheapest worst case), then the smallest ``sampled_spectral_radius`` (the largest linear
     margin). Returns the cell's gains and statistics.
     """
-    conv = ds["converged_fraction"].values.ravel()
-    ise = ds["ise_p95"].values.ravel()
-    rho = ds["sampled_spectral_radius"].values.ravel() if "sampled_spectral_radius" in ds else None
+    k11, k23 = np.asarray(ds["k11"]), np.asarray(ds["k23"])
+    conv = np.asarray(ds["converged_fraction"]).ravel()
+    ise = np.asarray(ds["ise_p95"]).ravel()
+    has_rho = "sampled_spectral_radius" in ds
+    rho = np.asarray(ds["sampled_spectral_radius"]).ravel() if has_rho else None
     keys = [np.nan_to_num(rho, nan=np.inf)] if rho is not None else []
     order = np.lexsort((*keys, ise, -conv))  # last key is the primary one
-    i, j = np.unravel_index(int(order[0]), (ds.sizes["k11"], ds.sizes["k23"]))
-    cell = ds.isel(k11=int(i), k23=int(j))
-    out = {"k11": float(cell["k11"]), "k23": float(cell["k23"])}
+    i, j = np.unravel_index(int(order[0]), (k11.size, k23.size))
+    out = {"k11": float(k11[i]), "k23": float(k23[j])}
     for name in (*ROLLOUT_VARS, *LINEAR_VARS):
-        if name in cell:
-            out[name] = float(cell[name])
+        if name in ds:
+            out[name] = float(np.asarray(ds[name])[i, j])
     return out

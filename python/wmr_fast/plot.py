@@ -3,23 +3,27 @@
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from ._arrays import F64
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from .maps import MapData
 
 __all__ = ["plot_map", "plot_rollout"]
 
 
-def _figure(*args: Any, **kwargs: Any) -> Any:
-    import matplotlib
+def _figure(nrows: int, ncols: int, **kwargs: Any) -> tuple[Any, Any]:
+    # A bare Figure, not pyplot: files only, no global figure state, and pyplot's import
+    # (backend selection and its machinery) is a third of matplotlib's.
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")  # files only: no display is assumed
-    import matplotlib.pyplot as plt
-
-    return plt.subplots(*args, **kwargs)
+    fig = Figure(**kwargs)
+    return fig, fig.subplots(nrows, ncols)
 
 
 def _plain_log_ticks(axis: Any) -> None:
@@ -32,12 +36,6 @@ def _plain_log_ticks(axis: Any) -> None:
     axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     axis.set_minor_locator(NullLocator())
-
-
-def _close(fig: Any) -> None:
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
 
 
 def _edges(c: F64, log: bool) -> F64:
@@ -57,27 +55,27 @@ def _is_log(c: F64) -> bool:
     return bool(np.allclose(r, r[0], rtol=1e-6)) and not np.allclose(np.diff(c), c[1] - c[0])
 
 
-def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
+def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
     """Heatmaps of converged fraction, median ISE and the sampled spectral radius over
     ``(k11, k23)``, with the paper's k11 rule (dashed) and the sampled-loop line
     ``k11 Ts = 2`` (dotted) on top."""
     from matplotlib.colors import LogNorm, TwoSlopeNorm
     from matplotlib.lines import Line2D
 
-    k11 = ds["k11"].values
-    k23 = ds["k23"].values
+    k11 = np.asarray(ds["k11"])
+    k23 = np.asarray(ds["k23"])
     log11, log23 = _is_log(k11), _is_log(k23)
     e11, e23 = _edges(k11, log11), _edges(k23, log23)
     ts = float(ds.attrs.get("ts", np.nan))
     # A fixed layout: constrained layout and tight bounding boxes cost most of the drawing time.
     fig, axes = _figure(1, 3, figsize=(17, 5.8))
     fig.subplots_adjust(left=0.045, right=0.975, bottom=0.2, top=0.87, wspace=0.28)
-    ise = ds["ise_median"].values.T
+    ise = np.asarray(ds["ise_median"]).T
     finite = ise[np.isfinite(ise) & (ise > 0)]
     panels: list[tuple[str, F64, dict[str, Any]]] = [
         (
             "converged fraction",
-            ds["converged_fraction"].values.T,
+            np.asarray(ds["converged_fraction"]).T,
             {"cmap": "viridis", "vmin": 0.0, "vmax": 1.0},
         ),
         (
@@ -92,7 +90,7 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
         ),
     ]
     if "sampled_spectral_radius" in ds:
-        rho = ds["sampled_spectral_radius"].values.T
+        rho = np.asarray(ds["sampled_spectral_radius"]).T
         # Clipped to 1e-4..1e4: beyond, the colour says no more than "very (un)stable".
         lr = np.clip(np.log10(np.clip(rho, 1e-300, None)), -4.0, 4.0)
         lo, hi = float(np.nanmin(lr)), float(np.nanmax(lr))
@@ -106,7 +104,7 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
                 },
             )
         )
-    paper = ds["paper_ok"].values.T.astype(bool) if "paper_ok" in ds else None
+    paper = np.asarray(ds["paper_ok"]).T.astype(bool) if "paper_ok" in ds else None
     paper_label = "the paper's k11 rule (eqs. 15-17): boundary, white dashed"
     if paper is not None and not paper.any():
         paper_label = "the paper's k11 rule (eqs. 15-17): holds nowhere on this grid"
@@ -140,7 +138,7 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
             ax.contour(
                 k11,
                 k23,
-                ds["sampled_spectral_radius"].values.T,
+                np.asarray(ds["sampled_spectral_radius"]).T,
                 levels=[1.0],
                 colors="c",
                 linewidths=1.0,
@@ -154,11 +152,9 @@ def plot_map(ds: xr.Dataset, path: str | os.PathLike[str]) -> None:
         )
     ]
     fig.legend(handles=handles, loc="lower center", ncol=3, bbox_to_anchor=(0.5, 0.01))
-    fig.suptitle(
-        f"{ds.attrs.get('title', 'stability map')}: {ds.sizes['sample']} scenarios per cell"
-    )
+    samples = np.asarray(ds["initial_pose"]).shape[0]
+    fig.suptitle(f"{ds.attrs.get('title', 'stability map')}: {samples} scenarios per cell")
     fig.savefig(path, dpi=110)
-    _close(fig)
 
 
 def plot_rollout(
@@ -175,7 +171,7 @@ def plot_rollout(
     from .tracking import tracking_errors
 
     t = reference.t
-    fig, ax = _figure(2, 2, figsize=(12, 9), constrained_layout=True)
+    fig, ax = _figure(2, 2, figsize=(12, 9), layout="constrained")
     a = ax[0, 0]
     a.plot(reference.x, reference.y, "k--", lw=1.2, label="reference")
     for b in range(poses.shape[0]):
@@ -213,4 +209,3 @@ def plot_rollout(
     ax[1, 1].set_title("driven inputs after the limits")
     ax[1, 1].legend()
     fig.savefig(path, dpi=110)
-    _close(fig)

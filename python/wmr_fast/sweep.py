@@ -11,26 +11,31 @@ count, tile size or executor.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import math
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, ParamSpec
 
 import numpy as np
-import xarray as xr
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
-from .maps import reduce_tile, to_dataset
+from .maps import MapData
 from .simulate import core_options
 
-__all__ = ["sweep", "run_tile", "TileJob", "grid_values"]
+if TYPE_CHECKING:
+    import xarray as xr
+
+__all__ = ["sweep", "run_sweep", "run_tile", "TileJob", "grid_values"]
+
+_P = ParamSpec("_P")
 
 #: Robot-steps a tile aims at when no tile size is given (~0.1 s): big enough to amortise the call,
 #: small enough that a checkpoint loses little and a progress bar moves.
@@ -47,12 +52,13 @@ class TileJob:
     threads: int | None
 
 
-def run_tile(job: TileJob, gains: F64) -> dict[str, F64]:
+def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) -> dict[str, F64]:
     """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell, with the
-    linear verdicts for the same gains."""
+    linear verdicts for the same gains; adds the seconds of each to ``timings`` if given."""
     opts = job.options
-    out = _core.simulate(job.reference, gains, job.poses, grid=True, threads=job.threads, **opts)
-    cells = reduce_tile(out, gains.shape[0], job.poses.shape[0])
+    t0 = time.perf_counter()
+    cells = _core.grid_stats(job.reference, gains, job.poses, threads=job.threads, **opts)
+    t1 = time.perf_counter()
     lin = _core.linear_map(
         job.reference,
         gains,
@@ -62,6 +68,9 @@ def run_tile(job: TileJob, gains: F64) -> dict[str, F64]:
         threads=job.threads,
     )
     cells.update({k: np.asarray(v) for k, v in lin.items()})
+    if timings is not None:
+        timings["rollouts_s"] = timings.get("rollouts_s", 0.0) + (t1 - t0)
+        timings["analysis_s"] = timings.get("analysis_s", 0.0) + (time.perf_counter() - t1)
     return cells
 
 
@@ -161,7 +170,7 @@ def _progress(enabled: bool | None, total: int, done: int) -> Iterator[Any]:
         yield lambda: bar.advance(task)
 
 
-def sweep(
+def run_sweep(
     reference: _core.Reference,
     k11: Any,
     k23: Any,
@@ -180,8 +189,8 @@ def sweep(
     criteria: Criteria | None = None,
     tile_cells: int | None = None,
     resume: bool = True,
-) -> xr.Dataset:
-    """A Monte-Carlo stability map over ``(k11, k23)``.
+) -> MapData:
+    """A Monte-Carlo stability map over ``(k11, k23)``, as plain arrays (:func:`sweep` labels it).
 
     Parameters
     ----------
@@ -222,10 +231,11 @@ def sweep(
 
     Returns
     -------
-    xarray.Dataset
-        Dims ``(k11, k23)``; the variables of :data:`wmr_fast.maps.ROLLOUT_VARS` and
-        :data:`wmr_fast.maps.LINEAR_VARS`, ``initial_pose (sample, component)``, the reference's
-        samples, and attributes recording every input.
+    MapData
+        On ``(k11, k23)``: the variables of :data:`wmr_fast.maps.ROLLOUT_VARS` and
+        :data:`wmr_fast.maps.LINEAR_VARS`; ``initial_pose (sample, 3)``, the reference's samples,
+        and attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
+        writes it.
     """
     t_start = time.perf_counter()
     if not isinstance(reference, _core.Reference):
@@ -300,11 +310,12 @@ def sweep(
         if store is not None:
             store.save(t, cells)
 
+    parts: dict[str, float] = {}  # seconds in the Rust calls, when the tiles run here
     t_roll = time.perf_counter()
     with _progress(progress, len(tiles), len(tiles) - len(pending)) as advance:
         if executor is None:
             for t, a, b in pending:
-                finish(t, run_tile(job, gains[a:b]))
+                finish(t, run_tile(job, gains[a:b], parts))
                 if advance:
                     advance()
         else:
@@ -322,24 +333,41 @@ def sweep(
         fingerprint=fp,
         title="wmr_fast Monte-Carlo stability map over (k11, k23)",
     )
-    ds: xr.Dataset = to_dataset(g11, g23, cells, poses, attrs)
-    ds = ds.assign(
-        reference_x=("time", reference.x, {"units": "m"}),
-        reference_y=("time", reference.y, {"units": "m"}),
-        reference_theta=("time", reference.theta, {"units": "rad"}),
-        reference_v=("time", reference.v, {"units": "m/s"}),
-        reference_w=("time", reference.w, {"units": "rad/s"}),
-    ).assign_coords(time=("time", reference.t, {"units": "s"}))
-    ds.attrs["timings"] = json.dumps(
+    attrs["timings"] = json.dumps(
         {
             "setup_s": t_roll - t_start,
             "tiles_s": t_done - t_roll,
             "tiles_run": len(pending),
             "tiles_total": len(tiles),
             "robot_steps": n_cells * n_samples * steps,
+            **parts,
         }
     )
-    return ds
+    samples_of = {
+        "reference_x": reference.x,
+        "reference_y": reference.y,
+        "reference_theta": reference.theta,
+        "reference_v": reference.v,
+        "reference_w": reference.w,
+    }
+    return MapData.from_cells(g11, g23, cells, poses, reference.t, samples_of, attrs)
+
+
+def _labelled(run: Callable[_P, MapData]) -> Callable[_P, xr.Dataset]:
+    @functools.wraps(run)
+    def sweep(*args: _P.args, **kwargs: _P.kwargs) -> xr.Dataset:
+        return run(*args, **kwargs).to_dataset()
+
+    sweep.__name__ = sweep.__qualname__ = "sweep"
+    sweep.__doc__ = (
+        "A Monte-Carlo stability map over ``(k11, k23)`` as an :class:`xarray.Dataset`: "
+        ":func:`run_sweep` with the same arguments, labelled (see there)."
+    )
+    return sweep
+
+
+#: :func:`run_sweep`, returning the labelled :class:`xarray.Dataset`.
+sweep = _labelled(run_sweep)
 
 
 def _run_dask(

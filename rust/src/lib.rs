@@ -1,7 +1,7 @@
 //! wmr_fast: the tracking-error controller of a differential-drive robot, simulated in batches.
 //!
 //! The data path runs one way: a [`reference::Reference`] and a [`robot::Robot`] → a batch of
-//! closed-loop rollouts ([`rollout`], vectorised in [`kernel`]) → per-rollout metrics. [`analysis`] gives the linear
+//! closed-loop rollouts ([`rollout`], vectorised in [`kernel`]) → per-rollout metrics, or per-cell [`stats`] for a map. [`analysis`] gives the linear
 //! answers for the same gains. Only [`python`] (behind the `python` feature) knows Python exists.
 
 pub mod analysis;
@@ -13,6 +13,7 @@ pub mod reference;
 pub mod robot;
 pub mod rollout;
 pub mod scenario;
+pub mod stats;
 pub mod tracking;
 
 #[cfg(feature = "python")]

@@ -1,11 +1,12 @@
-//! `simulate`: a batch of closed-loop rollouts with the GIL released, in blocks so that Ctrl-C is
-//! seen between them.
+//! `simulate` (a batch of closed-loop rollouts) and `grid_stats` (a map's tile, reduced per cell),
+//! with the GIL released, in blocks so that Ctrl-C is seen between them.
 
 use super::objects::{PyReference, PyRobot};
 use super::{slice2, InputError};
 use crate::control::{Gains, Law};
 use crate::robot::Robot;
 use crate::rollout::{self, Batch, Config, Criteria, Noise, Outcome};
+use crate::stats::{grid_stats as grid_stats_core, CellStats};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -35,6 +36,32 @@ pub(crate) fn pose_rows(flat: &[f64]) -> &[[f64; 3]] {
     let (rows, rest) = flat.as_chunks::<3>();
     debug_assert!(rest.is_empty());
     rows
+}
+
+/// The configuration from `simulate`'s and `grid_stats`' keyword arguments.
+fn config(
+    robot: Option<&PyRobot>,
+    law: Law,
+    (position_tol, heading_tol, window, divergence_bound): (f64, f64, f64, f64),
+    (pose_std, slip_std, lag_tau): ((f64, f64, f64), f64, f64),
+    seed: u64,
+) -> Config {
+    Config {
+        robot: robot.map_or_else(Robot::unlimited, |r| r.inner),
+        law,
+        criteria: Criteria {
+            position_tol,
+            heading_tol,
+            window,
+            divergence_bound,
+        },
+        noise: Noise {
+            pose_std: pose_std.into(),
+            slip_std,
+            lag_tau,
+        },
+        seed,
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -68,22 +95,13 @@ pub fn simulate<'py>(
     record_limit: Option<u128>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let reference = reference.inner.clone();
-    let cfg = Config {
-        robot: robot.map_or_else(Robot::unlimited, |r| r.inner),
-        law: parse_law(law, zeta, g)?,
-        criteria: Criteria {
-            position_tol,
-            heading_tol,
-            window,
-            divergence_bound,
-        },
-        noise: Noise {
-            pose_std: pose_std.into(),
-            slip_std,
-            lag_tau,
-        },
+    let cfg = config(
+        robot,
+        parse_law(law, zeta, g)?,
+        (position_tol, heading_tol, window, divergence_bound),
+        (pose_std, slip_std, lag_tau),
         seed,
-    };
+    );
     let gains = gains_rows(slice2("gains", &gains, 6)?);
     let poses = pose_rows(slice2("initial_poses", &initial_poses, 3)?);
     let batch = if grid {
@@ -153,7 +171,61 @@ pub fn simulate<'py>(
     Ok(d)
 }
 
+/// A tile of a map: every gain row against every initial pose, reduced per row (cell) in Rust.
+#[allow(clippy::too_many_arguments)]
+#[pyfunction]
+#[pyo3(signature = (
+    reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G,
+    threads=None, position_tol=0.02, heading_tol=0.05, window=1.0, divergence_bound=10.0,
+    pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0,
+))]
+pub fn grid_stats<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray2<'py, f64>,
+    initial_poses: PyReadonlyArray2<'py, f64>,
+    robot: Option<&PyRobot>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+    threads: Option<usize>,
+    position_tol: f64,
+    heading_tol: f64,
+    window: f64,
+    divergence_bound: f64,
+    pose_std: (f64, f64, f64),
+    slip_std: f64,
+    lag_tau: f64,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let reference = reference.inner.clone();
+    let cfg = config(
+        robot,
+        parse_law(law, zeta, g)?,
+        (position_tol, heading_tol, window, divergence_bound),
+        (pose_std, slip_std, lag_tau),
+        seed,
+    );
+    let gains = gains_rows(slice2("gains", &gains, 6)?);
+    let poses = pose_rows(slice2("initial_poses", &initial_poses, 3)?);
+    rollout::validate(&reference, &cfg, &Batch::Grid { gains, poses }, false, 0)?;
+    let block = (BLOCK_STEPS / (reference.steps() * poses.len())).max(1);
+    let mut cells = Vec::with_capacity(gains.len());
+    for rows in gains.chunks(block) {
+        let (reference, cfg) = (&*reference, &cfg);
+        cells.extend(py.detach(|| grid_stats_core(reference, cfg, rows, poses, threads))?);
+        py.check_signals()?;
+    }
+    let d = PyDict::new(py);
+    for (i, name) in CellStats::NAMES.iter().enumerate() {
+        let col: Vec<f64> = cells.iter().map(|c| c.values()[i]).collect();
+        d.set_item(*name, PyArray1::from_vec(py, col))?;
+    }
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(grid_stats, m)?)?;
     Ok(())
 }
