@@ -4,7 +4,8 @@ Workload: the figure-eight (Ts = 0.033 s, N steps), ``Robot.small()`` limits (sa
 wheel acceleration limit), the book's gains, B rollouts from random initial errors; only ISE and
 the final error are kept. Each peer is skipped when it is not installed. Prints robot-steps/s,
 ratios, the largest relative ISE difference against wmr_fast, and then the per-call overhead at
-B = 1, the peak memory of a B = 1,000,000 call (Linux) and the thread scaling.
+B = 1, the thread scaling, the default map end to end (`wmr-fast sweep` in a fresh process) and the
+peak memory of a B = 1,000,000 call (Linux).
 
     python benches/peers.py [--batch 4096] [--steps 1000] [--repeat 5]
 """
@@ -13,12 +14,15 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -266,20 +270,26 @@ def memory(b: int) -> tuple[float, float]:
     return int(out[0]) / 1024, int(out[1]) / 1024
 
 
-def map_sized(repeat: int) -> tuple[float, int]:
-    """Wall time of the rollouts of a default map (48×48 gains × 128 initial poses × 909 steps,
-    Robot.small()) as one grid batch through the core; the sweep itself (scenarios, reductions,
-    analysis, picture) is not on this branch."""
-    ref = w.Reference.figure_eight()
-    k11, k23 = np.meshgrid(np.linspace(0.2, 10, 48), np.linspace(0.2, 10, 48), indexing="ij")
-    gains = np.zeros((48 * 48, 6))
-    gains[:, 0], gains[:, 4], gains[:, 5] = k11.ravel(), 5.0, k23.ravel()
-    _, poses, robot = setup(128, ref.steps)
+def default_map(repeat: int) -> dict[str, float]:
+    """The issue's map target, end to end: ``wmr-fast sweep`` with its defaults (48×48 gains ×
+    128 scenarios × 909 steps, picture and NetCDF included) in a fresh process and a fresh folder;
+    the best wall time of the repeats, less Python's bare start-up, and that run's breakdown from
+    its ``summary.json``."""
 
-    def run() -> None:
-        w._core.simulate(ref, gains, poses, grid=True, robot=robot)
+    def wall(args: list[str]) -> float:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, *args], check=True, capture_output=True)
+        return time.perf_counter() - t
 
-    return best_time(run, repeat), gains.shape[0] * poses.shape[0] * ref.steps
+    startup = min(wall(["-c", "pass"]) for _ in range(5))
+    best: dict[str, float] = {"wall_s": float("inf")}
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as out:
+            t = wall(["-m", "wmr_fast", "sweep", "--out", out, "--no-progress"])
+            if t < best["wall_s"]:
+                timings = json.loads((Path(out) / "summary.json").read_text())["timings"]
+                best = {"wall_s": t, "startup_s": startup, **timings}
+    return best
 
 
 def main() -> None:
@@ -325,8 +335,21 @@ def main() -> None:
         f"B=1, N=909: {t909 * 1e6:.1f} us per call, {beyond * 1e6:.1f} us beyond 909 steps at the"
         f" batch rate; N=1 call: {t1 * 1e6:.1f} us"
     )
-    t_map, map_steps = map_sized(max(1, args.repeat // 2))
-    print(f"map-sized grid batch: {map_steps / 1e6:.0f} M robot-steps in {t_map:.2f} s")
+    m = default_map(max(1, args.repeat // 2))
+    beyond = m["wall_s"] - m["startup_s"]
+    rest = m["total_s"] - m["rollouts_s"] - m["analysis_s"] - m["files_s"]
+    sweep_s = m["setup_s"] + m["tiles_s"]
+    print(
+        f"default map (wmr-fast sweep, {m['robot_steps'] / 1e6:.0f} M robot-steps): wall"
+        f" {m['wall_s']:.2f} s, {beyond:.2f} s beyond Python's start-up; rollouts"
+        f" {m['rollouts_s']:.2f} s, linear analysis {m['analysis_s']:.2f} s, NetCDF and picture"
+        f" {m['files_s']:.2f} s, the rest {rest:.2f} s (imports before the clock:"
+        f" {beyond - m['total_s']:.2f} s)"
+    )
+    print(
+        f"  non-rollout share: {1 - m['rollouts_s'] / sweep_s:.1%} of the sweep (tiles and"
+        f" setup), {1 - m['rollouts_s'] / beyond:.1%} of the wall time beyond start-up"
+    )
     before, after = memory(1_000_000)
     print(f"B=1,000,000 (N=100): peak RSS {after:.0f} MB (before the call: {before:.0f} MB)")
 

@@ -113,7 +113,7 @@ def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
     for ax, (title, z, kw) in zip(axes, panels, strict=False):
         mesh = ax.pcolormesh(e11, e23, z, shading="flat", **kw)
         _plain_log_ticks(fig.colorbar(mesh, ax=ax).ax.yaxis)
-        ax.set_title(title)
+        ax.set_title(title, y=1.0)  # a fixed place: no search for overlapping tick labels
         ax.set_xlabel("k11 [1/s]")
         ax.set_ylabel("k23 [1/s]")
         if log11:
