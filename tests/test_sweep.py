@@ -280,6 +280,10 @@ def test_cli_default_files_and_bad_input(tmp_path: Path) -> None:
         assert (out / name).stat().st_size > 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["inputs"]["samples"] == 8
+    t = summary["timings"]
+    assert 0 < t["rollouts_s"] < t["tiles_s"] < t["total_s"] and t["analysis_s"] > 0
+    assert t["non_rollout_share"] == pytest.approx(1 - t["rollouts_s"] / t["total_s"])
+    assert "rollouts" in r.stdout and "linear analysis" in r.stdout
     ds = xr.load_dataset(out / "map.nc")
     assert ds.sizes["k11"] == 3 and ds.sizes["k23"] == 2
     assert set(ROLLOUT_VARS) <= set(ds.data_vars)
