@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import inspect
 import json
 import math
 import sys
@@ -359,6 +360,8 @@ def _labelled(run: Callable[_P, MapData]) -> Callable[_P, xr.Dataset]:
         return run(*args, **kwargs).to_dataset()
 
     sweep.__name__ = sweep.__qualname__ = "sweep"
+    sig = inspect.signature(run).replace(return_annotation="xr.Dataset")
+    sweep.__signature__ = sig  # type: ignore[attr-defined]
     sweep.__doc__ = (
         "A Monte-Carlo stability map over ``(k11, k23)`` as an :class:`xarray.Dataset`: "
         ":func:`run_sweep` with the same arguments, labelled (see there)."
