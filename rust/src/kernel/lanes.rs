@@ -12,7 +12,7 @@
 
 use super::law::LaneLaw;
 use super::simd::Vector;
-use super::trig::{sin_cos, sin_cos_sinc, wrap, ARG_LIMIT};
+use super::trig::{sin_cos, sin_cos_sinc, wrap_near, ARG_LIMIT};
 use crate::control::Gains;
 use crate::reference::Reference;
 
@@ -26,10 +26,11 @@ pub(super) const PAD: usize = 16;
 /// What a lane still alive has as `dead_at`.
 const ALIVE: f64 = f64::INFINITY;
 
-/// The constants of a batch, derived exactly as the scalar kernel derives them.
+/// The constants of a batch, derived exactly as the scalar kernel derives them (`bound2` capped).
 #[derive(Clone, Copy)]
 pub(super) struct Limits {
     pub ts: f64,
+    /// The squared divergence bound, at most `f64::MAX` (see [`observe`]).
     pub bound2: f64,
     pub position_tol2: f64,
     pub heading_tol: f64,
@@ -159,7 +160,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let (e, cos_e3, d2, live) = observe::<V>(ch, j, lim, target, target_sc, kf);
                 any_alive |= V::any(live);
                 let ise = ld(&ch.ise);
-                V::select(live, ise + c(lim.ts) * (d2 + e[2] * e[2]), ise).store(&mut ch.ise[j..]);
+                (ise + c(lim.ts) * (d2 + e[2] * e[2])).store_where(live, ise, &mut ch.ise[j..]);
 
                 // Command and limits (SPEC §4, §6); multiplying by 1/σ = 1 is exact: no select.
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
@@ -186,8 +187,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                     w = (vr - vl) * inv_wheel_base;
                 }
                 let saturated = ld(&ch.saturated);
-                V::select(live & limited, saturated + c(1.0), saturated)
-                    .store(&mut ch.saturated[j..]);
+                (saturated + c(1.0)).store_where(live & limited, saturated, &mut ch.saturated[j..]);
 
                 // The exact arc (SPEC §7).
                 let ts = c(lim.ts);
@@ -195,14 +195,14 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let (sin_half, cos_half, sinc_half) = sin_cos_sinc(half);
                 let arc = v * ts * sinc_half;
                 let (sp, cp) = sin_cos(th + half);
-                let th_new = wrap(th + w * ts);
+                let th_new = wrap_near(th + w * ts);
                 // sin and cos of the next heading θ + 2·half by angle addition: a few ulp from
                 // sin_cos(θ'), for 6 operations instead of a third evaluation.
                 let s_new = sp * cos_half + cp * sin_half;
                 let c_new = cp * cos_half - sp * sin_half;
                 let tame = (w * ts).abs().le(c(ARG_LIMIT));
                 let flagged = ld(&ch.out_of_range);
-                V::select(live & !tame, c(1.0), flagged).store(&mut ch.out_of_range[j..]);
+                c(1.0).store_where(live & !tame, flagged, &mut ch.out_of_range[j..]);
                 let move_on = live & tame;
                 V::select(move_on, x + arc * cp, target[0]).store(&mut ch.x[j..]);
                 V::select(move_on, y + arc * sp, target[1]).store(&mut ch.y[j..]);
@@ -245,22 +245,29 @@ fn observe<V: Vector>(
     let (s, co) = (ld(&ch.sin_th), ld(&ch.cos_th));
     let dx = target[0] - x;
     let dy = target[1] - y;
-    let e = [co * dx + s * dy, -s * dx + co * dy, wrap(target[2] - th)];
+    let e = [
+        co * dx + s * dy,
+        -s * dx + co * dy,
+        wrap_near(target[2] - th),
+    ];
     let d2 = e[0] * e[0] + e[1] * e[1];
     // As the scalar kernel: past the bound, or not finite — the state, the squared error (it
-    // overflows first when the bound is near float64's limit) or the ISE so far.
-    let inf = c(f64::INFINITY);
-    let ok = d2.le(c(lim.bound2)) & d2.lt(inf) & e[2].abs().lt(inf) & ld(&ch.ise).lt(inf);
+    // overflows first when the bound is near float64's limit) or the ISE so far. `d2 ≤ bound2`
+    // with `bound2` capped at the largest double is `d2` within the bound and finite (`d2` is
+    // never −∞), and `e3` is always finite here: `θ` and `θ_r` are (a lane's `θ` moves on only
+    // by a finite, tame turn).
+    let ok = d2.le(c(lim.bound2)) & ld(&ch.ise).lt(c(f64::INFINITY));
     let dead_at = ld(&ch.dead_at);
     let alive = dead_at.eq(c(ALIVE));
     let live = alive & ok;
-    V::select(alive & !ok, kf, dead_at).store(&mut ch.dead_at[j..]);
+    kf.store_where(alive & !ok, dead_at, &mut ch.dead_at[j..]);
     for (ei, e_new) in ch.e.iter_mut().zip(e) {
-        V::select(live, e_new, V::load(&ei[j..])).store(&mut ei[j..]);
+        let old = V::load(&ei[j..]);
+        e_new.store_where(live, old, &mut ei[j..]);
     }
     let violated = d2.gt(c(lim.position_tol2)) | e[2].abs().gt(c(lim.heading_tol));
     let last = ld(&ch.last_violation);
-    V::select(live & violated, kf, last).store(&mut ch.last_violation[j..]);
+    kf.store_where(live & violated, last, &mut ch.last_violation[j..]);
     let cos_e3 = target_sc.1 * co + target_sc.0 * s;
     (e, cos_e3, d2, live)
 }

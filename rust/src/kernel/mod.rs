@@ -7,9 +7,11 @@
 //! **Determinism.** Every lane of every group on every path goes through the same IEEE-rounded
 //! operations in the same order: no fused multiply-add (none is written, and Rust never contracts
 //! `a * b + c` into one; so no path needs FMA hardware and none pays for a software `mul_add`),
-//! rounding by an exact add-and-subtract trick, selects instead of branches — the two branches
-//! there are (skip `1/σ` when no lane of a chunk saturates, skip the reduction of a half-step turn
-//! when every lane's is within π/4) choose between computations with the same bits. Results are
+//! rounding by an exact add-and-subtract trick, selects instead of branches — the branches there
+//! are (skip `1/σ` when no lane of a vector saturates, skip the reduction of a half-step turn and
+//! the `sinc` series when every lane's is within `[1e-4, 0.78]`, skip a wrap when every lane's
+//! angle is within `[−π, π]`) choose between computations with the same bits, and a masked store
+//! (AVX-512) leaves memory as a select and a store would. Results are
 //! therefore bit-identical whatever the thread count, the split of the batch, a rollout's lane or
 //! group, the padding of a partial group, and the CPU path (AVX-512, AVX2 or baseline): the tests
 //! check all of these. They differ from the libm scalar kernel by rounding only (`sin`, `cos`,
@@ -128,7 +130,7 @@ fn run_group(
     let (robot, crit) = (&cfg.robot, &cfg.criteria);
     let lim = Limits {
         ts,
-        bound2: crit.divergence_bound * crit.divergence_bound,
+        bound2: (crit.divergence_bound * crit.divergence_bound).min(f64::MAX),
         position_tol2: crit.position_tol * crit.position_tol,
         heading_tol: crit.heading_tol,
         v_max: robot.v_max,

@@ -28,6 +28,13 @@ pub(super) trait Vector:
     /// The first `WIDTH` entries of `a`.
     fn load(a: &[f64]) -> Self;
     fn store(self, a: &mut [f64]);
+    /// Stores the lanes where `m` holds, leaving the others of `a`, which holds `old`, as they
+    /// are: `select(m, self, old).store(a)`, or a masked store (then `old` is not used, and a
+    /// load that made it is dead code).
+    #[inline(always)]
+    fn store_where(self, m: Self::Mask, old: Self, a: &mut [f64]) {
+        Self::select(m, self, old).store(a)
+    }
     fn abs(self) -> Self;
     fn lt(self, o: Self) -> Self::Mask;
     fn le(self, o: Self) -> Self::Mask;
@@ -39,6 +46,11 @@ pub(super) trait Vector:
     #[inline(always)]
     fn gt(self, o: Self) -> Self::Mask {
         o.lt(self)
+    }
+
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self::Mask {
+        o.le(self)
     }
 
     /// See [`super::trig::to_quadrant`]; every implementation gives the same bits.
@@ -421,6 +433,13 @@ mod x86 {
             // SAFETY: `a` holds 8 doubles; see the module comment.
             unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) }
         }
+        /// A masked store: no load, no blend.
+        #[inline(always)]
+        fn store_where(self, m: Avx512Mask, _: Self, a: &mut [f64]) {
+            let a = &mut a[..8];
+            // SAFETY: `a` holds 8 doubles; see the module comment.
+            unsafe { _mm512_mask_storeu_pd(a.as_mut_ptr(), m.0, self.0) }
+        }
         #[inline(always)]
         fn abs(self) -> Self {
             // SAFETY: see the module comment.
@@ -544,6 +563,11 @@ impl<V: Vector> Vector for Pair<V> {
     fn store(self, a: &mut [f64]) {
         self.0.store(a);
         self.1.store(&mut a[V::WIDTH..]);
+    }
+    #[inline(always)]
+    fn store_where(self, m: Self::Mask, old: Self, a: &mut [f64]) {
+        self.0.store_where(m.0, old.0, a);
+        self.1.store_where(m.1, old.1, &mut a[V::WIDTH..]);
     }
     #[inline(always)]
     fn abs(self) -> Self {

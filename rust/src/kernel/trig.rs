@@ -74,8 +74,14 @@ pub(super) fn to_quadrant<V: Vector>(t: V, sin_r: V, cos_r: V) -> (V, V) {
 #[inline(always)]
 pub(super) fn sin_cos_sinc<V: Vector>(h: V) -> (V, V, V) {
     let c = V::splat;
-    let first = quadrant(h).eq(c(0.0));
     let (s, co, poly_sinc) = kernels(h);
+    // Where every lane has 1e-4 ≤ |h| ≤ 0.78 (< π/4, so its quadrant is 0), the polynomials are
+    // the answer; the general path below gives them the same bits.
+    let a = h.abs();
+    if !V::any(!(a.ge(c(1e-4)) & a.le(c(0.78)))) {
+        return (s, co, poly_sinc);
+    }
+    let first = quadrant(h).eq(c(0.0));
     let (s, co, sinc) = if V::any(!first) {
         let (s_all, co_all) = sin_cos(h);
         (s_all, co_all, V::select(first, poly_sinc, s_all / h))
@@ -83,7 +89,7 @@ pub(super) fn sin_cos_sinc<V: Vector>(h: V) -> (V, V, V) {
         (s, co, poly_sinc)
     };
     let series = c(1.0) - h * h * c(1.0 / 6.0);
-    (s, co, V::select(h.abs().lt(c(1e-4)), series, sinc))
+    (s, co, V::select(a.lt(c(1e-4)), series, sinc))
 }
 
 /// `round(x·2/π)`: the multiple of π/2 nearest `x`.
@@ -136,6 +142,18 @@ pub(super) fn wrap<V: Vector>(a: V) -> V {
     let r = ((a - k * c(TAU_1)) - k * c(TAU_2)) - k * c(TAU_2T);
     let r = V::select(r.gt(c(PI)), r - c(TAU), r);
     V::select(r.lt(c(-PI)), r + c(TAU), r)
+}
+
+/// [`wrap`], skipping its work when every lane is within `[−π, π]`, where `wrap` returns its
+/// argument (`a/2π` rounds to at most ½ in magnitude, a tie that goes to the even 0, and neither
+/// fix-up applies): the same bits.
+#[inline(always)]
+pub(super) fn wrap_near<V: Vector>(a: V) -> V {
+    if V::any(!a.abs().le(V::splat(PI))) {
+        wrap(a)
+    } else {
+        a
+    }
 }
 
 #[cfg(test)]
@@ -241,5 +259,19 @@ mod tests {
             );
         }
         assert!(wrap(f64::NAN).is_nan() && wrap(f64::INFINITY).is_nan());
+    }
+
+    #[test]
+    fn wrap_near_gives_the_bits_of_wrap() {
+        let mut g = ChaCha8Rng::seed_from_u64(4);
+        let edges = [PI, PI.next_up(), PI.next_down(), 0.0, -0.0, 1e-300];
+        let signed = edges.iter().flat_map(|&a| [a, -a]);
+        let random = (0..100_000).map(|i| uniform(&mut g, -[3.5, 7.0][i % 2], [3.5, 7.0][i % 2]));
+        for a in signed.chain(random).chain([f64::NAN, f64::INFINITY]) {
+            assert_eq!(wrap_near(a).to_bits(), wrap(a).to_bits(), "{a}");
+            if a.abs() <= PI {
+                assert_eq!(wrap(a).to_bits(), a.to_bits(), "{a}");
+            }
+        }
     }
 }
