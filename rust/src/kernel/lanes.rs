@@ -164,16 +164,15 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
 
                 // Command and limits (SPEC §4, §6); multiplying by 1/σ = 1 is exact: no select.
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
-                let (v, w) = law.command(&k, e, cos_e3, &feed);
+                let (mut v, mut w) = law.command(&k, e, cos_e3, &feed);
                 let sigma = max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max);
-                // 1/σ is exactly 1 where nothing saturates: skip the divide when no lane does.
+                // 1/σ is exactly 1 where nothing saturates: skip the divide and the products
+                // when no lane does.
                 let saturating = sigma.gt(c(1.0));
-                let inv_sigma = if V::any(saturating) {
-                    c(1.0) / sigma
-                } else {
-                    c(1.0)
-                };
-                let (mut v, mut w) = (v * inv_sigma, w * inv_sigma);
+                if V::any(saturating) {
+                    let inv_sigma = c(1.0) / sigma;
+                    (v, w) = (v * inv_sigma, w * inv_sigma);
+                }
                 let mut limited = saturating;
                 if WHEELS {
                     let half = c(0.5) * w * c(lim.wheel_base);
@@ -204,11 +203,24 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let flagged = ld(&ch.out_of_range);
                 c(1.0).store_where(live & !tame, flagged, &mut ch.out_of_range[j..]);
                 let move_on = live & tame;
-                V::select(move_on, x + arc * cp, target[0]).store(&mut ch.x[j..]);
-                V::select(move_on, y + arc * sp, target[1]).store(&mut ch.y[j..]);
-                V::select(move_on, th_new, target[2]).store(&mut ch.th[j..]);
-                V::select(move_on, s_new, target_sc.0).store(&mut ch.sin_th[j..]);
-                V::select(move_on, c_new, target_sc.1).store(&mut ch.cos_th[j..]);
+                let new = [x + arc * cp, y + arc * sp, th_new, s_new, c_new];
+                let held = [target[0], target[1], target[2], target_sc.0, target_sc.1];
+                // Selects only when some lane does not move on (the same bits).
+                let new = if V::any(!move_on) {
+                    [0, 1, 2, 3, 4].map(|i| V::select(move_on, new[i], held[i]))
+                } else {
+                    new
+                };
+                let state = [
+                    &mut ch.x,
+                    &mut ch.y,
+                    &mut ch.th,
+                    &mut ch.sin_th,
+                    &mut ch.cos_th,
+                ];
+                for (a, v) in state.into_iter().zip(new) {
+                    v.store(&mut a[j..]);
+                }
             }
         }
         if !any_alive {
@@ -284,6 +296,9 @@ fn max<V: Vector>(a: V, b: V) -> V {
 fn accel_limit<V: Vector>(cmd: V, prev: V, dv_max: V) -> (V, V::Mask) {
     let dv = cmd - prev;
     let active = dv.abs().gt(dv_max);
+    if !V::any(active) {
+        return (cmd, active); // what the selects give
+    }
     let limited = V::select(dv.lt(V::splat(0.0)), prev - dv_max, prev + dv_max);
     (V::select(active, limited, cmd), active)
 }

@@ -8,7 +8,9 @@
 //! operations in the same order: no fused multiply-add (none is written, and Rust never contracts
 //! `a * b + c` into one; so no path needs FMA hardware and none pays for a software `mul_add`),
 //! rounding by an exact add-and-subtract trick, selects instead of branches — the branches there
-//! are (skip `1/σ` when no lane of a vector saturates, skip the reduction of a half-step turn and
+//! are (skip `1/σ` and its products when no lane of a vector saturates, skip the acceleration
+//! limit's selects when no wheel of a vector hits it, skip the selects of the new pose when every
+//! lane moves on, skip the reduction of a half-step turn and
 //! the `sinc` series when every lane's is within `[1e-4, 0.78]`, skip a wrap when every lane's
 //! angle is within `[−π, π]`) choose between computations with the same bits, and a masked store
 //! (AVX-512) leaves memory as a select and a store would. Results are
