@@ -28,7 +28,10 @@ const ALIVE: f64 = f64::INFINITY;
 
 /// The constants of a batch, derived exactly as the scalar kernel derives them (`bound2` capped).
 #[derive(Clone, Copy)]
-pub(super) struct Limits {
+pub(super) struct Limits<'a> {
+    /// `(sin θ_r, cos θ_r)` at each sample of the reference ([`sin_cos`], made once per call
+    /// rather than once per group).
+    pub target_sc: &'a [(f64, f64)],
     pub ts: f64,
     /// The squared divergence bound, at most `f64::MAX` (see [`observe`]).
     pub bound2: f64,
@@ -146,7 +149,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     let n = r.steps();
     for kk in 0..n {
         let target = [r.x[kk], r.y[kk], r.theta[kk]].map(c);
-        let target_sc = sin_cos(r.theta[kk]);
+        let target_sc = lim.target_sc[kk];
         let target_sc = (c(target_sc.0), c(target_sc.1));
         let feed = law.feed(r.v[kk], r.w[kk]);
         let kf = c(kk as f64);
@@ -228,7 +231,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
         }
     }
     let target = [r.x[n], r.y[n], r.theta[n]].map(c);
-    let target_sc = sin_cos(r.theta[n]);
+    let target_sc = lim.target_sc[n];
     let target_sc = (c(target_sc.0), c(target_sc.1));
     for ci in 0..g.chunks.len() {
         let stepped = g.stepped(ci, V::WIDTH);

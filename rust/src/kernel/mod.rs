@@ -35,6 +35,7 @@ use crate::rollout::{rollout, Batch, Config, Outcome};
 use lanes::{Group, Limits, GROUP, PAD};
 use rayon::prelude::*;
 use simd::Vector;
+use trig::sin_cos;
 
 /// An instruction set the kernel is compiled for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,8 +102,17 @@ pub fn run_range(
     } else {
         Path::Baseline
     };
+    let target_sc: Vec<(f64, f64)> = reference.theta.iter().map(|&t| sin_cos(t)).collect();
     let one = |(i, chunk): (usize, &mut [Outcome])| {
-        run_group(path, reference, cfg, batch, start + i * GROUP, chunk)
+        run_group(
+            path,
+            reference,
+            &target_sc,
+            cfg,
+            batch,
+            start + i * GROUP,
+            chunk,
+        )
     };
     if parallel {
         out.par_chunks_mut(GROUP).enumerate().for_each(one);
@@ -115,6 +125,7 @@ pub fn run_range(
 fn run_group(
     path: Path,
     reference: &Reference,
+    target_sc: &[(f64, f64)],
     cfg: &Config,
     batch: &Batch<'_>,
     first: usize,
@@ -131,6 +142,7 @@ fn run_group(
     let ts = reference.ts;
     let (robot, crit) = (&cfg.robot, &cfg.criteria);
     let lim = Limits {
+        target_sc,
         ts,
         bound2: (crit.divergence_bound * crit.divergence_bound).min(f64::MAX),
         position_tol2: crit.position_tol * crit.position_tol,
