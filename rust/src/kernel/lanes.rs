@@ -4,7 +4,8 @@
 //!
 //! The loop mirrors [`crate::rollout::rollout`] expression for expression; the differences are
 //! rounding-level: the trigonometry and wrap of [`super::trig`], `sin θ`/`cos θ` carried from the
-//! previous step by angle addition, `cos e3` by angle subtraction, and multiplications by
+//! previous step by angle addition (and the arc's `sin φ`/`cos φ` from them on every other step,
+//! see [`ANCHOR`]), `cos e3` by angle subtraction, and multiplications by
 //! reciprocals where the scalar kernel
 //! divides (`1/σ`, `1/L`, `1/v_max`, `1/w_max`). A diverged lane is frozen rather than left: its
 //! metrics stop changing and its pose is put back on the reference so that the work it still does
@@ -22,6 +23,13 @@ pub(super) const GROUP: usize = 64;
 /// Lanes per chunk (two of the widest vectors). A partial group is padded to whole vectors, so
 /// that its lanes run through the vector body like all others.
 pub(super) const PAD: usize = 16;
+
+/// Every `ANCHOR`-th step evaluates `sin φ`, `cos φ` of the arc's mid heading `φ = θ + h`; the
+/// steps between turn the carried `sin θ`, `cos θ` by `h` instead (see [`run`]), which saves an
+/// evaluation of sin and cos on every other step. The carried values drift from `sin_cos(θ)` by
+/// an ulp or so per angle addition until the next evaluation: with 2 the tests' worst differences
+/// from libm are those of one evaluation per step; with 4 the typical rollouts' grow past 1e-12.
+const ANCHOR: usize = 2;
 
 /// What a lane still alive has as `dead_at`.
 const ALIVE: f64 = f64::INFINITY;
@@ -153,6 +161,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
         let target_sc = (c(target_sc.0), c(target_sc.1));
         let feed = law.feed(r.v[kk], r.w[kk]);
         let kf = c(kk as f64);
+        let anchor = kk % ANCHOR == 0;
         let mut any_alive = false;
         for ci in 0..g.chunks.len() {
             let stepped = g.stepped(ci, V::WIDTH);
@@ -196,10 +205,17 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let half = c(0.5) * w * ts;
                 let (sin_half, cos_half, sinc_half) = sin_cos_sinc(half);
                 let arc = v * ts * sinc_half;
-                let (sp, cp) = sin_cos(th + half);
+                // sin and cos of φ = θ + half: evaluated every ANCHOR-th step, else by angle
+                // addition from the carried sin θ, cos θ (6 operations instead of an evaluation).
+                let (sp, cp) = if anchor {
+                    sin_cos(th + half)
+                } else {
+                    let (s, co) = (ld(&ch.sin_th), ld(&ch.cos_th));
+                    (s * cos_half + co * sin_half, co * cos_half - s * sin_half)
+                };
                 let th_new = wrap_near(th + w * ts);
                 // sin and cos of the next heading θ + 2·half by angle addition: a few ulp from
-                // sin_cos(θ'), for 6 operations instead of a third evaluation.
+                // sin_cos(θ') after an anchor, an ulp or so more each step after.
                 let s_new = sp * cos_half + cp * sin_half;
                 let c_new = cp * cos_half - sp * sin_half;
                 let tame = (w * ts).abs().le(c(ARG_LIMIT));
