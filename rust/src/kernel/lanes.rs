@@ -303,10 +303,10 @@ fn observe<V: Vector>(
     (e, cos_e3, d2, live)
 }
 
-/// `f64::max` for operands of which only `b` may be NaN (then `a`), as a select.
+/// `f64::max` for operands of which only `b` may be NaN (then `a`).
 #[inline(always)]
 fn max<V: Vector>(a: V, b: V) -> V {
-    V::select(b.gt(a), b, a)
+    a.max_or_self(b)
 }
 
 /// [`crate::robot::accel_limit`] as selects; `prev ± dv_max` is `prev + dv_max.copysign(dv)`

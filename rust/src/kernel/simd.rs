@@ -53,6 +53,13 @@ pub(super) trait Vector:
         o.le(self)
     }
 
+    /// `o > self ? o : self` lane by lane (`self` where either is NaN); x86's `max` instruction
+    /// with `o` first is exactly that.
+    #[inline(always)]
+    fn max_or_self(self, o: Self) -> Self {
+        Self::select(o.gt(self), o, self)
+    }
+
     /// See [`super::trig::to_quadrant`]; every implementation gives the same bits.
     #[inline(always)]
     fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
@@ -265,6 +272,11 @@ mod x86 {
             // SAFETY: see the module comment.
             unsafe { _mm_movemask_pd(m.0) != 0 }
         }
+        #[inline(always)]
+        fn max_or_self(self, o: Self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm_max_pd(o.0, self.0) })
+        }
     }
 
     /// Four lanes in an AVX register.
@@ -339,6 +351,11 @@ mod x86 {
         fn any(m: Avx2Mask) -> bool {
             // SAFETY: see the module comment.
             unsafe { _mm256_movemask_pd(m.0) != 0 }
+        }
+        #[inline(always)]
+        fn max_or_self(self, o: Self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm256_max_pd(o.0, self.0) })
         }
 
         /// As AVX-512's: `blendv` reads the swap from bit 0 moved to the sign bit.
@@ -469,6 +486,11 @@ mod x86 {
         fn any(m: Avx512Mask) -> bool {
             m.0 != 0
         }
+        #[inline(always)]
+        fn max_or_self(self, o: Self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm512_max_pd(o.0, self.0) })
+        }
 
         /// The quadrant from the low two bits of `t`'s mantissa (`t` lies in [2⁵², 2⁵³), where the
         /// mantissa is `2⁵¹ + j`): swap where bit 0 is set, then the sign bits from bit 1.
@@ -592,6 +614,10 @@ impl<V: Vector> Vector for Pair<V> {
     #[inline(always)]
     fn any(m: Self::Mask) -> bool {
         V::any(m.0) || V::any(m.1)
+    }
+    #[inline(always)]
+    fn max_or_self(self, o: Self) -> Self {
+        Pair(self.0.max_or_self(o.0), self.1.max_or_self(o.1))
     }
     #[inline(always)]
     fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
