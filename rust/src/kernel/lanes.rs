@@ -4,7 +4,8 @@
 //!
 //! The loop mirrors [`crate::rollout::rollout`] expression for expression; the differences are
 //! rounding-level: the trigonometry and wrap of [`super::trig`], `sin θ`/`cos θ` carried from the
-//! previous step by angle addition, `cos e3` by angle subtraction, and multiplications by
+//! previous step by angle addition (and the arc's `sin φ`/`cos φ` from them on every other step,
+//! see [`ANCHOR`]), `cos e3` by angle subtraction, and multiplications by
 //! reciprocals where the scalar kernel
 //! divides (`1/σ`, `1/L`, `1/v_max`, `1/w_max`). A diverged lane is frozen rather than left: its
 //! metrics stop changing and its pose is put back on the reference so that the work it still does
@@ -12,7 +13,7 @@
 
 use super::law::LaneLaw;
 use super::simd::Vector;
-use super::trig::{sin_cos, sin_cos_sinc, wrap, ARG_LIMIT};
+use super::trig::{sin_cos, sin_cos_sinc, wrap_near, ARG_LIMIT};
 use crate::control::Gains;
 use crate::reference::Reference;
 
@@ -23,13 +24,24 @@ pub(super) const GROUP: usize = 64;
 /// that its lanes run through the vector body like all others.
 pub(super) const PAD: usize = 16;
 
+/// Every `ANCHOR`-th step evaluates `sin φ`, `cos φ` of the arc's mid heading `φ = θ + h`; the
+/// steps between turn the carried `sin θ`, `cos θ` by `h` instead (see [`run`]), which saves an
+/// evaluation of sin and cos on every other step. The carried values drift from `sin_cos(θ)` by
+/// an ulp or so per angle addition until the next evaluation: with 2 the tests' worst differences
+/// from libm are those of one evaluation per step; with 4 the typical rollouts' grow past 1e-12.
+const ANCHOR: usize = 2;
+
 /// What a lane still alive has as `dead_at`.
 const ALIVE: f64 = f64::INFINITY;
 
-/// The constants of a batch, derived exactly as the scalar kernel derives them.
+/// The constants of a batch, derived exactly as the scalar kernel derives them (`bound2` capped).
 #[derive(Clone, Copy)]
-pub(super) struct Limits {
+pub(super) struct Limits<'a> {
+    /// `(sin θ_r, cos θ_r)` at each sample of the reference ([`sin_cos`], made once per call
+    /// rather than once per group).
+    pub target_sc: &'a [(f64, f64)],
     pub ts: f64,
+    /// The squared divergence bound, at most `f64::MAX` (see [`observe`]).
     pub bound2: f64,
     pub position_tol2: f64,
     pub heading_tol: f64,
@@ -145,10 +157,11 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     let n = r.steps();
     for kk in 0..n {
         let target = [r.x[kk], r.y[kk], r.theta[kk]].map(c);
-        let target_sc = sin_cos(r.theta[kk]);
+        let target_sc = lim.target_sc[kk];
         let target_sc = (c(target_sc.0), c(target_sc.1));
         let feed = law.feed(r.v[kk], r.w[kk]);
         let kf = c(kk as f64);
+        let anchor = kk % ANCHOR == 0;
         let mut any_alive = false;
         for ci in 0..g.chunks.len() {
             let stepped = g.stepped(ci, V::WIDTH);
@@ -159,20 +172,19 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let (e, cos_e3, d2, live) = observe::<V>(ch, j, lim, target, target_sc, kf);
                 any_alive |= V::any(live);
                 let ise = ld(&ch.ise);
-                V::select(live, ise + c(lim.ts) * (d2 + e[2] * e[2]), ise).store(&mut ch.ise[j..]);
+                (ise + c(lim.ts) * (d2 + e[2] * e[2])).store_where(live, ise, &mut ch.ise[j..]);
 
                 // Command and limits (SPEC §4, §6); multiplying by 1/σ = 1 is exact: no select.
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
-                let (v, w) = law.command(&k, e, cos_e3, &feed);
+                let (mut v, mut w) = law.command(&k, e, cos_e3, &feed);
                 let sigma = max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max);
-                // 1/σ is exactly 1 where nothing saturates: skip the divide when no lane does.
+                // 1/σ is exactly 1 where nothing saturates: skip the divide and the products
+                // when no lane does.
                 let saturating = sigma.gt(c(1.0));
-                let inv_sigma = if V::any(saturating) {
-                    c(1.0) / sigma
-                } else {
-                    c(1.0)
-                };
-                let (mut v, mut w) = (v * inv_sigma, w * inv_sigma);
+                if V::any(saturating) {
+                    let inv_sigma = c(1.0) / sigma;
+                    (v, w) = (v * inv_sigma, w * inv_sigma);
+                }
                 let mut limited = saturating;
                 if WHEELS {
                     let half = c(0.5) * w * c(lim.wheel_base);
@@ -186,29 +198,48 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                     w = (vr - vl) * inv_wheel_base;
                 }
                 let saturated = ld(&ch.saturated);
-                V::select(live & limited, saturated + c(1.0), saturated)
-                    .store(&mut ch.saturated[j..]);
+                (saturated + c(1.0)).store_where(live & limited, saturated, &mut ch.saturated[j..]);
 
                 // The exact arc (SPEC §7).
                 let ts = c(lim.ts);
                 let half = c(0.5) * w * ts;
                 let (sin_half, cos_half, sinc_half) = sin_cos_sinc(half);
                 let arc = v * ts * sinc_half;
-                let (sp, cp) = sin_cos(th + half);
-                let th_new = wrap(th + w * ts);
+                // sin and cos of φ = θ + half: evaluated every ANCHOR-th step, else by angle
+                // addition from the carried sin θ, cos θ (6 operations instead of an evaluation).
+                let (sp, cp) = if anchor {
+                    sin_cos(th + half)
+                } else {
+                    let (s, co) = (ld(&ch.sin_th), ld(&ch.cos_th));
+                    (s * cos_half + co * sin_half, co * cos_half - s * sin_half)
+                };
+                let th_new = wrap_near(th + w * ts);
                 // sin and cos of the next heading θ + 2·half by angle addition: a few ulp from
-                // sin_cos(θ'), for 6 operations instead of a third evaluation.
+                // sin_cos(θ') after an anchor, an ulp or so more each step after.
                 let s_new = sp * cos_half + cp * sin_half;
                 let c_new = cp * cos_half - sp * sin_half;
                 let tame = (w * ts).abs().le(c(ARG_LIMIT));
                 let flagged = ld(&ch.out_of_range);
-                V::select(live & !tame, c(1.0), flagged).store(&mut ch.out_of_range[j..]);
+                c(1.0).store_where(live & !tame, flagged, &mut ch.out_of_range[j..]);
                 let move_on = live & tame;
-                V::select(move_on, x + arc * cp, target[0]).store(&mut ch.x[j..]);
-                V::select(move_on, y + arc * sp, target[1]).store(&mut ch.y[j..]);
-                V::select(move_on, th_new, target[2]).store(&mut ch.th[j..]);
-                V::select(move_on, s_new, target_sc.0).store(&mut ch.sin_th[j..]);
-                V::select(move_on, c_new, target_sc.1).store(&mut ch.cos_th[j..]);
+                let new = [x + arc * cp, y + arc * sp, th_new, s_new, c_new];
+                let held = [target[0], target[1], target[2], target_sc.0, target_sc.1];
+                // Selects only when some lane does not move on (the same bits).
+                let new = if V::any(!move_on) {
+                    [0, 1, 2, 3, 4].map(|i| V::select(move_on, new[i], held[i]))
+                } else {
+                    new
+                };
+                let state = [
+                    &mut ch.x,
+                    &mut ch.y,
+                    &mut ch.th,
+                    &mut ch.sin_th,
+                    &mut ch.cos_th,
+                ];
+                for (a, v) in state.into_iter().zip(new) {
+                    v.store(&mut a[j..]);
+                }
             }
         }
         if !any_alive {
@@ -216,7 +247,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
         }
     }
     let target = [r.x[n], r.y[n], r.theta[n]].map(c);
-    let target_sc = sin_cos(r.theta[n]);
+    let target_sc = lim.target_sc[n];
     let target_sc = (c(target_sc.0), c(target_sc.1));
     for ci in 0..g.chunks.len() {
         let stepped = g.stepped(ci, V::WIDTH);
@@ -245,30 +276,37 @@ fn observe<V: Vector>(
     let (s, co) = (ld(&ch.sin_th), ld(&ch.cos_th));
     let dx = target[0] - x;
     let dy = target[1] - y;
-    let e = [co * dx + s * dy, -s * dx + co * dy, wrap(target[2] - th)];
+    let e = [
+        co * dx + s * dy,
+        -s * dx + co * dy,
+        wrap_near(target[2] - th),
+    ];
     let d2 = e[0] * e[0] + e[1] * e[1];
     // As the scalar kernel: past the bound, or not finite — the state, the squared error (it
-    // overflows first when the bound is near float64's limit) or the ISE so far.
-    let inf = c(f64::INFINITY);
-    let ok = d2.le(c(lim.bound2)) & d2.lt(inf) & e[2].abs().lt(inf) & ld(&ch.ise).lt(inf);
+    // overflows first when the bound is near float64's limit) or the ISE so far. `d2 ≤ bound2`
+    // with `bound2` capped at the largest double is `d2` within the bound and finite (`d2` is
+    // never −∞), and `e3` is always finite here: `θ` and `θ_r` are (a lane's `θ` moves on only
+    // by a finite, tame turn).
+    let ok = d2.le(c(lim.bound2)) & ld(&ch.ise).lt(c(f64::INFINITY));
     let dead_at = ld(&ch.dead_at);
     let alive = dead_at.eq(c(ALIVE));
     let live = alive & ok;
-    V::select(alive & !ok, kf, dead_at).store(&mut ch.dead_at[j..]);
+    kf.store_where(alive & !ok, dead_at, &mut ch.dead_at[j..]);
     for (ei, e_new) in ch.e.iter_mut().zip(e) {
-        V::select(live, e_new, V::load(&ei[j..])).store(&mut ei[j..]);
+        let old = V::load(&ei[j..]);
+        e_new.store_where(live, old, &mut ei[j..]);
     }
     let violated = d2.gt(c(lim.position_tol2)) | e[2].abs().gt(c(lim.heading_tol));
     let last = ld(&ch.last_violation);
-    V::select(live & violated, kf, last).store(&mut ch.last_violation[j..]);
+    kf.store_where(live & violated, last, &mut ch.last_violation[j..]);
     let cos_e3 = target_sc.1 * co + target_sc.0 * s;
     (e, cos_e3, d2, live)
 }
 
-/// `f64::max` for operands of which only `b` may be NaN (then `a`), as a select.
+/// `f64::max` for operands of which only `b` may be NaN (then `a`).
 #[inline(always)]
 fn max<V: Vector>(a: V, b: V) -> V {
-    V::select(b.gt(a), b, a)
+    a.max_or_self(b)
 }
 
 /// [`crate::robot::accel_limit`] as selects; `prev ± dv_max` is `prev + dv_max.copysign(dv)`
@@ -277,6 +315,9 @@ fn max<V: Vector>(a: V, b: V) -> V {
 fn accel_limit<V: Vector>(cmd: V, prev: V, dv_max: V) -> (V, V::Mask) {
     let dv = cmd - prev;
     let active = dv.abs().gt(dv_max);
+    if !V::any(active) {
+        return (cmd, active); // what the selects give
+    }
     let limited = V::select(dv.lt(V::splat(0.0)), prev - dv_max, prev + dv_max);
     (V::select(active, limited, cmd), active)
 }

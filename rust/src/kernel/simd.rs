@@ -28,6 +28,13 @@ pub(super) trait Vector:
     /// The first `WIDTH` entries of `a`.
     fn load(a: &[f64]) -> Self;
     fn store(self, a: &mut [f64]);
+    /// Stores the lanes where `m` holds, leaving the others of `a`, which holds `old`, as they
+    /// are: `select(m, self, old).store(a)`, or a masked store (then `old` is not used, and a
+    /// load that made it is dead code).
+    #[inline(always)]
+    fn store_where(self, m: Self::Mask, old: Self, a: &mut [f64]) {
+        Self::select(m, self, old).store(a)
+    }
     fn abs(self) -> Self;
     fn lt(self, o: Self) -> Self::Mask;
     fn le(self, o: Self) -> Self::Mask;
@@ -39,6 +46,18 @@ pub(super) trait Vector:
     #[inline(always)]
     fn gt(self, o: Self) -> Self::Mask {
         o.lt(self)
+    }
+
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self::Mask {
+        o.le(self)
+    }
+
+    /// `o > self ? o : self` lane by lane (`self` where either is NaN); x86's `max` instruction
+    /// with `o` first is exactly that.
+    #[inline(always)]
+    fn max_or_self(self, o: Self) -> Self {
+        Self::select(o.gt(self), o, self)
     }
 
     /// See [`super::trig::to_quadrant`]; every implementation gives the same bits.
@@ -253,6 +272,11 @@ mod x86 {
             // SAFETY: see the module comment.
             unsafe { _mm_movemask_pd(m.0) != 0 }
         }
+        #[inline(always)]
+        fn max_or_self(self, o: Self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm_max_pd(o.0, self.0) })
+        }
     }
 
     /// Four lanes in an AVX register.
@@ -327,6 +351,11 @@ mod x86 {
         fn any(m: Avx2Mask) -> bool {
             // SAFETY: see the module comment.
             unsafe { _mm256_movemask_pd(m.0) != 0 }
+        }
+        #[inline(always)]
+        fn max_or_self(self, o: Self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm256_max_pd(o.0, self.0) })
         }
 
         /// As AVX-512's: `blendv` reads the swap from bit 0 moved to the sign bit.
@@ -421,6 +450,13 @@ mod x86 {
             // SAFETY: `a` holds 8 doubles; see the module comment.
             unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) }
         }
+        /// A masked store: no load, no blend.
+        #[inline(always)]
+        fn store_where(self, m: Avx512Mask, _: Self, a: &mut [f64]) {
+            let a = &mut a[..8];
+            // SAFETY: `a` holds 8 doubles; see the module comment.
+            unsafe { _mm512_mask_storeu_pd(a.as_mut_ptr(), m.0, self.0) }
+        }
         #[inline(always)]
         fn abs(self) -> Self {
             // SAFETY: see the module comment.
@@ -449,6 +485,11 @@ mod x86 {
         #[inline(always)]
         fn any(m: Avx512Mask) -> bool {
             m.0 != 0
+        }
+        #[inline(always)]
+        fn max_or_self(self, o: Self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm512_max_pd(o.0, self.0) })
         }
 
         /// The quadrant from the low two bits of `t`'s mantissa (`t` lies in [2⁵², 2⁵³), where the
@@ -546,6 +587,11 @@ impl<V: Vector> Vector for Pair<V> {
         self.1.store(&mut a[V::WIDTH..]);
     }
     #[inline(always)]
+    fn store_where(self, m: Self::Mask, old: Self, a: &mut [f64]) {
+        self.0.store_where(m.0, old.0, a);
+        self.1.store_where(m.1, old.1, &mut a[V::WIDTH..]);
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         Pair(self.0.abs(), self.1.abs())
     }
@@ -568,6 +614,10 @@ impl<V: Vector> Vector for Pair<V> {
     #[inline(always)]
     fn any(m: Self::Mask) -> bool {
         V::any(m.0) || V::any(m.1)
+    }
+    #[inline(always)]
+    fn max_or_self(self, o: Self) -> Self {
+        Pair(self.0.max_or_self(o.0), self.1.max_or_self(o.1))
     }
     #[inline(always)]
     fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
