@@ -181,9 +181,14 @@ def _json_safe(x: Any) -> Any:
 
 
 def _import_writers() -> None:
+    # Also what the first drawing would load: contours and PIL's image plugins.
+    import contourpy  # noqa: F401
     import matplotlib.backends.backend_agg  # noqa: F401
     import matplotlib.figure  # noqa: F401
     import netCDF4  # noqa: F401
+    from PIL import Image
+
+    Image.preinit()
 
 
 def _attr(ds: Any, key: str) -> Any:

@@ -154,7 +154,8 @@ def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
     fig.legend(handles=handles, loc="lower center", ncol=3, bbox_to_anchor=(0.5, 0.01))
     samples = np.asarray(ds["initial_pose"]).shape[0]
     fig.suptitle(f"{ds.attrs.get('title', 'stability map')}: {samples} scenarios per cell")
-    fig.savefig(path, dpi=110)
+    # zlib's fastest level: a fifth of the encoding time for a somewhat larger file.
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
 
 
 def plot_rollout(
