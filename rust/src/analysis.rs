@@ -77,11 +77,19 @@ pub fn paper_matrix(k: &Gains, v_r: f64, w_r: f64) -> Matrix3<f64> {
 
 /// `(a, b, c)` of the characteristic polynomial `λ³ + aλ² + bλ + c` of a 3×3 matrix.
 fn charpoly(m: &Matrix3<f64>) -> (f64, f64, f64) {
-    let minors = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)] + m[(0, 0)] * m[(2, 2)]
-        - m[(0, 2)] * m[(2, 0)]
-        + m[(1, 1)] * m[(2, 2)]
-        - m[(1, 2)] * m[(2, 1)];
-    (-m.trace(), minors, -m.determinant())
+    charpoly9(std::array::from_fn(|i| m[(i / 3, i % 3)]))
+}
+
+/// [`charpoly`] from the row-major entries: nalgebra's `trace` and 3×3 `determinant`, operation
+/// for operation, so that either gives the same bits.
+#[inline(always)]
+fn charpoly9(m: [f64; 9]) -> (f64, f64, f64) {
+    let [m00, m01, m02, m10, m11, m12, m20, m21, m22] = m;
+    let minors = m00 * m11 - m01 * m10 + m00 * m22 - m02 * m20 + m11 * m22 - m12 * m21;
+    let trace = 0.0 + m00 + m11 + m22;
+    let det = m00 * (m11 * m22 - m21 * m12) - m01 * (m10 * m22 - m20 * m12)
+        + m02 * (m10 * m21 - m20 * m11);
+    (-trace, minors, -det)
 }
 
 /// The depressed form `y³ + p y + q` of `λ³ + aλ² + bλ + c` under `λ = y − a/3`: `(p, q)`.
@@ -128,44 +136,99 @@ fn trig_root(p: f64, q: f64) -> f64 {
 /// Newton steps on the cubic from `r` while they reduce the residual; returns the root and
 /// whether the residual reached rounding level (Horner's error bound, about `6ε` times the sum
 /// of the terms' moduli).
-fn newton(mut r: f64, a: f64, b: f64, c: f64) -> (f64, bool) {
-    let mut f = cubic_at(r, a, b, c);
-    for _ in 0..8 {
-        let df = (3.0 * r + 2.0 * a) * r + b;
-        if f == 0.0 || df == 0.0 {
-            break;
-        }
-        let next = r - f / df;
-        let f_next = cubic_at(next, a, b, c);
-        if f_next.abs() >= f.abs() {
-            break;
-        }
-        (r, f) = (next, f_next);
+fn newton(r: f64, a: f64, b: f64, c: f64) -> (f64, bool) {
+    let ([r], [ok]) = newton_lanes([r], &[a], &[b], &[c]);
+    (r, ok)
+}
+
+/// [`newton`] on `L` cubics side by side: a lane stops where the scalar loop would break (a zero
+/// residual or derivative, or a step that does not reduce the residual) and keeps its value while
+/// the others go on, so each lane gives the scalar bits.
+#[inline(always)]
+fn newton_lanes<const L: usize>(
+    mut r: [f64; L],
+    a: &[f64; L],
+    b: &[f64; L],
+    c: &[f64; L],
+) -> ([f64; L], [bool; L]) {
+    let mut f = [0.0; L];
+    for l in 0..L {
+        f[l] = cubic_at(r[l], a[l], b[l], c[l]);
     }
-    let scale = ((r.abs() + a.abs()) * r.abs() + b.abs()) * r.abs() + c.abs();
-    (r, f.abs() <= 8.0 * f64::EPSILON * scale)
+    let mut active = [true; L];
+    for _ in 0..8 {
+        let mut any = false;
+        for l in 0..L {
+            let df = (3.0 * r[l] + 2.0 * a[l]) * r[l] + b[l];
+            let next = r[l] - f[l] / df;
+            let f_next = cubic_at(next, a[l], b[l], c[l]);
+            // `!(x >= y)`, not `x < y`: a NaN residual is taken, as the scalar loop takes it.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            let go = active[l] & (f[l] != 0.0) & (df != 0.0) & !(f_next.abs() >= f[l].abs());
+            r[l] = if go { next } else { r[l] };
+            f[l] = if go { f_next } else { f[l] };
+            active[l] = go;
+            any |= go;
+        }
+        if !any {
+            break;
+        }
+    }
+    let mut ok = [false; L];
+    for l in 0..L {
+        let ra = r[l].abs();
+        let scale = ((ra + a[l].abs()) * ra + b[l].abs()) * ra + c[l].abs();
+        ok[l] = f[l].abs() <= 8.0 * f64::EPSILON * scale;
+    }
+    (r, ok)
 }
 
 /// The other two roots after deflating the real root `r`, the quadratic's constant term taken
 /// from whichever of `b` or `c` loses fewer digits; returned after `r`.
 fn deflate(r: f64, a: f64, b: f64, c: f64) -> [C64; 3] {
-    let sum = -(a + r);
-    let prod = if r * r * r.abs() > c.abs() {
-        -c / r
-    } else {
-        b - r * sum
+    deflate_lanes(&[r], &[a], &[b], &[c]).get(0)
+}
+
+/// [`deflate`] on `L` cubics side by side, without branches (both sides of each choice are
+/// computed and one is selected) so that it runs across lanes.
+#[inline(always)]
+fn deflate_lanes<const L: usize>(
+    r: &[f64; L],
+    a: &[f64; L],
+    b: &[f64; L],
+    c: &[f64; L],
+) -> Roots<L> {
+    let mut z = Roots {
+        r: *r,
+        re1: [0.0; L],
+        im1: [0.0; L],
+        re2: [0.0; L],
+        im2: [0.0; L],
     };
-    let h = 0.5 * sum;
-    let d = h * h - prod;
-    let (z1, z2) = if d >= 0.0 {
-        let big = h + d.sqrt().copysign(h);
-        let small = if big == 0.0 { 0.0 } else { prod / big };
-        (C64::new(big, 0.0), C64::new(small, 0.0))
-    } else {
-        let im = (-d).sqrt();
-        (C64::new(h, im), C64::new(h, -im))
-    };
-    [C64::new(r, 0.0), z1, z2]
+    for l in 0..L {
+        let (r, a, b, c) = (r[l], a[l], b[l], c[l]);
+        let sum = -(a + r);
+        let (from_c, from_b) = (-c / r, b - r * sum);
+        let prod = if r * r * r.abs() > c.abs() {
+            from_c
+        } else {
+            from_b
+        };
+        let h = 0.5 * sum;
+        let d = h * h - prod;
+        // √d for a real pair, √(−d) for a complex one (the sign is lost to `copysign` in the
+        // first).
+        let root = d.abs().sqrt();
+        let big = h + root.copysign(h);
+        let ratio = prod / big;
+        let small = if big == 0.0 { 0.0 } else { ratio };
+        let real = d >= 0.0;
+        z.re1[l] = if real { big } else { h };
+        z.im1[l] = if real { 0.0 } else { root };
+        z.re2[l] = if real { small } else { h };
+        z.im2[l] = if real { 0.0 } else { -root };
+    }
+    z
 }
 
 /// The three roots of `λ³ + aλ² + bλ + c`: a closed-form real root polished by Newton, then the
@@ -174,21 +237,63 @@ pub fn cubic_roots(a: f64, b: f64, c: f64) -> [C64; 3] {
     deflate(newton(closed_form_root(a, b, c), a, b, c).0, a, b, c)
 }
 
-/// Roots of a sequence of slowly varying cubics (one per reference sample): Newton from the
-/// previous sample's real root, which needs no transcendental function, falling back to
-/// [`cubic_roots`] when it does not converge. Results depend only on the sequence, never on
-/// threads.
-#[derive(Default)]
-struct Tracker(Option<f64>);
+/// The real root [`cubic_roots`] starts from.
+fn fresh_root(a: f64, b: f64, c: f64) -> f64 {
+    newton(closed_form_root(a, b, c), a, b, c).0
+}
 
-impl Tracker {
-    fn roots(&mut self, a: f64, b: f64, c: f64) -> [C64; 3] {
-        let r = match self.0.map(|r0| newton(r0, a, b, c)) {
-            Some((r, true)) => r,
-            _ => newton(closed_form_root(a, b, c), a, b, c).0,
+/// Roots of `L` sequences of slowly varying cubics (one per reference sample) side by side:
+/// Newton from the previous sample's real root, which needs no transcendental function, falling
+/// back to [`cubic_roots`] in a lane where it does not converge. A lane's results depend only on
+/// its own sequence, never on the other lanes or on threads.
+#[derive(Default)]
+struct Tracker<const L: usize>(Option<[f64; L]>);
+
+/// The roots of `L` cubics as [`deflate`] gives them, by lane: the real root `r`, then the other
+/// two.
+struct Roots<const L: usize> {
+    r: [f64; L],
+    re1: [f64; L],
+    im1: [f64; L],
+    re2: [f64; L],
+    im2: [f64; L],
+}
+
+impl<const L: usize> Roots<L> {
+    fn get(&self, l: usize) -> [C64; 3] {
+        [
+            C64::new(self.r[l], 0.0),
+            C64::new(self.re1[l], self.im1[l]),
+            C64::new(self.re2[l], self.im2[l]),
+        ]
+    }
+
+    /// [`max_re`] of lane `l`.
+    #[inline(always)]
+    fn max_re(&self, l: usize) -> f64 {
+        self.r[l].max(self.re1[l]).max(self.re2[l])
+    }
+}
+
+impl<const L: usize> Tracker<L> {
+    #[inline(always)]
+    fn roots(&mut self, a: &[f64; L], b: &[f64; L], c: &[f64; L]) -> Roots<L> {
+        let r = match self.0 {
+            Some(r0) => {
+                let (mut r, ok) = newton_lanes(r0, a, b, c);
+                if !ok.iter().all(|&ok| ok) {
+                    for l in 0..L {
+                        if !ok[l] {
+                            r[l] = fresh_root(a[l], b[l], c[l]);
+                        }
+                    }
+                }
+                r
+            }
+            None => std::array::from_fn(|l| fresh_root(a[l], b[l], c[l])),
         };
         self.0 = Some(r);
-        deflate(r, a, b, c)
+        deflate_lanes(&r, a, b, c)
     }
 }
 
@@ -210,9 +315,35 @@ pub fn eigenvalues3(m: &Matrix3<f64>) -> [C64; 3] {
 }
 
 /// Frozen poles of the exact closed loop at one sample, from a tracker.
-fn tracked_poles(tracker: &mut Tracker, g: &Gains, v: f64, w: f64) -> [C64; 3] {
-    let (a, b, c) = charpoly(&closed_loop(g, v, w));
-    tracker.roots(a, b, c)
+fn tracked_poles(tracker: &mut Tracker<1>, g: &Gains, v: f64, w: f64) -> [C64; 3] {
+    tracked_poles_lanes(tracker, &g.map(|x| [x]), v, w).get(0)
+}
+
+/// [`tracked_poles`] of `L` gain rows (each the law's gain at zero) at one sample.
+#[inline(always)]
+fn tracked_poles_lanes<const L: usize>(
+    tracker: &mut Tracker<L>,
+    g: &GainLanes<L>,
+    v: f64,
+    w: f64,
+) -> Roots<L> {
+    let (mut a, mut b, mut c) = ([0.0; L], [0.0; L], [0.0; L]);
+    for l in 0..L {
+        // closed_loop's entries, row-major.
+        let m = [
+            -g[0][l],
+            w - g[1][l],
+            -g[2][l],
+            -w,
+            0.0,
+            v,
+            -g[3][l],
+            -g[4][l],
+            -g[5][l],
+        ];
+        (a[l], b[l], c[l]) = charpoly9(m);
+    }
+    tracker.roots(&a, &b, &c)
 }
 
 fn max_re(z: &[C64; 3]) -> f64 {
@@ -289,32 +420,61 @@ pub fn paper_t(k: &Gains, v_r: f64, w_r: f64) -> f64 {
 /// `t = 2√(−p/3) cos(acos(−q/2 / √(−p³/27))/3)`, the largest root of the depressed cubic; with one,
 /// Cardano's real root. Either is read off the tracked roots; only a disagreement between the
 /// discriminant and the roots (a near-double root) falls back to the formula itself.
-fn paper_t_with(tracker: &mut Tracker, k: &Gains, v_r: f64, w_r: f64) -> f64 {
-    let mut k0 = *k;
-    k0[5] = 0.0;
-    let m = paper_matrix(&k0, v_r, w_r);
-    let (a, b, c) = charpoly(&m);
-    let (p, q) = depressed(a, b, c);
-    let shift = m.trace() / 3.0;
-    let disc = 0.25 * q * q + p * p * p / 27.0;
-    let [r, z1, z2] = tracker.roots(a, b, c);
-    let pair_is_complex = z1.im != 0.0;
-    if disc < 0.0 {
-        if pair_is_complex {
-            trig_root(p, q)
-        } else {
-            r.re.max(z1.re).max(z2.re) - shift
-        }
-    } else if pair_is_complex {
-        r.re - shift
-    } else {
-        let s2 = (-0.5 * q + disc.sqrt()).cbrt();
-        if s2 == 0.0 {
-            (-q).cbrt()
-        } else {
-            s2 - p / (3.0 * s2)
-        }
+fn paper_t_with(tracker: &mut Tracker<1>, k: &Gains, v_r: f64, w_r: f64) -> f64 {
+    paper_t_lanes(tracker, &k.map(|x| [x]), v_r, w_r)[0]
+}
+
+/// [`paper_t_with`] of `L` gain rows at one sample.
+#[inline(always)]
+fn paper_t_lanes<const L: usize>(
+    tracker: &mut Tracker<L>,
+    g: &GainLanes<L>,
+    v_r: f64,
+    w_r: f64,
+) -> [f64; L] {
+    let (mut a, mut b, mut c) = ([0.0; L], [0.0; L], [0.0; L]);
+    let (mut p, mut q, mut shift, mut disc) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
+    for l in 0..L {
+        // paper_matrix's entries, row-major, with k23 = 0.
+        let m = [
+            -g[0][l],
+            w_r - g[1][l],
+            -g[2][l],
+            -w_r,
+            0.0,
+            v_r,
+            g[3][l],
+            g[4][l],
+            0.0,
+        ];
+        (a[l], b[l], c[l]) = charpoly9(m);
+        (p[l], q[l]) = depressed(a[l], b[l], c[l]);
+        // nalgebra's trace.
+        shift[l] = (0.0 + m[0] + m[4] + m[8]) / 3.0;
+        disc[l] = 0.25 * q[l] * q[l] + p[l] * p[l] * p[l] / 27.0;
     }
+    let z = tracker.roots(&a, &b, &c);
+    std::array::from_fn(|l| {
+        let (p, q, shift, disc) = (p[l], q[l], shift[l], disc[l]);
+        let [r, z1, z2] = z.get(l);
+        let pair_is_complex = z1.im != 0.0;
+        if disc < 0.0 {
+            if pair_is_complex {
+                trig_root(p, q)
+            } else {
+                r.re.max(z1.re).max(z2.re) - shift
+            }
+        } else if pair_is_complex {
+            r.re - shift
+        } else {
+            let s2 = (-0.5 * q + disc.sqrt()).cbrt();
+            if s2 == 0.0 {
+                (-q).cbrt()
+            } else {
+                s2 - p / (3.0 * s2)
+            }
+        }
+    })
 }
 
 /// The paper's rule (its second eq. 15) at one sample: `k11 > 3t` if `t > 0`, `k11 > −3t/2` if
@@ -323,10 +483,87 @@ pub fn paper_rule(k: &Gains, v_r: f64, w_r: f64) -> (f64, f64, bool) {
     paper_rule_with(&mut Tracker::default(), k, v_r, w_r)
 }
 
-fn paper_rule_with(tracker: &mut Tracker, k: &Gains, v_r: f64, w_r: f64) -> (f64, f64, bool) {
+fn paper_rule_with(tracker: &mut Tracker<1>, k: &Gains, v_r: f64, w_r: f64) -> (f64, f64, bool) {
     let t = paper_t_with(tracker, k, v_r, w_r);
-    let bound = if t > 0.0 { 3.0 * t } else { -1.5 * t };
+    let bound = paper_bound(t);
     (t, bound, k[0] > bound)
+}
+
+fn paper_bound(t: f64) -> f64 {
+    if t > 0.0 {
+        3.0 * t
+    } else {
+        -1.5 * t
+    }
+}
+
+/// `L` gain rows by entry, `g[c][l]` entry `c` of lane `l`.
+type GainLanes<const L: usize> = [[f64; L]; 6];
+
+/// The gain rows by entry, and whether they are the law's gain at zero everywhere (the linear
+/// law's gain does not depend on the feedforward).
+#[inline(always)]
+fn gain_lanes<const L: usize>(law: &Law, k: &[Gains; L]) -> (GainLanes<L>, bool) {
+    let mut g = [[0.0; L]; 6];
+    for (l, k) in k.iter().enumerate() {
+        for c in 0..6 {
+            g[c][l] = k[c];
+        }
+    }
+    (g, matches!(law, Law::Linear))
+}
+
+/// The law's gain at zero error of each lane at the feedforward `(v, w)`, by entry: the rows
+/// themselves when `constant` (see [`gain_lanes`]), else [`Law::gain_at_zero`] lane by lane.
+#[inline(always)]
+fn gain_at_zero_lanes<const L: usize>(
+    law: &Law,
+    k: &[Gains; L],
+    (rows, constant): &(GainLanes<L>, bool),
+    v: f64,
+    w: f64,
+) -> GainLanes<L> {
+    if *constant {
+        return *rows;
+    }
+    let mut g = [[0.0; L]; 6];
+    for (l, k) in k.iter().enumerate() {
+        let gl = law.gain_at_zero(k, v, w);
+        for c in 0..6 {
+            g[c][l] = gl[c];
+        }
+    }
+    g
+}
+
+/// Per lane, the largest real part of the frozen poles over all samples and the paper's verdict
+/// (its rule at every sample), each lane as [`frozen_poles`] and [`paper_criterion`] give them.
+#[inline(always)]
+fn frozen_lanes<const L: usize>(
+    reference: &Reference,
+    law: &Law,
+    k: &[Gains; L],
+) -> ([f64; L], [bool; L]) {
+    let mut frozen = [f64::NEG_INFINITY; L];
+    let mut paper_ok = [true; L];
+    let (mut exact, mut paper) = (Tracker::<L>::default(), Tracker::<L>::default());
+    let rows = gain_lanes(law, k);
+    for (&v, &w) in reference.v.iter().zip(&reference.w) {
+        let g = gain_at_zero_lanes(law, k, &rows, v, w);
+        let z = tracked_poles_lanes(&mut exact, &g, v, w);
+        for (l, f) in frozen.iter_mut().enumerate() {
+            *f = f.max(z.max_re(l));
+        }
+        // A lane's verdict is settled at the first sample that fails; the rule is no longer
+        // needed once every lane's is.
+        if paper_ok.iter().any(|&ok| ok) {
+            let t = paper_t_lanes(&mut paper, &g, v, w);
+            for l in 0..L {
+                paper_ok[l] = paper_ok[l] && g[0][l] > paper_bound(t[l]);
+            }
+        }
+    }
+    (frozen, paper_ok)
 }
 
 /// The paper's rule along a reference, beside the exact frozen-time answer.
@@ -494,25 +731,42 @@ fn sampled_lanes<const L: usize>(terms: &[StepTerms], law: &Law, k: &[Gains; L])
     const BIG: f64 = 2.582249878086908e120; // 2^400
     let mut p = identity::<L>();
     let mut exp2 = [0i32; L];
+    let rows = gain_lanes(law, k);
     for t in terms {
+        let g = gain_at_zero_lanes(law, k, &rows, t.v_r, t.w_r);
         let mut j = [[0.0; L]; 9];
-        for (l, k) in k.iter().enumerate() {
-            let g = law.gain_at_zero(k, t.v_r, t.w_r);
-            for (i, row) in j.iter_mut().enumerate() {
-                let (r, c) = (i / 3, i % 3);
-                row[l] = t.base[(r, c)] + t.a[r] * g[c] + t.b[r] * g[3 + c];
+        for (i, row) in j.iter_mut().enumerate() {
+            let (r, c) = (i / 3, i % 3);
+            let (base, a, b) = (t.base[(r, c)], t.a[r], t.b[r]);
+            for l in 0..L {
+                row[l] = base + a * g[c][l] + b * g[3 + c][l];
             }
         }
         p = mul(&j, &p);
-        for l in 0..L {
-            let m = p.iter().map(|row| row[l].abs()).fold(0.0, f64::max);
-            // A zero product stays zero; a non-finite one ends as NaN.
-            if m.is_finite() && m > 0.0 && !(1.0 / BIG..=BIG).contains(&m) {
-                let e = m.log2().round() as i32;
-                for row in p.iter_mut() {
-                    row[l] *= 2f64.powi(-e);
+        // The largest modulus of each lane (`f64::max` without its NaN rule, which is moot from
+        // 0: a NaN entry never wins either way).
+        let mut m = [0.0f64; L];
+        for row in &p {
+            for l in 0..L {
+                let x = row[l].abs();
+                m[l] = if x > m[l] { x } else { m[l] };
+            }
+        }
+        // A zero product stays zero; a non-finite one ends as NaN.
+        let rescale = |m: f64| m.is_finite() && m > 0.0 && !(1.0 / BIG..=BIG).contains(&m);
+        let mut any = false;
+        for &m in &m {
+            any |= (m > BIG) & (m <= f64::MAX) | (m < 1.0 / BIG) & (m > 0.0);
+        }
+        if any {
+            for l in 0..L {
+                if rescale(m[l]) {
+                    let e = m[l].log2().round() as i32;
+                    for row in p.iter_mut() {
+                        row[l] *= 2f64.powi(-e);
+                    }
+                    exp2[l] += e;
                 }
-                exp2[l] += e;
             }
         }
     }
@@ -598,8 +852,8 @@ fn halvings(norm: f64) -> i32 {
 /// multiply-add), so a lane of a group gives the same bits as a group of one.
 type Lanes<const L: usize> = [[f64; L]; 9];
 
-/// Gain rows integrated together by [`linear_map`] (one AVX2 register of f64).
-const LANES: usize = 4;
+/// Gain rows integrated together by [`linear_map`] (one AVX-512 register of f64, two of AVX2).
+const LANES: usize = 8;
 
 #[inline(always)]
 fn zip<const L: usize>(a: &Lanes<L>, b: &Lanes<L>, f: impl Fn(f64, f64) -> f64) -> Lanes<L> {
@@ -646,24 +900,35 @@ fn comm<const L: usize>(a: &Lanes<L>, b: &Lanes<L>) -> Lanes<L> {
 /// `s` times (a lane needing fewer squarings keeps its value).
 #[inline(always)]
 fn expm<const L: usize>(m: &Lanes<L>) -> Lanes<L> {
-    let mut s = [0i32; L];
-    let mut x = *m;
-    for l in 0..L {
-        let norm = (0..3)
-            .map(|j| m[j][l].abs() + m[3 + j][l].abs() + m[6 + j][l].abs())
-            .fold(0.0, f64::max);
-        s[l] = halvings(norm);
-        // 2^-s, exactly.
-        let down = f64::from_bits(((1023 - s[l]) as u64) << 52);
-        for row in x.iter_mut() {
-            row[l] *= down;
+    // The 1-norm of each lane (`f64::max` without its NaN rule, which is moot from 0).
+    let mut norm = [0.0f64; L];
+    for j in 0..3 {
+        for l in 0..L {
+            let col = m[j][l].abs() + m[3 + j][l].abs() + m[6 + j][l].abs();
+            norm[l] = if col > norm[l] { col } else { norm[l] };
+        }
+    }
+    let s: [i32; L] = std::array::from_fn(|l| halvings(norm[l]));
+    // 2^-s, exactly.
+    let down: [f64; L] = std::array::from_fn(|l| f64::from_bits(((1023 - s[l]) as u64) << 52));
+    let mut x = [[0.0; L]; 9];
+    for i in 0..9 {
+        for l in 0..L {
+            x[i][l] = m[i][l] * down[l];
         }
     }
     let x2 = mul(&x, &x);
     let x3 = mul(&x2, &x);
     let x4 = mul(&x2, &x2);
     let f = &INV_FACT;
-    let block = |b: usize| -> Lanes<L> {
+    #[inline(always)]
+    fn block<const L: usize>(
+        f: &[f64; 17],
+        b: usize,
+        x: &Lanes<L>,
+        x2: &Lanes<L>,
+        x3: &Lanes<L>,
+    ) -> Lanes<L> {
         let mut c = [[0.0; L]; 9];
         for i in 0..9 {
             let one = if i % 4 == 0 { f[4 * b] } else { 0.0 };
@@ -675,19 +940,18 @@ fn expm<const L: usize>(m: &Lanes<L>) -> Lanes<L> {
             }
         }
         c
-    };
-    let mut e = zip(&block(3), &x4, |p, q| p + q * f[16]);
-    for b in (0..3).rev() {
-        e = zip(&block(b), &mul(&x4, &e), |p, q| p + q);
     }
+    let mut e = zip(&block(f, 3, &x, &x2, &x3), &x4, |p, q| p + q * f[16]);
+    e = zip(&block(f, 2, &x, &x2, &x3), &mul(&x4, &e), |p, q| p + q);
+    e = zip(&block(f, 1, &x, &x2, &x3), &mul(&x4, &e), |p, q| p + q);
+    e = zip(&block(f, 0, &x, &x2, &x3), &mul(&x4, &e), |p, q| p + q);
     let rounds = s.iter().copied().max().unwrap_or(0);
     for round in 0..rounds {
         let sq = mul(&e, &e);
+        let keep: [bool; L] = std::array::from_fn(|l| round >= s[l]);
         for i in 0..9 {
             for l in 0..L {
-                if round < s[l] {
-                    e[i][l] = sq[i][l];
-                }
+                e[i][l] = if keep[l] { e[i][l] } else { sq[i][l] };
             }
         }
     }
@@ -696,13 +960,25 @@ fn expm<const L: usize>(m: &Lanes<L>) -> Lanes<L> {
 
 /// `A_cl` of each lane's gain row at the feedforward `(v, w)`.
 #[inline(always)]
-fn closed_loop_lanes<const L: usize>(law: &Law, k: &[Gains; L], (v, w): (f64, f64)) -> Lanes<L> {
+fn closed_loop_lanes<const L: usize>(
+    law: &Law,
+    k: &[Gains; L],
+    rows: &(GainLanes<L>, bool),
+    (v, w): (f64, f64),
+) -> Lanes<L> {
+    let g = gain_at_zero_lanes(law, k, rows, v, w);
     let mut a = [[0.0; L]; 9];
+    // closed_loop's entries.
     for l in 0..L {
-        let m = closed_loop(&law.gain_at_zero(&k[l], v, w), v, w);
-        for (i, row) in a.iter_mut().enumerate() {
-            row[l] = m[(i / 3, i % 3)];
-        }
+        a[0][l] = -g[0][l];
+        a[1][l] = w - g[1][l];
+        a[2][l] = -g[2][l];
+        a[3][l] = -w;
+        a[4][l] = 0.0;
+        a[5][l] = v;
+        a[6][l] = -g[3][l];
+        a[7][l] = -g[4][l];
+        a[8][l] = -g[5][l];
     }
     a
 }
@@ -722,11 +998,12 @@ fn monodromy_lanes<const L: usize>(
     let h = period / nodes.len() as f64;
     let (c2, c3) = (15f64.sqrt() * h / 3.0, 10.0 * h / 3.0);
     let mut phi = identity::<L>();
+    let rows = gain_lanes(law, k);
     for &[n1, n2, n3] in nodes {
         let (a1, a2, a3) = (
-            closed_loop_lanes(law, k, n1),
-            closed_loop_lanes(law, k, n2),
-            closed_loop_lanes(law, k, n3),
+            closed_loop_lanes(law, k, &rows, n1),
+            closed_loop_lanes(law, k, &rows, n2),
+            closed_loop_lanes(law, k, &rows, n3),
         );
         let al1 = zip(&a2, &a2, |p, _| p * h);
         let al2 = zip(&a3, &a1, |p, q| (p - q) * c2);
@@ -748,12 +1025,20 @@ fn monodromy_lanes<const L: usize>(
     std::array::from_fn(|l| Matrix3::from_fn(|i, j| phi[3 * i + j][l]))
 }
 
-/// The sampled-loop radii and the monodromy matrices (with `Some` nodes) of a full group, with
-/// AVX2 where the CPU has it: the same bits either way, since the lanes' operations and their
-/// order do not change and nothing is fused.
-type Group = ([f64; LANES], Option<[Matrix3<f64>; LANES]>);
+/// What [`group_kernels`] gives for a full group of gain rows.
+struct Group {
+    frozen: [f64; LANES],
+    paper_ok: [bool; LANES],
+    sampled: [f64; LANES],
+    /// With `Some` nodes.
+    monodromies: Option<[Matrix3<f64>; LANES]>,
+}
 
+/// Everything [`linear_map`] computes across the lanes of a full group, with AVX-512 or AVX2
+/// where the CPU has it: the same bits on every path, since the lanes' operations and their
+/// order do not change and nothing is fused.
 fn group_kernels(
+    reference: &Reference,
     terms: &[StepTerms],
     floquet: Option<(&Nodes, f64)>,
     law: &Law,
@@ -761,6 +1046,7 @@ fn group_kernels(
 ) -> Group {
     #[inline(always)]
     fn run(
+        reference: &Reference,
         terms: &[StepTerms],
         floquet: Option<(&Nodes, f64)>,
         law: &Law,
@@ -773,25 +1059,46 @@ fn group_kernels(
             Some((nodes, period)) => Some(monodromy_lanes(nodes, period, law, k)),
             None => None,
         };
-        (sampled_lanes(terms, law, k), monodromies)
+        let (frozen, paper_ok) = frozen_lanes(reference, law, k);
+        Group {
+            frozen,
+            paper_ok,
+            sampled: sampled_lanes(terms, law, k),
+            monodromies,
+        }
     }
     #[cfg(target_arch = "x86_64")]
     {
-        #[target_feature(enable = "avx2")]
-        fn avx2(
+        #[target_feature(enable = "avx512f")]
+        fn avx512(
+            reference: &Reference,
             terms: &[StepTerms],
             floquet: Option<(&Nodes, f64)>,
             law: &Law,
             k: &[Gains; LANES],
         ) -> Group {
-            run(terms, floquet, law, k)
+            run(reference, terms, floquet, law, k)
+        }
+        #[target_feature(enable = "avx2")]
+        fn avx2(
+            reference: &Reference,
+            terms: &[StepTerms],
+            floquet: Option<(&Nodes, f64)>,
+            law: &Law,
+            k: &[Gains; LANES],
+        ) -> Group {
+            run(reference, terms, floquet, law, k)
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F, checked just above.
+            return unsafe { avx512(reference, terms, floquet, law, k) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { avx2(terms, floquet, law, k) };
+            return unsafe { avx2(reference, terms, floquet, law, k) };
         }
     }
-    run(terms, floquet, law, k)
+    run(reference, terms, floquet, law, k)
 }
 
 /// The monodromy matrix over one period with `steps` Magnus steps.
@@ -858,26 +1165,15 @@ pub fn linear_map(
     let group = |ks: &[Gains]| -> Vec<MapCell> {
         let lanes: [Gains; LANES] = std::array::from_fn(|l| ks[l.min(ks.len() - 1)]);
         let floquet = nodes.as_deref().zip(period);
-        let (sampled, monodromies) = group_kernels(&terms, floquet, law, &lanes);
-        let floquet = monodromies.map_or([f64::NAN; LANES], |m| m.map(|m| spectral_radius(&m)));
-        ks.iter()
-            .zip(sampled.into_iter().zip(floquet))
-            .map(|(k, (sampled_spectral_radius, floquet_radius))| {
-                let mut frozen = f64::NEG_INFINITY;
-                let mut paper_ok = true;
-                let (mut exact, mut paper) = (Tracker::default(), Tracker::default());
-                for (&v, &w) in reference.v.iter().zip(&reference.w) {
-                    let g = law.gain_at_zero(k, v, w);
-                    frozen = frozen.max(max_re(&tracked_poles(&mut exact, &g, v, w)));
-                    // The verdict is settled at the first sample that fails.
-                    paper_ok = paper_ok && paper_rule_with(&mut paper, &g, v, w).2;
-                }
-                MapCell {
-                    frozen_max_real: frozen,
-                    sampled_spectral_radius,
-                    paper_ok,
-                    floquet_radius,
-                }
+        let out = group_kernels(reference, &terms, floquet, law, &lanes);
+        let floquet =
+            (out.monodromies).map_or([f64::NAN; LANES], |m| m.map(|m| spectral_radius(&m)));
+        (0..ks.len())
+            .map(|l| MapCell {
+                frozen_max_real: out.frozen[l],
+                sampled_spectral_radius: out.sampled[l],
+                paper_ok: out.paper_ok[l],
+                floquet_radius: floquet[l],
             })
             .collect()
     };
