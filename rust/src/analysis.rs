@@ -1027,22 +1027,29 @@ fn monodromy_lanes<const L: usize>(
 
 /// What [`group_kernels`] gives for a full group of gain rows.
 struct Group {
-    frozen: [f64; LANES],
-    paper_ok: [bool; LANES],
-    sampled: [f64; LANES],
+    frozen: [f64; ROWS],
+    paper_ok: [bool; ROWS],
+    sampled: [f64; ROWS],
     /// With `Some` nodes.
-    monodromies: Option<[Matrix3<f64>; LANES]>,
+    monodromies: Option<[Matrix3<f64>; ROWS]>,
 }
 
-/// Everything [`linear_map`] computes across the lanes of a full group, with AVX-512 or AVX2
-/// where the CPU has it: the same bits on every path, since the lanes' operations and their
-/// order do not change and nothing is fused.
+/// Gain rows per work item of [`linear_map`]: two groups of [`LANES`] for the products, all
+/// together for the root trackers, whose sequential Newton steps (a chain of divisions from
+/// sample to sample) then overlap in two registers instead of waiting on one.
+const ROWS: usize = 2 * LANES;
+
+/// Everything [`linear_map`] computes for [`ROWS`] gain rows, of which the first `used` matter
+/// (the products skip a group of [`LANES`] that holds none of them), with AVX-512 or AVX2 where
+/// the CPU has it: the same bits on every path, since the lanes' operations and their order do
+/// not change and nothing is fused.
 fn group_kernels(
     reference: &Reference,
     terms: &[StepTerms],
     floquet: Option<(&Nodes, f64)>,
     law: &Law,
-    k: &[Gains; LANES],
+    k: &[Gains; ROWS],
+    used: usize,
 ) -> Group {
     #[inline(always)]
     fn run(
@@ -1050,22 +1057,26 @@ fn group_kernels(
         terms: &[StepTerms],
         floquet: Option<(&Nodes, f64)>,
         law: &Law,
-        k: &[Gains; LANES],
+        k: &[Gains; ROWS],
+        used: usize,
     ) -> Group {
-        // A `match`, not `Option::map`: a closure is not compiled with the caller's target
-        // features.
-        #[allow(clippy::manual_map)]
-        let monodromies = match floquet {
-            Some((nodes, period)) => Some(monodromy_lanes(nodes, period, law, k)),
-            None => None,
-        };
         let (frozen, paper_ok) = frozen_lanes(reference, law, k);
-        Group {
+        let mut out = Group {
             frozen,
             paper_ok,
-            sampled: sampled_lanes(terms, law, k),
-            monodromies,
+            sampled: [f64::NAN; ROWS],
+            monodromies: floquet.map(|_| [Matrix3::zeros(); ROWS]),
+        };
+        for g in 0..used.div_ceil(LANES) {
+            let lanes: &[Gains; LANES] = k[g * LANES..][..LANES].try_into().unwrap();
+            let sampled = sampled_lanes(terms, law, lanes);
+            out.sampled[g * LANES..][..LANES].copy_from_slice(&sampled);
+            if let (Some((nodes, period)), Some(m)) = (floquet, out.monodromies.as_mut()) {
+                let half = monodromy_lanes(nodes, period, law, lanes);
+                m[g * LANES..][..LANES].copy_from_slice(&half);
+            }
         }
+        out
     }
     #[cfg(target_arch = "x86_64")]
     {
@@ -1075,9 +1086,10 @@ fn group_kernels(
             terms: &[StepTerms],
             floquet: Option<(&Nodes, f64)>,
             law: &Law,
-            k: &[Gains; LANES],
+            k: &[Gains; ROWS],
+            used: usize,
         ) -> Group {
-            run(reference, terms, floquet, law, k)
+            run(reference, terms, floquet, law, k, used)
         }
         #[target_feature(enable = "avx2")]
         fn avx2(
@@ -1085,20 +1097,21 @@ fn group_kernels(
             terms: &[StepTerms],
             floquet: Option<(&Nodes, f64)>,
             law: &Law,
-            k: &[Gains; LANES],
+            k: &[Gains; ROWS],
+            used: usize,
         ) -> Group {
-            run(reference, terms, floquet, law, k)
+            run(reference, terms, floquet, law, k, used)
         }
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { avx512(reference, terms, floquet, law, k) };
+            return unsafe { avx512(reference, terms, floquet, law, k, used) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { avx2(reference, terms, floquet, law, k) };
+            return unsafe { avx2(reference, terms, floquet, law, k, used) };
         }
     }
-    run(reference, terms, floquet, law, k)
+    run(reference, terms, floquet, law, k, used)
 }
 
 /// The monodromy matrix over one period with `steps` Magnus steps.
@@ -1161,31 +1174,32 @@ pub fn linear_map(
     let terms = all_step_terms(reference);
     let period = reference.period();
     let nodes = period.map(|p| gauss_nodes(reference, p, FLOQUET_STEPS));
-    // A group of up to LANES rows, the last padded by repeating its final row.
+    // Up to ROWS rows, the last item padded by repeating its final row.
     let group = |ks: &[Gains]| -> Vec<MapCell> {
-        let lanes: [Gains; LANES] = std::array::from_fn(|l| ks[l.min(ks.len() - 1)]);
+        let lanes: [Gains; ROWS] = std::array::from_fn(|l| ks[l.min(ks.len() - 1)]);
         let floquet = nodes.as_deref().zip(period);
-        let out = group_kernels(reference, &terms, floquet, law, &lanes);
-        let floquet =
-            (out.monodromies).map_or([f64::NAN; LANES], |m| m.map(|m| spectral_radius(&m)));
+        let out = group_kernels(reference, &terms, floquet, law, &lanes, ks.len());
         (0..ks.len())
             .map(|l| MapCell {
                 frozen_max_real: out.frozen[l],
                 sampled_spectral_radius: out.sampled[l],
                 paper_ok: out.paper_ok[l],
-                floquet_radius: floquet[l],
+                floquet_radius: out
+                    .monodromies
+                    .as_ref()
+                    .map_or(f64::NAN, |m| spectral_radius(&m[l])),
             })
             .collect()
     };
     with_threads(threads, |par| {
         if par {
             gains
-                .par_chunks(LANES)
+                .par_chunks(ROWS)
                 .map(group)
                 .collect::<Vec<_>>()
                 .concat()
         } else {
-            gains.chunks(LANES).flat_map(group).collect()
+            gains.chunks(ROWS).flat_map(group).collect()
         }
     })
 }
