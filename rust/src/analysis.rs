@@ -1025,94 +1025,68 @@ fn monodromy_lanes<const L: usize>(
     std::array::from_fn(|l| Matrix3::from_fn(|i, j| phi[3 * i + j][l]))
 }
 
-/// What [`group_kernels`] gives for a full group of gain rows.
-struct Group {
-    frozen: [f64; ROWS],
-    paper_ok: [bool; ROWS],
-    sampled: [f64; ROWS],
-    /// With `Some` nodes.
-    monodromies: Option<[Matrix3<f64>; ROWS]>,
-}
-
-/// Gain rows per work item of [`linear_map`]: two groups of [`LANES`] for the products, all
-/// together for the root trackers, whose sequential Newton steps (a chain of divisions from
-/// sample to sample) then overlap in two registers instead of waiting on one.
+/// Gain rows of one root-tracker work item of [`linear_map`]: two groups of [`LANES`], whose
+/// sequential Newton steps (a chain of divisions from sample to sample) then overlap in two
+/// registers instead of waiting on one.
 const ROWS: usize = 2 * LANES;
 
-/// Everything [`linear_map`] computes for [`ROWS`] gain rows, of which the first `used` matter
-/// (the products skip a group of [`LANES`] that holds none of them), with AVX-512 or AVX2 where
-/// the CPU has it: the same bits on every path, since the lanes' operations and their order do
-/// not change and nothing is fused.
-fn group_kernels(
-    reference: &Reference,
+/// Calls `f` compiled for AVX-512F or AVX2 where the CPU has it, else as it is: the same bits on
+/// every path, since the lanes' operations and their order do not change and nothing is fused.
+macro_rules! dispatch {
+    ($name:ident($($arg:ident: $t:ty),*) -> $ret:ty = $body:expr) => {
+        fn $name($($arg: $t),*) -> $ret {
+            #[inline(always)]
+            fn run($($arg: $t),*) -> $ret {
+                $body
+            }
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f")]
+                fn avx512($($arg: $t),*) -> $ret {
+                    run($($arg),*)
+                }
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $t),*) -> $ret {
+                    run($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU supports AVX-512F, checked just above.
+                    return unsafe { avx512($($arg),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2, checked just above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            run($($arg),*)
+        }
+    };
+}
+
+/// The products of a full group: the sampled-loop radii and, with `Some` nodes, the monodromy
+/// matrices.
+type Products = ([f64; LANES], Option<[Matrix3<f64>; LANES]>);
+
+dispatch!(product_kernels(
     terms: &[StepTerms],
     floquet: Option<(&Nodes, f64)>,
     law: &Law,
-    k: &[Gains; ROWS],
-    used: usize,
-) -> Group {
-    #[inline(always)]
-    fn run(
-        reference: &Reference,
-        terms: &[StepTerms],
-        floquet: Option<(&Nodes, f64)>,
-        law: &Law,
-        k: &[Gains; ROWS],
-        used: usize,
-    ) -> Group {
-        let (frozen, paper_ok) = frozen_lanes(reference, law, k);
-        let mut out = Group {
-            frozen,
-            paper_ok,
-            sampled: [f64::NAN; ROWS],
-            monodromies: floquet.map(|_| [Matrix3::zeros(); ROWS]),
-        };
-        for g in 0..used.div_ceil(LANES) {
-            let lanes: &[Gains; LANES] = k[g * LANES..][..LANES].try_into().unwrap();
-            let sampled = sampled_lanes(terms, law, lanes);
-            out.sampled[g * LANES..][..LANES].copy_from_slice(&sampled);
-            if let (Some((nodes, period)), Some(m)) = (floquet, out.monodromies.as_mut()) {
-                let half = monodromy_lanes(nodes, period, law, lanes);
-                m[g * LANES..][..LANES].copy_from_slice(&half);
-            }
-        }
-        out
-    }
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx512f")]
-        fn avx512(
-            reference: &Reference,
-            terms: &[StepTerms],
-            floquet: Option<(&Nodes, f64)>,
-            law: &Law,
-            k: &[Gains; ROWS],
-            used: usize,
-        ) -> Group {
-            run(reference, terms, floquet, law, k, used)
-        }
-        #[target_feature(enable = "avx2")]
-        fn avx2(
-            reference: &Reference,
-            terms: &[StepTerms],
-            floquet: Option<(&Nodes, f64)>,
-            law: &Law,
-            k: &[Gains; ROWS],
-            used: usize,
-        ) -> Group {
-            run(reference, terms, floquet, law, k, used)
-        }
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F, checked just above.
-            return unsafe { avx512(reference, terms, floquet, law, k, used) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { avx2(reference, terms, floquet, law, k, used) };
-        }
-    }
-    run(reference, terms, floquet, law, k, used)
-}
+    k: &[Gains; LANES]
+) -> Products = {
+    // A `match`, not `Option::map`: a closure is not compiled with the caller's target features.
+    #[allow(clippy::manual_map)]
+    let monodromies = match floquet {
+        Some((nodes, period)) => Some(monodromy_lanes(nodes, period, law, k)),
+        None => None,
+    };
+    (sampled_lanes(terms, law, k), monodromies)
+});
+
+dispatch!(frozen_kernels(
+    reference: &Reference,
+    law: &Law,
+    k: &[Gains; ROWS]
+) -> ([f64; ROWS], [bool; ROWS]) = frozen_lanes(reference, law, k));
 
 /// The monodromy matrix over one period with `steps` Magnus steps.
 pub fn monodromy(
@@ -1174,34 +1148,42 @@ pub fn linear_map(
     let terms = all_step_terms(reference);
     let period = reference.period();
     let nodes = period.map(|p| gauss_nodes(reference, p, FLOQUET_STEPS));
-    // Up to ROWS rows, the last item padded by repeating its final row.
-    let group = |ks: &[Gains]| -> Vec<MapCell> {
-        let lanes: [Gains; ROWS] = std::array::from_fn(|l| ks[l.min(ks.len() - 1)]);
-        let floquet = nodes.as_deref().zip(period);
-        let out = group_kernels(reference, &terms, floquet, law, &lanes, ks.len());
-        (0..ks.len())
-            .map(|l| MapCell {
-                frozen_max_real: out.frozen[l],
-                sampled_spectral_radius: out.sampled[l],
-                paper_ok: out.paper_ok[l],
-                floquet_radius: out
-                    .monodromies
-                    .as_ref()
-                    .map_or(f64::NAN, |m| spectral_radius(&m[l])),
-            })
-            .collect()
+    let floquet = nodes.as_deref().zip(period);
+    // Each pass in items of up to its width of rows, the last padded by repeating its final row.
+    fn padded<const W: usize>(ks: &[Gains]) -> [Gains; W] {
+        std::array::from_fn(|l| ks[l.min(ks.len() - 1)])
+    }
+    let frozen = |ks: &[Gains]| frozen_kernels(reference, law, &padded(ks));
+    let products = |ks: &[Gains]| {
+        let (sampled, monodromies) = product_kernels(&terms, floquet, law, &padded(ks));
+        let floquet = monodromies.map_or([f64::NAN; LANES], |m| m.map(|m| spectral_radius(&m)));
+        (sampled, floquet)
     };
-    with_threads(threads, |par| {
+    let (frozen, products): (Vec<_>, Vec<_>) = with_threads(threads, |par| {
         if par {
-            gains
-                .par_chunks(ROWS)
-                .map(group)
-                .collect::<Vec<_>>()
-                .concat()
+            (
+                gains.par_chunks(ROWS).map(frozen).collect(),
+                gains.par_chunks(LANES).map(products).collect(),
+            )
         } else {
-            gains.chunks(ROWS).flat_map(group).collect()
+            (
+                gains.chunks(ROWS).map(frozen).collect(),
+                gains.chunks(LANES).map(products).collect(),
+            )
         }
-    })
+    })?;
+    Ok((0..gains.len())
+        .map(|i| {
+            let (f, p) = (&frozen[i / ROWS], &products[i / LANES]);
+            let (fl, pl) = (i % ROWS, i % LANES);
+            MapCell {
+                frozen_max_real: f.0[fl],
+                sampled_spectral_radius: p.0[pl],
+                paper_ok: f.1[fl],
+                floquet_radius: p.1[pl],
+            }
+        })
+        .collect())
 }
 
 #[cfg(test)]
