@@ -1030,10 +1030,13 @@ fn monodromy_lanes<const L: usize>(
 /// registers instead of waiting on one.
 const ROWS: usize = 2 * LANES;
 
-/// Calls `f` compiled for AVX-512F or AVX2 where the CPU has it, else as it is: the same bits on
-/// every path, since the lanes' operations and their order do not change and nothing is fused.
+/// Defines `$name` running `$body` compiled for AVX-512F (where `$avx512` says so) or AVX2 where
+/// the CPU has it, else as it is: the same bits on every path, since the lanes' operations and
+/// their order do not change and nothing is fused. The Magnus products are twice as fast with
+/// two AVX2 registers per entry as with one AVX-512 register on the machine this was tuned on
+/// (a Xeon with AVX-512), the other kernels a little faster with AVX-512.
 macro_rules! dispatch {
-    ($name:ident($($arg:ident: $t:ty),*) -> $ret:ty = $body:expr) => {
+    ($name:ident, avx512: $avx512:literal, ($($arg:ident: $t:ty),*) -> $ret:ty = $body:expr) => {
         fn $name($($arg: $t),*) -> $ret {
             #[inline(always)]
             fn run($($arg: $t),*) -> $ret {
@@ -1049,7 +1052,7 @@ macro_rules! dispatch {
                 fn avx2($($arg: $t),*) -> $ret {
                     run($($arg),*)
                 }
-                if std::arch::is_x86_feature_detected!("avx512f") {
+                if $avx512 && std::arch::is_x86_feature_detected!("avx512f") {
                     // SAFETY: the CPU supports AVX-512F, checked just above.
                     return unsafe { avx512($($arg),*) };
                 }
@@ -1063,26 +1066,20 @@ macro_rules! dispatch {
     };
 }
 
-/// The products of a full group: the sampled-loop radii and, with `Some` nodes, the monodromy
-/// matrices.
-type Products = ([f64; LANES], Option<[Matrix3<f64>; LANES]>);
-
-dispatch!(product_kernels(
+dispatch!(sampled_kernel, avx512: true, (
     terms: &[StepTerms],
-    floquet: Option<(&Nodes, f64)>,
     law: &Law,
     k: &[Gains; LANES]
-) -> Products = {
-    // A `match`, not `Option::map`: a closure is not compiled with the caller's target features.
-    #[allow(clippy::manual_map)]
-    let monodromies = match floquet {
-        Some((nodes, period)) => Some(monodromy_lanes(nodes, period, law, k)),
-        None => None,
-    };
-    (sampled_lanes(terms, law, k), monodromies)
-});
+) -> [f64; LANES] = sampled_lanes(terms, law, k));
 
-dispatch!(frozen_kernels(
+dispatch!(monodromy_kernel, avx512: false, (
+    nodes: &Nodes,
+    period: f64,
+    law: &Law,
+    k: &[Gains; LANES]
+) -> [Matrix3<f64>; LANES] = monodromy_lanes(nodes, period, law, k));
+
+dispatch!(frozen_kernel, avx512: true, (
     reference: &Reference,
     law: &Law,
     k: &[Gains; ROWS]
@@ -1153,11 +1150,13 @@ pub fn linear_map(
     fn padded<const W: usize>(ks: &[Gains]) -> [Gains; W] {
         std::array::from_fn(|l| ks[l.min(ks.len() - 1)])
     }
-    let frozen = |ks: &[Gains]| frozen_kernels(reference, law, &padded(ks));
+    let frozen = |ks: &[Gains]| frozen_kernel(reference, law, &padded(ks));
     let products = |ks: &[Gains]| {
-        let (sampled, monodromies) = product_kernels(&terms, floquet, law, &padded(ks));
-        let floquet = monodromies.map_or([f64::NAN; LANES], |m| m.map(|m| spectral_radius(&m)));
-        (sampled, floquet)
+        let k = padded(ks);
+        let floquet = floquet.map_or([f64::NAN; LANES], |(nodes, period)| {
+            monodromy_kernel(nodes, period, law, &k).map(|m| spectral_radius(&m))
+        });
+        (sampled_kernel(&terms, law, &k), floquet)
     };
     let (frozen, products): (Vec<_>, Vec<_>) = with_threads(threads, |par| {
         if par {
