@@ -830,20 +830,23 @@ const INV_FACT: [f64; 17] = {
 };
 
 /// The fewest halvings `s` with `norm / 2^s ≤ 1/2`, read off the binary exponent (no `log2`),
-/// capped where `2^-s` stays a normal number.
-fn halvings(norm: f64) -> i32 {
-    if norm <= 0.5 {
-        return 0;
-    }
+/// capped where `2^-s` stays a normal number; without branches, in integers as wide as the
+/// lanes, so that it runs across them.
+#[inline(always)]
+fn halvings(norm: f64) -> i64 {
     // norm = f · 2^e with f in [1/2, 1): e + 1 halvings, or e when f = 1/2 exactly.
     let bits = norm.to_bits();
-    let e = ((bits >> 52) & 0x7ff) as i32 - 1022;
+    let e = ((bits >> 52) & 0x7ff) as i64 - 1022;
     let s = if bits & ((1u64 << 52) - 1) == 0 {
         e
     } else {
         e + 1
     };
-    s.min(1000)
+    if norm <= 0.5 {
+        0
+    } else {
+        s.min(1000)
+    }
 }
 
 /// `L` 3×3 matrices side by side, `m[i][l]` entry `i` (row-major) of lane `l`, so that the
@@ -908,9 +911,13 @@ fn expm<const L: usize>(m: &Lanes<L>) -> Lanes<L> {
             norm[l] = if col > norm[l] { col } else { norm[l] };
         }
     }
-    let s: [i32; L] = std::array::from_fn(|l| halvings(norm[l]));
+    let mut s = [0i64; L];
     // 2^-s, exactly.
-    let down: [f64; L] = std::array::from_fn(|l| f64::from_bits(((1023 - s[l]) as u64) << 52));
+    let mut down = [0.0; L];
+    for l in 0..L {
+        s[l] = halvings(norm[l]);
+        down[l] = f64::from_bits(((1023 - s[l]) as u64) << 52);
+    }
     let mut x = [[0.0; L]; 9];
     for i in 0..9 {
         for l in 0..L {
@@ -948,10 +955,9 @@ fn expm<const L: usize>(m: &Lanes<L>) -> Lanes<L> {
     let rounds = s.iter().copied().max().unwrap_or(0);
     for round in 0..rounds {
         let sq = mul(&e, &e);
-        let keep: [bool; L] = std::array::from_fn(|l| round >= s[l]);
         for i in 0..9 {
             for l in 0..L {
-                e[i][l] = if keep[l] { e[i][l] } else { sq[i][l] };
+                e[i][l] = if round < s[l] { sq[i][l] } else { e[i][l] };
             }
         }
     }
@@ -983,6 +989,28 @@ fn closed_loop_lanes<const L: usize>(
     a
 }
 
+/// [`closed_loop_lanes`] from `template`, its value at `(0, 0)`, when the gains are constant:
+/// only the entries holding `v` and `w` change.
+#[inline(always)]
+fn closed_loop_from<const L: usize>(
+    law: &Law,
+    k: &[Gains; L],
+    rows: &(GainLanes<L>, bool),
+    template: &Lanes<L>,
+    (v, w): (f64, f64),
+) -> Lanes<L> {
+    if !rows.1 {
+        return closed_loop_lanes(law, k, rows, (v, w));
+    }
+    let mut a = *template;
+    for (a1, g1) in a[1].iter_mut().zip(&rows.0[1]) {
+        *a1 = w - g1;
+    }
+    a[3] = [-w; L];
+    a[5] = [v; L];
+    a
+}
+
 /// Monodromy matrices of `ė = A_cl(t) e` over one period for `L` gain rows by the sixth-order
 /// Magnus integrator on three Gauss nodes (Blanes, Casas & Ros 2000): with `A_i` at the nodes,
 /// `α1 = hA2`, `α2 = √15h/3 (A3 − A1)`, `α3 = 10h/3 (A3 − 2A2 + A1)`, `C1 = [α1, α2]`,
@@ -999,11 +1027,12 @@ fn monodromy_lanes<const L: usize>(
     let (c2, c3) = (15f64.sqrt() * h / 3.0, 10.0 * h / 3.0);
     let mut phi = identity::<L>();
     let rows = gain_lanes(law, k);
+    let template = closed_loop_lanes(law, k, &rows, (0.0, 0.0));
     for &[n1, n2, n3] in nodes {
         let (a1, a2, a3) = (
-            closed_loop_lanes(law, k, &rows, n1),
-            closed_loop_lanes(law, k, &rows, n2),
-            closed_loop_lanes(law, k, &rows, n3),
+            closed_loop_from(law, k, &rows, &template, n1),
+            closed_loop_from(law, k, &rows, &template, n2),
+            closed_loop_from(law, k, &rows, &template, n3),
         );
         let al1 = zip(&a2, &a2, |p, _| p * h);
         let al2 = zip(&a3, &a1, |p, q| (p - q) * c2);
@@ -1257,7 +1286,7 @@ mod tests {
 
         #[test]
         fn halvings_bring_the_norm_to_one_half(x in 1e-3..1e6f64) {
-            let s = halvings(x);
+            let s = halvings(x) as i32;
             prop_assert!(x / 2f64.powi(s) <= 0.5);
             prop_assert!(s == 0 || x / 2f64.powi(s - 1) > 0.5);
         }
