@@ -1046,9 +1046,13 @@ fn monodromy_lanes<const L: usize>(
         let left = zip(&zip(&al1, &al3, |p, q| -20.0 * p - q), &k1, |p, q| p + q);
         let right = zip(&al2, &k2, |p, q| p + q);
         let tail = comm(&left, &right);
-        let omega = zip(&zip(&al1, &al3, |p, q| p + q / 12.0), &tail, |p, q| {
-            p + q / 240.0
-        });
+        // Products by the rounded reciprocals, not divisions (a division costs several
+        // products, and these are the two left in the step).
+        let omega = zip(
+            &zip(&al1, &al3, |p, q| p + q * (1.0 / 12.0)),
+            &tail,
+            |p, q| p + q * (1.0 / 240.0),
+        );
         phi = mul(&expm(&omega), &phi);
     }
     std::array::from_fn(|l| Matrix3::from_fn(|i, j| phi[3 * i + j][l]))
