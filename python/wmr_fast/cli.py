@@ -248,7 +248,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if not os.access(out, os.W_OK):
         raise UsageError(f"out: {str(out)!r} is not writable")
     # The writers' imports (matplotlib ~0.4 s, netCDF4 ~0.1 s) overlap the tiles, which run in
-    # Rust without the GIL.
+    # Rust without the GIL; a short switch interval hands the GIL back to the sweep between its
+    # Rust calls at once rather than after up to 5 ms of importing.
+    sys.setswitchinterval(0.0005)
     threading.Thread(target=_import_writers, daemon=True).start()
     client = None
     if opts["scheduler"]:
