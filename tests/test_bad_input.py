@@ -139,6 +139,35 @@ def test_simulate_rejects(name: str, kw: dict[str, Any]) -> None:
     assert_rejects(lambda: sim(**kw), name)
 
 
+GAINS6 = np.array([[2.0, 0.0, 0.0, 0.0, 5.0, 5.0], [1.0, 0.0, 0.0, 0.0, 5.0, 2.0]])
+POSES3 = np.array([[1.1, 0.8, 0.0], [1.0, 0.9, 0.2], [1.2, 0.7, -0.3]])
+GRID_CASES: list[tuple[str, dict[str, Any]]] = [
+    ("gains", {"gains": np.zeros((2, 5))}),
+    ("gains", {"gains": np.zeros((0, 6))}),
+    ("gains", {"gains": np.asfortranarray(np.tile(GAINS6, (3, 1))[:, :6])}),
+    ("gains", {"gains": np.where(GAINS6 == 5.0, NAN, GAINS6)}),
+    ("initial_poses", {"initial_poses": np.zeros((3, 2))}),
+    ("initial_poses", {"initial_poses": np.zeros((0, 3))}),
+    ("initial_poses", {"initial_poses": np.full((3, 3), INF)}),
+    ("law", {"law": "pid"}),
+    ("threads", {"threads": 0}),
+    ("threads", {"threads": 10**6}),
+    ("position_tol", {"position_tol": 0.0}),
+    ("window", {"window": NAN}),
+    ("divergence_bound", {"divergence_bound": -1.0}),
+    ("lag_tau", {"lag_tau": -1.0}),
+]
+
+
+@pytest.mark.parametrize(
+    ("name", "kw"), GRID_CASES, ids=[f"{n}-{i}" for i, (n, _) in enumerate(GRID_CASES)]
+)
+def test_grid_stats_rejects(name: str, kw: dict[str, Any]) -> None:
+    args: dict[str, Any] = {"gains": GAINS6, "initial_poses": POSES3, **kw}
+    gains, poses = args.pop("gains"), args.pop("initial_poses")
+    assert_rejects(lambda: w._core.grid_stats(REF, gains, poses, **args), name)
+
+
 def test_record_too_large_is_refused_up_front() -> None:
     ref = w.Reference.figure_eight(ts=0.001, duration=1000.0)  # 1e6 steps
     big = np.broadcast_to(np.zeros(3), (10**6, 3))
