@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import importlib
 import os
 import signal
-import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -18,11 +20,13 @@ from wmr_fast import checkpoint, cli
 from wmr_fast.sweep import sweep
 
 REF = w.Reference.figure_eight()
+# The module, not the function `wmr_fast.sweep` re-exported over its name.
+sweep_module = importlib.import_module("wmr_fast.sweep")
 K11 = np.geomspace(0.5, 40.0, 8)
 K23 = np.geomspace(0.5, 40.0, 5)
 
 
-def test_a_killed_dask_worker_changes_nothing() -> None:
+def test_a_killed_dask_worker_changes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
     distributed = pytest.importorskip("dask.distributed")
     args: dict[str, Any] = dict(samples=256, base_gains=[[0, 0, 0], [0, 5, 0]], tile_cells=1)
     want = sweep(REF, K11, K23, **args)
@@ -32,19 +36,28 @@ def test_a_killed_dask_worker_changes_nothing() -> None:
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        pids = client.run(os.getpid)
-        victim = sorted(pids.values())[0]
-        killed = threading.Event()
+        victim = sorted(client.run(os.getpid).values())[0]
+        killed: list[int] = []
 
-        def kill_soon() -> None:
-            time.sleep(0.3)
-            os.kill(victim, signal.SIGKILL)
-            killed.set()
+        # The worker dies when the first tile comes back, so that the sweep surely loses it
+        # mid-run with tiles still queued on it (a timer could fire after a fast sweep ended).
+        @contextlib.contextmanager
+        def kill_on_first_tile(*_: Any) -> Iterator[Callable[[], None]]:
+            def advance() -> None:
+                if not killed:
+                    os.kill(victim, signal.SIGKILL)
+                    killed.append(victim)
 
-        threading.Thread(target=kill_soon, daemon=True).start()
+            yield advance
+
+        monkeypatch.setattr(sweep_module, "_progress", kill_on_first_tile)
         got = sweep(REF, K11, K23, executor=client, **args)
-        assert killed.wait(5)
-        assert victim not in client.run(os.getpid).values()
+        assert killed == [victim]
+        # The scheduler notices the death in its own time; until then it still lists the worker.
+        deadline = time.monotonic() + 30
+        while any(i.get("pid") == victim for i in client.scheduler_info()["workers"].values()):
+            assert time.monotonic() < deadline, "the scheduler never dropped the killed worker"
+            time.sleep(0.1)
     for name in want.data_vars:
         np.testing.assert_array_equal(want[name].values, got[name].values, err_msg=name)
 
