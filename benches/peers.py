@@ -338,7 +338,7 @@ def main() -> None:
     m = default_map(max(1, args.repeat // 2))
     beyond = m["wall_s"] - m["startup_s"]
     rest = m["total_s"] - m["rollouts_s"] - m["analysis_s"] - m["files_s"]
-    sweep_s = m["setup_s"] + m["tiles_s"]
+    sweep_s = m["sweep_s"]
     print(
         f"default map (wmr-fast sweep, {m['robot_steps'] / 1e6:.0f} M robot-steps): wall"
         f" {m['wall_s']:.2f} s, {beyond:.2f} s beyond Python's start-up; rollouts"
@@ -347,8 +347,8 @@ def main() -> None:
         f" {beyond - m['total_s']:.2f} s)"
     )
     print(
-        f"  non-rollout share: {1 - m['rollouts_s'] / sweep_s:.1%} of the sweep (tiles and"
-        f" setup), {1 - m['rollouts_s'] / beyond:.1%} of the wall time beyond start-up"
+        f"  non-rollout share: {1 - m['rollouts_s'] / sweep_s:.1%} of the sweep (setup, tiles,"
+        f" analysis), {1 - m['rollouts_s'] / beyond:.1%} of the wall time beyond start-up"
     )
     before, after = memory(1_000_000)
     print(f"B=1,000,000 (N=100): peak RSS {after:.0f} MB (before the call: {before:.0f} MB)")

@@ -282,7 +282,9 @@ def test_cli_default_files_and_bad_input(tmp_path: Path) -> None:
     assert summary["inputs"]["samples"] == 8
     t = summary["timings"]
     assert 0 < t["rollouts_s"] < t["tiles_s"] < t["total_s"] and t["analysis_s"] > 0
-    assert t["non_rollout_share"] == pytest.approx(1 - t["rollouts_s"] / t["total_s"])
+    assert t["rollouts_s"] + t["analysis_s"] < t["sweep_s"] < t["total_s"]
+    assert t["non_rollout_share_of_sweep"] == pytest.approx(1 - t["rollouts_s"] / t["sweep_s"])
+    assert t["non_rollout_share_of_total"] == pytest.approx(1 - t["rollouts_s"] / t["total_s"])
     assert "rollouts" in r.stdout and "linear analysis" in r.stdout
     ds = xr.load_dataset(out / "map.nc")
     assert ds.sizes["k11"] == 3 and ds.sizes["k23"] == 2

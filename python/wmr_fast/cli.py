@@ -298,7 +298,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
          "robot_steps_per_s": timings["robot_steps"] / max(timings["tiles_s"], 1e-9)}
     )  # fmt: skip
     if "rollouts_s" in timings:  # tiles run here (not on a cluster)
-        timings["non_rollout_share"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
+        timings["non_rollout_share_of_sweep"] = 1.0 - timings["rollouts_s"] / timings["sweep_s"]
+        timings["non_rollout_share_of_total"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
     summary = {
         "best": best_cell(ds),
         "score": "lexicographic: max converged_fraction, then min ise_p95, then min "

@@ -3,7 +3,8 @@
 The grid is cut into tiles of cells; each tile runs every one of its cells against the same ``S``
 scenarios in Rust with the GIL released, and is reduced to per-cell statistics at once, so no
 rollout is held longer than its tile. Tiles run locally or as tasks on a Dask cluster, and each
-finished tile can go to a checkpoint, so an interrupted sweep resumes where it stopped. Every
+finished tile can go to a checkpoint, so an interrupted sweep resumes where it stopped. The linear
+verdicts for every cell (a few percent of the work) follow in one pass where the sweep runs. Every
 random number is keyed by ``(seed, sample)``: a map is the same to the bit whatever the thread
 count, tile size or executor.
 """
@@ -29,19 +30,25 @@ from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
-from .maps import MapData
+from .maps import LINEAR_VARS, ROLLOUT_VARS, MapData
 from .simulate import core_options
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["sweep", "run_sweep", "run_tile", "TileJob", "grid_values"]
+__all__ = ["sweep", "run_sweep", "run_tile", "linear_cells", "TileJob", "grid_values"]
 
 _P = ParamSpec("_P")
 
 #: Robot-steps a tile aims at when no tile size is given (~0.1 s): big enough to amortise the call,
 #: small enough that a checkpoint loses little and a progress bar moves.
 TILE_STEPS = 1 << 24
+
+#: Gain rows per call of the linear analysis (~1 s on one core). The analysis is O(cells), a few
+#: percent of the rollouts, so it runs once over the whole grid where the sweep runs, after the
+#: tiles: one call balances better over the cores than one per tile, and by then nothing else (the
+#: CLI's imports) competes for them. Only the rollouts are tiled, checkpointed and distributed.
+LINEAR_ROWS = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -55,25 +62,31 @@ class TileJob:
 
 
 def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) -> dict[str, F64]:
-    """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell, with the
-    linear verdicts for the same gains; adds the seconds of each to ``timings`` if given."""
-    opts = job.options
+    """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell (the
+    variables of :data:`wmr_fast.maps.ROLLOUT_VARS`); adds its seconds to ``timings`` if given."""
     t0 = time.perf_counter()
-    cells = _core.grid_stats(job.reference, gains, job.poses, threads=job.threads, **opts)
-    t1 = time.perf_counter()
-    lin = _core.linear_map(
-        job.reference,
-        gains,
-        law=opts["law"],
-        zeta=opts["zeta"],
-        g=opts["g"],
-        threads=job.threads,
-    )
-    cells.update({k: np.asarray(v) for k, v in lin.items()})
+    cells = _core.grid_stats(job.reference, gains, job.poses, threads=job.threads, **job.options)
     if timings is not None:
-        timings["rollouts_s"] = timings.get("rollouts_s", 0.0) + (t1 - t0)
-        timings["analysis_s"] = timings.get("analysis_s", 0.0) + (time.perf_counter() - t1)
+        timings["rollouts_s"] = timings.get("rollouts_s", 0.0) + (time.perf_counter() - t0)
     return cells
+
+
+def linear_cells(job: TileJob, gains: F64) -> dict[str, F64]:
+    """The linear verdicts (:data:`wmr_fast.maps.LINEAR_VARS`) for gain rows ``(C, 6)``, in calls
+    of at most :data:`LINEAR_ROWS` rows (Ctrl-C is seen between them)."""
+    opts = job.options
+    parts = [
+        _core.linear_map(
+            job.reference,
+            np.ascontiguousarray(gains[a : a + LINEAR_ROWS]),
+            law=opts["law"],
+            zeta=opts["zeta"],
+            g=opts["g"],
+            threads=job.threads,
+        )
+        for a in range(0, gains.shape[0], LINEAR_ROWS)
+    ]
+    return {k: np.concatenate([np.asarray(p[k]) for p in parts]) for k in LINEAR_VARS}
 
 
 def grid_values(name: str, values: Any) -> F64:
@@ -302,8 +315,8 @@ def run_sweep(
     if store is not None:
         for t, a, b in tiles:
             got = store.load(t)
-            if got is not None and all(v.shape == (b - a,) for v in got.values()):
-                results[t] = got
+            if got is not None and all(k in got and got[k].shape == (b - a,) for k in ROLLOUT_VARS):
+                results[t] = {k: got[k] for k in ROLLOUT_VARS}
     pending = [tile for tile in tiles if tile[0] not in results]
     job = TileJob(reference=reference, poses=poses, options=opts, threads=threads)
 
@@ -337,8 +350,9 @@ def run_sweep(
         f.result()
     t_done = time.perf_counter()
 
-    names = list(results[tiles[0][0]].keys())
-    cells = {n: np.concatenate([results[t][n] for t, _, _ in tiles]) for n in names}
+    cells = {n: np.concatenate([results[t][n] for t, _, _ in tiles]) for n in ROLLOUT_VARS}
+    cells.update(linear_cells(job, gains))
+    t_lin = time.perf_counter()
     attrs: dict[str, Any] = {k: json.dumps(v) for k, v in inputs.items()}
     attrs.update(
         seed=int(opts["seed"]),
@@ -355,6 +369,8 @@ def run_sweep(
             "tiles_run": len(pending),
             "tiles_total": len(tiles),
             "robot_steps": n_cells * n_samples * steps,
+            "analysis_s": t_lin - t_done,
+            "sweep_s": t_lin - t_start,
             **parts,
         }
     )
