@@ -278,6 +278,8 @@ def test_cli_default_files_and_bad_input(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     for name in ("map.nc", "map.png", "summary.json"):
         assert (out / name).stat().st_size > 0
+    # Atomic writes (temporary file, then rename) keep the permissions any other file gets.
+    assert (out / "summary.json").stat().st_mode == (out / "map.nc").stat().st_mode
     summary = json.loads((out / "summary.json").read_text())
     assert summary["inputs"]["samples"] == 8
     t = summary["timings"]
