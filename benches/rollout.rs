@@ -9,27 +9,9 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use std::hint::black_box;
 use std::time::Duration;
 use wmr_fast::kernel::{self, Path};
-use wmr_fast::rollout::{rollout, Batch, Config, Outcome};
-use wmr_fast::tracking::pose_from_error;
-use wmr_fast::{Gains, Reference, Robot};
+use wmr_fast::rollout::{rollout, Batch, Outcome};
 
-fn setup(b: usize, n: usize) -> (Reference, Config, Vec<Gains>, Vec<[f64; 3]>) {
-    let ts = 0.033;
-    let r = Reference::figure_eight(ts, n as f64 * ts, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
-    let cfg = Config {
-        robot: Robot::small(),
-        ..Config::default()
-    };
-    let gains = vec![[2.0, 0.0, 0.0, 0.0, 5.0, 5.0]];
-    // A deterministic spread of initial errors.
-    let poses = (0..b)
-        .map(|i| {
-            let u = |k: usize| ((i * 7919 + k * 104_729) % 1000) as f64 / 500.0 - 1.0;
-            pose_from_error(r.pose(0), [0.3 * u(1), 0.3 * u(2), 0.5 * u(3)])
-        })
-        .collect();
-    (r, cfg, gains, poses)
-}
+mod common;
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("rollout");
@@ -39,7 +21,7 @@ fn bench(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(2));
     // B = 1: the latency of one rollout (one padded chunk), what a B = 1 call of simulate waits for.
     for (b, n) in [(1, 909), (64, 1000), (4096, 100), (4096, 1000)] {
-        let (r, cfg, gains, poses) = setup(b, n);
+        let (r, cfg, gains, poses) = common::setup(b, n);
         let batch = Batch::Broadcast {
             gains: &gains,
             poses: &poses,

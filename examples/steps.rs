@@ -2,9 +2,10 @@
 //! `steps PATH B N REPS THREADS` (PATH: avx512, avx2, baseline; THREADS 0 = run_range serial).
 use std::time::Instant;
 use wmr_fast::kernel::{self, Path};
-use wmr_fast::rollout::{simulate, Batch, Config, Outcome};
-use wmr_fast::tracking::pose_from_error;
-use wmr_fast::{Reference, Robot};
+use wmr_fast::rollout::{simulate, Batch, Outcome};
+
+#[path = "../benches/common/mod.rs"]
+mod common;
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -15,19 +16,7 @@ fn main() {
     };
     let arg = |i: usize, d: usize| a.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
     let (b, n, reps, threads) = (arg(2, 4096), arg(3, 1000), arg(4, 5), arg(5, 0));
-    let ts = 0.033;
-    let r = Reference::figure_eight(ts, n as f64 * ts, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
-    let cfg = Config {
-        robot: Robot::small(),
-        ..Config::default()
-    };
-    let gains = vec![[2.0, 0.0, 0.0, 0.0, 5.0, 5.0]];
-    let poses: Vec<[f64; 3]> = (0..b)
-        .map(|i| {
-            let u = |k: usize| ((i * 7919 + k * 104_729) % 1000) as f64 / 500.0 - 1.0;
-            pose_from_error(r.pose(0), [0.3 * u(1), 0.3 * u(2), 0.5 * u(3)])
-        })
-        .collect();
+    let (r, cfg, gains, poses) = common::setup(b, n);
     let batch = Batch::Broadcast {
         gains: &gains,
         poses: &poses,

@@ -1,0 +1,24 @@
+//! The rollout workload shared by `benches/rollout.rs` and `examples/steps.rs`: the figure-eight
+//! at Ts = 0.033 for N steps, `Robot::small()` limits, the book's gains, and a deterministic
+//! spread of B initial errors up to 0.3 m / 0.5 rad.
+
+use wmr_fast::rollout::Config;
+use wmr_fast::tracking::pose_from_error;
+use wmr_fast::{Gains, Reference, Robot};
+
+pub fn setup(b: usize, n: usize) -> (Reference, Config, Vec<Gains>, Vec<[f64; 3]>) {
+    let ts = 0.033;
+    let r = Reference::figure_eight(ts, n as f64 * ts, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+    let cfg = Config {
+        robot: Robot::small(),
+        ..Config::default()
+    };
+    let gains = vec![[2.0, 0.0, 0.0, 0.0, 5.0, 5.0]];
+    let poses = (0..b)
+        .map(|i| {
+            let u = |k: usize| ((i * 7919 + k * 104_729) % 1000) as f64 / 500.0 - 1.0;
+            pose_from_error(r.pose(0), [0.3 * u(1), 0.3 * u(2), 0.5 * u(3)])
+        })
+        .collect();
+    (r, cfg, gains, poses)
+}
