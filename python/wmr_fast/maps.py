@@ -40,6 +40,7 @@ LINEAR_VARS: dict[str, str] = {
 }
 
 
+_DESCR = {**ROLLOUT_VARS, **LINEAR_VARS}
 _POSE = "initial pose (x [m], y [m], theta [rad]) of each scenario"
 _GAIN_ATTRS = {
     "k11": {"units": "1/s", "long_name": "gain k11 (e1 -> v)"},
@@ -101,44 +102,43 @@ class MapData:
         }
         return cls(k11, k23, cells, initial_pose, time, reference, attrs)
 
+    def _variables(self) -> list[tuple[str, tuple[str, ...], npt.NDArray[Any], dict[str, str]]]:
+        """Every variable as ``(name, dims, values, attrs)``: the data, then the coordinates (the
+        variables named as their one dimension), in the order xarray writes them."""
+        s = self.initial_pose.shape[0]
+        return [
+            *(
+                (n, ("k11", "k23"), a, {"long_name": _DESCR.get(n, n)})
+                for n, a in self.cells.items()
+            ),
+            ("initial_pose", ("sample", "component"), self.initial_pose, {"long_name": _POSE}),
+            *((n, ("time",), self.reference[n], {"units": u}) for n, u in REFERENCE_VARS.items()),
+            ("k11", ("k11",), self.k11, _GAIN_ATTRS["k11"]),
+            ("k23", ("k23",), self.k23, _GAIN_ATTRS["k23"]),
+            ("sample", ("sample",), np.arange(s), {}),
+            ("component", ("component",), np.array(["x", "y", "theta"]), {}),
+            ("time", ("time",), self.time, {"units": "s"}),
+        ]
+
     def __contains__(self, name: object) -> bool:
-        return name in self.cells or name in ("k11", "k23", "initial_pose", "time")
+        return any(name == v[0] for v in self._variables())
 
     def __getitem__(self, name: str) -> npt.NDArray[Any]:
-        fixed = {"k11": self.k11, "k23": self.k23, "initial_pose": self.initial_pose}
-        if name in fixed:
-            return fixed[name]
-        if name == "time":
-            return self.time
-        return self.cells[name] if name in self.cells else self.reference[name]
-
-    def _long_name(self, name: str) -> str:
-        return {**ROLLOUT_VARS, **LINEAR_VARS}.get(name, name)
+        for v in self._variables():
+            if v[0] == name:
+                return v[2]
+        raise KeyError(name)
 
     def to_dataset(self) -> xr.Dataset:
         """The labelled map: every per-cell variable on ``(k11, k23)``, the scenarios on
         ``(sample, component)``, the reference on ``time``."""
         import xarray as xr
 
-        data_vars: dict[str, Any] = {
-            name: (("k11", "k23"), a, {"long_name": self._long_name(name)})
-            for name, a in self.cells.items()
-        }
-        pose = (("sample", "component"), self.initial_pose, {"long_name": _POSE})
-        data_vars["initial_pose"] = pose
-        for name, units in REFERENCE_VARS.items():
-            data_vars[name] = ("time", self.reference[name], {"units": units})
-        return xr.Dataset(
-            data_vars,
-            coords={
-                "k11": ("k11", self.k11, _GAIN_ATTRS["k11"]),
-                "k23": ("k23", self.k23, _GAIN_ATTRS["k23"]),
-                "sample": np.arange(self.initial_pose.shape[0]),
-                "component": ["x", "y", "theta"],
-                "time": ("time", self.time, {"units": "s"}),
-            },
-            attrs=self.attrs,
-        )
+        data_vars: dict[str, Any] = {}
+        coords: dict[str, Any] = {}
+        for name, dims, a, attrs in self._variables():
+            (coords if dims == (name,) else data_vars)[name] = (dims, a, attrs)
+        return xr.Dataset(data_vars, coords=coords, attrs=self.attrs)
 
     def to_netcdf(self, path: str | os.PathLike[str]) -> None:
         """Writes the map with netCDF4 as ``to_dataset().to_netcdf(path)`` would (the tests check
@@ -146,35 +146,18 @@ class MapData:
         import netCDF4
 
         with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
-            sizes = {
-                "k11": self.k11.size,
-                "k23": self.k23.size,
-                "sample": self.initial_pose.shape[0],
-                "component": 3,
-                "time": self.time.size,
-            }
-            for dim, size in sizes.items():
-                nc.createDimension(dim, size)
-
-            def var(name: str, dims: tuple[str, ...], a: Any, attrs: dict[str, str]) -> None:
-                a = np.asarray(a)
+            variables = self._variables()
+            for _, dims, a, _ in variables:
+                for dim, size in zip(dims, a.shape, strict=True):
+                    if dim not in nc.dimensions:
+                        nc.createDimension(dim, size)
+            for name, dims, a, attrs in variables:
                 # As xarray: floats get a NaN fill value, integers and strings none.
                 fill = np.nan if a.dtype.kind == "f" else None
-                v = nc.createVariable(name, a.dtype if a.dtype.kind != "U" else str, dims,
+                v = nc.createVariable(name, str if a.dtype.kind == "U" else a.dtype, dims,
                                       fill_value=fill)  # fmt: skip
                 v.setncatts(attrs)
                 v[:] = a
-
-            for name, a in self.cells.items():
-                var(name, ("k11", "k23"), a, {"long_name": self._long_name(name)})
-            var("initial_pose", ("sample", "component"), self.initial_pose, {"long_name": _POSE})
-            for name, units in REFERENCE_VARS.items():
-                var(name, ("time",), self.reference[name], {"units": units})
-            for name in ("k11", "k23"):
-                var(name, (name,), self[name], _GAIN_ATTRS[name])
-            var("sample", ("sample",), np.arange(sizes["sample"]), {})
-            var("component", ("component",), np.array(["x", "y", "theta"]), {})
-            var("time", ("time",), self.time, {"units": "s"})
             nc.setncatts(self.attrs)
 
 
