@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +54,8 @@ class Checkpoint:
     def __init__(self, folder: str | os.PathLike[str], fingerprint: str, *, resume: bool) -> None:
         self.folder = Path(folder)
         self.fingerprint = fingerprint
+        self._writer: ThreadPoolExecutor | None = None
+        self._writes: deque[Future[None]] = deque()
         manifest = self.folder / "manifest.json"
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
@@ -94,6 +98,26 @@ class Checkpoint:
                 return {k: z[k] for k in z.files}
         except (OSError, ValueError, EOFError):
             return None  # not ours to trust: the tile runs again
+
+    def save_later(self, tile: int, arrays: dict[str, Any]) -> None:
+        """Queues the tile for :meth:`save` on this checkpoint's writer thread, so that its write
+        and fsync overlap the caller's next tile; raises what an earlier write raised."""
+        if self._writer is None:
+            self._writer = ThreadPoolExecutor(1, "wmr-fast-checkpoint")
+        self._writes.append(self._writer.submit(self.save, tile, arrays))
+        while self._writes and self._writes[0].done():  # one writer: they finish in order
+            self._writes.popleft().result()
+
+    def flush(self, *, check: bool = True) -> None:
+        """Waits until every queued tile is on disk; then raises what a write raised, if
+        ``check``."""
+        if self._writer is not None:
+            self._writer.shutdown(wait=True)
+            self._writer = None
+        writes, self._writes = self._writes, deque()
+        for f in writes:
+            if check:
+                f.result()
 
     def save(self, tile: int, arrays: dict[str, Any]) -> None:
         import io

@@ -20,7 +20,6 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any, ParamSpec
 
@@ -320,17 +319,10 @@ def run_sweep(
     pending = [tile for tile in tiles if tile[0] not in results]
     job = TileJob(reference=reference, poses=poses, options=opts, threads=threads)
 
-    # Finished tiles go to the checkpoint from one writer thread, so that their writes and fsyncs
-    # overlap the next tile's Rust call instead of following it.
-    writer = None if store is None else ThreadPoolExecutor(1, "wmr-fast-checkpoint")
-    saves: list[Future[None]] = []
-
     def finish(t: int, cells: dict[str, F64]) -> None:
         results[t] = cells
-        if writer is not None and store is not None:
-            saves.append(writer.submit(store.save, t, cells))
-            for done in (f for f in saves if f.done()):
-                done.result()  # a failed write stops the sweep at the next tile
+        if store is not None:
+            store.save_later(t, cells)  # written while the next tile runs
 
     parts: dict[str, float] = {}  # seconds in the Rust calls, when the tiles run here
     t_roll = time.perf_counter()
@@ -343,11 +335,12 @@ def run_sweep(
                         advance()
             else:
                 _run_dask(executor, job, gains, pending, fp, finish, advance)
-    finally:
-        if writer is not None:
-            writer.shutdown(wait=True)  # every finished tile is on disk, even after a Ctrl-C
-    for f in saves:
-        f.result()
+    except BaseException:
+        if store is not None:
+            store.flush(check=False)  # every finished tile is on disk, even after a Ctrl-C
+        raise
+    if store is not None:
+        store.flush()
     t_done = time.perf_counter()
 
     cells = {n: np.concatenate([results[t][n] for t, _, _ in tiles]) for n in ROLLOUT_VARS}
