@@ -168,8 +168,9 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
             let ch = &mut g.chunks[ci];
             for j in (0..stepped).step_by(V::WIDTH) {
                 let ld = |a: &[f64; PAD]| V::load(&a[j..]);
-                let (x, y, th) = (ld(&ch.x), ld(&ch.y), ld(&ch.th));
-                let (e, cos_e3, d2, live) = observe::<V>(ch, j, lim, target, target_sc, kf);
+                let q = pose::<V>(ch, j);
+                let [x, y, th, sin_th, cos_th] = q;
+                let (e, cos_e3, d2, live) = observe::<V>(ch, j, q, lim, target, target_sc, kf);
                 any_alive |= V::any(live);
                 let ise = ld(&ch.ise);
                 (ise + c(lim.ts) * (d2 + e[2] * e[2])).store_where(live, ise, &mut ch.ise[j..]);
@@ -210,8 +211,10 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let (sp, cp) = if anchor {
                     sin_cos(th + half)
                 } else {
-                    let (s, co) = (ld(&ch.sin_th), ld(&ch.cos_th));
-                    (s * cos_half + co * sin_half, co * cos_half - s * sin_half)
+                    (
+                        sin_th * cos_half + cos_th * sin_half,
+                        cos_th * cos_half - sin_th * sin_half,
+                    )
                 };
                 let th_new = wrap_near(th + w * ts);
                 // sin and cos of the next heading θ + 2·half by angle addition: a few ulp from
@@ -252,19 +255,37 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     for ci in 0..g.chunks.len() {
         let stepped = g.stepped(ci, V::WIDTH);
         for j in (0..stepped).step_by(V::WIDTH) {
-            observe::<V>(&mut g.chunks[ci], j, lim, target, target_sc, c(n as f64));
+            let ch = &mut g.chunks[ci];
+            let q = pose::<V>(ch, j);
+            observe::<V>(ch, j, q, lim, target, target_sc, c(n as f64));
         }
     }
 }
 
-/// The tracking error of lanes `j..j + WIDTH` of a chunk at sample `kf` (SPEC §3) and the checks
-/// of SPEC §7: marks lanes diverged, or records their error and any violation. `target_sc` is
+/// `[x, y, θ, sin θ, cos θ]` of lanes `j..j + WIDTH` of a chunk.
+#[inline(always)]
+fn pose<V: Vector>(ch: &Chunk, j: usize) -> [V; 5] {
+    // Written out: a closure would not inherit the caller's target features, and its loads
+    // would not inline.
+    [
+        V::load(&ch.x[j..]),
+        V::load(&ch.y[j..]),
+        V::load(&ch.th[j..]),
+        V::load(&ch.sin_th[j..]),
+        V::load(&ch.cos_th[j..]),
+    ]
+}
+
+/// The tracking error of lanes `j..j + WIDTH` of a chunk, at [`pose`] `q`, at sample `kf` (SPEC
+/// §3) and the checks of SPEC §7: marks lanes diverged, or records their error and any
+/// violation. `target_sc` is
 /// `(sin θ_r, cos θ_r)`. Returns the error, `cos e3 = cos(θ_r − θ)` by angle subtraction (the wrap
 /// does not change it), `e1² + e2²`, and which lanes are alive after the check.
 #[inline(always)]
 fn observe<V: Vector>(
     ch: &mut Chunk,
     j: usize,
+    [x, y, th, s, co]: [V; 5],
     lim: &Limits,
     target: [V; 3],
     target_sc: (V, V),
@@ -272,8 +293,6 @@ fn observe<V: Vector>(
 ) -> ([V; 3], V, V, V::Mask) {
     let c = V::splat;
     let ld = |a: &[f64; PAD]| V::load(&a[j..]);
-    let (x, y, th) = (ld(&ch.x), ld(&ch.y), ld(&ch.th));
-    let (s, co) = (ld(&ch.sin_th), ld(&ch.cos_th));
     let dx = target[0] - x;
     let dy = target[1] - y;
     let e = [
