@@ -1,6 +1,7 @@
-//! Cost per robot-step of the rollout kernels: the lane kernel on each CPU path this machine has,
-//! and the libm scalar kernel, on one thread, across batch size B and step count N (figure-eight,
-//! `Robot::small()` limits, the book's gains, initial errors up to 0.3 m / 0.5 rad).
+//! Cost per robot-step of the rollout kernel on each CPU path this machine has, on one thread,
+//! across batch size B and step count N (figure-eight, `Robot::small()` limits, the book's gains,
+//! initial errors up to 0.3 m / 0.5 rad), and per disturbance case at B = 4096, N = 1000: plain,
+//! pose noise, slip, lag, all three, and a record.
 //!
 //! `cargo bench --bench rollout` (release profile); criterion reports time per batch, and the
 //! throughput line is in robot-steps (elements) per second.
@@ -9,7 +10,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use std::hint::black_box;
 use std::time::Duration;
 use wmr_fast::kernel::{self, Path};
-use wmr_fast::rollout::{rollout, Batch, Outcome};
+use wmr_fast::rollout::{Batch, Outcome};
 
 mod common;
 
@@ -32,17 +33,29 @@ fn bench(c: &mut Criterion) {
         for path in Path::available() {
             group.bench_function(id(path.name()), |bench| {
                 bench.iter(|| {
-                    kernel::run_range(path, &r, &cfg, &batch, 0, &mut out, false);
+                    kernel::run_range(path, &r, &cfg, &batch, 0, &mut out, None, false);
                     black_box(&out);
                 })
             });
         }
-        group.bench_function(id("scalar-libm"), |bench| {
+    }
+    let (b, n) = (4096, 1000);
+    let (r, _, gains, poses) = common::setup(b, n);
+    let batch = Batch::Broadcast {
+        gains: &gains,
+        poses: &poses,
+    };
+    let mut out = vec![Outcome::default(); b];
+    let (mut rp, mut ri) = (vec![0.0; b * 3 * (n + 1)], vec![0.0; b * 2 * n]);
+    group.throughput(Throughput::Elements((b * n) as u64));
+    let path = Path::detect();
+    for (case, cfg) in common::cases() {
+        let id = BenchmarkId::new(case, format!("B={b}/N={n}"));
+        let record = case == "record";
+        group.bench_function(id, |bench| {
             bench.iter(|| {
-                for (i, o) in out.iter_mut().enumerate() {
-                    let (k, p, s) = batch.rollout(i);
-                    *o = rollout(&r, &cfg, k, p, s, None);
-                }
+                let rec = record.then(|| (&mut rp[..], &mut ri[..]));
+                kernel::run_range(path, &r, &cfg, &batch, 0, &mut out, rec, false);
                 black_box(&out);
             })
         });

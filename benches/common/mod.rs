@@ -1,8 +1,10 @@
 //! The rollout workload shared by `benches/rollout.rs` and `examples/steps.rs`: the figure-eight
 //! at Ts = 0.033 for N steps, `Robot::small()` limits, the book's gains, and a deterministic
-//! spread of B initial errors up to 0.3 m / 0.5 rad.
+//! spread of B initial errors up to 0.3 m / 0.5 rad; and the disturbance cases of the benches.
 
-use wmr_fast::rollout::Config;
+#![allow(dead_code)] // each user takes what it needs
+
+use wmr_fast::rollout::{Config, Noise};
 use wmr_fast::tracking::pose_from_error;
 use wmr_fast::{Gains, Reference, Robot};
 
@@ -21,4 +23,39 @@ pub fn setup(b: usize, n: usize) -> (Reference, Config, Vec<Gains>, Vec<[f64; 3]
         })
         .collect();
     (r, cfg, gains, poses)
+}
+
+/// The disturbance cases: their names and configurations (`record` is the plain configuration
+/// with a per-step record kept). The noise is that of `benches/peers.py`.
+pub fn cases() -> Vec<(&'static str, Config)> {
+    let plain = Config {
+        robot: Robot::small(),
+        ..Config::default()
+    };
+    let with = |noise: Noise| Config { noise, ..plain };
+    let pose = Noise {
+        pose_std: [0.01, 0.01, 0.01],
+        ..Noise::default()
+    };
+    let slip = Noise {
+        slip_std: 0.05,
+        ..Noise::default()
+    };
+    let lag = Noise {
+        lag_tau: 0.05,
+        ..Noise::default()
+    };
+    let all = Noise {
+        pose_std: pose.pose_std,
+        slip_std: slip.slip_std,
+        lag_tau: lag.lag_tau,
+    };
+    vec![
+        ("plain", plain),
+        ("pose-noise", with(pose)),
+        ("slip", with(slip)),
+        ("lag", with(lag)),
+        ("all-three", with(all)),
+        ("record", plain),
+    ]
 }

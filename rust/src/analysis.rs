@@ -4,10 +4,11 @@
 //! periodic reference, the Floquet multipliers of the continuous loop.
 
 use crate::control::{Gains, Law};
+use crate::engine::with_threads;
 use crate::error::{all_finite, invalid, Result};
 use crate::math::{sinc, sinc_prime};
 use crate::reference::Reference;
-use crate::rollout::{with_threads, Config};
+use crate::rollout::Config;
 use nalgebra::{Complex, Matrix2, Matrix3, Matrix3x2, Matrix3x6, Vector2, Vector3};
 use rayon::prelude::*;
 

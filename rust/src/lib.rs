@@ -1,11 +1,14 @@
 //! wmr_fast: the tracking-error controller of a differential-drive robot, simulated in batches.
 //!
 //! The data path runs one way: a [`reference::Reference`] and a [`robot::Robot`] → a batch of
-//! closed-loop rollouts ([`rollout`], vectorised in [`kernel`]) → per-rollout metrics, or per-cell [`stats`] for a map. [`analysis`] gives the linear
-//! answers for the same gains. Only [`python`] (behind the `python` feature) knows Python exists.
+//! closed-loop rollouts ([`engine`] dispatches, [`kernel`] runs them, [`rollout`] holds the types
+//! they share) → per-rollout metrics, or per-cell [`stats`] for a map. [`analysis`] gives the
+//! linear answers for the same gains. Only `python` (behind the `python` feature) knows Python
+//! exists.
 
 pub mod analysis;
 pub mod control;
+pub mod engine;
 pub mod error;
 pub mod kernel;
 pub mod math;
@@ -20,7 +23,8 @@ pub mod tracking;
 mod python;
 
 pub use control::{Gains, Law};
+pub use engine::simulate;
 pub use error::{Result, WmrError};
 pub use reference::Reference;
 pub use robot::Robot;
-pub use rollout::{simulate, Batch, Config, Criteria, Noise, Outcome, Simulation};
+pub use rollout::{Batch, Config, Criteria, Noise, Outcome, Simulation};

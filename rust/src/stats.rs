@@ -3,9 +3,10 @@
 //! Python one row per cell instead of one per rollout.
 
 use crate::control::Gains;
+use crate::engine::{run_range, validate, with_threads};
 use crate::error::Result;
 use crate::reference::Reference;
-use crate::rollout::{run_range, validate, with_threads, Batch, Config, Outcome};
+use crate::rollout::{Batch, Config, Outcome};
 use rayon::prelude::*;
 
 /// The statistics of one cell. Order statistics follow NumPy's `quantile(...,
@@ -171,8 +172,8 @@ pub fn grid_stats(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernel::reference_loop::rollout;
     use crate::robot::Robot;
-    use crate::rollout::rollout;
     use proptest::prelude::*;
 
     fn outcome(ise: f64, fe: [f64; 3], diverged: bool, settle: f64, sat: f64) -> Outcome {
@@ -268,7 +269,7 @@ mod tests {
             let got = grid_stats(&reference, &cfg, &gains, &poses, Some(threads)).unwrap();
             prop_assert_eq!(got.len(), cells);
             for (k, stats) in gains.iter().zip(&got) {
-                // The scalar kernel's outcomes agree with the lane kernel's to rounding only.
+                // The reference loop's outcomes agree with the kernel's to rounding only.
                 let scalar: Vec<Outcome> = poses
                     .iter()
                     .enumerate()

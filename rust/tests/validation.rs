@@ -5,8 +5,9 @@
 //! finite or flagged diverged — never NaN.
 
 use proptest::prelude::*;
+use wmr_fast::engine;
 use wmr_fast::reference::Shape;
-use wmr_fast::rollout::{self, Batch, Config, Criteria, Noise};
+use wmr_fast::rollout::{Batch, Config, Criteria, Noise};
 use wmr_fast::{Law, Reference, Robot};
 
 /// Any f64, weighted toward the values that break arithmetic.
@@ -215,7 +216,7 @@ fn threads() -> impl Strategy<Value = Option<usize>> {
     ])
 }
 
-fn check_outcomes(sim: &rollout::Simulation, b: usize, n: usize, record: bool) {
+fn check_outcomes(sim: &wmr_fast::Simulation, b: usize, n: usize, record: bool) {
     assert_eq!(sim.outcomes.len(), b);
     for (i, o) in sim.outcomes.iter().enumerate() {
         assert!(!o.ise.is_nan(), "rollout {i}: NaN ise {o:?}");
@@ -267,15 +268,15 @@ proptest! {
         } else {
             Batch::Broadcast { gains: &gains, poses: &poses }
         };
-        let checked = rollout::validate(&reference, &cfg, &batch, record, u128::MAX);
-        let sim = rollout::simulate(&reference, &cfg, &batch, record, threads);
+        let checked = engine::validate(&reference, &cfg, &batch, record, u128::MAX);
+        let sim = engine::simulate(&reference, &cfg, &batch, record, threads);
         match (&checked, &sim) {
             (Ok(b), Ok(sim)) => check_outcomes(sim, *b, reference.steps(), record),
             (Err(e), Err(f)) => prop_assert_eq!(e, f),
             (Ok(_), Err(e)) => {
                 // Only the thread count is checked after validation.
                 prop_assert!(e.to_string().starts_with("threads"), "{}", e);
-                prop_assert!(matches!(threads, Some(0)) || threads.unwrap_or(0) > rollout::MAX_THREADS);
+                prop_assert!(matches!(threads, Some(0)) || threads.unwrap_or(0) > engine::MAX_THREADS);
             }
             (Err(e), Ok(_)) => prop_assert!(false, "validate refused ({e}) but simulate ran"),
         }
@@ -315,8 +316,8 @@ proptest! {
         let gains = [k];
         let poses = [p];
         let batch = Batch::Broadcast { gains: &gains, poses: &poses };
-        if rollout::validate(&reference, &cfg, &batch, true, u128::MAX).is_ok() {
-            let sim = rollout::simulate(&reference, &cfg, &batch, true, Some(1)).unwrap();
+        if engine::validate(&reference, &cfg, &batch, true, u128::MAX).is_ok() {
+            let sim = engine::simulate(&reference, &cfg, &batch, true, Some(1)).unwrap();
             check_outcomes(&sim, 1, reference.steps(), true);
         }
     }
@@ -414,7 +415,7 @@ fn validation_names_the_argument() {
         ),
     ];
     for (name, cfg) in bad_cfgs {
-        let e = rollout::validate(&reference, &cfg, &ok, false, u128::MAX).unwrap_err();
+        let e = engine::validate(&reference, &cfg, &ok, false, u128::MAX).unwrap_err();
         assert!(e.to_string().starts_with(name), "{e} should name {name}");
     }
     let empty: [[f64; 6]; 0] = [];
@@ -445,11 +446,11 @@ fn validation_names_the_argument() {
         ),
     ];
     for (name, batch) in bad_batches {
-        let e = rollout::validate(&reference, &Config::default(), &batch, false, u128::MAX)
-            .unwrap_err();
+        let e =
+            engine::validate(&reference, &Config::default(), &batch, false, u128::MAX).unwrap_err();
         assert!(e.to_string().starts_with(name), "{e} should name {name}");
     }
-    let e = rollout::validate(&reference, &Config::default(), &ok, true, 10).unwrap_err();
+    let e = engine::validate(&reference, &Config::default(), &ok, true, 10).unwrap_err();
     assert!(e.to_string().starts_with("record"), "{e}");
 }
 
@@ -499,8 +500,8 @@ fn a_hand_built_reference_is_checked() {
         },
     ];
     for r in cases {
-        assert!(rollout::validate(&r, &Config::default(), &batch, false, u128::MAX).is_err());
-        assert!(rollout::simulate(&r, &Config::default(), &batch, true, Some(1)).is_err());
+        assert!(engine::validate(&r, &Config::default(), &batch, false, u128::MAX).is_err());
+        assert!(engine::simulate(&r, &Config::default(), &batch, true, Some(1)).is_err());
     }
-    assert!(rollout::simulate(&good, &Config::default(), &batch, true, None).is_ok());
+    assert!(engine::simulate(&good, &Config::default(), &batch, true, None).is_ok());
 }

@@ -1,19 +1,23 @@
-//! A group of noise-free rollouts stepped together: structure-of-arrays state, steps outer, lanes
-//! inner, every branch of SPEC §6–§7 a per-lane select, so the lane loop vectorises and each lane
-//! goes through the same arithmetic as every other (its bits do not depend on its lane or group).
+//! A group of rollouts stepped together: structure-of-arrays state, steps outer, lanes inner,
+//! every branch of SPEC §6–§7 a per-lane select, so the lane loop vectorises and each lane goes
+//! through the same arithmetic as every other (its bits do not depend on its lane or group).
 //!
-//! The loop mirrors [`crate::rollout::rollout`] expression for expression; the differences are
-//! rounding-level: the trigonometry and wrap of [`super::trig`], `sin θ`/`cos θ` carried from the
-//! previous step by angle addition (and the arc's `sin φ`/`cos φ` from them on every other step,
-//! see [`ANCHOR`]), `cos e3` by angle subtraction, and multiplications by
-//! reciprocals where the scalar kernel
-//! divides (`1/σ`, `1/L`, `1/v_max`, `1/w_max`). A diverged lane is frozen rather than left: its
-//! metrics stop changing and its pose is put back on the reference so that the work it still does
-//! stays on ordinary numbers.
+//! One step, in SPEC §7's order: the tracking error and the checks of the criteria; the error the
+//! controller sees (pose noise, from [`super::rng`]); the law; the saturation; on the wheel path
+//! the wheel commands, the acceleration limit, the lag and the slip; the exact arc. The scalar
+//! reference of the tests ([`super::reference_loop`]) computes the same expressions with libm;
+//! the differences are rounding-level: the trigonometry and wrap of [`super::trig`], `sin θ`/`cos θ`
+//! carried from the previous step by angle addition (and the arc's `sin φ`/`cos φ` from them on
+//! every other step, see [`ANCHOR`]), the noisy heading's by angle addition too, `cos e3` by angle
+//! subtraction, and multiplications by reciprocals where the scalar loop divides (`1/σ`, `1/L`,
+//! `1/v_max`, `1/w_max`). A diverged lane is frozen rather than left: its metrics stop changing
+//! and its pose is put back on the reference so that the work it still does stays on ordinary
+//! numbers.
 
 use super::law::LaneLaw;
+use super::rng::{self, FILL};
 use super::simd::Vector;
-use super::trig::{sin_cos, sin_cos_sinc, wrap_near, ARG_LIMIT};
+use super::trig::{kernels, sin_cos, sin_cos_sinc, wrap_near};
 use crate::control::Gains;
 use crate::reference::Reference;
 
@@ -22,7 +26,7 @@ pub(super) const GROUP: usize = 64;
 
 /// Lanes per chunk (two of the widest vectors). A partial group is padded to whole vectors, so
 /// that its lanes run through the vector body like all others.
-pub(super) const PAD: usize = 16;
+pub(crate) const PAD: usize = 16;
 
 /// Every `ANCHOR`-th step evaluates `sin φ`, `cos φ` of the arc's mid heading `φ = θ + h`; the
 /// steps between turn the carried `sin θ`, `cos θ` by `h` instead (see [`run`]), which saves an
@@ -34,7 +38,7 @@ const ANCHOR: usize = 2;
 /// What a lane still alive has as `dead_at`.
 const ALIVE: f64 = f64::INFINITY;
 
-/// The constants of a batch, derived exactly as the scalar kernel derives them (`bound2` capped).
+/// The constants of a batch, derived exactly as the scalar loop derives them (`bound2` capped).
 #[derive(Clone, Copy)]
 pub(super) struct Limits<'a> {
     /// `(sin θ_r, cos θ_r)` at each sample of the reference ([`sin_cos`], made once per call
@@ -49,6 +53,27 @@ pub(super) struct Limits<'a> {
     pub w_max: f64,
     pub wheel_base: f64,
     pub dv_max: f64,
+    /// The disturbances that are on (SPEC §7, [`crate::rollout::Noise`]): per-axis standard
+    /// deviations of the measured pose, and the keys of their streams.
+    pub pose_noise: Option<([f64; 3], [u32; 8])>,
+    pub slip: Option<(f64, [u32; 8])>,
+    /// `1 − exp(−Ts/τ)` of the first-order wheel response.
+    pub lag: Option<f64>,
+}
+
+impl Limits<'_> {
+    fn noisy(&self) -> bool {
+        self.pose_noise.is_some() || self.slip.is_some()
+    }
+}
+
+/// [`FILL`] steps of a chunk's disturbances, drawn ahead.
+#[derive(Clone, Copy)]
+pub(super) struct Draws {
+    /// Per step: the measured pose's offsets `δx, δy, δθ` and `sin δθ`, `cos δθ`.
+    pose: [[[f64; PAD]; 5]; FILL],
+    /// Per step: the wheels' slip factors `1 + σ n` (right, left).
+    slip: [[[f64; PAD]; 2]; FILL],
 }
 
 /// The state and running metrics of [`PAD`] rollouts, one array per quantity: the unit the
@@ -65,6 +90,12 @@ pub(super) struct Chunk {
     /// Previous wheel commands (right, left).
     pub prev_r: [f64; PAD],
     pub prev_l: [f64; PAD],
+    /// The wheels' speeds after the lag (right, left).
+    pub act_r: [f64; PAD],
+    pub act_l: [f64; PAD],
+    /// What the robot drove with this step, `(v, w)` (for a record).
+    pub drv_v: [f64; PAD],
+    pub drv_w: [f64; PAD],
     pub ise: [f64; PAD],
     /// The last error seen while alive.
     pub e: [[f64; PAD]; 3],
@@ -74,9 +105,9 @@ pub(super) struct Chunk {
     pub last_violation: [f64; PAD],
     /// Sample at which the rollout diverged; [`ALIVE`] while it has not.
     pub dead_at: [f64; PAD],
-    /// Set when an argument left the range where [`super::trig`] is accurate: such a lane's
-    /// result is thrown away and recomputed by the scalar kernel (1 = set).
-    pub out_of_range: [f64; PAD],
+    /// Each lane's sample (its random streams), low and high words.
+    pub stream: [[u32; PAD]; 2],
+    draws: Draws,
 }
 
 impl Chunk {
@@ -89,12 +120,20 @@ impl Chunk {
         cos_th: [1.0; PAD],
         prev_r: [0.0; PAD],
         prev_l: [0.0; PAD],
+        act_r: [0.0; PAD],
+        act_l: [0.0; PAD],
+        drv_v: [0.0; PAD],
+        drv_w: [0.0; PAD],
         ise: [0.0; PAD],
         e: [[0.0; PAD]; 3],
         saturated: [0.0; PAD],
         last_violation: [-1.0; PAD],
         dead_at: [ALIVE; PAD],
-        out_of_range: [0.0; PAD],
+        stream: [[0; PAD]; 2],
+        draws: Draws {
+            pose: [[[0.0; PAD]; 5]; FILL],
+            slip: [[[1.0; PAD]; 2]; FILL],
+        },
     };
 }
 
@@ -103,6 +142,13 @@ pub(super) struct Group {
     chunks: Vec<Chunk>,
     /// Lanes holding a rollout; the last chunk's others are stepped only up to the vector width.
     used: usize,
+}
+
+/// Where a group's per-step record goes: its rollouts' rows of `poses` `(N+1)·3` and `inputs`
+/// `N·2`, row-major.
+pub(super) struct Record<'a> {
+    pub poses: &'a mut [f64],
+    pub inputs: &'a mut [f64],
 }
 
 impl Group {
@@ -121,40 +167,117 @@ impl Group {
         (self.used - ci * PAD).min(PAD).next_multiple_of(width)
     }
 
+    /// Lanes of chunk `ci` that hold a rollout.
+    fn holding(&self, ci: usize) -> usize {
+        (self.used - ci * PAD).min(PAD)
+    }
+
     /// Lane `l`: its chunk and its index there.
     pub fn lane(&self, l: usize) -> (&Chunk, usize) {
         (&self.chunks[l / PAD], l % PAD)
     }
 
-    /// Puts a rollout with gains `k` from `pose` in lane `l`; wheels start at rest (SPEC §6.3).
-    pub fn set(&mut self, l: usize, k: &Gains, pose: [f64; 3]) {
+    /// Puts a rollout with gains `k` from `pose` in lane `l`, drawing from the streams of
+    /// `sample`; wheels start at rest (SPEC §6.3).
+    pub fn set(&mut self, l: usize, k: &Gains, pose: [f64; 3], sample: u64) {
         let (c, i) = (&mut self.chunks[l / PAD], l % PAD);
         for (kc, ki) in c.k.iter_mut().zip(k) {
             kc[i] = *ki;
         }
         c.x[i] = pose[0];
         c.y[i] = pose[1];
-        let tame = pose[2].abs() <= ARG_LIMIT;
-        c.out_of_range[i] = if tame { 0.0 } else { 1.0 };
-        c.th[i] = if tame { pose[2] } else { 0.0 };
+        c.th[i] = pose[2];
         // The one-lane instance of the vector code: the same bits as any lane of a vector.
-        (c.sin_th[i], c.cos_th[i]) = sin_cos(c.th[i]);
+        (c.sin_th[i], c.cos_th[i]) = sin_cos(pose[2]);
+        c.stream[0][i] = sample as u32;
+        c.stream[1][i] = (sample >> 32) as u32;
     }
 }
 
-/// Runs every lane of `g` through all steps, `V::WIDTH` lanes at a time.
+/// Draws steps `FILL·fill .. FILL·(fill + 1)` of a chunk's disturbances (see [`super::rng`]).
+#[inline(always)]
+fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
+    if let Some((std, key)) = lim.pose_noise {
+        // 3 normals a step: 24 a fill, 12 pairs, 3 blocks.
+        let mut n = [[0.0; PAD]; 3 * FILL];
+        for b in 0..3 {
+            let x = rng::block(&key, 3 * fill + b as u64, &ch.stream);
+            for p in 0..4 {
+                let j = 8 * b + 2 * p;
+                let (lo, hi) = n.split_at_mut(j + 1);
+                rng::box_muller::<V>(&x[2 * p], &x[2 * p + 1], &mut lo[j], &mut hi[0]);
+            }
+        }
+        let c = V::splat;
+        for (k, d) in ch.draws.pose.iter_mut().enumerate() {
+            for j in (0..PAD).step_by(V::WIDTH) {
+                let ld = |i: usize| V::load(&n[3 * k + i][j..]);
+                let th = c(std[2]) * ld(2);
+                (c(std[0]) * ld(0)).store(&mut d[0][j..]);
+                (c(std[1]) * ld(1)).store(&mut d[1][j..]);
+                th.store(&mut d[2][j..]);
+                let (s, co) = small_sin_cos(th);
+                s.store(&mut d[3][j..]);
+                co.store(&mut d[4][j..]);
+            }
+        }
+    }
+    if let Some((std, key)) = lim.slip {
+        // 2 normals a step: 16 a fill, 8 pairs, 2 blocks.
+        let c = V::splat;
+        for b in 0..2 {
+            let x = rng::block(&key, 2 * fill + b as u64, &ch.stream);
+            for p in 0..4 {
+                let (mut n0, mut n1) = ([0.0; PAD], [0.0; PAD]);
+                rng::box_muller::<V>(&x[2 * p], &x[2 * p + 1], &mut n0, &mut n1);
+                let d = &mut ch.draws.slip[4 * b + p];
+                for j in (0..PAD).step_by(V::WIDTH) {
+                    (c(1.0) + c(std) * V::load(&n0[j..])).store(&mut d[0][j..]);
+                    (c(1.0) + c(std) * V::load(&n1[j..])).store(&mut d[1][j..]);
+                }
+            }
+        }
+    }
+}
+
+/// [`sin_cos`] of a heading offset, nearly always within `[−0.78, 0.78]`, where the kernels
+/// alone are its bits.
+#[inline(always)]
+fn small_sin_cos<V: Vector>(x: V) -> (V, V) {
+    if V::any(!x.abs().le(V::splat(0.78))) {
+        return sin_cos(x);
+    }
+    let (s, c, _) = kernels(x);
+    (s, c)
+}
+
+/// Runs every lane of `g` through all steps, `V::WIDTH` lanes at a time, writing each step to
+/// `record` when one is given.
+///
+/// Compiled per law and per `WHEELS` (whether the wheel path — acceleration limit, lag, slip —
+/// runs at all); every other switch (pose noise, slip, lag, the record) is a branch on a value
+/// that is the same for every lane and every step, so it is predicted perfectly and costs a
+/// compare per vector (see the module doc of [`super`]).
 #[inline(always)]
 pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     law: L,
     r: &Reference,
     lim: &Limits,
     g: &mut Group,
+    mut record: Option<Record<'_>>,
 ) {
     let c = V::splat;
     // Reciprocals once: a multiply is much cheaper than a divide, and within an ulp of it.
     let (inv_v_max, inv_w_max) = (c(1.0 / lim.v_max), c(1.0 / lim.w_max));
     let inv_wheel_base = c(1.0 / lim.wheel_base);
     let n = r.steps();
+    let noisy = lim.noisy();
+    if let Some(rec) = record.as_mut() {
+        for l in 0..g.used {
+            let (ch, i) = g.lane(l);
+            rec.poses[l * 3 * (n + 1)..][..3].copy_from_slice(&[ch.x[i], ch.y[i], ch.th[i]]);
+        }
+    }
     for kk in 0..n {
         let target = [r.x[kk], r.y[kk], r.theta[kk]].map(c);
         let target_sc = lim.target_sc[kk];
@@ -162,10 +285,14 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
         let feed = law.feed(r.v[kk], r.w[kk]);
         let kf = c(kk as f64);
         let anchor = kk % ANCHOR == 0;
+        let slot = kk % FILL;
         let mut any_alive = false;
         for ci in 0..g.chunks.len() {
             let stepped = g.stepped(ci, V::WIDTH);
             let ch = &mut g.chunks[ci];
+            if noisy && slot == 0 {
+                draw::<V>(ch, lim, (kk / FILL) as u64);
+            }
             for j in (0..stepped).step_by(V::WIDTH) {
                 let ld = |a: &[f64; PAD]| V::load(&a[j..]);
                 let q = pose::<V>(ch, j);
@@ -175,9 +302,27 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let ise = ld(&ch.ise);
                 (ise + c(lim.ts) * (d2 + e[2] * e[2])).store_where(live, ise, &mut ch.ise[j..]);
 
+                // What the controller sees: the pose plus its measurement noise (SPEC §7, Noise).
+                let (e_seen, cos_seen) = if lim.pose_noise.is_some() {
+                    let d = &ch.draws.pose[slot];
+                    let ldd = |i: usize| V::load(&d[i][j..]);
+                    let (sd, cd) = (ldd(3), ldd(4));
+                    let (s_m, c_m) = (sin_th * cd + cos_th * sd, cos_th * cd - sin_th * sd);
+                    let dx = target[0] - (x + ldd(0));
+                    let dy = target[1] - (y + ldd(1));
+                    let e_m = [
+                        c_m * dx + s_m * dy,
+                        -s_m * dx + c_m * dy,
+                        wrap_near(target[2] - (th + ldd(2))),
+                    ];
+                    (e_m, target_sc.1 * c_m + target_sc.0 * s_m)
+                } else {
+                    (e, cos_e3)
+                };
+
                 // Command and limits (SPEC §4, §6); multiplying by 1/σ = 1 is exact: no select.
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
-                let (mut v, mut w) = law.command(&k, e, cos_e3, &feed);
+                let (mut v, mut w) = law.command(&k, e_seen, cos_seen, &feed);
                 let sigma = max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max);
                 // 1/σ is exactly 1 where nothing saturates: skip the divide and the products
                 // when no lane does.
@@ -195,11 +340,32 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                     vr.store(&mut ch.prev_r[j..]);
                     vl.store(&mut ch.prev_l[j..]);
                     limited = limited | ar | al;
-                    v = c(0.5) * (vr + vl);
-                    w = (vr - vl) * inv_wheel_base;
+                    // Without lag the wheels drive at their commands (`a + 1·(b − a)` need not
+                    // be `b`).
+                    let (mut dr, mut dl) = match lim.lag {
+                        None => (vr, vl),
+                        Some(a) => {
+                            let (pr, pl) = (ld(&ch.act_r), ld(&ch.act_l));
+                            let (nr, nl) = (pr + c(a) * (vr - pr), pl + c(a) * (vl - pl));
+                            nr.store(&mut ch.act_r[j..]);
+                            nl.store(&mut ch.act_l[j..]);
+                            (nr, nl)
+                        }
+                    };
+                    if lim.slip.is_some() {
+                        let d = &ch.draws.slip[slot];
+                        dr = dr * V::load(&d[0][j..]);
+                        dl = dl * V::load(&d[1][j..]);
+                    }
+                    v = c(0.5) * (dr + dl);
+                    w = (dr - dl) * inv_wheel_base;
                 }
                 let saturated = ld(&ch.saturated);
                 (saturated + c(1.0)).store_where(live & limited, saturated, &mut ch.saturated[j..]);
+                if record.is_some() {
+                    v.store(&mut ch.drv_v[j..]);
+                    w.store(&mut ch.drv_w[j..]);
+                }
 
                 // The exact arc (SPEC §7).
                 let ts = c(lim.ts);
@@ -221,15 +387,11 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 // sin_cos(θ') after an anchor, an ulp or so more each step after.
                 let s_new = sp * cos_half + cp * sin_half;
                 let c_new = cp * cos_half - sp * sin_half;
-                let tame = (w * ts).abs().le(c(ARG_LIMIT));
-                let flagged = ld(&ch.out_of_range);
-                c(1.0).store_where(live & !tame, flagged, &mut ch.out_of_range[j..]);
-                let move_on = live & tame;
                 let new = [x + arc * cp, y + arc * sp, th_new, s_new, c_new];
                 let held = [target[0], target[1], target[2], target_sc.0, target_sc.1];
                 // Selects only when some lane does not move on (the same bits).
-                let new = if V::any(!move_on) {
-                    [0, 1, 2, 3, 4].map(|i| V::select(move_on, new[i], held[i]))
+                let new = if V::any(!live) {
+                    [0, 1, 2, 3, 4].map(|i| V::select(live, new[i], held[i]))
                 } else {
                     new
                 };
@@ -245,6 +407,19 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 }
             }
         }
+        if let Some(rec) = record.as_mut() {
+            for ci in 0..g.chunks.len() {
+                let ch = &g.chunks[ci];
+                for i in 0..g.holding(ci) {
+                    let l = ci * PAD + i;
+                    let p = &mut rec.poses[l * 3 * (n + 1) + 3 * (kk + 1)..][..3];
+                    p.copy_from_slice(&[ch.x[i], ch.y[i], ch.th[i]]);
+                    let u = &mut rec.inputs[l * 2 * n + 2 * kk..][..2];
+                    u.copy_from_slice(&[ch.drv_v[i], ch.drv_w[i]]);
+                }
+            }
+        }
+        // Every lane frozen: nothing is left to compute (a record's later rows become NaN).
         if !any_alive {
             return;
         }
@@ -278,9 +453,9 @@ fn pose<V: Vector>(ch: &Chunk, j: usize) -> [V; 5] {
 
 /// The tracking error of lanes `j..j + WIDTH` of a chunk, at [`pose`] `q`, at sample `kf` (SPEC
 /// §3) and the checks of SPEC §7: marks lanes diverged, or records their error and any
-/// violation. `target_sc` is
-/// `(sin θ_r, cos θ_r)`. Returns the error, `cos e3 = cos(θ_r − θ)` by angle subtraction (the wrap
-/// does not change it), `e1² + e2²`, and which lanes are alive after the check.
+/// violation. `target_sc` is `(sin θ_r, cos θ_r)`. Returns the error, `cos e3 = cos(θ_r − θ)` by
+/// angle subtraction (the wrap does not change it), `e1² + e2²`, and which lanes are alive after
+/// the check.
 #[inline(always)]
 fn observe<V: Vector>(
     ch: &mut Chunk,
@@ -301,11 +476,11 @@ fn observe<V: Vector>(
         wrap_near(target[2] - th),
     ];
     let d2 = e[0] * e[0] + e[1] * e[1];
-    // As the scalar kernel: past the bound, or not finite — the state, the squared error (it
+    // As the scalar loop: past the bound, or not finite — the state, the squared error (it
     // overflows first when the bound is near float64's limit) or the ISE so far. `d2 ≤ bound2`
     // with `bound2` capped at the largest double is `d2` within the bound and finite (`d2` is
-    // never −∞), and `e3` is always finite here: `θ` and `θ_r` are (a lane's `θ` moves on only
-    // by a finite, tame turn).
+    // never −∞), and `e3` is always finite here: `θ` and `θ_r` are (a live lane's `θ` moves on
+    // by a finite turn, wrapped over every finite angle).
     let ok = d2.le(c(lim.bound2)) & ld(&ch.ise).lt(c(f64::INFINITY));
     let dead_at = ld(&ch.dead_at);
     let alive = dead_at.eq(c(ALIVE));

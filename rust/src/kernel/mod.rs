@@ -1,8 +1,25 @@
-//! The vectorised rollout kernel: noise-free rollouts without a record, in groups of lanes
-//! stepped together ([`lanes`]) with vectorisable trigonometry ([`trig`]), compiled three times
-//! and chosen at run time for the CPU ([`Path`]), so that a wheel built for baseline x86-64 is
-//! fast too. Noisy configurations and recorded runs use the scalar kernel
-//! [`crate::rollout::rollout`].
+//! The one rollout engine: every rollout of `simulate` and of a sweep runs here, in groups of
+//! lanes stepped together ([`lanes`]) with vectorisable trigonometry ([`trig`]) and random
+//! normals drawn in the lanes ([`rng`]), compiled three times and chosen at run time for the CPU
+//! ([`Path`]), so that a wheel built for baseline x86-64 is fast too. Pose noise, slip, lag, a
+//! per-step record and angles of any size are all handled in the lanes: there is no second
+//! kernel. A plain scalar loop of the same model exists only as the tests' reference
+//! ([`reference_loop`], compiled for tests alone).
+//!
+//! **Layers.** [`crate::rollout`] holds the types every part shares (configuration, batch,
+//! outcome and its metrics); this module imports it and [`crate::control`], never the reverse;
+//! [`crate::engine`] on top validates, picks the threads and calls [`run_range`].
+//!
+//! **What is compiled per case.** The lane loop is compiled per CPU path (3), per law (3) and per
+//! `WHEELS` (2: whether any wheel stage — acceleration limit, lag, slip — runs): 18 copies.
+//! Everything else — pose noise, slip, lag, the record — is a run-time branch on a value that is
+//! the same for every lane and every step: a compare and a jump per vector of lanes, predicted
+//! perfectly. Measured with callgrind on the AVX2 path (`examples/steps.rs`, B = 4096, N = 1000,
+//! `Robot::small()`): the noise-free loop takes the same instructions per robot-step with these
+//! branches as without them (see `benches/README.md`), so compiling them as const generics
+//! would multiply the copies (and the build time) for nothing. Plant features and laws added
+//! later follow the same rule: a const generic only where a measured count shows the branch
+//! costs, a uniform run-time branch everywhere else, so the matrix grows additively.
 //!
 //! **Determinism.** Every lane of every group on every path goes through the same IEEE-rounded
 //! operations in the same order: no fused multiply-add (none is written, and Rust never contracts
@@ -10,19 +27,23 @@
 //! rounding by an exact add-and-subtract trick, selects instead of branches — the branches there
 //! are (skip `1/σ` and its products when no lane of a vector saturates, skip the acceleration
 //! limit's selects when no wheel of a vector hits it, skip the selects of the new pose when every
-//! lane moves on, skip the reduction of a half-step turn and
-//! the `sinc` series when every lane's is within `[1e-4, 0.78]`, skip a wrap when every lane's
-//! angle is within `[−π, π]`) choose between computations with the same bits, and a masked store
-//! (AVX-512) leaves memory as a select and a store would. Results are
-//! therefore bit-identical whatever the thread count, the split of the batch, a rollout's lane or
-//! group, the padding of a partial group, and the CPU path (AVX-512, AVX2 or baseline): the tests
-//! check all of these. They differ from the libm scalar kernel by rounding only (`sin`, `cos`,
-//! the wrap, a few angle additions and reciprocals: an ulp or a few each, see [`lanes`]), which a
-//! stiff loop amplifies (tests: 1e-12 relative on typical rollouts, 1e-7 on the worst
-//! well-conditioned rollout of a stiff batch).
+//! lane moves on, skip the reduction of a half-step turn and the `sinc` series when every lane's
+//! is within `[1e-4, 0.78]`, skip a wrap when every lane's angle is within `[−π, π]`, take the
+//! scalar Payne–Hanek reduction for the lanes beyond `2·10⁵` rad) choose between computations
+//! with the same bits, and a masked store (AVX-512) leaves memory as a select and a store would.
+//! The random numbers are integer arithmetic keyed by `(seed, sample)`. Results are therefore
+//! bit-identical whatever the thread count, the split of the batch, a rollout's lane or group,
+//! the padding of a partial group, whether a record is kept, and the CPU path (AVX-512, AVX2 or
+//! baseline): the tests check all of these. They differ from the libm reference loop by rounding
+//! only (`sin`, `cos`, `log`, the wrap, a few angle additions and reciprocals: an ulp or a few
+//! each, see [`lanes`]), which a stiff loop amplifies (tests: 1e-12 relative on typical rollouts,
+//! 1e-7 on the worst well-conditioned rollout of a stiff batch).
 
 mod lanes;
 mod law;
+#[cfg(test)]
+pub(crate) mod reference_loop;
+pub mod rng;
 mod simd;
 mod trig;
 
@@ -31,8 +52,9 @@ mod tests;
 
 use crate::control::Law;
 use crate::reference::Reference;
-use crate::rollout::{rollout, Batch, Config, Outcome};
-use lanes::{Group, Limits, GROUP, PAD};
+use crate::rollout::{Batch, Config, Outcome};
+use crate::scenario::Purpose;
+use lanes::{Group, Limits, Record, GROUP, PAD};
 use rayon::prelude::*;
 use simd::Vector;
 use trig::sin_cos;
@@ -80,13 +102,10 @@ impl Path {
     }
 }
 
-/// Whether the kernel computes `cfg`'s model (otherwise use the scalar kernel).
-pub fn supports(cfg: &Config) -> bool {
-    cfg.noise.is_off()
-}
-
-/// Rollouts `start..start + out.len()` of a validated batch into `out`, on `path` (the baseline
-/// if this CPU lacks it); `cfg` must be [`supports`]ed. Parallel over groups when `parallel`.
+/// Rollouts `start..start + out.len()` of a validated batch into `out`, and into `record` (rows
+/// `(N+1)·3` of poses and `N·2` of driven inputs for exactly those rollouts) when given, on
+/// `path` (the baseline if this CPU lacks it). Parallel over groups when `parallel`.
+#[allow(clippy::too_many_arguments)]
 pub fn run_range(
     path: Path,
     reference: &Reference,
@@ -94,34 +113,46 @@ pub fn run_range(
     batch: &Batch<'_>,
     start: usize,
     out: &mut [Outcome],
+    record: Option<(&mut [f64], &mut [f64])>,
     parallel: bool,
 ) {
-    debug_assert!(supports(cfg));
     let path = if path.is_supported() {
         path
     } else {
         Path::Baseline
     };
     let target_sc: Vec<(f64, f64)> = reference.theta.iter().map(|&t| sin_cos(t)).collect();
-    let one = |(i, chunk): (usize, &mut [Outcome])| {
-        run_group(
-            path,
-            reference,
-            &target_sc,
-            cfg,
-            batch,
-            start + i * GROUP,
-            chunk,
-        )
+    let n = reference.steps();
+    let one = |i: usize, chunk: &mut [Outcome], rec: Option<Record<'_>>| {
+        let first = start + i * GROUP;
+        run_group(path, reference, &target_sc, cfg, batch, first, chunk, rec)
     };
-    if parallel {
-        out.par_chunks_mut(GROUP).enumerate().for_each(one);
-    } else {
-        out.chunks_mut(GROUP).enumerate().for_each(one);
+    match (record, parallel) {
+        (None, false) => out
+            .chunks_mut(GROUP)
+            .enumerate()
+            .for_each(|(i, c)| one(i, c, None)),
+        (None, true) => out
+            .par_chunks_mut(GROUP)
+            .enumerate()
+            .for_each(|(i, c)| one(i, c, None)),
+        (Some((poses, inputs)), false) => out
+            .chunks_mut(GROUP)
+            .zip(poses.chunks_mut(GROUP * 3 * (n + 1)))
+            .zip(inputs.chunks_mut(GROUP * 2 * n))
+            .enumerate()
+            .for_each(|(i, ((c, poses), inputs))| one(i, c, Some(Record { poses, inputs }))),
+        (Some((poses, inputs)), true) => out
+            .par_chunks_mut(GROUP)
+            .zip(poses.par_chunks_mut(GROUP * 3 * (n + 1)))
+            .zip(inputs.par_chunks_mut(GROUP * 2 * n))
+            .enumerate()
+            .for_each(|(i, ((c, poses), inputs))| one(i, c, Some(Record { poses, inputs }))),
     }
 }
 
 /// Rollouts `first..first + out.len()` (at most [`GROUP`]) as one group.
+#[allow(clippy::too_many_arguments)]
 fn run_group(
     path: Path,
     reference: &Reference,
@@ -130,17 +161,18 @@ fn run_group(
     batch: &Batch<'_>,
     first: usize,
     out: &mut [Outcome],
+    mut record: Option<Record<'_>>,
 ) {
     let count = out.len();
     let lanes = count.div_ceil(PAD) * PAD;
     let mut g = Group::new(count);
     for l in 0..lanes {
         // Padding lanes repeat the last rollout: ordinary work, thrown away.
-        let (k, pose, _) = batch.rollout(first + l.min(count - 1));
-        g.set(l, k, pose);
+        let (k, pose, sample) = batch.rollout(first + l.min(count - 1));
+        g.set(l, k, pose, sample);
     }
     let ts = reference.ts;
-    let (robot, crit) = (&cfg.robot, &cfg.criteria);
+    let (robot, crit, noise) = (&cfg.robot, &cfg.criteria, &cfg.noise);
     let lim = Limits {
         target_sc,
         ts,
@@ -151,81 +183,126 @@ fn run_group(
         w_max: robot.w_max,
         wheel_base: robot.wheel_base,
         dv_max: robot.a_max * ts,
+        pose_noise: (noise.pose_std != [0.0; 3])
+            .then(|| (noise.pose_std, rng::key(cfg.seed, Purpose::PoseNoise))),
+        slip: (noise.slip_std > 0.0).then(|| (noise.slip_std, rng::key(cfg.seed, Purpose::Slip))),
+        lag: (noise.lag_tau > 0.0).then(|| 1.0 - (-ts / noise.lag_tau).exp()),
     };
-    let wheels = robot.a_max.is_finite();
+    let wheels = robot.a_max.is_finite() || lim.lag.is_some() || lim.slip.is_some();
+    let rec = record.as_mut().map(|r| Record {
+        poses: &mut r.poses[..],
+        inputs: &mut r.inputs[..],
+    });
+    let law = cfg.law;
     match path {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `run_range` picks this path only where the CPU reports AVX-512F.
-        Path::Avx512 => unsafe { run_avx512(cfg.law, wheels, reference, &lim, &mut g) },
+        Path::Avx512 => unsafe { run_avx512(law, wheels, reference, &lim, &mut g, rec) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `run_range` picks this path only where the CPU reports AVX2 and FMA.
-        Path::Avx2 => unsafe { run_avx2(cfg.law, wheels, reference, &lim, &mut g) },
-        _ => run_baseline(cfg.law, wheels, reference, &lim, &mut g),
+        Path::Avx2 => unsafe { run_avx2(law, wheels, reference, &lim, &mut g, rec) },
+        _ => run_baseline(law, wheels, reference, &lim, &mut g, rec),
     }
 
     let n = reference.steps();
     let window_steps = crit.window_steps(ts, n);
+    let index = |x: f64| (x >= 0.0 && x.is_finite()).then_some(x as usize);
     for (l, o) in out.iter_mut().enumerate() {
         let (c, i) = g.lane(l);
-        *o = if c.out_of_range[i] != 0.0 {
-            let (k, pose, sample) = batch.rollout(first + l);
-            rollout(reference, cfg, k, pose, sample, None)
-        } else {
-            let index = |x: f64| (x >= 0.0 && x.is_finite()).then_some(x as usize);
-            Outcome::finish(
-                n,
-                window_steps,
-                ts,
-                c.ise[i],
-                [c.e[0][i], c.e[1][i], c.e[2][i]],
-                c.saturated[i] as usize,
-                index(c.last_violation[i]),
-                index(c.dead_at[i]),
-            )
-        };
+        let dead_at = index(c.dead_at[i]);
+        if let (Some(kd), Some(r)) = (dead_at, record.as_mut()) {
+            // Steps never taken are NaN; `diverged` says why.
+            r.poses[l * 3 * (n + 1)..][3 * (kd + 1)..3 * (n + 1)].fill(f64::NAN);
+            r.inputs[l * 2 * n..][2 * kd..2 * n].fill(f64::NAN);
+        }
+        *o = Outcome::finish(
+            n,
+            window_steps,
+            ts,
+            c.ise[i],
+            [c.e[0][i], c.e[1][i], c.e[2][i]],
+            c.saturated[i] as usize,
+            index(c.last_violation[i]),
+            dead_at,
+        );
     }
 }
 
 /// The lane loop for one law and wheel path on vectors `V`, inlined into each instruction set's
 /// function.
 #[inline(always)]
-fn run_any<V: Vector>(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
+fn run_any<V: Vector>(
+    law: Law,
+    wheels: bool,
+    r: &Reference,
+    lim: &Limits,
+    g: &mut Group,
+    rec: Option<Record<'_>>,
+) {
     match (law, wheels) {
-        (Law::Linear, false) => lanes::run::<V, _, false>(law::Linear, r, lim, g),
-        (Law::Linear, true) => lanes::run::<V, _, true>(law::Linear, r, lim, g),
+        (Law::Linear, false) => lanes::run::<V, _, false>(law::Linear, r, lim, g, rec),
+        (Law::Linear, true) => lanes::run::<V, _, true>(law::Linear, r, lim, g, rec),
         (Law::Scheduled { zeta, g: gain }, false) => {
-            lanes::run::<V, _, false>(law::Scheduled { zeta, g: gain }, r, lim, g)
+            lanes::run::<V, _, false>(law::Scheduled { zeta, g: gain }, r, lim, g, rec)
         }
         (Law::Scheduled { zeta, g: gain }, true) => {
-            lanes::run::<V, _, true>(law::Scheduled { zeta, g: gain }, r, lim, g)
+            lanes::run::<V, _, true>(law::Scheduled { zeta, g: gain }, r, lim, g, rec)
         }
         (Law::Nonlinear { g: gain }, false) => {
-            lanes::run::<V, _, false>(law::Nonlinear { g: gain }, r, lim, g)
+            lanes::run::<V, _, false>(law::Nonlinear { g: gain }, r, lim, g, rec)
         }
         (Law::Nonlinear { g: gain }, true) => {
-            lanes::run::<V, _, true>(law::Nonlinear { g: gain }, r, lim, g)
+            lanes::run::<V, _, true>(law::Nonlinear { g: gain }, r, lim, g, rec)
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_avx512(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
-    run_any::<simd::Pair<simd::Avx512>>(law, wheels, r, lim, g)
+fn run_avx512(
+    law: Law,
+    wheels: bool,
+    r: &Reference,
+    lim: &Limits,
+    g: &mut Group,
+    rec: Option<Record<'_>>,
+) {
+    run_any::<simd::Pair<simd::Avx512>>(law, wheels, r, lim, g, rec)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_avx2(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
-    run_any::<simd::Pair<simd::Avx2>>(law, wheels, r, lim, g)
+fn run_avx2(
+    law: Law,
+    wheels: bool,
+    r: &Reference,
+    lim: &Limits,
+    g: &mut Group,
+    rec: Option<Record<'_>>,
+) {
+    run_any::<simd::Pair<simd::Avx2>>(law, wheels, r, lim, g, rec)
 }
 
 #[cfg(target_arch = "x86_64")]
-fn run_baseline(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
-    run_any::<simd::Pair<simd::Sse2>>(law, wheels, r, lim, g)
+fn run_baseline(
+    law: Law,
+    wheels: bool,
+    r: &Reference,
+    lim: &Limits,
+    g: &mut Group,
+    rec: Option<Record<'_>>,
+) {
+    run_any::<simd::Pair<simd::Sse2>>(law, wheels, r, lim, g, rec)
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn run_baseline(law: Law, wheels: bool, r: &Reference, lim: &Limits, g: &mut Group) {
-    run_any::<f64>(law, wheels, r, lim, g)
+fn run_baseline(
+    law: Law,
+    wheels: bool,
+    r: &Reference,
+    lim: &Limits,
+    g: &mut Group,
+    rec: Option<Record<'_>>,
+) {
+    run_any::<f64>(law, wheels, r, lim, g, rec)
 }

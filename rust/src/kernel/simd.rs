@@ -36,6 +36,8 @@ pub(super) trait Vector:
         Self::select(m, self, old).store(a)
     }
     fn abs(self) -> Self;
+    /// The correctly rounded square root (IEEE), the same on every instruction set.
+    fn sqrt(self) -> Self;
     fn lt(self, o: Self) -> Self::Mask;
     fn le(self, o: Self) -> Self::Mask;
     fn eq(self, o: Self) -> Self::Mask;
@@ -85,6 +87,10 @@ impl Vector for f64 {
     #[inline(always)]
     fn abs(self) -> Self {
         f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> bool {
@@ -248,6 +254,11 @@ mod x86 {
             Self(unsafe { _mm_andnot_pd(_mm_set1_pd(-0.0), self.0) })
         }
         #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
         fn lt(self, o: Self) -> Sse2Mask {
             // SAFETY: see the module comment.
             Sse2Mask(unsafe { _mm_cmplt_pd(self.0, o.0) })
@@ -326,6 +337,11 @@ mod x86 {
         fn abs(self) -> Self {
             // SAFETY: see the module comment.
             Self(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm256_sqrt_pd(self.0) })
         }
         #[inline(always)]
         fn lt(self, o: Self) -> Avx2Mask {
@@ -463,6 +479,11 @@ mod x86 {
             Self(unsafe { _mm512_abs_pd(self.0) })
         }
         #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: see the module comment.
+            Self(unsafe { _mm512_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
         fn lt(self, o: Self) -> Avx512Mask {
             // SAFETY: see the module comment.
             Avx512Mask(unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) })
@@ -594,6 +615,10 @@ impl<V: Vector> Vector for Pair<V> {
     #[inline(always)]
     fn abs(self) -> Self {
         Pair(self.0.abs(), self.1.abs())
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Self::Mask {

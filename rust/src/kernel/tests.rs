@@ -1,11 +1,13 @@
-//! The lane kernel against the libm scalar kernel, and its bits across splits, lanes, threads and
-//! CPU paths.
+//! The lane kernel against the libm reference loop, and its bits across splits, lanes, threads,
+//! CPU paths and records, with and without noise.
 
+use super::reference_loop::rollout;
 use super::{run_range, Path};
 use crate::control::{Gains, Law};
+use crate::engine;
 use crate::reference::Reference;
 use crate::robot::Robot;
-use crate::rollout::{self, rollout, Batch, Config, Criteria, Outcome};
+use crate::rollout::{Batch, Config, Criteria, Noise, Outcome};
 use crate::tracking::pose_from_error;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
@@ -75,7 +77,7 @@ fn scalar(r: &Reference, cfg: &Config, batch: &Batch<'_>, b: usize) -> Vec<Outco
 
 fn fast(path: Path, r: &Reference, cfg: &Config, batch: &Batch<'_>, b: usize) -> Vec<Outcome> {
     let mut out = vec![Outcome::default(); b];
-    run_range(path, r, cfg, batch, 0, &mut out, false);
+    run_range(path, r, cfg, batch, 0, &mut out, None, false);
     out
 }
 
@@ -302,25 +304,163 @@ fn criteria_edges_match_the_scalar_kernel() {
     assert!(compare(&fast(Path::detect(), &r, &cfg, &far, 1), &want) <= 1e-12);
 }
 
+/// Angles beyond the Cody–Waite range (a start heading of 10⁶ rad, a turn of 10⁷ rad a step)
+/// stay in the lanes, reduced by Payne–Hanek: the results agree with libm's.
 #[test]
-fn arguments_out_of_range_fall_back_to_libm() {
+fn angles_of_any_size_stay_in_the_lanes() {
     let r = fig8();
     let gains: Vec<Gains> = vec![
         [2.0, 0.0, 0.0, 0.0, 5.0, 5.0],
         [0.0, 0.0, 0.0, 3e8, 0.0, 0.0],
     ];
-    let poses = vec![[1.1, 0.8, 1e6], [1.1, 0.85, 0.0]];
+    // At 3e12 rad the start heading's own subtraction θ_r − θ loses 5e-4 rad in both kernels (an
+    // ulp of 3e12), which the two then spend differently: only flags and finiteness compare there.
+    let poses = vec![
+        [1.1, 0.8, 1e6],
+        [1.1, 0.85, -2.5e5 - 0.3],
+        [1.1, 0.85, 0.0],
+        [1.1, 0.85, -3e12],
+    ];
     let grid = Batch::Grid {
         gains: &gains,
         poses: &poses,
     };
     let cfg = Config::default();
-    let want = scalar(&r, &cfg, &grid, 4);
-    let got = fast(Path::detect(), &r, &cfg, &grid, 4);
-    for i in [0, 2, 3] {
-        assert_eq!(bits(&got[i..=i]), bits(&want[i..=i]), "rollout {i}");
+    let want = scalar(&r, &cfg, &grid, 8);
+    for path in Path::available() {
+        let got = fast(path, &r, &cfg, &grid, 8);
+        assert!(compare(&got[..3], &want[..3]) <= 1e-9, "{path:?}");
+        // Ill-conditioned (see above), or turning by ~5e6 rad a step: the heading is as good as
+        // noise, but finite and in range.
+        for (g, w) in got[3..].iter().zip(&want[3..]) {
+            assert_eq!((g.diverged, g.converged), (w.diverged, w.converged));
+            assert!(g.ise.is_finite() && g.final_error.iter().all(|e| e.is_finite()));
+        }
+        assert_eq!(bits(&got), bits(&fast(Path::Baseline, &r, &cfg, &grid, 8)));
     }
-    assert!(compare(&got[1..2], &want[1..2]) <= 1e-12);
+}
+
+/// The disturbance cases the tests run: pose noise, slip, lag, and all three.
+fn noises() -> [Noise; 4] {
+    let pose = Noise {
+        pose_std: [0.01, 0.01, 0.02],
+        ..Noise::default()
+    };
+    let slip = Noise {
+        slip_std: 0.05,
+        ..Noise::default()
+    };
+    let lag = Noise {
+        lag_tau: 0.08,
+        ..Noise::default()
+    };
+    let all = Noise {
+        pose_std: [0.005, 0.01, 0.03],
+        slip_std: 0.03,
+        lag_tau: 0.05,
+    };
+    [pose, slip, lag, all]
+}
+
+/// With every disturbance, the lanes agree with the reference loop (its own ChaCha8 and libm's
+/// Box–Muller) to rounding: the same normals reach the same steps.
+#[test]
+fn noisy_rollouts_agree_with_the_reference_loop() {
+    let r = fig8();
+    let (gains, poses) = random_batch(&r, 96, 8.0, [0.2, 0.2, 0.5], 5);
+    let batch = Batch::Broadcast {
+        gains: &gains,
+        poses: &poses,
+    };
+    for noise in noises() {
+        for law in laws() {
+            let cfg = Config {
+                robot: Robot::small(),
+                law,
+                noise,
+                seed: 11,
+                ..Config::default()
+            };
+            let want = scalar(&r, &cfg, &batch, 96);
+            let got = fast(Path::detect(), &r, &cfg, &batch, 96);
+            let worst = compare(&got, &want);
+            assert!(worst <= 1e-9, "{noise:?} {law:?}: {worst:e}");
+            // The noise acts.
+            let clean = fast(
+                Path::detect(),
+                &r,
+                &Config {
+                    noise: Noise::default(),
+                    ..cfg
+                },
+                &batch,
+                96,
+            );
+            assert!(
+                got.iter().zip(&clean).any(|(a, b)| a.ise != b.ise),
+                "{noise:?}"
+            );
+        }
+    }
+}
+
+/// A record changes nothing but what is kept: the same outcomes to the bit, and poses and inputs
+/// that agree with the reference loop's record (NaN after a divergence in both).
+#[test]
+fn a_record_keeps_the_bits_and_matches_the_reference_loop() {
+    let r = Reference::figure_eight(0.033, 8.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+    let n = r.steps();
+    let (mut gains, mut poses) = random_batch(&r, 70, 8.0, [0.2, 0.2, 0.5], 9);
+    gains[3] = [-2.0, 0.0, 0.0, 0.0, -3.0, 5.0]; // diverges
+    poses[3] = pose_from_error(r.pose(0), [0.3, 0.3, 0.2]);
+    let batch = Batch::Broadcast {
+        gains: &gains,
+        poses: &poses,
+    };
+    let b = gains.len();
+    let plain = Noise::default();
+    for noise in [plain].into_iter().chain(noises()) {
+        let cfg = Config {
+            robot: Robot::small(),
+            noise,
+            criteria: Criteria {
+                divergence_bound: 0.5,
+                ..Criteria::default()
+            },
+            seed: 3,
+            ..Config::default()
+        };
+        for path in Path::available() {
+            let without = fast(path, &r, &cfg, &batch, b);
+            let (mut rp, mut ri) = (vec![0.0; b * 3 * (n + 1)], vec![0.0; b * 2 * n]);
+            let mut with = vec![Outcome::default(); b];
+            run_range(
+                path,
+                &r,
+                &cfg,
+                &batch,
+                0,
+                &mut with,
+                Some((&mut rp, &mut ri)),
+                true,
+            );
+            assert_eq!(bits(&with), bits(&without), "{path:?} {noise:?}");
+            assert!(with[3].diverged);
+            for i in 0..b {
+                let (k, p, s) = batch.rollout(i);
+                let (mut wp, mut wi) = (vec![0.0; 3 * (n + 1)], vec![0.0; 2 * n]);
+                rollout(&r, &cfg, k, p, s, Some((&mut wp, &mut wi)));
+                let got_p = &rp[i * 3 * (n + 1)..][..3 * (n + 1)];
+                let got_i = &ri[i * 2 * n..][..2 * n];
+                for (g, w) in got_p.iter().zip(&wp).chain(got_i.iter().zip(&wi)) {
+                    assert!(
+                        (g.is_nan() && w.is_nan()) || (g - w).abs() <= 1e-9 * (1.0 + w.abs()),
+                        "{path:?} {noise:?} rollout {i}: {g} vs {w}"
+                    );
+                }
+            }
+        }
+    }
 }
 
 #[test]
@@ -332,10 +472,16 @@ fn bits_do_not_depend_on_split_lane_threads_or_path() {
         gains: &gains,
         poses: &poses,
     };
-    for law in laws() {
+    let cases = laws()
+        .into_iter()
+        .map(|law| (law, Noise::default()))
+        .chain(noises().into_iter().map(|noise| (Law::Linear, noise)));
+    for (law, noise) in cases {
         let cfg = Config {
             robot: Robot::small(),
             law,
+            noise,
+            seed: 42,
             ..Config::default()
         };
         let whole = bits(&fast(Path::detect(), &r, &cfg, &batch, b));
@@ -345,15 +491,15 @@ fn bits_do_not_depend_on_split_lane_threads_or_path() {
             for cut in [1, 7, 9, 63, 64, 65, 130] {
                 let mut out = vec![Outcome::default(); b];
                 let (head, tail) = out.split_at_mut(cut);
-                run_range(path, &r, &cfg, &batch, 0, head, false);
+                run_range(path, &r, &cfg, &batch, 0, head, None, false);
                 for (i, piece) in tail.chunks_mut(37).enumerate() {
-                    run_range(path, &r, &cfg, &batch, cut + 37 * i, piece, true);
+                    run_range(path, &r, &cfg, &batch, cut + 37 * i, piece, None, true);
                 }
                 assert_eq!(bits(&out), whole, "{path:?} cut at {cut}");
             }
         }
         for threads in [1, 2] {
-            let sim = rollout::simulate(&r, &cfg, &batch, false, Some(threads)).unwrap();
+            let sim = engine::simulate(&r, &cfg, &batch, false, Some(threads)).unwrap();
             assert_eq!(bits(&sim.outcomes), whole, "threads={threads}");
         }
     }

@@ -7,9 +7,11 @@
 //! `pio2_1`, `pio2_2`, `pio2_2t`, 33 + 33 + 53 bits; the first two products are exact for
 //! quadrants below 2²⁰) leaves `r ∈ [−π/4, π/4]` within about 1 ulp, then musl's minimax
 //! kernels (`|poly − sin| < 2⁻⁵⁸` relative) give `sin`/`cos` within 2 ulp of the correctly rounded
-//! value; the tests measure it against libm. Beyond `ARG_LIMIT` the results stay finite but lose
-//! accuracy: the rollout kernel hands such rollouts to the libm kernel.
-
+//! value; the tests measure it against libm. Every other finite argument goes, lane by lane, to a
+//! Payne–Hanek reduction ([`reduce_large`], plain scalar integer arithmetic on the bits of 2/π, so
+//! the same bits on every path) and the same kernels: the range covers every finite angle, and no
+//! rollout ever leaves the lanes. Such arguments are rare (a start heading of 10⁶ rad, gains that
+//! turn by more than 2·10⁵ rad in a step): one compare per call tells whether any lane has one.
 use super::simd::Vector;
 
 /// Largest argument for which the error bound above holds (quadrant < 2¹⁷, far from 2²⁰).
@@ -42,12 +44,152 @@ const C6: f64 = f64::from_bits(0xbda8_fae9_be88_38d4);
 #[inline(always)]
 pub(super) fn sin_cos<V: Vector>(x: V) -> (V, V) {
     let c = V::splat;
+    let a = x.abs();
+    // Within [−0.78, 0.78] (< π/4: quadrant 0) the kernels are the answer; the general path
+    // gives them the same bits (its reduction and quadrant fix-up are exact no-ops there).
+    if !V::any(!a.le(c(0.78))) {
+        let (s, co, _) = kernels(x);
+        return (s, co);
+    }
+    let tame = a.le(c(ARG_LIMIT));
+    if V::any(!tame) {
+        // Rare: the other lanes through the vector path, these one by one. Written inline: a
+        // function of its own would not inherit the caller's target features.
+        let (s, co) = sin_cos_reduced(V::select(tame, x, c(0.0)));
+        let (mut xs, mut ss, mut cs) = ([0.0; MAX_WIDTH], [0.0; MAX_WIDTH], [0.0; MAX_WIDTH]);
+        x.store(&mut xs);
+        s.store(&mut ss);
+        co.store(&mut cs);
+        for l in 0..V::WIDTH {
+            // NaN goes here too: `sin_cos_large` returns NaN for it.
+            if xs[l].abs() <= ARG_LIMIT {
+                continue;
+            }
+            (ss[l], cs[l]) = sin_cos_large(xs[l]);
+        }
+        return (V::load(&ss), V::load(&cs));
+    }
+    sin_cos_reduced(x)
+}
+
+/// [`sin_cos`] for `|x| ≤ ARG_LIMIT`: Cody–Waite, the kernels, the quadrant.
+#[inline(always)]
+fn sin_cos_reduced<V: Vector>(x: V) -> (V, V) {
+    let c = V::splat;
     let t = x * c(std::f64::consts::FRAC_2_PI) + c(ROUNDER);
     let j = t - c(ROUNDER);
     // j·PIO2_1 and j·PIO2_2 are exact, and x − j·PIO2_1 is exact (Sterbenz).
     let r = ((x - j * c(PIO2_1)) - j * c(PIO2_2)) - j * c(PIO2_2T);
     let (sin_r, cos_r, _) = kernels(r);
     V::to_quadrant(t, sin_r, cos_r)
+}
+
+/// The widest [`Vector`] the kernel uses, in lanes.
+pub(super) const MAX_WIDTH: usize = 16;
+
+/// 2/π's bits after the binary point, 64 at a time, most significant first (1216 bits: enough for
+/// the largest double's exponent and a 192-bit window).
+const TWO_OVER_PI: [u64; 19] = [
+    0xa2f9_836e_4e44_1529,
+    0xfc27_57d1_f534_ddc0,
+    0xdb62_9599_3c43_9041,
+    0xfe51_63ab_debb_c561,
+    0xb724_6e3a_424d_d2e0,
+    0x0649_2eea_09d1_921c,
+    0xfe1d_eb1c_b129_a73e,
+    0xe882_35f5_2ebb_4484,
+    0xe99c_7026_b45f_7e41,
+    0x3991_d639_8353_39f4,
+    0x9c84_5f8b_bdf9_283b,
+    0x1ff8_97ff_de05_980f,
+    0xef2f_118b_5a0a_6d1f,
+    0x6d36_7ecf_27cb_09b7,
+    0x4f46_3f66_9e5f_ea2d,
+    0x7527_bac7_ebe5_f17b,
+    0x3d07_39f7_8a52_92ea,
+    0x6bfb_5fb1_1f8d_5d08,
+    0x5603_3046_fc7b_6bab,
+];
+
+/// Payne–Hanek: for a finite `x` with `|x| > 1`, the multiple `j` of π/2 nearest `x` (mod 4) and
+/// `r = x − j·π/2 ∈ [−π/4, π/4]`, within about 1e-19 absolute. `x = m·2^e` with an integer `m`;
+/// the bits of 2/π that would give multiples of 4 are skipped, the next 192 multiplied by `m`
+/// exactly, and the quadrant and 64 bits of fraction read from the product.
+pub(super) fn reduce_large(x: f64) -> (u64, f64) {
+    let bits = x.abs().to_bits();
+    let e = (bits >> 52) as i64 - 1075;
+    let m = (bits & ((1 << 52) - 1)) | (1 << 52);
+    // Bit i of 2/π (i = 1, 2, … after the point) adds m·2^(e−i): a multiple of 4 for i ≤ e − 2.
+    let skip = (e - 2).max(0) as usize;
+    let (q, sh) = (skip / 64, (skip % 64) as u32);
+    let word = |k: usize| {
+        if sh == 0 {
+            TWO_OVER_PI[q + k]
+        } else {
+            (TWO_OVER_PI[q + k] << sh) | (TWO_OVER_PI[q + k + 1] >> (64 - sh))
+        }
+    };
+    let (w0, w1, w2) = (word(0), word(1), word(2));
+    // P = m·(w0·2¹²⁸ + w1·2⁶⁴ + w2) in four 64-bit limbs, least significant first.
+    let t = m as u128 * w2 as u128;
+    let l0 = t as u64;
+    let t = m as u128 * w1 as u128 + (t >> 64);
+    let l1 = t as u64;
+    let t = m as u128 * w0 as u128 + (t >> 64);
+    let limbs = [l0, l1, t as u64, (t >> 64) as u64];
+    // x·2/π ≡ P·2^−point (mod 4).
+    let point = (skip as i64 + 192 - e) as usize;
+    let at = |pos: usize| {
+        let (i, s) = (pos / 64, pos % 64);
+        let lo = limbs[i] >> s;
+        if s == 0 || i + 1 >= 4 {
+            lo
+        } else {
+            lo | (limbs[i + 1] << (64 - s))
+        }
+    };
+    let frac = at(point - 64);
+    let (mut j, frac) = if frac >= 1 << 63 {
+        (at(point).wrapping_add(1), frac as i64) // rounds up: a negative remainder
+    } else {
+        (at(point), frac as i64)
+    };
+    let mut r = frac as f64 * (std::f64::consts::FRAC_PI_2 / 18_446_744_073_709_551_616.0);
+    if x < 0.0 {
+        j = j.wrapping_neg();
+        r = -r;
+    }
+    (j & 3, r)
+}
+
+/// `(sin x, cos x)` for any finite `x` by [`reduce_large`] (NaN for NaN or ±∞).
+pub(super) fn sin_cos_large(x: f64) -> (f64, f64) {
+    if !x.is_finite() {
+        return (f64::NAN, f64::NAN);
+    }
+    let (j, r) = reduce_large(x);
+    let (s, c, _) = kernels(r);
+    match j {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// An angle wrapped to `[−π, π]` for any finite `a` by [`reduce_large`] (NaN for NaN or ±∞).
+pub(super) fn wrap_large(a: f64) -> f64 {
+    if !a.is_finite() {
+        return f64::NAN;
+    }
+    let (j, r) = reduce_large(a);
+    // a ≡ r + j·π/2 (mod 2π) with j ∈ {0, 1, 2, 3}: pick the turn count that lands in [−π, π].
+    let j = match j {
+        3 => -1.0,
+        2 if r > 0.0 => -2.0,
+        j => j as f64,
+    };
+    (r + j * PIO2_1) + j * (PIO2_2 + PIO2_2T)
 }
 
 /// `(sin x, cos x)` from `(sin r, cos r)` of the reduced argument, `t = x·2/π + 1.5·2⁵²`, whose
@@ -101,7 +243,7 @@ fn quadrant<V: Vector>(x: V) -> V {
 
 /// musl's `__sin` and `__cos` on `[−π/4, π/4]`, and the sine's polynomial divided by `r`.
 #[inline(always)]
-fn kernels<V: Vector>(r: V) -> (V, V, V) {
+pub(super) fn kernels<V: Vector>(r: V) -> (V, V, V) {
     let c = V::splat;
     let z = r * r;
     let w = z * z;
@@ -137,6 +279,28 @@ const TAU: f64 = std::f64::consts::TAU;
 /// of ±π is moved back by one turn.
 #[inline(always)]
 pub(super) fn wrap<V: Vector>(a: V) -> V {
+    let c = V::splat;
+    let tame = a.abs().le(c(ARG_LIMIT));
+    if V::any(!tame) {
+        // Rare, as in `sin_cos`: the other lanes through the vector path, these one by one.
+        let w = wrap_reduced(V::select(tame, a, c(0.0)));
+        let (mut xs, mut ws) = ([0.0; MAX_WIDTH], [0.0; MAX_WIDTH]);
+        a.store(&mut xs);
+        w.store(&mut ws);
+        for l in 0..V::WIDTH {
+            if xs[l].abs() <= ARG_LIMIT {
+                continue;
+            }
+            ws[l] = wrap_large(xs[l]);
+        }
+        return V::load(&ws);
+    }
+    wrap_reduced(a)
+}
+
+/// [`wrap`] for `|a| ≤ ARG_LIMIT`.
+#[inline(always)]
+fn wrap_reduced<V: Vector>(a: V) -> V {
     let c = V::splat;
     let k = (a * c(FRAC_1_TAU) + c(ROUNDER)) - c(ROUNDER);
     let r = ((a - k * c(TAU_1)) - k * c(TAU_2)) - k * c(TAU_2T);
@@ -198,6 +362,51 @@ mod tests {
             assert_eq!(sin_cos(x).1, 1.0);
         }
         assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
+    }
+
+    #[test]
+    fn every_finite_angle_is_reduced_accurately() {
+        let mut g = ChaCha8Rng::seed_from_u64(5);
+        let mut worst: f64 = 0.0;
+        for i in 0..300_000 {
+            // Log-uniform magnitudes from just past the Cody–Waite range to the largest double.
+            let mag = 10f64.powf(uniform(&mut g, ARG_LIMIT.log10(), 308.0));
+            let x = if i % 2 == 0 { mag } else { -mag };
+            let (s, c) = sin_cos(x);
+            // Absolute against libm (itself correctly reduced): 2 ulp of 1.
+            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+            let w = wrap(x);
+            assert!((-PI..=PI).contains(&w), "{x} -> {w}");
+            let want = x.sin().atan2(x.cos());
+            let d = (w - want).abs();
+            assert!(d <= 1e-15 || (d - TAU).abs() <= 1e-15, "{x}: {w} vs {want}");
+        }
+        assert!(worst <= 2.0 * f64::EPSILON, "worst {worst:e}");
+        for x in [
+            f64::MAX,
+            -f64::MAX,
+            2.0e5 + 1e-9,
+            1e22,
+            5e15 * std::f64::consts::PI,
+        ] {
+            let (s, c) = sin_cos(x);
+            assert!((s - x.sin()).abs() <= 2.0 * f64::EPSILON, "{x}");
+            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "{x}");
+        }
+        // A vector with one huge lane: the others keep their vector-path bits.
+        let xs = [0.3, 1e10, -2.0, 7.0];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use super::super::simd::{Avx2, Pair, Sse2};
+            let v = <Pair<Sse2> as Vector>::load(&xs);
+            let (s, _) = sin_cos(v);
+            let mut out = [0.0; 4];
+            s.store(&mut out);
+            for (o, x) in out.iter().zip(xs) {
+                assert_eq!(o.to_bits(), sin_cos(x).0.to_bits(), "{x}");
+            }
+            let _ = std::marker::PhantomData::<Avx2>;
+        }
     }
 
     #[test]

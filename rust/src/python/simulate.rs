@@ -4,8 +4,9 @@
 use super::objects::{PyReference, PyRobot};
 use super::{slice2, InputError};
 use crate::control::{Gains, Law};
+use crate::engine;
 use crate::robot::Robot;
-use crate::rollout::{self, Batch, Config, Criteria, Noise, Outcome};
+use crate::rollout::{Batch, Config, Criteria, Noise, Outcome};
 use crate::stats::{grid_stats as grid_stats_core, CellStats};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -109,7 +110,7 @@ pub fn simulate<'py>(
     } else {
         Batch::Broadcast { gains, poses }
     };
-    let b = rollout::validate(
+    let b = engine::validate(
         &reference,
         &cfg,
         &batch,
@@ -140,8 +141,8 @@ pub fn simulate<'py>(
         });
         let (reference, cfg, batch) = (&*reference, &cfg, &batch);
         py.detach(|| {
-            rollout::with_threads(threads, |par| {
-                rollout::run_range(reference, cfg, batch, start, out, rec, par)
+            engine::with_threads(threads, |par| {
+                engine::run_range(reference, cfg, batch, start, out, rec, par)
             })
         })?;
         py.check_signals()?;
@@ -208,7 +209,7 @@ pub fn grid_stats<'py>(
     );
     let gains = gains_rows(slice2("gains", &gains, 6)?);
     let poses = pose_rows(slice2("initial_poses", &initial_poses, 3)?);
-    rollout::validate(&reference, &cfg, &Batch::Grid { gains, poses }, false, 0)?;
+    engine::validate(&reference, &cfg, &Batch::Grid { gains, poses }, false, 0)?;
     let block = (BLOCK_STEPS / (reference.steps() * poses.len())).max(1);
     let mut cells = Vec::with_capacity(gains.len());
     for rows in gains.chunks(block) {
