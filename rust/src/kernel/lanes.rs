@@ -200,8 +200,9 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     if let Some((std, key)) = lim.pose_noise {
         // 3 normals a step: 24 a fill, 12 pairs, 3 blocks.
         let mut n = [[0.0; PAD]; 3 * FILL];
+        let mut x = [[0; PAD]; 8];
         for b in 0..3 {
-            let x = rng::block(&key, 3 * fill + b as u64, &ch.stream);
+            rng::block(&key, 3 * fill + b as u64, &ch.stream, &mut x);
             for p in 0..4 {
                 let j = 8 * b + 2 * p;
                 let (lo, hi) = n.split_at_mut(j + 1);
@@ -225,8 +226,9 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     if let Some((std, key)) = lim.slip {
         // 2 normals a step: 16 a fill, 8 pairs, 2 blocks.
         let c = V::splat;
+        let mut x = [[0; PAD]; 8];
         for b in 0..2 {
-            let x = rng::block(&key, 2 * fill + b as u64, &ch.stream);
+            rng::block(&key, 2 * fill + b as u64, &ch.stream, &mut x);
             for p in 0..4 {
                 let (mut n0, mut n1) = ([0.0; PAD], [0.0; PAD]);
                 rng::box_muller::<V>(&x[2 * p], &x[2 * p + 1], &mut n0, &mut n1);

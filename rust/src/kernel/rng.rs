@@ -50,59 +50,74 @@ pub(crate) fn key(seed: u64, purpose: Purpose) -> [u32; 8] {
     ]
 }
 
-type Words = [[u32; PAD]; 16];
+/// A row of the ChaCha state: one word of each of [`PAD`] lanes, handled as a value so that the
+/// compiler keeps the 16 rows in vector registers.
+type Row = [u32; PAD];
 
 #[inline(always)]
-fn add_xor_rot(x: &mut Words, a: usize, b: usize, d: usize, r: u32) {
-    for l in 0..PAD {
-        x[a][l] = x[a][l].wrapping_add(x[b][l]);
-        x[d][l] = (x[d][l] ^ x[a][l]).rotate_left(r);
-    }
+fn add(a: Row, b: Row) -> Row {
+    std::array::from_fn(|l| a[l].wrapping_add(b[l]))
 }
 
 #[inline(always)]
-fn quarter(x: &mut Words, a: usize, b: usize, c: usize, d: usize) {
-    add_xor_rot(x, a, b, d, 16);
-    add_xor_rot(x, c, d, b, 12);
-    add_xor_rot(x, a, b, d, 8);
-    add_xor_rot(x, c, d, b, 7);
+fn xor_rot(a: Row, b: Row, r: u32) -> Row {
+    std::array::from_fn(|l| (a[l] ^ b[l]).rotate_left(r))
+}
+
+/// One quarter round on rows `a, b, c, d`.
+macro_rules! quarter {
+    ($x:ident, $a:literal, $b:literal, $c:literal, $d:literal) => {
+        $x[$a] = add($x[$a], $x[$b]);
+        $x[$d] = xor_rot($x[$d], $x[$a], 16);
+        $x[$c] = add($x[$c], $x[$d]);
+        $x[$b] = xor_rot($x[$b], $x[$c], 12);
+        $x[$a] = add($x[$a], $x[$b]);
+        $x[$d] = xor_rot($x[$d], $x[$a], 8);
+        $x[$c] = add($x[$c], $x[$d]);
+        $x[$b] = xor_rot($x[$b], $x[$c], 7);
+    };
 }
 
 /// Block `counter` of ChaCha8 under `key` on each lane's stream (`streams`: low and high words of
 /// the stream number): `out[i][lane]` is the lane's `x_{8·counter + i}`.
 #[inline(always)]
-pub(super) fn block(key: &[u32; 8], counter: u64, streams: &[[u32; PAD]; 2]) -> [[u64; PAD]; 8] {
-    let mut init: Words = [[0; PAD]; 16];
-    for i in 0..4 {
-        init[i] = [SIGMA[i]; PAD];
-    }
-    for i in 0..8 {
-        init[4 + i] = [key[i]; PAD];
-    }
-    init[12] = [counter as u32; PAD];
-    init[13] = [(counter >> 32) as u32; PAD];
-    init[14] = streams[0];
-    init[15] = streams[1];
+pub(super) fn block(key: &[u32; 8], counter: u64, streams: &[[u32; PAD]; 2], out: &mut [[u64; PAD]; 8]) {
+    let init: [Row; 16] = [
+        [SIGMA[0]; PAD],
+        [SIGMA[1]; PAD],
+        [SIGMA[2]; PAD],
+        [SIGMA[3]; PAD],
+        [key[0]; PAD],
+        [key[1]; PAD],
+        [key[2]; PAD],
+        [key[3]; PAD],
+        [key[4]; PAD],
+        [key[5]; PAD],
+        [key[6]; PAD],
+        [key[7]; PAD],
+        [counter as u32; PAD],
+        [(counter >> 32) as u32; PAD],
+        streams[0],
+        streams[1],
+    ];
     let mut x = init;
+    // Four double rounds, written out.
     for _ in 0..4 {
-        quarter(&mut x, 0, 4, 8, 12);
-        quarter(&mut x, 1, 5, 9, 13);
-        quarter(&mut x, 2, 6, 10, 14);
-        quarter(&mut x, 3, 7, 11, 15);
-        quarter(&mut x, 0, 5, 10, 15);
-        quarter(&mut x, 1, 6, 11, 12);
-        quarter(&mut x, 2, 7, 8, 13);
-        quarter(&mut x, 3, 4, 9, 14);
+        quarter!(x, 0, 4, 8, 12);
+        quarter!(x, 1, 5, 9, 13);
+        quarter!(x, 2, 6, 10, 14);
+        quarter!(x, 3, 7, 11, 15);
+        quarter!(x, 0, 5, 10, 15);
+        quarter!(x, 1, 6, 11, 12);
+        quarter!(x, 2, 7, 8, 13);
+        quarter!(x, 3, 4, 9, 14);
     }
-    let mut out = [[0u64; PAD]; 8];
     for (i, o) in out.iter_mut().enumerate() {
+        let (lo, hi) = (add(x[2 * i], init[2 * i]), add(x[2 * i + 1], init[2 * i + 1]));
         for l in 0..PAD {
-            let lo = x[2 * i][l].wrapping_add(init[2 * i][l]) as u64;
-            let hi = x[2 * i + 1][l].wrapping_add(init[2 * i + 1][l]) as u64;
-            o[l] = lo | (hi << 32);
+            o[l] = lo[l] as u64 | ((hi[l] as u64) << 32);
         }
     }
-    out
 }
 
 const ONE: u64 = 0x3ff0_0000_0000_0000;
@@ -177,8 +192,9 @@ pub fn normals(seed: u64, purpose: Purpose, sample: u64, n: usize) -> Vec<f64> {
     let streams = [[sample as u32; PAD], [(sample >> 32) as u32; PAD]];
     let mut out = Vec::with_capacity(n + 8);
     let mut counter = 0;
+    let mut x = [[0; PAD]; 8];
     while out.len() < n {
-        let x = block(&key, counter, &streams);
+        block(&key, counter, &streams, &mut x);
         for p in 0..4 {
             let (mut n0, mut n1) = ([0.0; PAD], [0.0; PAD]);
             box_muller::<f64>(&x[2 * p], &x[2 * p + 1], &mut n0, &mut n1);
@@ -217,8 +233,9 @@ mod tests {
                 .iter()
                 .map(|&s| rand_chacha(seed, purpose, s))
                 .collect();
+            let mut x = [[0; PAD]; 8];
             for counter in 0..5 {
-                let x = block(&k, counter, &streams);
+                block(&k, counter, &streams, &mut x);
                 for i in 0..8 {
                     for (l, g) in want.iter_mut().enumerate() {
                         assert_eq!(x[i][l], g.next_u64(), "block {counter} word {i} lane {l}");
