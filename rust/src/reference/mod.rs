@@ -2,7 +2,12 @@
 //! samples with a documented derivative rule, and explicit arrays. Every reference is sampled at
 //! `t_k = t_0 + k·Ts`, `k = 0..N`, and carries `θ_r, v_r, w_r` at each sample.
 
-use crate::error::{all_finite, finite, invalid, positive, Result, WmrError};
+mod analytic;
+mod samples;
+
+pub use samples::{gradient, unwrap};
+
+use crate::error::{invalid, positive, Result};
 use crate::math::wrap_angle;
 use std::f64::consts::{PI, TAU};
 
@@ -45,7 +50,7 @@ pub struct Reference {
     pub w: Vec<f64>,
 }
 
-fn check_direction(direction: i64) -> Result<f64> {
+pub(super) fn check_direction(direction: i64) -> Result<f64> {
     match direction {
         1 => Ok(1.0),
         -1 => Ok(-1.0),
@@ -57,7 +62,7 @@ fn check_direction(direction: i64) -> Result<f64> {
 pub const MAX_STEPS: usize = 10_000_000;
 
 /// `N = round(duration / ts)`, at least 1.
-fn step_count(ts: f64, duration: f64) -> Result<usize> {
+pub(super) fn step_count(ts: f64, duration: f64) -> Result<usize> {
     positive("ts", ts)?;
     positive("duration", duration)?;
     let n = (duration / ts).round();
@@ -82,7 +87,7 @@ fn step_count(ts: f64, duration: f64) -> Result<usize> {
 
 /// Feedforward from path derivatives (SPEC §2, eqs. 3–5).
 #[inline]
-fn feedforward(dx: f64, dy: f64, ddx: f64, ddy: f64, d: f64) -> (f64, f64, f64) {
+pub(super) fn feedforward(dx: f64, dy: f64, ddx: f64, ddy: f64, d: f64) -> (f64, f64, f64) {
     let theta = if d < 0.0 {
         wrap_angle(dy.atan2(dx) + PI)
     } else {
@@ -100,46 +105,8 @@ fn speed_and_turn(dx: f64, dy: f64, ddx: f64, ddy: f64, d: f64) -> (f64, f64) {
 }
 
 impl Reference {
-    fn analytic(
-        ts: f64,
-        duration: f64,
-        direction: i64,
-        shape: Shape,
-        eval: impl Fn(f64) -> (f64, f64, f64, f64, f64, f64),
-        fixed_heading: Option<f64>,
-    ) -> Result<Self> {
-        let n = step_count(ts, duration)?;
-        let d = check_direction(direction)?;
-        let params = match shape {
-            Shape::FigureEight { .. } => "amplitude, period and ts",
-            Shape::Circle { .. } => "radius, period and ts",
-            _ => "start, speed and duration",
-        };
-        let mut r = Self::empty(ts, d, shape, n + 1);
-        for k in 0..=n {
-            let t = k as f64 * ts;
-            let (x, y, dx, dy, ddx, ddy) = eval(t);
-            let (theta, v, w) = match fixed_heading {
-                Some(h) => (
-                    if d < 0.0 {
-                        wrap_angle(h + PI)
-                    } else {
-                        wrap_angle(h)
-                    },
-                    d * (dx * dx + dy * dy).sqrt(),
-                    0.0,
-                ),
-                None => feedforward(dx, dy, ddx, ddy, d),
-            };
-            r.push(t, x, y, theta, v, w);
-        }
-        r.check_finite(params)?;
-        Ok(r)
-    }
-
-    /// An error when a sample or its feedforward is not finite (an overflow of extreme but finite
     /// arguments), naming the arguments to look at; never a silent NaN downstream.
-    fn check_finite(&self, params: &str) -> Result<()> {
+    pub(super) fn check_finite(&self, params: &str) -> Result<()> {
         let cols = [
             ("x", &self.x),
             ("y", &self.y),
@@ -215,7 +182,7 @@ impl Reference {
         Ok(())
     }
 
-    fn empty(ts: f64, direction: f64, shape: Shape, cap: usize) -> Self {
+    pub(super) fn empty(ts: f64, direction: f64, shape: Shape, cap: usize) -> Self {
         Self {
             ts,
             direction,
@@ -229,7 +196,7 @@ impl Reference {
         }
     }
 
-    fn push(&mut self, t: f64, x: f64, y: f64, theta: f64, v: f64, w: f64) {
+    pub(super) fn push(&mut self, t: f64, x: f64, y: f64, theta: f64, v: f64, w: f64) {
         self.t.push(t);
         self.x.push(x);
         self.y.push(y);
@@ -239,248 +206,6 @@ impl Reference {
     }
 
     /// The book's figure-eight (SPEC §2): `x = cx + ax sin(2πt/P)`, `y = cy + ay sin(4πt/P)`.
-    pub fn figure_eight(
-        ts: f64,
-        duration: f64,
-        center: [f64; 2],
-        amplitude: [f64; 2],
-        period: f64,
-        direction: i64,
-    ) -> Result<Self> {
-        all_finite("center", &center)?;
-        all_finite("amplitude", &amplitude)?;
-        if amplitude[0] == 0.0 {
-            // x would stand still where y turns back: the reference stops with no heading.
-            return Err(invalid("amplitude", "the x amplitude must be nonzero"));
-        }
-        positive("period", period)?;
-        let om = TAU / period;
-        let [cx, cy] = center;
-        let [ax, ay] = amplitude;
-        Self::analytic(
-            ts,
-            duration,
-            direction,
-            Shape::FigureEight {
-                center,
-                amplitude,
-                period,
-            },
-            |t| {
-                let (s1, c1) = (om * t).sin_cos();
-                let (s2, c2) = (2.0 * om * t).sin_cos();
-                (
-                    cx + ax * s1,
-                    cy + ay * s2,
-                    ax * om * c1,
-                    2.0 * ay * om * c2,
-                    -ax * om * om * s1,
-                    -4.0 * ay * om * om * s2,
-                )
-            },
-            None,
-        )
-    }
-
-    /// A circle, counter-clockwise from `(cx + r, cy)`: `x = cx + r cos(2πt/P)`, `y = cy + r sin(2πt/P)`;
-    /// `v_r = d·2πr/P`, `w_r = 2π/P`.
-    pub fn circle(
-        ts: f64,
-        duration: f64,
-        center: [f64; 2],
-        radius: f64,
-        period: f64,
-        direction: i64,
-    ) -> Result<Self> {
-        all_finite("center", &center)?;
-        positive("radius", radius)?;
-        positive("period", period)?;
-        let om = TAU / period;
-        let [cx, cy] = center;
-        Self::analytic(
-            ts,
-            duration,
-            direction,
-            Shape::Circle {
-                center,
-                radius,
-                period,
-            },
-            |t| {
-                let (s, c) = (om * t).sin_cos();
-                (
-                    cx + radius * c,
-                    cy + radius * s,
-                    -radius * om * s,
-                    radius * om * c,
-                    -radius * om * om * c,
-                    -radius * om * om * s,
-                )
-            },
-            None,
-        )
-    }
-
-    /// A straight line from `start` along `heading` at `speed` ≥ 0 (0: standing still, heading given).
-    pub fn line(
-        ts: f64,
-        duration: f64,
-        start: [f64; 2],
-        heading: f64,
-        speed: f64,
-        direction: i64,
-    ) -> Result<Self> {
-        all_finite("start", &start)?;
-        finite("heading", heading)?;
-        if !(speed.is_finite() && speed >= 0.0) {
-            return Err(invalid(
-                "speed",
-                format!("must be finite and >= 0, got {speed}"),
-            ));
-        }
-        let (s, c) = heading.sin_cos();
-        Self::analytic(
-            ts,
-            duration,
-            direction,
-            Shape::Line {
-                start,
-                heading,
-                speed,
-            },
-            |t| {
-                (
-                    start[0] + speed * c * t,
-                    start[1] + speed * s * t,
-                    speed * c,
-                    speed * s,
-                    0.0,
-                    0.0,
-                )
-            },
-            Some(heading),
-        )
-    }
-
-    /// The sampling step of uniformly spaced times, checked to a relative 1e-6 of the step.
-    fn uniform_step(t: &[f64], min_len: usize) -> Result<f64> {
-        if t.len() < min_len {
-            return Err(invalid(
-                "t",
-                format!("needs at least {min_len} samples, got {}", t.len()),
-            ));
-        }
-        all_finite("t", t)?;
-        let n = t.len() - 1;
-        let ts = (t[n] - t[0]) / n as f64;
-        if ts.is_nan() || ts <= 0.0 {
-            return Err(invalid("t", "must be strictly increasing"));
-        }
-        for k in 0..n {
-            let dt = t[k + 1] - t[k];
-            if (dt - ts).abs() > 1e-6 * ts {
-                return Err(invalid(
-                    "t",
-                    format!("must be uniformly spaced: step {k} is {dt}, the mean step is {ts}"),
-                ));
-            }
-        }
-        Ok(ts)
-    }
-
-    fn check_same_len(t: &[f64], named: &[(&'static str, &[f64])]) -> Result<()> {
-        for (name, a) in named {
-            if a.len() != t.len() {
-                return Err(invalid(
-                    name,
-                    format!("has {} samples, t has {}", a.len(), t.len()),
-                ));
-            }
-            all_finite(name, a)?;
-        }
-        Ok(())
-    }
-
-    /// A reference from user samples `(t, x, y[, θ])`, uniformly spaced in `t`.
-    ///
-    /// Derivative rule (the same as `numpy.gradient(·, ts, edge_order=2)`): second-order central
-    /// differences inside, second-order one-sided differences at both ends; `ẍ` is that rule
-    /// applied to `ẋ`. Then `v_r, θ_r, w_r` follow SPEC §2. With `theta` given, `θ_r` is `theta`
-    /// (wrapped) and `w_r` the same rule applied to the unwrapped `theta`; without it, a sample
-    /// slower than [`STOP_SPEED`] is an error, since no heading can be derived there.
-    pub fn from_samples(
-        t: &[f64],
-        x: &[f64],
-        y: &[f64],
-        theta: Option<&[f64]>,
-        direction: i64,
-    ) -> Result<Self> {
-        let ts = Self::uniform_step(t, 3)?;
-        Self::check_same_len(t, &[("x", x), ("y", y)])?;
-        if let Some(th) = theta {
-            Self::check_same_len(t, &[("theta", th)])?;
-        }
-        let d = check_direction(direction)?;
-        let dx = gradient(x, ts);
-        let dy = gradient(y, ts);
-        let ddx = gradient(&dx, ts);
-        let ddy = gradient(&dy, ts);
-        let given_w = theta.map(|th| gradient(&unwrap(th), ts));
-        let mut r = Self::empty(ts, d, Shape::Samples, t.len());
-        for k in 0..t.len() {
-            let (th, v, w) = match (theta, &given_w) {
-                (Some(th), Some(gw)) => (
-                    wrap_angle(th[k]),
-                    d * (dx[k] * dx[k] + dy[k] * dy[k]).sqrt(),
-                    gw[k],
-                ),
-                _ => {
-                    let speed = (dx[k] * dx[k] + dy[k] * dy[k]).sqrt();
-                    if speed < STOP_SPEED {
-                        return Err(WmrError::StopWithoutHeading { t: t[k], speed });
-                    }
-                    feedforward(dx[k], dy[k], ddx[k], ddy[k], d)
-                }
-            };
-            r.push(t[k], x[k], y[k], th, v, w);
-        }
-        r.check_finite("t, x and y (their derivatives overflow)")?;
-        Ok(r)
-    }
-
-    /// A reference from explicit arrays: poses and the feedforward `(v_r, w_r)` at every sample, as a
-    /// planner would give them. `θ` is wrapped; nothing is derived.
-    pub fn from_arrays(
-        t: &[f64],
-        x: &[f64],
-        y: &[f64],
-        theta: &[f64],
-        v: &[f64],
-        w: &[f64],
-    ) -> Result<Self> {
-        let ts = Self::uniform_step(t, 2)?;
-        Self::check_same_len(
-            t,
-            &[("x", x), ("y", y), ("theta", theta), ("v", v), ("w", w)],
-        )?;
-        let d = if v.iter().any(|&v| v < 0.0) {
-            -1.0
-        } else {
-            1.0
-        };
-        let mut r = Self::empty(ts, d, Shape::Samples, t.len());
-        for k in 0..t.len() {
-            // Re-wrapping an angle already in range could move its last bit.
-            let th = if theta[k] > -PI && theta[k] <= PI {
-                theta[k]
-            } else {
-                wrap_angle(theta[k])
-            };
-            r.push(t[k], x[k], y[k], th, v[k], w[k]);
-        }
-        Ok(r)
-    }
-
     /// Number of control steps `N` (the reference has `N + 1` samples).
     pub fn steps(&self) -> usize {
         self.t.len() - 1
@@ -547,38 +272,10 @@ impl Reference {
     }
 }
 
-/// `numpy.gradient(a, h, edge_order=2)`.
-pub fn gradient(a: &[f64], h: f64) -> Vec<f64> {
-    let n = a.len();
-    debug_assert!(n >= 3);
-    let mut g = vec![0.0; n];
-    for k in 1..n - 1 {
-        g[k] = (a[k + 1] - a[k - 1]) / (2.0 * h);
-    }
-    g[0] = (-3.0 * a[0] + 4.0 * a[1] - a[2]) / (2.0 * h);
-    g[n - 1] = (3.0 * a[n - 1] - 4.0 * a[n - 2] + a[n - 3]) / (2.0 * h);
-    g
-}
-
-/// `numpy.unwrap`: removes jumps larger than π between neighbours.
-pub fn unwrap(a: &[f64]) -> Vec<f64> {
-    let mut out = Vec::with_capacity(a.len());
-    let mut offset = 0.0;
-    for (k, &x) in a.iter().enumerate() {
-        if k > 0 {
-            let d = x - a[k - 1];
-            let dd = (d + PI).rem_euclid(TAU) - PI;
-            let dd = if dd == -PI && d > 0.0 { PI } else { dd };
-            offset += dd - d;
-        }
-        out.push(x + offset);
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::WmrError;
 
     fn fig8() -> Reference {
         Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap()
