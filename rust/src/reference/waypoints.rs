@@ -1,0 +1,393 @@
+//! References from waypoints (SPEC §11), as WPILib's `TrajectoryGenerator` makes them: the
+//! geometry of [`super::spline`], knots by its bisection rule, the time profile of
+//! [`super::timing`], then samples at `Ts` with constant acceleration between knots. Heading,
+//! curvature and so `w_r = v·κ` come from the spline itself at each sample (no finite differences).
+
+use super::spline::{self, Knot, Segment};
+use super::timing::{self, Caps};
+use super::{Reference, Shape, MAX_STEPS};
+use crate::error::{all_finite, invalid, positive, Result};
+use crate::math::wrap_angle;
+use crate::robot::Robot;
+use std::f64::consts::PI;
+
+/// Limits of a path's time parameterisation. `f64::INFINITY` means no limit (except `v_max`,
+/// which must be finite, and `a_max`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathLimits {
+    /// Largest speed along the path [m/s].
+    pub v_max: f64,
+    /// Largest acceleration along the path [m/s²] (also the deceleration).
+    pub a_max: f64,
+    /// Largest centripetal acceleration `v²|κ|` [m/s²].
+    pub centripetal_max: f64,
+    /// Largest turn rate `|v κ|` [rad/s].
+    pub w_max: f64,
+    /// Largest wheel speed `|v|(1 + |κ| L/2)` [m/s].
+    pub wheel_speed_max: f64,
+    /// Largest wheel acceleration [m/s²], applied as `|a|(1 + |κ| L/2)` (the `v² dκ/ds` part of a
+    /// wheel's acceleration is not counted).
+    pub wheel_accel_max: f64,
+    /// Wheel base `L` [m] for the wheel limits.
+    pub wheel_base: f64,
+    /// Speed at the first and the last waypoint [m/s], ≥ 0.
+    pub start_speed: f64,
+    pub end_speed: f64,
+    /// Drive the path backwards: `v_r < 0`, `θ_r` the robot's heading (the path's tangent + π).
+    pub reversed: bool,
+}
+
+impl PathLimits {
+    /// Only the path's own limits: no robot.
+    pub fn new(v_max: f64, a_max: f64) -> Self {
+        Self {
+            v_max,
+            a_max,
+            centripetal_max: f64::INFINITY,
+            w_max: f64::INFINITY,
+            wheel_speed_max: f64::INFINITY,
+            wheel_accel_max: f64::INFINITY,
+            wheel_base: Robot::DEFAULT_WHEEL_BASE,
+            start_speed: 0.0,
+            end_speed: 0.0,
+            reversed: false,
+        }
+    }
+
+    /// Adds a robot's limits: its `v_max` caps the path's, its `w_max` the turn rate, its
+    /// `a_max` the wheels' acceleration; `wheel_speed_max` (if given) the wheels' speed.
+    pub fn with_robot(mut self, robot: &Robot, wheel_speed_max: Option<f64>) -> Self {
+        self.v_max = self.v_max.min(robot.v_max);
+        self.w_max = robot.w_max;
+        self.wheel_accel_max = robot.a_max;
+        self.wheel_base = robot.wheel_base;
+        // When Robot gains its per-wheel limit, read it here: `.or(Some(robot.wheel_speed_max))`.
+        let wheel = wheel_speed_max;
+        self.wheel_speed_max = wheel.unwrap_or(f64::INFINITY);
+        self
+    }
+
+    fn check(&self) -> Result<()> {
+        positive("v_max", self.v_max)?;
+        let pos_or_inf = |name: &'static str, x: f64| {
+            if x.is_nan() || x <= 0.0 {
+                Err(invalid(
+                    name,
+                    format!("must be > 0 (inf for no limit), got {x}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        pos_or_inf("a_max", self.a_max)?;
+        pos_or_inf("centripetal_max", self.centripetal_max)?;
+        pos_or_inf("w_max", self.w_max)?;
+        pos_or_inf("wheel_speed_max", self.wheel_speed_max)?;
+        pos_or_inf("wheel_accel_max", self.wheel_accel_max)?;
+        positive("wheel_base", self.wheel_base)?;
+        for (name, x) in [
+            ("start_speed", self.start_speed),
+            ("end_speed", self.end_speed),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(invalid(name, format!("must be finite and >= 0, got {x}")));
+            }
+            if x > self.v_max {
+                return Err(invalid(
+                    name,
+                    format!("{x} m/s is above v_max = {} m/s", self.v_max),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The caps at a point of curvature `k`.
+    fn caps(&self, k: f64) -> Caps {
+        let k = k.abs();
+        let wheel = 1.0 + k * 0.5 * self.wheel_base;
+        let mut v = self.v_max;
+        if k > 0.0 {
+            v = v.min((self.centripetal_max / k).sqrt()).min(self.w_max / k);
+        }
+        v = v.min(self.wheel_speed_max / wheel);
+        Caps {
+            v,
+            a: self.a_max.min(self.wheel_accel_max / wheel),
+        }
+    }
+}
+
+/// The waypoints as poses or points, checked: at least two, finite, no two in a row at the same
+/// place.
+fn check_waypoints(flat: &[f64], cols: usize) -> Result<usize> {
+    if cols != 2 && cols != 3 {
+        return Err(invalid(
+            "waypoints",
+            format!("expected shape (M, 2) points or (M, 3) poses, got {cols} columns"),
+        ));
+    }
+    if !flat.len().is_multiple_of(cols) {
+        return Err(invalid("waypoints", "ragged rows"));
+    }
+    let m = flat.len() / cols;
+    if m < 2 {
+        return Err(invalid(
+            "waypoints",
+            format!("needs at least 2 waypoints, got {m}"),
+        ));
+    }
+    all_finite("waypoints", flat)?;
+    for i in 1..m {
+        let (a, b) = (&flat[(i - 1) * cols..], &flat[i * cols..]);
+        let d = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let scale = a[0].abs().max(a[1].abs()).max(1.0);
+        if d.is_nan() || d <= 1e-9 * scale {
+            return Err(invalid(
+                "waypoints",
+                format!(
+                    "waypoint {i} ({}, {}) repeats waypoint {} (consecutive waypoints must differ)",
+                    b[0],
+                    b[1],
+                    i - 1
+                ),
+            ));
+        }
+    }
+    Ok(m)
+}
+
+impl Reference {
+    /// A reference through waypoints (SPEC §11): `flat` holds `M` rows of `cols` numbers, `(x, y, θ)`
+    /// poses (`cols = 3`, θ the robot's heading, quintic segments) or `(x, y)` points (`cols = 2`,
+    /// a clamped cubic, end headings along the first and last chords), sampled every `ts`.
+    pub fn from_waypoints(flat: &[f64], cols: usize, ts: f64, limits: &PathLimits) -> Result<Self> {
+        positive("ts", ts)?;
+        limits.check()?;
+        let m = check_waypoints(flat, cols)?;
+        let segments: Vec<Segment> = if cols == 3 {
+            let flip = if limits.reversed { PI } else { 0.0 };
+            let poses: Vec<[f64; 3]> = (0..m)
+                .map(|i| [flat[3 * i], flat[3 * i + 1], flat[3 * i + 2] + flip])
+                .collect();
+            spline::quintic_through_poses(&poses)
+        } else {
+            let pts: Vec<[f64; 2]> = (0..m).map(|i| [flat[2 * i], flat[2 * i + 1]]).collect();
+            spline::cubic_through_points(&pts)
+        };
+        let knots = spline::knots(&segments)?;
+        let s: Vec<f64> = knots.iter().map(|k| k.s).collect();
+        let caps: Vec<Caps> = knots.iter().map(|k| limits.caps(k.curvature)).collect();
+        let (first, last) = (caps[0].v, caps[caps.len() - 1].v);
+        if limits.start_speed > first * (1.0 + 1e-12) {
+            return Err(invalid(
+                "start_speed",
+                format!(
+                    "{} m/s is above the limit {first} m/s at the first waypoint",
+                    limits.start_speed
+                ),
+            ));
+        }
+        if limits.end_speed > last * (1.0 + 1e-12) {
+            return Err(invalid(
+                "end_speed",
+                format!(
+                    "{} m/s is above the limit {last} m/s at the last waypoint",
+                    limits.end_speed
+                ),
+            ));
+        }
+        let v = timing::speeds(&s, &caps, limits.start_speed, limits.end_speed);
+        let tol = |x: f64| 1e-9 * x.max(1.0);
+        if v[0] < limits.start_speed - tol(limits.start_speed) {
+            return Err(invalid(
+                "start_speed",
+                format!(
+                    "{} m/s cannot slow down to end_speed within the path (at most {} m/s at the start)",
+                    limits.start_speed, v[0]
+                ),
+            ));
+        }
+        let vl = v[v.len() - 1];
+        if vl < limits.end_speed - tol(limits.end_speed) {
+            return Err(invalid(
+                "end_speed",
+                format!(
+                    "{} m/s cannot be reached within the path (at most {vl} m/s at the end)",
+                    limits.end_speed
+                ),
+            ));
+        }
+        let profile = timing::integrate(&s, &v);
+        let total = profile.t[profile.t.len() - 1];
+        let steps = (total / ts - 1e-9).ceil().max(1.0);
+        if steps.is_nan() || steps > MAX_STEPS as f64 {
+            return Err(invalid(
+                "ts",
+                format!(
+                    "the path takes {total} s, {steps} steps of ts={ts}; at most {MAX_STEPS} are allowed"
+                ),
+            ));
+        }
+        let n = steps as usize;
+        let d = if limits.reversed { -1.0 } else { 1.0 };
+        let mut r = Self::empty(ts, d, Shape::Samples, n + 1);
+        let mut i = 0;
+        for k in 0..=n {
+            let t = (k as f64 * ts).min(total);
+            while i + 2 < knots.len() && profile.t[i + 1] <= t {
+                i += 1;
+            }
+            let dt = (t - profile.t[i]).max(0.0);
+            let a = profile.a[i];
+            let speed = (profile.v[i] + a * dt).max(0.0);
+            let ds = profile.v[i] * dt + 0.5 * a * dt * dt;
+            let ds = ds.clamp(0.0, s[i + 1] - s[i]);
+            let (ka, kb) = (knots[i], knots[i + 1]);
+            let (seg, u) = knot_parameter(&segments, ka, kb, ds);
+            let p = segments[seg].eval(u);
+            let heading = if limits.reversed {
+                wrap_angle(p.heading() + PI)
+            } else {
+                p.heading()
+            };
+            let speed = if k == n { limits.end_speed } else { speed };
+            r.push(t, p.x, p.y, heading, d * speed, speed * p.curvature());
+        }
+        r.check_finite("waypoints and limits")?;
+        Ok(r)
+    }
+}
+
+/// Segment and parameter at arc length `ds` past knot `a` toward knot `b`.
+fn knot_parameter(segments: &[Segment], a: Knot, b: Knot, ds: f64) -> (usize, f64) {
+    if b.seg != a.seg {
+        // b is the first knot past a segment's end: a sits at u = 1 of segment a.seg.
+        return (
+            b.seg,
+            spline::invert_arc_length(&segments[b.seg], 0.0, b.u, ds),
+        );
+    }
+    (
+        a.seg,
+        spline::invert_arc_length(&segments[a.seg], a.u, b.u, ds),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn straight_line_is_a_trapezoid() {
+        let lim = PathLimits::new(1.0, 0.5);
+        let r = Reference::from_waypoints(&[0.0, 0.0, 0.0, 4.0, 0.0, 0.0], 3, 0.01, &lim).unwrap();
+        let total = r.steps() as f64 * r.ts;
+        assert!((total - 6.0).abs() < 0.011, "{total}");
+        let vmax = r.v.iter().cloned().fold(0.0, f64::max);
+        assert!((vmax - 1.0).abs() < 1e-9);
+        assert!(r.w.iter().all(|w| w.abs() < 1e-9));
+        assert_eq!(r.v[0], 0.0);
+        assert!((r.x.last().unwrap() - 4.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn reversed_drives_backwards_with_the_robot_heading() {
+        let mut lim = PathLimits::new(1.0, 1.0);
+        lim.reversed = true;
+        let r = Reference::from_waypoints(&[0.0, 0.0, 0.0, -3.0, 1.0, 0.0], 3, 0.02, &lim).unwrap();
+        let mid = r.t.len() / 2;
+        assert!(r.v[mid] < -0.5);
+        assert!(r.theta[mid].abs() < 0.9, "{}", r.theta[mid]);
+        assert_eq!(r.direction, -1.0);
+        // w_r = dθ/dt along the samples.
+        for k in 1..r.t.len() - 1 {
+            let dth = wrap_angle(r.theta[k + 1] - r.theta[k - 1]) / (2.0 * r.ts);
+            assert!((dth - r.w[k]).abs() < 0.05, "{k}: {dth} vs {}", r.w[k]);
+        }
+    }
+
+    #[test]
+    fn turn_rate_and_wheel_limits_hold() {
+        let robot = Robot::new(0.16, 0.495, 6.19, 1.0).unwrap();
+        let lim = PathLimits::new(2.0, 1.0).with_robot(&robot, Some(0.495));
+        let r = Reference::from_waypoints(&[0.0, 0.0, 1.0, 0.5, 1.0, 0.0, 0.0, 0.5], 2, 0.01, &lim)
+            .unwrap();
+        for k in 0..r.t.len() {
+            assert!(r.v[k].abs() <= 0.495 + 1e-9);
+            assert!(r.w[k].abs() <= 6.19 + 1e-6);
+            assert!(r.v[k].abs() + r.w[k].abs() * 0.08 <= 0.495 + 1e-3, "{k}");
+        }
+    }
+
+    #[test]
+    fn bad_waypoints_and_limits_are_named() {
+        let lim = PathLimits::new(1.0, 1.0);
+        let cases = [
+            (
+                Reference::from_waypoints(&[0.0, 0.0, 0.0], 3, 0.02, &lim),
+                "waypoints",
+            ),
+            (
+                Reference::from_waypoints(&[0.0, 0.0, 0.0, 0.0], 2, 0.02, &lim),
+                "waypoints",
+            ),
+            (
+                Reference::from_waypoints(&[0.0, f64::NAN, 1.0, 0.0], 2, 0.02, &lim),
+                "waypoints",
+            ),
+            (
+                Reference::from_waypoints(
+                    &[0.0, 0.0, 1.0, 0.0],
+                    2,
+                    0.02,
+                    &PathLimits::new(0.0, 1.0),
+                ),
+                "v_max",
+            ),
+            (
+                Reference::from_waypoints(
+                    &[0.0, 0.0, 1.0, 0.0],
+                    2,
+                    0.02,
+                    &PathLimits::new(1.0, -1.0),
+                ),
+                "a_max",
+            ),
+            (
+                Reference::from_waypoints(
+                    &[0.0, 0.0, 1.0, 0.0],
+                    2,
+                    0.02,
+                    &PathLimits {
+                        start_speed: 2.0,
+                        ..lim
+                    },
+                ),
+                "start_speed",
+            ),
+            (
+                Reference::from_waypoints(
+                    &[0.0, 0.0, 1.0, 0.0],
+                    2,
+                    0.02,
+                    &PathLimits {
+                        end_speed: 0.99,
+                        a_max: 0.1,
+                        ..lim
+                    },
+                ),
+                "end_speed",
+            ),
+            (
+                // Opposing headings a hair apart: the spline folds back.
+                Reference::from_waypoints(&[0.0, 0.0, 0.0, 1e-7, 0.0, PI], 3, 0.02, &lim),
+                "waypoints",
+            ),
+        ];
+        for (r, name) in cases {
+            let msg = r.unwrap_err().to_string();
+            assert!(msg.starts_with(name), "{msg} should name {name}");
+        }
+    }
+}
