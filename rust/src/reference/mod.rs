@@ -1,11 +1,16 @@
 //! References and their feedforward (SPEC §2): the analytic figure-eight, circle and line, user
-//! samples with a documented derivative rule, and explicit arrays. Every reference is sampled at
-//! `t_k = t_0 + k·Ts`, `k = 0..N`, and carries `θ_r, v_r, w_r` at each sample.
+//! samples with a documented derivative rule, explicit arrays, and paths through waypoints
+//! (SPEC §11). Every reference is sampled at `t_k = t_0 + k·Ts`, `k = 0..N`, and carries
+//! `θ_r, v_r, w_r` at each sample.
 
 mod analytic;
 mod samples;
+mod spline;
+mod timing;
+mod waypoints;
 
-pub use samples::{gradient, unwrap};
+pub use samples::{gradient, unwrap, LogOptions};
+pub use waypoints::PathLimits;
 
 use crate::error::{invalid, positive, Result};
 use crate::math::wrap_angle;

@@ -1,36 +1,29 @@
-//! References from user samples: uniformly spaced samples with a documented derivative rule, and
-//! explicit arrays.
+//! References from user samples: uniformly spaced samples with a documented derivative rule,
+//! recorded logs (resampled and smoothed by a local cubic regression), and explicit arrays.
 
-use super::{check_direction, feedforward, Reference, Shape, STOP_SPEED};
-use crate::error::{all_finite, invalid, Result, WmrError};
+use super::{check_direction, feedforward, Reference, Shape, MAX_STEPS, STOP_SPEED};
+use crate::error::{all_finite, invalid, positive, Result, WmrError};
 use crate::math::wrap_angle;
 use std::f64::consts::{PI, TAU};
 
 impl Reference {
-    /// The sampling step of uniformly spaced times, checked to a relative 1e-6 of the step.
+    /// The sampling step of uniformly spaced times: each step within `1e-6·ts` of the mean step,
+    /// or within the rounding of the timestamps themselves (`4 ε max|t|`, epoch times).
     pub(super) fn uniform_step(t: &[f64], min_len: usize) -> Result<f64> {
-        if t.len() < min_len {
-            return Err(invalid(
-                "t",
-                format!("needs at least {min_len} samples, got {}", t.len()),
-            ));
-        }
-        all_finite("t", t)?;
+        check_times(t, min_len)?;
         let n = t.len() - 1;
         let ts = (t[n] - t[0]) / n as f64;
-        if ts.is_nan() || ts <= 0.0 {
-            return Err(invalid("t", "must be strictly increasing"));
+        match first_uneven_step(t, ts) {
+            None => Ok(ts),
+            Some(k) => Err(invalid(
+                "t",
+                format!(
+                    "must be uniformly spaced: step {k} is {}, the mean step is {ts} (pass ts= to \
+                     resample)",
+                    t[k + 1] - t[k]
+                ),
+            )),
         }
-        for k in 0..n {
-            let dt = t[k + 1] - t[k];
-            if (dt - ts).abs() > 1e-6 * ts {
-                return Err(invalid(
-                    "t",
-                    format!("must be uniformly spaced: step {k} is {dt}, the mean step is {ts}"),
-                ));
-            }
-        }
-        Ok(ts)
     }
 
     pub(super) fn check_same_len(t: &[f64], named: &[(&'static str, &[f64])]) -> Result<()> {
@@ -46,13 +39,8 @@ impl Reference {
         Ok(())
     }
 
-    /// A reference from user samples `(t, x, y[, θ])`, uniformly spaced in `t`.
-    ///
-    /// Derivative rule (the same as `numpy.gradient(·, ts, edge_order=2)`): second-order central
-    /// differences inside, second-order one-sided differences at both ends; `ẍ` is that rule
-    /// applied to `ẋ`. Then `v_r, θ_r, w_r` follow SPEC §2. With `theta` given, `θ_r` is `theta`
-    /// (wrapped) and `w_r` the same rule applied to the unwrapped `theta`; without it, a sample
-    /// slower than [`STOP_SPEED`] is an error, since no heading can be derived there.
+    /// A reference from uniformly spaced samples `(t, x, y[, θ])`: [`Reference::from_log`] with
+    /// the default [`LogOptions`] (no resampling, no smoothing).
     pub fn from_samples(
         t: &[f64],
         x: &[f64],
@@ -60,34 +48,144 @@ impl Reference {
         theta: Option<&[f64]>,
         direction: i64,
     ) -> Result<Self> {
-        let ts = Self::uniform_step(t, 3)?;
+        Self::from_log(t, x, y, theta, direction, LogOptions::default())
+    }
+
+    /// A reference from recorded samples `(t, x, y[, θ])`, e.g. an odometry log.
+    ///
+    /// - Time: `t` must be finite and strictly increasing (the error names the first bad index);
+    ///   the reference's time starts at 0 (`t − t[0]`).
+    /// - Uniform samples with no `ts` (or the same `ts`) and `smooth = 0` keep the rule of
+    ///   `numpy.gradient(·, ts, edge_order=2)`: second-order central differences inside,
+    ///   second-order one-sided ones at the ends, `ẍ` that rule applied to `ẋ`.
+    /// - Otherwise (`ts` given, or `smooth > 0`) the samples are resampled to `t_k = k·ts` by a
+    ///   local cubic regression: at each `t_k` a cubic in `t − t_k` is fitted by least squares to
+    ///   the samples within `±h` with tricube weights `(1 − |Δt/h|³)³`, `h = max(smooth, 1.5 ×
+    ///   the distance to the 6th nearest sample)`; its value and first two derivatives give the
+    ///   pose and `ẋ, ẍ`. Non-uniform samples without `ts` are an error.
+    /// - Then `v_r, θ_r, w_r` follow SPEC §2. With `theta`, `θ_r` is `theta` (wrapped), `w_r` its
+    ///   derivative (same rule, unwrapped), and the driving direction is taken from it: where
+    ///   `theta` points against the motion (`cos(θ − atan2(ẏ, ẋ)) < 0`) `v_r < 0`, so a cusp passes
+    ///   through a stop with its heading; `direction` is then not used. Without `theta`, `d =
+    ///   direction` and a sample slower than [`STOP_SPEED`] is an error (no heading there).
+    pub fn from_log(
+        t: &[f64],
+        x: &[f64],
+        y: &[f64],
+        theta: Option<&[f64]>,
+        direction: i64,
+        opts: LogOptions,
+    ) -> Result<Self> {
+        check_times(t, 3)?;
         Self::check_same_len(t, &[("x", x), ("y", y)])?;
         if let Some(th) = theta {
             Self::check_same_len(t, &[("theta", th)])?;
         }
         let d = check_direction(direction)?;
-        let dx = gradient(x, ts);
-        let dy = gradient(y, ts);
-        let ddx = gradient(&dx, ts);
-        let ddy = gradient(&dy, ts);
-        let given_w = theta.map(|th| gradient(&unwrap(th), ts));
-        let mut r = Self::empty(ts, d, Shape::Samples, t.len());
-        for k in 0..t.len() {
-            let (th, v, w) = match (theta, &given_w) {
-                (Some(th), Some(gw)) => (
-                    wrap_angle(th[k]),
-                    d * (dx[k] * dx[k] + dy[k] * dy[k]).sqrt(),
-                    gw[k],
-                ),
-                _ => {
-                    let speed = (dx[k] * dx[k] + dy[k] * dy[k]).sqrt();
+        if let Some(ts) = opts.ts {
+            positive("ts", ts)?;
+        }
+        if !(opts.smooth.is_finite() && opts.smooth >= 0.0) {
+            return Err(invalid(
+                "smooth",
+                format!("must be finite and >= 0, got {}", opts.smooth),
+            ));
+        }
+        let t0 = t[0];
+        let tau: Vec<f64> = t.iter().map(|&s| s - t0).collect();
+        let n = t.len() - 1;
+        let mean = tau[n] / n as f64;
+        let uniform = first_uneven_step(t, mean).is_none();
+        let th_unwrapped = theta.map(unwrap);
+        let same_ts = opts.ts.is_none_or(|ts| (ts - mean).abs() <= 1e-9 * mean);
+        if uniform && same_ts && opts.smooth == 0.0 {
+            let ts = mean;
+            let dx = gradient(x, ts);
+            let dy = gradient(y, ts);
+            let ddx = gradient(&dx, ts);
+            let ddy = gradient(&dy, ts);
+            let tgrid: Vec<f64> = (0..t.len()).map(|k| k as f64 * ts).collect();
+            let th = theta.map(|th| (th.to_vec(), gradient(th_unwrapped.as_ref().unwrap(), ts)));
+            return Self::assemble(ts, &tgrid, [x, y, &dx, &dy, &ddx, &ddy], th, d);
+        }
+        let ts = match opts.ts {
+            Some(ts) => ts,
+            None if uniform => mean,
+            None => {
+                let k = first_uneven_step(t, mean).unwrap_or(0);
+                return Err(invalid(
+                    "t",
+                    format!(
+                        "must be uniformly spaced: step {k} is {}, the mean step is {mean} (pass \
+                         ts= to resample)",
+                        t[k + 1] - t[k]
+                    ),
+                ));
+            }
+        };
+        let steps = (tau[n] / ts + 1e-9).floor();
+        if steps < 1.0 {
+            return Err(invalid(
+                "ts",
+                format!("{ts} is longer than the whole log ({} s)", tau[n]),
+            ));
+        }
+        if steps > MAX_STEPS as f64 {
+            return Err(invalid(
+                "ts",
+                format!("gives {steps} steps; at most {MAX_STEPS} are allowed"),
+            ));
+        }
+        let tgrid: Vec<f64> = (0..=steps as usize).map(|k| k as f64 * ts).collect();
+        let mut cols: Vec<&[f64]> = vec![x, y];
+        if let Some(th) = &th_unwrapped {
+            cols.push(th);
+        }
+        let fit = local_cubic(&tau, &cols, &tgrid, opts.smooth);
+        let th = theta.map(|_| (fit[2].0.clone(), fit[2].1.clone()));
+        Self::assemble(
+            ts,
+            &tgrid,
+            [
+                &fit[0].0, &fit[1].0, &fit[0].1, &fit[1].1, &fit[0].2, &fit[1].2,
+            ],
+            th,
+            d,
+        )
+    }
+
+    /// The samples from positions and derivatives `[x, y, ẋ, ẏ, ẍ, ÿ]` at times `tgrid`, and
+    /// `(θ, θ̇)` where the heading is given.
+    fn assemble(
+        ts: f64,
+        tgrid: &[f64],
+        [x, y, dx, dy, ddx, ddy]: [&[f64]; 6],
+        theta: Option<(Vec<f64>, Vec<f64>)>,
+        d: f64,
+    ) -> Result<Self> {
+        let mut r = Self::empty(ts, d, Shape::Samples, tgrid.len());
+        for k in 0..tgrid.len() {
+            let speed = (dx[k] * dx[k] + dy[k] * dy[k]).sqrt();
+            let (th, v, w) = match &theta {
+                Some((th, w)) => {
+                    let back = speed >= STOP_SPEED && (th[k] - dy[k].atan2(dx[k])).cos() < 0.0;
+                    (wrap_angle(th[k]), if back { -speed } else { speed }, w[k])
+                }
+                None => {
                     if speed < STOP_SPEED {
-                        return Err(WmrError::StopWithoutHeading { t: t[k], speed });
+                        return Err(WmrError::StopWithoutHeading { t: tgrid[k], speed });
                     }
                     feedforward(dx[k], dy[k], ddx[k], ddy[k], d)
                 }
             };
-            r.push(t[k], x[k], y[k], th, v, w);
+            r.push(tgrid[k], x[k], y[k], th, v, w);
+        }
+        if theta.is_some() {
+            r.direction = if r.v.iter().any(|&v| v < 0.0) {
+                -1.0
+            } else {
+                1.0
+            };
         }
         r.check_finite("t, x and y (their derivatives overflow)")?;
         Ok(r)
@@ -125,6 +223,152 @@ impl Reference {
         }
         Ok(r)
     }
+}
+
+/// How [`Reference::from_log`] reads a log: the output step `ts` (None: the log's own, which must
+/// then be uniform) and the half-width `smooth` [s] of the local regression (0: none).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LogOptions {
+    pub ts: Option<f64>,
+    pub smooth: f64,
+}
+
+/// At least `min_len` finite, strictly increasing times; the error names the first bad index.
+fn check_times(t: &[f64], min_len: usize) -> Result<()> {
+    if t.len() < min_len {
+        return Err(invalid(
+            "t",
+            format!("needs at least {min_len} samples, got {}", t.len()),
+        ));
+    }
+    all_finite("t", t)?;
+    for k in 1..t.len() {
+        if t[k] == t[k - 1] {
+            return Err(invalid(
+                "t",
+                format!(
+                    "must be strictly increasing: index {k} repeats the timestamp {} of index {}",
+                    t[k],
+                    k - 1
+                ),
+            ));
+        }
+        if t[k] < t[k - 1] {
+            return Err(invalid(
+                "t",
+                format!(
+                    "must be strictly increasing: index {k} ({}) is before index {} ({})",
+                    t[k],
+                    k - 1,
+                    t[k - 1]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The first step off the mean `ts` by more than `1e-6·ts` and the timestamps' own rounding.
+fn first_uneven_step(t: &[f64], ts: f64) -> Option<usize> {
+    let big = t.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let tol = (1e-6 * ts).max(4.0 * f64::EPSILON * big);
+    (0..t.len() - 1).find(|&k| ((t[k + 1] - t[k]) - ts).abs() > tol)
+}
+
+/// Local cubic regression (see [`Reference::from_log`]) of each column at the times `grid`:
+/// per column, the value and the first and second derivatives.
+fn local_cubic(
+    tau: &[f64],
+    cols: &[&[f64]],
+    grid: &[f64],
+    smooth: f64,
+) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let n = tau.len();
+    let mut out: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = cols
+        .iter()
+        .map(|_| {
+            (
+                Vec::with_capacity(grid.len()),
+                Vec::with_capacity(grid.len()),
+                Vec::with_capacity(grid.len()),
+            )
+        })
+        .collect();
+    for &g in grid {
+        // Distance to the 6th nearest sample, by merging outward from g's insertion point.
+        let p = tau.partition_point(|&s| s < g);
+        let (mut l, mut r) = (p, p);
+        let mut d6 = 0.0f64;
+        for _ in 0..6.min(n) {
+            let dl = if l > 0 { g - tau[l - 1] } else { f64::INFINITY };
+            let dr = if r < n { tau[r] - g } else { f64::INFINITY };
+            if dl <= dr {
+                d6 = dl;
+                l -= 1;
+            } else {
+                d6 = dr;
+                r += 1;
+            }
+        }
+        let h = smooth.max(1.5 * d6);
+        let lo = tau.partition_point(|&s| s <= g - h);
+        let hi = tau.partition_point(|&s| s < g + h);
+        // Normal equations of the weighted fit in z = (t - g)/h.
+        let mut a = [[0.0f64; 4]; 4];
+        let mut b = vec![[0.0f64; 4]; cols.len()];
+        for j in lo..hi {
+            let z = (tau[j] - g) / h;
+            let q = 1.0 - (z.abs()).powi(3);
+            if q <= 0.0 {
+                continue;
+            }
+            let w = q * q * q;
+            let phi = [1.0, z, z * z, z * z * z];
+            for r in 0..4 {
+                for c in 0..4 {
+                    a[r][c] += w * phi[r] * phi[c];
+                }
+                for (bc, col) in b.iter_mut().zip(cols) {
+                    bc[r] += w * phi[r] * col[j];
+                }
+            }
+        }
+        for (o, bc) in out.iter_mut().zip(&b) {
+            let c = solve4(a, *bc);
+            o.0.push(c[0]);
+            o.1.push(c[1] / h);
+            o.2.push(2.0 * c[2] / (h * h));
+        }
+    }
+    out
+}
+
+/// `A c = b` for a 4×4 system by Gaussian elimination with partial pivoting.
+fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> [f64; 4] {
+    for col in 0..4 {
+        let piv = (col..4)
+            .max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
+            .unwrap_or(col);
+        a.swap(col, piv);
+        b.swap(col, piv);
+        let pivot_row = a[col];
+        for r in col + 1..4 {
+            let f = a[r][col] / pivot_row[col];
+            for (x, p) in a[r].iter_mut().zip(pivot_row).skip(col) {
+                *x -= f * p;
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; 4];
+    for r in (0..4).rev() {
+        let mut s = b[r];
+        for c in r + 1..4 {
+            s -= a[r][c] * x[c];
+        }
+        x[r] = s / a[r][r];
+    }
+    x
 }
 
 /// `numpy.gradient(a, h, edge_order=2)`.
