@@ -1,5 +1,6 @@
 """Types of the compiled core ``wmr_fast._core`` (Rust, pyo3)."""
 
+import os
 from typing import Any, final
 
 import numpy as np
@@ -92,14 +93,139 @@ class Reference:
         y: npt.ArrayLike,
         theta: npt.ArrayLike | None = None,
         direction: int = 1,
+        *,
+        ts: float | None = None,
+        smooth: float = 0.0,
     ) -> Reference:
-        """A reference from uniformly spaced samples (at least 3).
+        """A reference from samples ``(t, x, y[, theta])`` (at least 3), e.g. a recorded log.
 
-        Derivatives follow ``numpy.gradient(., ts, edge_order=2)`` (second-order central inside,
-        second-order one-sided at the ends; the second derivative applies the rule twice). With
-        ``theta``, the heading is ``theta`` and ``w_r`` its derivative (unwrapped); without it, a
-        sample slower than 1e-9 m/s raises :class:`ReferenceStopError`.
+        Parameters
+        ----------
+        t
+            Strictly increasing times [s] (the error names the first repeated or decreasing
+            index); the reference starts at 0 (``t - t[0]``, so epoch timestamps work). A step
+            above 1 s warns (milliseconds?).
+        x, y
+            Positions [m].
+        theta
+            Headings [rad], optional. With it, ``theta_r = theta``, ``w_r`` is its derivative
+            (unwrapped), and the driving direction comes from it: where ``theta`` points against
+            the motion, ``v_r < 0`` (a cusp passes through a stop with its heading); ``direction``
+            is then not used. Without it, a sample slower than 1e-9 m/s raises
+            :class:`ReferenceStopError`.
+        direction
+            1 forward, -1 reverse, when there is no ``theta``.
+        ts
+            Resample to ``t_k = k ts``. None: keep the samples, which must then be uniform
+            (within 1e-6 of the step, or the timestamps' rounding).
+        smooth
+            Half-width [s] of the smoothing window (0: none).
+
+        Notes
+        -----
+        Uniform samples with ``ts=None`` and ``smooth=0`` use ``numpy.gradient(., ts,
+        edge_order=2)`` (second-order central inside, one-sided at the ends; the second
+        derivative applies it twice). Otherwise every output sample comes from a local cubic
+        regression: a cubic in ``t - t_k`` fitted by weighted least squares to the samples within
+        ``+-h`` of ``t_k``, tricube weights ``(1 - |dt/h|^3)^3``, ``h = max(smooth, 1.5 x the
+        distance to the 6th nearest sample)``; its value, slope and curvature give the pose and
+        the derivatives, and ``v_r, theta_r, w_r`` follow SPEC §2.
         """
+
+    @staticmethod
+    def from_csv(
+        path: str | os.PathLike[str],
+        *,
+        t: str = "t",
+        x: str = "x",
+        y: str = "y",
+        theta: str | None = None,
+        ts: float | None = None,
+        smooth: float = 0.2,
+        direction: int = 1,
+        delimiter: str = ",",
+    ) -> Reference:
+        """A reference from a CSV log with a header line, read by :meth:`from_samples`.
+
+        Parameters
+        ----------
+        path
+            The file; blank lines and lines starting with ``#`` are skipped.
+        t, x, y, theta
+            Column names of the time [s], positions [m] and (optional) heading [rad].
+        ts
+            Output step [s]; None: the log's own step, or, for a jittered log, its median step.
+        smooth
+            Half-width [s] of the local cubic regression (default 0.2 s; 0: none on a uniform
+            log). For a 50 Hz odometry log with 2 mm position noise it keeps positions within
+            about 1 mm and ``w_r`` within about 0.05 rad/s RMS (``tests/test_paths.py``).
+        direction, delimiter
+            As :meth:`from_samples`; the field separator.
+
+        Raises
+        ------
+        InputError
+            A missing column, a malformed or short row, or a non-increasing time, naming the
+            file's line.
+        """
+
+    @staticmethod
+    def from_waypoints(
+        waypoints: npt.ArrayLike,
+        *,
+        ts: float = 0.033,
+        v_max: float,
+        a_max: float,
+        centripetal_max: float = ...,
+        robot: Robot | None = None,
+        wheel_speed_max: float | None = None,
+        start_speed: float = 0.0,
+        end_speed: float = 0.0,
+        reversed: bool = False,
+    ) -> Reference:
+        """A time-parameterised path through waypoints, as WPILib's ``TrajectoryGenerator``.
+
+        Parameters
+        ----------
+        waypoints
+            ``(M, 3)`` poses ``(x, y, theta)``: one quintic Hermite segment per pair, tangent
+            magnitude 1.2 x the chord, then WPILib's curvature pass at the knots; ``theta`` is
+            the robot's heading (with ``reversed=True`` it faces against the motion). ``(M, 2)``
+            points: a clamped cubic through them, end headings along the first and last chords.
+            At least 2, finite, no two in a row at the same place.
+        ts
+            Sampling step [s].
+        v_max, a_max
+            Largest speed [m/s] and along-path acceleration [m/s^2] (``a_max`` may be inf).
+        centripetal_max
+            Largest centripetal acceleration ``v^2 |kappa|`` [m/s^2] (default: none).
+        robot
+            Adds the robot's limits: ``|v| <= robot.v_max``, ``|v kappa| <= robot.w_max``, and
+            wheel acceleration ``|a| (1 + |kappa| L/2) <= robot.a_max`` (the ``v^2 dkappa/ds``
+            part of a wheel's acceleration is not counted).
+        wheel_speed_max
+            Largest wheel speed [m/s]: ``|v| (1 + |kappa| L/2) <= wheel_speed_max`` (needs
+            ``robot`` for ``L``), as WPILib's ``DifferentialDriveKinematicsConstraint``.
+        start_speed, end_speed
+            Speeds at the ends [m/s], ``>= 0`` and within the limits there.
+        reversed
+            Drive the path backwards: ``v_r < 0``, ``theta_r`` the robot's heading.
+
+        Notes
+        -----
+        The path is cut into knots by WPILib's bisection rule (``|dx| <= 5 in``, ``|dy| <= 0.05
+        in``, ``|dtheta| <= 0.0872 rad``), with arc length by Gauss-Legendre quadrature; a forward
+        pass (acceleration) and a backward pass (deceleration) give each knot's speed under the
+        limits, with constant acceleration in between. Samples at ``t_k = k ts`` up to the end
+        (then held) take the arc length from that profile and the pose, heading and curvature
+        from the spline itself: ``w_r = v_r kappa`` exactly, no finite differences.
+        """
+
+    @staticmethod
+    def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
+        """Samples a robotpy-wpimath ``Trajectory`` at ``t_k = k ts`` (its ``sample``; the last
+        state held past its end): ``v_r`` its velocity, ``w_r = velocity x curvature``. Needs
+        ``robotpy-wpimath`` (an ImportError naming it otherwise)."""
 
     @staticmethod
     def from_arrays(

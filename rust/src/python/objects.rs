@@ -1,12 +1,12 @@
 //! `Reference` and `Robot` as frozen Python classes wrapping the core's values.
 
 use super::InputError;
-use crate::reference::{Reference, Shape};
+use crate::reference::{LogOptions, PathLimits, Reference, Shape};
 use crate::robot::Robot;
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyDict, PyTuple};
 use pyo3::Borrowed;
 use std::sync::Arc;
 
@@ -73,6 +73,30 @@ fn real_vec(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let arr = arr.cast_into::<PyArray1<f64>>().map_err(PyErr::from)?;
     let ro = arr.readonly();
     Ok(ro.as_array().iter().copied().collect())
+}
+
+/// A 2-D array of real numbers `(rows, cols)` as its flat row-major float64 values and `cols`.
+fn real_rows(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize)> {
+    let np = ob.py().import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (ob,))
+        .map_err(|e| PyTypeError::new_err(format!("{name}: cannot be read as an array ({e})")))?;
+    let dtype = arr.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u") {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected real numbers, got dtype {dtype}"
+        )));
+    }
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    if shape.len() != 2 || !(shape[1] == 2 || shape[1] == 3) {
+        return Err(InputError::new_err(format!(
+            "{name}: expected shape (M, 2) points or (M, 3) poses, got {:?}",
+            shape
+        )));
+    }
+    let flat = np.call_method1("ravel", (np.call_method1("asarray", (arr, "float64"))?,))?;
+    Ok((real_vec(name, &flat)?, shape[1]))
 }
 
 #[pyclass(frozen, name = "Reference", module = "wmr_fast._core")]
@@ -157,24 +181,111 @@ impl PyReference {
         ))
     }
 
-    /// A reference from uniformly spaced samples (see the stub for the derivative rule).
+    /// A reference from samples or a recorded log (see the stub for the derivative rule).
     #[staticmethod]
-    #[pyo3(signature = (t, x, y, theta=None, direction=Direction(1)), text_signature = "(t, x, y, theta=None, direction=1)")]
+    #[pyo3(
+        signature = (t, x, y, theta=None, direction=Direction(1), *, ts=None, smooth=Real(0.0)),
+        text_signature = "(t, x, y, theta=None, direction=1, *, ts=None, smooth=0.0)"
+    )]
+    #[allow(clippy::too_many_arguments)]
     fn from_samples(
+        py: Python<'_>,
         t: &Bound<'_, PyAny>,
         x: &Bound<'_, PyAny>,
         y: &Bound<'_, PyAny>,
         theta: Option<&Bound<'_, PyAny>>,
         direction: Direction,
+        ts: Option<Real>,
+        smooth: Real,
     ) -> PyResult<Self> {
         let th = theta.map(|a| real_vec("theta", a)).transpose()?;
-        wrap(Reference::from_samples(
+        let opts = LogOptions {
+            ts: ts.map(|x| x.0),
+            smooth: smooth.0,
+        };
+        let r = Reference::from_log(
             &real_vec("t", t)?,
             &real_vec("x", x)?,
             &real_vec("y", y)?,
             th.as_deref(),
             direction.0,
-        ))
+            opts,
+        )?;
+        if r.ts > 1.0 && opts.ts.is_none() {
+            let msg = format!(
+                "t: the sampling step is {} s; if t is in milliseconds, pass t / 1000",
+                r.ts
+            );
+            let msg = std::ffi::CString::new(msg).expect("no NUL in the message");
+            PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)?;
+        }
+        Ok(Self { inner: Arc::new(r) })
+    }
+
+    /// A reference from a CSV log (``wmr_fast._paths.from_csv``; see the stub).
+    #[staticmethod]
+    #[pyo3(
+        signature = (*args, **kwargs),
+        text_signature = "(path, *, t='t', x='x', y='y', theta=None, ts=None, smooth=0.2, direction=1, delimiter=',')"
+    )]
+    fn from_csv<'py>(
+        py: Python<'py>,
+        args: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        py.import("wmr_fast._paths")?
+            .getattr("from_csv")?
+            .call(args, kwargs)
+    }
+
+    /// Samples a robotpy-wpimath ``Trajectory`` (``wmr_fast._paths.from_wpilib``; see the stub).
+    #[staticmethod]
+    #[pyo3(signature = (*args, **kwargs), text_signature = "(trajectory, ts=0.033)")]
+    fn from_wpilib<'py>(
+        py: Python<'py>,
+        args: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        py.import("wmr_fast._paths")?
+            .getattr("from_wpilib")?
+            .call(args, kwargs)
+    }
+
+    /// A reference through waypoints, time-parameterised under limits (see the stub).
+    #[staticmethod]
+    #[pyo3(
+        signature = (waypoints, *, ts=Real(0.033), v_max, a_max, centripetal_max=Real(f64::INFINITY), robot=None, wheel_speed_max=None, start_speed=Real(0.0), end_speed=Real(0.0), reversed=false),
+        text_signature = "(waypoints, *, ts=0.033, v_max, a_max, centripetal_max=inf, robot=None, wheel_speed_max=None, start_speed=0.0, end_speed=0.0, reversed=False)"
+    )]
+    #[allow(clippy::too_many_arguments)]
+    fn from_waypoints(
+        py: Python<'_>,
+        waypoints: &Bound<'_, PyAny>,
+        ts: Real,
+        v_max: Real,
+        a_max: Real,
+        centripetal_max: Real,
+        robot: Option<PyRef<'_, PyRobot>>,
+        wheel_speed_max: Option<Real>,
+        start_speed: Real,
+        end_speed: Real,
+        reversed: bool,
+    ) -> PyResult<Self> {
+        let (flat, cols) = real_rows("waypoints", waypoints)?;
+        let mut lim = PathLimits::new(v_max.0, a_max.0);
+        lim.centripetal_max = centripetal_max.0;
+        lim.start_speed = start_speed.0;
+        lim.end_speed = end_speed.0;
+        lim.reversed = reversed;
+        match &robot {
+            Some(r) => lim = lim.with_robot(&r.inner, wheel_speed_max.map(|x| x.0)),
+            None if wheel_speed_max.is_some() => return Err(InputError::new_err(
+                "wheel_speed_max: needs robot= (its wheel base turns wheel speeds into v and w)",
+            )),
+            None => {}
+        }
+        let r = py.detach(|| Reference::from_waypoints(&flat, cols, ts.0, &lim));
+        wrap(r)
     }
 
     /// A reference from explicit poses and feedforward.

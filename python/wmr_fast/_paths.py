@@ -1,0 +1,134 @@
+"""Readers behind ``Reference.from_csv`` and ``Reference.from_wpilib`` (the core does the maths)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import re
+from typing import Any
+
+import numpy as np
+
+from ._core import InputError, Reference
+
+#: Default half-width [s] of the local cubic regression of a CSV log (see ``from_csv``).
+CSV_SMOOTH = 0.2
+
+
+def _num(text: str, name: str, where: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"{where}: column {name!r} is not a number: {text!r}") from None
+
+
+def from_csv(
+    path: str | os.PathLike[str],
+    *,
+    t: str = "t",
+    x: str = "x",
+    y: str = "y",
+    theta: str | None = None,
+    ts: float | None = None,
+    smooth: float = CSV_SMOOTH,
+    direction: int = 1,
+    delimiter: str = ",",
+) -> Reference:
+    name = os.fspath(path)
+    with open(name, newline="") as f:
+        rows = [
+            (i + 1, row)
+            for i, row in enumerate(csv.reader(f, delimiter=delimiter))
+            if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#")
+        ]
+    if not rows:
+        raise InputError(f"path: {name!r} is empty (no header line)")
+    header_line, header = rows[0]
+    header = [h.strip() for h in header]
+    wanted = [c for c in (t, x, y, theta) if c is not None]
+    missing = [c for c in wanted if c not in header]
+    if missing:
+        raise InputError(
+            f"path: {name!r} line {header_line}: missing column(s) "
+            f"{', '.join(map(repr, missing))}; the header has {', '.join(map(repr, header))}"
+        )
+    idx = {c: header.index(c) for c in wanted}
+    data = rows[1:]
+    if len(data) == 0:
+        raise InputError(f"path: {name!r} has a header but no data rows")
+    cols: dict[str, list[float]] = {c: [] for c in wanted}
+    lines = []
+    for line, row in data:
+        where = f"path: {name!r} line {line}"
+        if len(row) != len(header):
+            raise InputError(f"{where}: expected {len(header)} fields, got {len(row)}")
+        for c in wanted:
+            v = _num(row[idx[c]].strip(), c, where)
+            if not math.isfinite(v):
+                raise InputError(f"{where}: column {c!r} is not finite: {v}")
+            cols[c].append(v)
+        lines.append(line)
+    tt = np.asarray(cols[t])
+    if ts is None and tt.size >= 3:
+        steps = np.diff(tt)
+        if steps.size and np.all(steps > 0):
+            med = float(np.median(steps))
+            if np.any(np.abs(steps - med) > 1e-6 * med):
+                ts = med  # a jittered log: resample at its median step
+    try:
+        return Reference.from_samples(
+            tt,
+            np.asarray(cols[x]),
+            np.asarray(cols[y]),
+            None if theta is None else np.asarray(cols[theta]),
+            direction,
+            ts=ts,
+            smooth=smooth,
+        )
+    except ValueError as exc:
+        # Name the file's line where the core names a sample's index.
+        msg = re.sub(
+            r"index (\d+)",
+            lambda m: (
+                f"index {m[1]} (line {lines[int(m[1])]} of {name!r})"
+                if int(m[1]) < len(lines)
+                else m[0]
+            ),
+            str(exc),
+        )
+        raise type(exc)(msg) from None
+
+
+def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
+    try:
+        from wpimath.trajectory import Trajectory
+    except ImportError:
+        raise ImportError(
+            "Reference.from_wpilib needs robotpy-wpimath: pip install robotpy-wpimath"
+        ) from None
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(
+            f"trajectory: expected a wpimath.trajectory.Trajectory, got {type(trajectory).__name__}"
+        )
+    if isinstance(ts, bool) or not isinstance(ts, (int, float)):
+        raise TypeError(f"ts: expected a real number, got {type(ts).__name__}")
+    if not (math.isfinite(ts) and ts > 0):
+        raise InputError(f"ts: must be finite and > 0, got {ts}")
+    total = float(trajectory.totalTime())
+    n = max(1, math.ceil(total / ts - 1e-9))
+    if n > 10_000_000:
+        raise InputError(f"ts: gives {n} steps; at most 10000000 are allowed")
+    t = np.arange(n + 1) * ts
+    out = np.empty((5, n + 1))
+    for k, tk in enumerate(t):
+        s = trajectory.sample(min(float(tk), total))
+        pose = s.pose
+        out[:, k] = (
+            pose.X(),
+            pose.Y(),
+            pose.rotation().radians(),
+            s.velocity,
+            s.velocity * s.curvature,
+        )
+    return Reference.from_arrays(t, *out)

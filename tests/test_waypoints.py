@@ -1,0 +1,292 @@
+"""References from waypoints (SPEC §11, issue 12) against robotpy-wpimath's TrajectoryGenerator.
+
+Agreement on the same waypoints and constraints: total time within 1 %, positions within 1 cm and
+speeds within 0.02 m/s at the same times. Then bad input, refused with the argument named, and a
+hypothesis fuzz of the constructor.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import wmr_fast as w
+
+wpimath = pytest.importorskip("wpimath")
+from wpimath.geometry import Pose2d, Rotation2d, Translation2d  # noqa: E402
+from wpimath.kinematics import DifferentialDriveKinematics  # noqa: E402
+from wpimath.trajectory import TrajectoryConfig, TrajectoryGenerator  # noqa: E402
+from wpimath.trajectory.constraint import (  # noqa: E402
+    CentripetalAccelerationConstraint,
+    DifferentialDriveKinematicsConstraint,
+)
+
+TS = 0.01
+INF = math.inf
+
+
+@dataclass
+class Case:
+    name: str
+    waypoints: list[list[float]]
+    v_max: float
+    a_max: float
+    centripetal_max: float = INF
+    reversed: bool = False
+    robot: Any = None
+    wheel_speed_max: float | None = None
+    start_speed: float = 0.0
+    end_speed: float = 0.0
+    kw: dict[str, Any] = field(default_factory=dict)
+
+
+def _loop(n: int) -> list[list[float]]:
+    # Poses on an ellipse, headings along it: many waypoints.
+    out = []
+    for k in range(n):
+        a = 1.5 * math.pi * k / (n - 1)
+        x, y = 3.0 * math.sin(a), 2.0 * (1.0 - math.cos(a))
+        out.append([x, y, math.atan2(2.0 * math.sin(a), 3.0 * math.cos(a))])
+    return out
+
+
+SMALL = w.Robot(wheel_base=0.16, v_max=0.495, w_max=6.19)  # a_max inf: WPILib has no wheel accel
+
+CASES = [
+    Case("straight", [[0, 0, 0], [4, 0, 0]], 2.0, 1.5),
+    Case("s_curve", [[0, 0, 0], [3, 2, 0]], 2.0, 1.5),
+    Case("three_poses", [[0, 0, 0], [3, 1, math.radians(45)], [5, 3, math.radians(90)]], 2.0, 1.5,
+         centripetal_max=1.0),
+    Case("tight_turn_centripetal", [[0, 0, 0], [1, 1, math.pi / 2], [0, 2, math.pi]], 3.0, 2.0,
+         centripetal_max=0.5),
+    Case("reversed", [[0, 0, 0], [-3, 1, 0]], 2.0, 1.5, reversed=True),
+    Case("reversed_cubic", [[0, 0], [-1, 0.5], [-2, 0.0], [-3, 0.6]], 1.5, 1.0, reversed=True),
+    Case("wheel_limited_small_robot", [[0, 0], [0.5, 0.3], [1.0, 0.0], [1.5, 0.3], [2.0, 0.0]],
+         0.495, 0.5, robot=SMALL, wheel_speed_max=0.495),
+    Case("many_waypoints", _loop(9), 1.5, 1.0, centripetal_max=1.5),
+    Case("many_points_cubic", [[math.cos(a) * (1 + a), math.sin(a) * (1 + a)]
+                               for a in np.linspace(0, 3 * math.pi, 12)], 1.2, 0.8),
+    Case("moving_ends", [[0, 0, 0], [4, 1, 0.3]], 2.0, 1.0, start_speed=0.5, end_speed=1.0),
+]  # fmt: skip
+
+
+def wpilib_trajectory(c: Case) -> Any:
+    cfg = TrajectoryConfig(c.v_max, c.a_max)
+    if math.isfinite(c.centripetal_max):
+        cfg.addConstraint(CentripetalAccelerationConstraint(c.centripetal_max))
+    if c.wheel_speed_max is not None:
+        kin = DifferentialDriveKinematics(c.robot.wheel_base)
+        cfg.addConstraint(DifferentialDriveKinematicsConstraint(kin, c.wheel_speed_max))
+    cfg.setStartVelocity(c.start_speed)
+    cfg.setEndVelocity(c.end_speed)
+    cfg.setReversed(c.reversed)
+    wp = np.asarray(c.waypoints, dtype=float)
+    if wp.shape[1] == 3:
+        poses = [Pose2d(x, y, Rotation2d(th)) for x, y, th in wp]
+        return TrajectoryGenerator.generateTrajectory(poses, cfg)
+    flip = math.pi if c.reversed else 0.0
+    h0 = math.atan2(*(wp[1] - wp[0])[::-1]) + flip
+    h1 = math.atan2(*(wp[-1] - wp[-2])[::-1]) + flip
+    start = Pose2d(wp[0][0], wp[0][1], Rotation2d(h0))
+    end = Pose2d(wp[-1][0], wp[-1][1], Rotation2d(h1))
+    inner = [Translation2d(x, y) for x, y in wp[1:-1]]
+    return TrajectoryGenerator.generateTrajectory(start, inner, end, cfg)
+
+
+def ours(c: Case, ts: float = TS) -> w.Reference:
+    return w.Reference.from_waypoints(
+        c.waypoints, ts=ts, v_max=c.v_max, a_max=c.a_max, centripetal_max=c.centripetal_max,
+        robot=c.robot, wheel_speed_max=c.wheel_speed_max, start_speed=c.start_speed,
+        end_speed=c.end_speed, reversed=c.reversed,
+    )  # fmt: skip
+
+
+def differences(ref: w.Reference, traj: Any) -> dict[str, float]:
+    total = traj.totalTime()
+    t_ours = ref.steps * ref.ts  # the last sample is the first at or past the end
+    dpos, dv, dth = 0.0, 0.0, 0.0
+    for k, t in enumerate(ref.t):
+        s = traj.sample(min(t, total))
+        dpos = max(dpos, math.hypot(ref.x[k] - s.pose.X(), ref.y[k] - s.pose.Y()))
+        dv = max(dv, abs(ref.v[k] - s.velocity))
+        e = ref.theta[k] - s.pose.rotation().radians()
+        dth = max(dth, abs(math.atan2(math.sin(e), math.cos(e))))
+    return {"time": abs(t_ours - total) / total, "pos": dpos, "v": dv, "theta": dth,
+            "total": total}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_agrees_with_wpimath(case: Case) -> None:
+    ref = ours(case)
+    d = differences(ref, wpilib_trajectory(case))
+    # The sampled duration ends at the first sample at or past the end: within one ts.
+    assert d["time"] <= 0.01 + TS / d["total"], d
+    assert d["pos"] <= 0.01, d
+    assert d["v"] <= 0.02, d
+    assert d["theta"] <= 0.02, d
+    # Feedforward from the path: w_r = v_r kappa matches the heading's rate, except across the
+    # interior knots of quintic paths, where WPILib's curvature pass (kept for agreement) leaves
+    # the curvature discontinuous.
+    rate = np.diff(np.unwrap(ref.theta)) / ref.ts
+    mid = 0.5 * (ref.w[1:] + ref.w[:-1])
+    assert np.quantile(np.abs(rate - mid), 0.95) < 0.01
+    if case.reversed:
+        assert ref.direction == -1 and np.all(ref.v <= 1e-12) and ref.v.min() < -0.5
+    if case.robot is not None:
+        assert np.all(np.abs(ref.w) <= case.robot.w_max + 1e-9)
+        wheel = np.abs(ref.v) + np.abs(ref.w) * case.robot.wheel_base / 2
+        # Enforced at the knots; between them the curvature moves on (0.1 % here).
+        assert np.all(wheel <= case.wheel_speed_max * 1.005)
+    assert ref.v[0] == pytest.approx(-case.start_speed if case.reversed else case.start_speed)
+    assert ref.v[-1] == pytest.approx(-case.end_speed if case.reversed else case.end_speed)
+
+
+def test_worst_differences_summary(capsys: pytest.CaptureFixture[str]) -> None:
+    """Prints the worst differences over all cases (run with -s to see the figures)."""
+    worst = {"time": 0.0, "pos": 0.0, "v": 0.0, "theta": 0.0}
+    for c in CASES:
+        d = differences(ours(c), wpilib_trajectory(c))
+        for k in worst:
+            worst[k] = max(worst[k], d[k])
+    with capsys.disabled():
+        print(f"\nvs wpimath over {len(CASES)} cases: {worst}")
+    assert worst["pos"] <= 0.01 and worst["v"] <= 0.02
+
+
+def test_from_wpilib_samples_the_trajectory() -> None:
+    c = CASES[2]
+    traj = wpilib_trajectory(c)
+    r = w.Reference.from_wpilib(traj, ts=0.02)
+    assert r.ts == pytest.approx(0.02) and r.t[0] == 0.0
+    assert r.steps == math.ceil(traj.totalTime() / 0.02 - 1e-9)
+    s = traj.sample(1.0)
+    k = 50
+    assert r.x[k] == pytest.approx(s.pose.X()) and r.v[k] == pytest.approx(s.velocity)
+    assert r.w[k] == pytest.approx(s.velocity * s.curvature)
+    d = differences(ours(c, 0.02), traj)
+    assert d["pos"] <= 0.01
+    # A reversed trajectory: v < 0 and w = v kappa with WPILib's signs.
+    rr = w.Reference.from_wpilib(wpilib_trajectory(CASES[4]), ts=0.02)
+    assert rr.v.min() < -1.0
+    mine = ours(CASES[4], 0.02)
+    n = min(len(rr), len(mine))
+    assert np.max(np.abs(rr.w[:n] - mine.w[:n])) < 0.05
+
+
+def test_from_wpilib_names_the_missing_package(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "wpimath.trajectory", None)
+    with pytest.raises(ImportError, match="robotpy-wpimath"):
+        w.Reference.from_wpilib(object(), ts=0.02)
+
+
+def test_from_wpilib_bad_arguments() -> None:
+    with pytest.raises(TypeError, match="trajectory"):
+        w.Reference.from_wpilib([1, 2, 3])
+    traj = wpilib_trajectory(CASES[0])
+    with pytest.raises(ValueError, match="ts"):
+        w.Reference.from_wpilib(traj, ts=0.0)
+
+
+def test_runs_in_the_loop() -> None:
+    """A waypoint reference drives simulate and the linear analysis like any other."""
+    ref = ours(CASES[2], 0.033)
+    r = w.simulate(ref, [[2, 0, 0], [0, 5, 5]], [ref.x[0], ref.y[0] + 0.05, ref.theta[0]])
+    assert r.converged[0]
+    assert math.isfinite(w.sampled_spectral_radius([[2, 0, 0], [0, 5, 5]], ref))
+
+
+# ---------------------------------------------------------------------------------------------
+# Bad input.
+
+GOOD: dict[str, Any] = {"v_max": 1.0, "a_max": 1.0}
+BAD = [
+    ("waypoints", [[0, 0, 0]], {}),
+    ("waypoints", [], {}),
+    ("waypoints", [[0, 0], [0, 0]], {}),  # repeated
+    ("waypoints", [[0, 0, 0], [1, 0, 0], [1, 0, 1]], {}),  # repeated position
+    ("waypoints", [[0, 0], [math.nan, 1]], {}),
+    ("waypoints", [[0, 0], [INF, 1]], {}),
+    ("waypoints", [[0, 0, 0, 0], [1, 1, 1, 1]], {}),
+    ("waypoints", [0, 1, 2], {}),
+    ("waypoints", [[0, 0, 0], [1e-7, 0, math.pi]], {}),  # folds back
+    ("waypoints", "abc", {}),
+    ("v_max", [[0, 0], [1, 0]], {"v_max": 0.0}),
+    ("v_max", [[0, 0], [1, 0]], {"v_max": -1.0}),
+    ("v_max", [[0, 0], [1, 0]], {"v_max": INF}),
+    ("v_max", [[0, 0], [1, 0]], {"v_max": math.nan}),
+    ("a_max", [[0, 0], [1, 0]], {"a_max": 0.0}),
+    ("a_max", [[0, 0], [1, 0]], {"a_max": -2.0}),
+    ("centripetal_max", [[0, 0], [1, 0]], {"centripetal_max": 0.0}),
+    ("ts", [[0, 0], [1, 0]], {"ts": 0.0}),
+    ("ts", [[0, 0], [1, 0]], {"ts": -0.01}),
+    ("start_speed", [[0, 0], [1, 0]], {"start_speed": 2.0}),
+    ("start_speed", [[0, 0], [1, 0]], {"start_speed": -0.1}),
+    ("end_speed", [[0, 0], [1, 0]], {"end_speed": 1.5}),
+    ("end_speed", [[0, 0], [1, 0]], {"end_speed": 0.99, "a_max": 0.1}),  # unreachable
+    ("start_speed", [[0, 0], [1, 0]], {"start_speed": 0.99, "a_max": 0.1}),  # cannot stop
+    ("start_speed", [[0, 0], [0.5, 0.3], [1, 0]], {"start_speed": 0.4, "centripetal_max": 0.01}),
+    ("wheel_speed_max", [[0, 0], [1, 0]], {"wheel_speed_max": 0.5}),  # needs robot
+    ("wheel_speed_max", [[0, 0], [1, 0]], {"wheel_speed_max": 0.0, "robot": w.Robot.small()}),
+]
+
+
+@pytest.mark.parametrize(("name", "wp", "kw"), BAD, ids=[f"{b[0]}-{i}" for i, b in enumerate(BAD)])
+def test_bad_input_is_named(name: str, wp: Any, kw: dict[str, Any]) -> None:
+    args = {**GOOD, **kw}
+    with pytest.raises((ValueError, TypeError)) as info:
+        w.Reference.from_waypoints(wp, **args)
+    assert name in str(info.value), str(info.value)
+    if isinstance(info.value, ValueError) and name != "waypoints" or "repeats" in str(info.value):
+        assert isinstance(info.value, w.InputError)
+
+
+FUZZ = settings(
+    max_examples=int(os.environ.get("WMR_FUZZ_EXAMPLES", "150")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    database=None,
+)
+edgy = st.one_of(
+    st.floats(-20, 20),
+    st.sampled_from([0.0, -0.0, 1e-12, -1e-12, 1e6, -1e6, 1e300, math.nan, INF, -INF]),
+)
+limit = st.one_of(st.floats(0.05, 5.0), st.sampled_from([0.0, -1.0, 1e-9, 1e9, INF, math.nan]))
+
+
+@FUZZ
+@given(
+    rows=st.integers(0, 6),
+    cols=st.sampled_from([2, 3]),
+    data=st.data(),
+    v_max=limit,
+    a_max=limit,
+    ac=limit,
+    start=st.one_of(st.floats(0, 2), st.sampled_from([-1.0, math.nan])),
+    reversed_=st.booleans(),
+    robot=st.sampled_from([None, w.Robot.small()]),
+)
+def test_fuzz_from_waypoints(
+    rows: int, cols: int, data: Any, v_max: float, a_max: float, ac: float, start: float,
+    reversed_: bool, robot: Any,
+) -> None:  # fmt: skip
+    wp = data.draw(st.lists(st.lists(edgy, min_size=cols, max_size=cols), min_size=rows,
+                            max_size=rows))  # fmt: skip
+    try:
+        r = w.Reference.from_waypoints(
+            np.asarray(wp, dtype=float).reshape(rows, cols), ts=0.05, v_max=v_max, a_max=a_max,
+            centripetal_max=ac, robot=robot, start_speed=start, reversed=reversed_,
+        )  # fmt: skip
+    except (ValueError, TypeError):
+        return
+    for a in (r.x, r.y, r.theta, r.v, r.w):
+        assert np.all(np.isfinite(a))
+    cap = min(v_max, robot.v_max if robot else INF)
+    assert np.all(np.abs(r.v) <= cap * (1 + 1e-9))
