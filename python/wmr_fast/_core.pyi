@@ -157,8 +157,11 @@ class Reference:
             Output step [s]; None: the log's own step, or, for a jittered log, its median step.
         smooth
             Half-width [s] of the local cubic regression (default 0.2 s; 0: none on a uniform
-            log). For a 50 Hz odometry log with 2 mm position noise it keeps positions within
-            about 1 mm and ``w_r`` within about 0.05 rad/s RMS (``tests/test_paths.py``).
+            log). Measured in ``tests/test_paths.py`` on a 50 Hz odometry log (2 mm position
+            and 2 mrad heading noise, +-3 ms jitter, epoch stamps): positions within 3.4 mm,
+            ``w_r`` within 0.013 rad/s RMS (0.05 max). Without a heading column ``w_r`` comes
+            from second derivatives of the positions: use ``smooth=0.5`` (figure-eight, 50 Hz,
+            2 mm: ``w_r`` RMS error 0.09 rad/s).
         direction, delimiter
             As :meth:`from_samples`; the field separator.
 
