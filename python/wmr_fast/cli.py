@@ -43,7 +43,7 @@ def _floats(text: str, n: int, what: str) -> list[float]:
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("reference and robot")
-    g.add_argument("--reference", choices=_REFERENCES, help="reference (default figure-eight)")
+    _add_reference_options(g)
     g.add_argument("--ts", type=float, help="sampling step Ts [s] (default 0.033)")
     g.add_argument("--duration", type=float, help="duration [s] (default: the reference's)")
     g.add_argument("--direction", type=int, choices=(1, -1), help="1 forward, -1 reverse")
@@ -55,19 +55,106 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--law", choices=("linear", "nonlinear", "scheduled"), help="control law")
 
 
+def _add_reference_options(g: Any) -> None:
+    g.add_argument(
+        "--reference",
+        metavar="figure-eight|circle|line|PATH.csv|PATH.toml",
+        help="a built-in shape, a CSV log (columns t,x,y[,theta]) or a TOML file with a "
+        "[reference] table of waypoints and limits (default figure-eight)",
+    )
+    g.add_argument("--radius", type=float, help="circle radius, figure-eight amplitude [m]")
+    g.add_argument("--center", help="X,Y of the circle or figure-eight, start of the line [m]")
+    g.add_argument("--speed", type=float, help="speed of the line or circle, start speed of the "
+                   "figure-eight [m/s]")  # fmt: skip
+
+
+_TABLE_KEYS = {
+    "waypoints", "v_max", "a_max", "centripetal_max", "start_speed", "end_speed", "reversed", "ts",
+    "wheel_speed_max", "use_robot", "csv", "t", "x", "y", "theta", "smooth",
+}  # fmt: skip
+
+
 def _reference(opts: dict[str, Any]) -> Any:
+    """The reference the options name: a shape with --radius/--center/--speed, a CSV log, or a
+    TOML [reference] table (also given inline as the config's [reference])."""
+    from pathlib import Path
+
     from . import Reference
 
-    kind = opts.get("reference") or "figure-eight"
-    if kind not in _REFERENCES:
-        raise UsageError(f"reference: expected one of {_REFERENCES}, got {kind!r}")
+    spec = opts.get("reference") or "figure-eight"
+    if isinstance(spec, dict):
+        return _reference_table(spec, opts, Path("."), "config [reference]")
+    spec = str(spec)
+    kw = {k: opts[k] for k in ("ts", "duration", "direction") if opts.get(k) is not None}
+    radius, center, speed = (opts.get(k) for k in ("radius", "center", "speed"))
+    if spec not in _REFERENCES:
+        for name, value in (("radius", radius), ("center", center), ("speed", speed)):
+            if value is not None:
+                raise UsageError(f"{name}: only for the built-in shapes {_REFERENCES}")
+        path = Path(spec)
+        if path.suffix.lower() == ".csv":
+            return Reference.from_csv(path, ts=opts.get("ts"))
+        if path.suffix.lower() == ".toml":
+            table = _load_toml(path, "reference").get("reference")
+            if not isinstance(table, dict):
+                raise UsageError(f"reference: {spec!r} has no [reference] table")
+            return _reference_table(table, opts, path.parent, repr(spec))
+        raise UsageError(
+            f"reference: expected one of {', '.join(_REFERENCES)}, a .csv or a .toml file, "
+            f"got {spec!r}"
+        )
+    if center is not None:
+        xy = center if isinstance(center, list) else _floats(center, 2, "center")
+        if len(xy) != 2:
+            raise UsageError(f"center: expected 2 numbers, got {center!r}")
+        kw["start" if spec == "line" else "center"] = (float(xy[0]), float(xy[1]))
+    if radius is not None:
+        if spec == "line":
+            raise UsageError("radius: only for circle and figure-eight")
+        kw["radius" if spec == "circle" else "amplitude"] = (
+            float(radius) if spec == "circle" else (float(radius), float(radius))
+        )
+    if speed is not None:
+        if not (math.isfinite(speed) and speed > 0):
+            raise UsageError(f"speed: must be finite and > 0, got {speed}")
+        if spec == "line":
+            kw["speed"] = float(speed)
+        elif spec == "circle":
+            kw["period"] = 2 * math.pi * float(kw.get("radius", 1.0)) / speed
+        else:  # the figure-eight's speed at t = 0 is (2 pi / P) sqrt(ax^2 + 4 ay^2)
+            ax, ay = kw.get("amplitude", (0.7, 0.7))
+            kw["period"] = 2 * math.pi * math.hypot(ax, 2 * ay) / speed
     make: dict[str, Callable[..., Any]] = {
         "figure-eight": Reference.figure_eight,
         "circle": Reference.circle,
         "line": Reference.line,
     }
-    kw = {k: opts[k] for k in ("ts", "duration", "direction") if opts.get(k) is not None}
-    return make[kind](**kw)
+    return make[spec](**kw)
+
+
+def _reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, where: str) -> Any:
+    from . import Reference
+
+    unknown = sorted(set(table) - _TABLE_KEYS)
+    if unknown:
+        raise UsageError(f"reference: unknown key(s) {', '.join(unknown)} in {where}")
+    t = dict(table)
+    ts = t.pop("ts", opts.get("ts"))
+    if "csv" in t:
+        csv = base / str(t.pop("csv"))
+        cols = {k: t.pop(k) for k in ("t", "x", "y", "theta", "smooth") if k in t}
+        if t:
+            raise UsageError(f"reference: {', '.join(sorted(t))} not used with csv in {where}")
+        return Reference.from_csv(csv, ts=ts, **cols)
+    if "waypoints" not in t:
+        raise UsageError(f"reference: {where} needs waypoints = [[x, y, theta], ...] or csv")
+    for k in ("v_max", "a_max"):
+        if k not in t:
+            raise UsageError(f"reference: {where} needs {k}")
+    use_robot = bool(t.pop("use_robot", False))
+    robot = _robot(opts) if use_robot else None
+    return Reference.from_waypoints(t.pop("waypoints"), ts=0.033 if ts is None else ts,
+                                    robot=robot, **t)  # fmt: skip
 
 
 def _robot(opts: dict[str, Any]) -> Any:
@@ -89,7 +176,7 @@ _SWEEP_KEYS = {
     "k11", "k23", "log", "samples", "seed", "base_gains", "reference", "ts", "duration",
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
-    "progress",
+    "progress", "radius", "center", "speed",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
 
@@ -129,22 +216,27 @@ def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _load_config(path: str | None) -> dict[str, Any]:
     if path is None:
         return {}
+    cfg = _load_toml(path, "config")
+    cfg = {k.replace("-", "_"): v for k, v in cfg.items()}
+    unknown = sorted(set(cfg) - _SWEEP_KEYS)
+    if unknown:
+        raise UsageError(f"config: unknown key(s) {', '.join(unknown)} in {path!r}")
+    return cfg
+
+
+def _load_toml(path: Any, what: str) -> dict[str, Any]:
     if sys.version_info >= (3, 11):
         import tomllib
     else:  # pragma: no cover
         import tomli as tomllib
     try:
         with open(path, "rb") as f:
-            cfg = tomllib.load(f)
+            out: dict[str, Any] = tomllib.load(f)
+            return out
     except OSError as exc:
-        raise UsageError(f"config: cannot read {path!r}: {exc.strerror}") from None
+        raise UsageError(f"{what}: cannot read {str(path)!r}: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"config: {path!r} is not valid TOML: {exc}") from None
-    cfg = {k.replace("-", "_"): v for k, v in cfg.items()}
-    unknown = sorted(set(cfg) - _SWEEP_KEYS)
-    if unknown:
-        raise UsageError(f"config: unknown key(s) {', '.join(unknown)} in {path!r}")
-    return cfg
+        raise UsageError(f"{what}: {str(path)!r} is not valid TOML: {exc}") from None
 
 
 def _grid(text: Any, log: bool, name: str) -> Any:
@@ -421,12 +513,7 @@ def _add_analyze(sub: argparse._SubParsersAction[_Parser]) -> None:
         "analyze",
         help="linear analysis: controllability, frozen poles, the paper's rule, exact verdicts",
     )
-    p.add_argument(
-        "--reference",
-        choices=_REFERENCES,
-        default="figure-eight",
-        help="the reference, with its defaults (default figure-eight)",
-    )
+    _add_reference_options(p)
     defaults = {"k11": 2.0, "k12": 0.0, "k13": 0.0, "k21": 0.0, "k22": 5.0, "k23": 5.0}
     for name, value in defaults.items():
         p.add_argument(

@@ -1,0 +1,101 @@
+"""``--reference figure-eight|circle|line|PATH.csv|PATH.toml`` and the shape flags (issue 12)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wmr_fast as w
+from wmr_fast.cli import _reference, main
+
+TOML = """
+[reference]
+waypoints = [[0, 0, 0], [1.5, 0.8, 0.8], [2.5, 2.0, 1.57]]
+v_max = 0.4
+a_max = 0.5
+centripetal_max = 0.5
+use_robot = true
+"""
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_shape_flags() -> None:
+    c = _reference({"reference": "circle", "radius": 0.5, "center": "1,2", "speed": 0.25})
+    assert c.params[:3] == [("center_x", 1.0), ("center_y", 2.0), ("radius", 0.5)]
+    assert np.allclose(c.v, 0.25)
+    line = _reference({"reference": "line", "speed": 0.2, "center": "1, 2"})
+    assert line.x[0] == 1.0 and line.y[0] == 2.0 and np.allclose(line.v, 0.2)
+    f8 = _reference({"reference": "figure-eight", "radius": 0.5, "speed": 0.3})
+    assert f8.v[0] == pytest.approx(0.3)
+    assert dict(f8.params)["amplitude_x"] == 0.5
+
+
+def test_toml_and_csv_references(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "path.toml"
+    path.write_text(TOML)
+    rc, out, _ = run(capsys, "analyze", "--reference", str(path), "--json")
+    assert rc == 0
+    r = json.loads(out)
+    assert r["reference"]["kind"] == "samples" and r["floquet_multipliers"] is None
+    want = w.Reference.from_waypoints(
+        [[0, 0, 0], [1.5, 0.8, 0.8], [2.5, 2.0, 1.57]], v_max=0.4, a_max=0.5,
+        centripetal_max=0.5, robot=w.Robot.small(),
+    )  # fmt: skip
+    assert r["reference"]["steps"] == want.steps
+    fig = w.Reference.figure_eight(ts=0.02)
+    log = tmp_path / "log.csv"
+    cols = np.column_stack([fig.t + 1.7e9, fig.x, fig.y])
+    np.savetxt(log, cols, delimiter=",", header="t,x,y", comments="", fmt="%.17g")
+    rc, out, _ = run(capsys, "simulate", "--reference", str(log), "--pose", "1.1,0.85,1.1")
+    assert rc == 0 and "converged=True" in out
+    # A csv inside the table, relative to the TOML file.
+    (tmp_path / "t2.toml").write_text('[reference]\ncsv = "log.csv"\nsmooth = 0.0\n')
+    assert _reference({"reference": str(tmp_path / "t2.toml")}).steps == fig.steps
+
+
+def test_sweep_on_a_waypoint_path(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text('k11 = "1:10:2"\nk23 = "1:10:2"\nsamples = 4\n' + TOML)
+    rc, out, err = run(capsys, "sweep", "--config", str(cfg), "--out", str(tmp_path / "o"),
+                       "--no-progress")  # fmt: skip
+    assert rc == 0, err
+    assert (tmp_path / "o" / "map.nc").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--reference", "spiral"], "reference: expected one of"),
+        (["--reference", "nope.toml"], "cannot read"),
+        (["--reference", "nope.csv"], "No such file"),
+        (["--reference", "line", "--radius", "1"], "radius"),
+        (["--reference", "circle", "--speed", "-1"], "speed"),
+        (["--reference", "circle", "--center", "1"], "center"),
+        (["--reference", "{tmp}/bad.toml"], "unknown key"),
+        (["--reference", "{tmp}/nov.toml"], "v_max"),
+        (["--reference", "{tmp}/rep.toml"], "waypoints"),
+        (["--reference", "{tmp}/empty.csv"], "empty"),
+    ],
+)
+def test_errors_are_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], match: str
+) -> None:
+    (tmp_path / "bad.toml").write_text("[reference]\nwaypoints = [[0, 0], [1, 0]]\nvmax = 1\n")
+    (tmp_path / "nov.toml").write_text("[reference]\nwaypoints = [[0, 0], [1, 0]]\na_max = 1\n")
+    (tmp_path / "rep.toml").write_text(
+        "[reference]\nwaypoints = [[0, 0], [0, 0]]\nv_max = 1\na_max = 1\n"
+    )
+    (tmp_path / "empty.csv").write_text("")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    rc, _, err = run(capsys, "analyze", *argv)
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("wmr-fast: error: ")
+    assert match in err, err
