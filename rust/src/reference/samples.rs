@@ -399,3 +399,73 @@ pub fn unwrap(a: &[f64]) -> Vec<f64> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn circle_log(n: usize, dt: f64, t0: f64, jitter: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..n)
+            .map(|k| {
+                t0 + k as f64 * dt
+                    + if k > 0 {
+                        jitter * ((k * 7919) % 13) as f64 / 13.0
+                    } else {
+                        0.0
+                    }
+            })
+            .collect();
+        let x = t.iter().map(|&s| ((s - t0) * 0.5).cos()).collect();
+        let y = t.iter().map(|&s| ((s - t0) * 0.5).sin()).collect();
+        (t, x, y)
+    }
+
+    #[test]
+    fn epoch_stamps_are_uniform_and_start_at_zero() {
+        let (t, x, y) = circle_log(200, 0.02, 1.7e9, 0.0);
+        let r = Reference::from_samples(&t, &x, &y, None, 1).unwrap();
+        assert_eq!(r.t[0], 0.0);
+        assert!((r.ts - 0.02).abs() < 1e-6);
+        assert!(r.w[1..199].iter().all(|w| (w - 0.5).abs() < 1e-3));
+    }
+
+    #[test]
+    fn jittered_logs_need_ts_and_are_resampled() {
+        let (t, x, y) = circle_log(300, 0.02, 5.0, 0.004);
+        let e = Reference::from_samples(&t, &x, &y, None, 1).unwrap_err();
+        assert!(e.to_string().contains("ts="), "{e}");
+        let opts = LogOptions {
+            ts: Some(0.02),
+            smooth: 0.0,
+        };
+        let r = Reference::from_log(&t, &x, &y, None, 1, opts).unwrap();
+        assert_eq!(r.ts, 0.02);
+        for k in 0..r.t.len() {
+            assert!((r.x[k] - (r.t[k] * 0.5).cos()).abs() < 1e-6);
+            assert!(
+                (r.v[k] - 0.5).abs() < 1e-4 && (r.w[k] - 0.5).abs() < 1e-3,
+                "{k}"
+            );
+        }
+    }
+
+    #[test]
+    fn bad_timestamps_name_the_first_bad_index() {
+        let x = [0.0, 1.0, 2.0, 3.0];
+        let e = Reference::from_samples(&[0.0, 0.1, 0.1, 0.2], &x, &x, None, 1).unwrap_err();
+        assert!(e.to_string().contains("index 2 repeats"), "{e}");
+        let e = Reference::from_samples(&[0.0, 0.1, 0.05, 0.2], &x, &x, None, 1).unwrap_err();
+        assert!(e.to_string().contains("index 2 (0.05) is before"), "{e}");
+    }
+
+    #[test]
+    fn theta_against_the_motion_drives_backwards() {
+        let t: Vec<f64> = (0..11).map(|k| k as f64 * 0.1).collect();
+        let x: Vec<f64> = t.iter().map(|s| -0.4 * s).collect();
+        let y = vec![0.0; 11];
+        let th = vec![0.0; 11];
+        let r = Reference::from_samples(&t, &x, &y, Some(&th), 1).unwrap();
+        assert!(r.v.iter().all(|v| (v + 0.4).abs() < 1e-12));
+        assert_eq!(r.direction, -1.0);
+    }
+}

@@ -61,7 +61,8 @@ impl PathLimits {
         self.w_max = robot.w_max;
         self.wheel_accel_max = robot.a_max;
         self.wheel_base = robot.wheel_base;
-        // When Robot gains its per-wheel limit, read it here: `.or(Some(robot.wheel_speed_max))`.
+        // TODO(Robot.wheel_speed_max): once Robot has its per-wheel limit, read it on this line:
+        // `let wheel = wheel_speed_max.or(Some(robot.wheel_speed_max));`
         let wheel = wheel_speed_max;
         self.wheel_speed_max = wheel.unwrap_or(f64::INFINITY);
         self
