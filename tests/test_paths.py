@@ -7,6 +7,7 @@ reference must come out smooth and right, or the error must name the bad index o
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from pathlib import Path
 
@@ -187,7 +188,7 @@ def test_missing_file_is_an_oserror(tmp_path: Path) -> None:
 
 
 FUZZ = settings(
-    max_examples=100,
+    max_examples=int(os.environ.get("WMR_FUZZ_EXAMPLES", "100")),
     deadline=None,
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
