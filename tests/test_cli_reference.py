@@ -99,3 +99,13 @@ def test_errors_are_one_line_exit_2(
     assert rc == 2
     assert err.count("\n") == 1 and err.startswith("wmr-fast: error: ")
     assert match in err, err
+
+
+def test_shape_flags_are_refused_on_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "path.toml"
+    path.write_text(TOML)
+    for flag in (["--duration", "3"], ["--speed", "1"], ["--center", "0,0"]):
+        rc, _, err = run(capsys, "simulate", "--reference", str(path), *flag)
+        assert rc == 2 and flag[0][2:] in err and "built-in shapes" in err

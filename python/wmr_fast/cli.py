@@ -88,12 +88,13 @@ def _reference(opts: dict[str, Any]) -> Any:
     kw = {k: opts[k] for k in ("ts", "duration", "direction") if opts.get(k) is not None}
     radius, center, speed = (opts.get(k) for k in ("radius", "center", "speed"))
     if spec not in _REFERENCES:
-        for name, value in (("radius", radius), ("center", center), ("speed", speed)):
+        shape_only = ("radius", radius), ("center", center), ("speed", speed)
+        for name, value in (*shape_only, ("duration", opts.get("duration"))):
             if value is not None:
                 raise UsageError(f"{name}: only for the built-in shapes {_REFERENCES}")
         path = Path(spec)
         if path.suffix.lower() == ".csv":
-            return Reference.from_csv(path, ts=opts.get("ts"))
+            return Reference.from_csv(path, ts=opts.get("ts"), direction=opts.get("direction") or 1)
         if path.suffix.lower() == ".toml":
             table = _load_toml(path, "reference").get("reference")
             if not isinstance(table, dict):
