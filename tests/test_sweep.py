@@ -39,8 +39,24 @@ def assert_same_map(a: xr.Dataset, b: xr.Dataset) -> None:
 
 
 def _quantiles(a: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
-    # An order statistic, not an interpolation: inf (diverged) stays inf and never becomes NaN.
-    return np.quantile(a, qs, axis=1, method="inverted_cdf")
+    """NumPy's default quantiles of each row, with the map's rule for inf (maps.STATISTICS):
+    where NumPy's interpolation gives NaN from inf - inf, the map keeps inf, or the lower
+    element when its weight is exactly 0."""
+    with np.errstate(invalid="ignore"):
+        got = np.quantile(a, qs, axis=1)
+    s = np.sort(a, axis=1)
+    n = a.shape[1]
+    for i, q in enumerate(qs):
+        h = (n - 1) * q
+        lo = min(int(np.floor(h)), n - 1)
+        fallback = s[:, lo] if h == lo else np.full(a.shape[0], np.inf)
+        fix = np.isnan(got[i]) & ~np.isnan(a).any(axis=1)
+        got[i] = np.where(fix, fallback, got[i])
+    return got
+
+
+def _medians(a: np.ndarray) -> np.ndarray:
+    return np.median(a, axis=1)  # exactly NumPy's: its mean of inf and a number is inf
 
 
 def reduce_tile(out: dict[str, Any], cells: int, samples: int) -> dict[str, np.ndarray]:
@@ -51,19 +67,18 @@ def reduce_tile(out: dict[str, Any], cells: int, samples: int) -> dict[str, np.n
     fe = out["final_error"].reshape(cells, samples, 3)
     pos = np.where(div, np.inf, np.hypot(fe[..., 0], fe[..., 1]))
     head = np.where(div, np.inf, np.abs(fe[..., 2]))
-    ise_q = _quantiles(out["ise"].reshape(cells, samples), (0.5, 0.95))
-    fe_q = _quantiles(pos, (0.5, 0.95))
-    st_q = _quantiles(out["settling_time"].reshape(cells, samples), (0.5, 0.95))
+    ise = out["ise"].reshape(cells, samples)
+    settle = out["settling_time"].reshape(cells, samples)
     return {
         "converged_fraction": conv.mean(axis=1),
         "diverged_fraction": div.mean(axis=1),
-        "ise_median": ise_q[0],
-        "ise_p95": ise_q[1],
-        "final_error_median": fe_q[0],
-        "final_error_p95": fe_q[1],
-        "final_heading_error_median": _quantiles(head, (0.5,))[0],
-        "settling_time_median": st_q[0],
-        "settling_time_p95": st_q[1],
+        "ise_median": _medians(ise),
+        "ise_p95": _quantiles(ise, (0.95,))[0],
+        "final_error_median": _medians(pos),
+        "final_error_p95": _quantiles(pos, (0.95,))[0],
+        "final_heading_error_median": _medians(head),
+        "settling_time_median": _medians(settle),
+        "settling_time_p95": _quantiles(settle, (0.95,))[0],
         "saturated_fraction_mean": out["saturated_fraction"].reshape(cells, samples).mean(axis=1),
     }
 
@@ -101,14 +116,35 @@ def test_every_cell_is_a_simulate_run_of_its_scenarios() -> None:
             assert float(cell["converged_fraction"]) == r.converged.mean()
             assert float(cell["diverged_fraction"]) == r.diverged.mean()
             assert float(cell["saturated_fraction_mean"]) == r.saturated_fraction.mean()
-            ise = np.sort(r.ise)
-            # inverted_cdf: the ceil(q*S)-th order statistic.
-            assert float(cell["ise_median"]) == ise[int(np.ceil(0.5 * 12)) - 1]
-            assert float(cell["ise_p95"]) == ise[int(np.ceil(0.95 * 12)) - 1]
-            fe = np.sort(np.hypot(r.final_error[:, 0], r.final_error[:, 1]))
-            assert float(cell["final_error_median"]) == fe[5]
+            # What a user checks a cell with: np.median and np.quantile of simulate's output.
+            assert float(cell["ise_median"]) == np.median(r.ise)
+            assert float(cell["ise_p95"]) == np.quantile(r.ise, 0.95)
+            fe = np.hypot(r.final_error[:, 0], r.final_error[:, 1])
+            assert float(cell["final_error_median"]) == np.median(fe)
             lin = w.analysis.linear_map(REF, gains.reshape(1, 2, 3))
             assert float(cell["sampled_spectral_radius"]) == lin["sampled_spectral_radius"][0]
+
+
+def test_a_cell_is_np_median_of_a_simulate_run_even_with_diverged_scenarios() -> None:
+    # k11 Ts > 2 without limits: some of the scenarios diverge (ISE inf), some do not.
+    ref = w.Reference.figure_eight(duration=4.0)
+    ds = sweep(
+        ref, [5.0, 70.0], [5.0], samples=16, seed=1, base_gains=BASE, init_spread=(0.5, 0.5, 1.5)
+    )
+    assert "numpy.median" in ds["ise_median"].attrs["statistic"]
+    assert "inf" in ds.attrs["statistics"]
+    for k11 in (5.0, 70.0):
+        gains = np.array(BASE)
+        gains[0, 0], gains[1, 2] = k11, 5.0
+        r = w.simulate(ref, gains, ds["initial_pose"].values)
+        cell = ds.sel(k11=k11, k23=5.0)
+        assert float(cell["ise_median"]) == np.median(r.ise)
+        want = _quantiles(r.ise.reshape(1, -1), (0.95,))[0, 0]
+        assert float(cell["ise_p95"]) == want
+        if not np.isinf(r.ise).any():
+            assert float(cell["ise_p95"]) == np.quantile(r.ise, 0.95)
+    r = w.simulate(ref, [[70.0, 0, 0], [0, 5.0, 5.0]], ds["initial_pose"].values)
+    assert np.isinf(r.ise).any(), "the test needs a cell with diverged scenarios"
 
 
 def test_scenarios_lie_in_the_spread_and_depend_on_the_seed() -> None:

@@ -15,20 +15,45 @@ from ._arrays import F64
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["ROLLOUT_VARS", "LINEAR_VARS", "REFERENCE_VARS", "MapData", "best_cell"]
+__all__ = [
+    "ROLLOUT_VARS",
+    "LINEAR_VARS",
+    "REFERENCE_VARS",
+    "STATISTICS",
+    "MapData",
+    "best_cell",
+    "best_cell_warnings",
+]
 
-#: Per-cell statistics of the nonlinear rollouts (SPEC §8).
+#: Per-cell statistics of the nonlinear rollouts over the cell's scenarios. Medians are
+#: ``numpy.median`` and 95th percentiles ``numpy.quantile(..., 0.95)`` (NumPy's default, linear
+#: method), to the bit; a diverged scenario counts as ``inf`` (:data:`STATISTICS`).
 ROLLOUT_VARS: dict[str, str] = {
     "converged_fraction": "fraction of scenarios that converged",
     "diverged_fraction": "fraction of scenarios that diverged",
-    "ise_median": "median ISE [m^2 s] (inf counts a diverged scenario)",
-    "ise_p95": "95th percentile ISE [m^2 s]",
+    "ise_median": "median ISE [m^2 s] (a diverged scenario counts as inf)",
+    "ise_p95": "95th percentile ISE [m^2 s] (a diverged scenario counts as inf)",
     "final_error_median": "median final position error hypot(e1, e2) [m] (inf if diverged)",
-    "final_error_p95": "95th percentile final position error [m]",
+    "final_error_p95": "95th percentile final position error [m] (inf if diverged)",
     "final_heading_error_median": "median |e3| at the end [rad] (inf if diverged)",
     "settling_time_median": "median settling time [s] (inf: never settled)",
-    "settling_time_p95": "95th percentile settling time [s]",
+    "settling_time_p95": "95th percentile settling time [s] (inf: never settled)",
     "saturated_fraction_mean": "mean fraction of steps with a limit active",
+}
+
+#: How the order statistics of :data:`ROLLOUT_VARS` are computed (also a NetCDF attribute of
+#: each of them, and of the map).
+STATISTICS = (
+    "medians: numpy.median over the cell's scenarios; p95: numpy.quantile(x, 0.95) with NumPy's "
+    "default linear method; both to the bit. A diverged scenario (or one that never settled) "
+    "counts as inf, and a statistic that interpolates into an inf with a positive weight is inf "
+    "(NumPy's own arithmetic gives nan there, from inf - inf); with a zero weight it is the "
+    "finite lower value."
+)
+_METHOD = {
+    n: ("numpy.median" if n.endswith("_median") else "numpy.quantile(x, 0.95), method linear")
+    for n in ROLLOUT_VARS
+    if n.endswith(("_median", "_p95"))
 }
 
 #: Linear verdicts for the same gains (see wmr_fast.analysis).
@@ -54,6 +79,14 @@ REFERENCE_VARS: dict[str, str] = {
     "reference_v": "m/s",
     "reference_w": "rad/s",
 }
+
+
+def _cell_attrs(name: str) -> dict[str, str]:
+    attrs = {"long_name": _DESCR.get(name, name)}
+    if name in _METHOD:
+        attrs["statistic"] = _METHOD[name]
+        attrs["comment"] = STATISTICS
+    return attrs
 
 
 @dataclass(frozen=True)
@@ -107,10 +140,7 @@ class MapData:
         variables named as their one dimension), in the order xarray writes them."""
         s = self.initial_pose.shape[0]
         return [
-            *(
-                (n, ("k11", "k23"), a, {"long_name": _DESCR.get(n, n)})
-                for n, a in self.cells.items()
-            ),
+            *((n, ("k11", "k23"), a, _cell_attrs(n)) for n, a in self.cells.items()),
             ("initial_pose", ("sample", "component"), self.initial_pose, {"long_name": _POSE}),
             *((n, ("time",), self.reference[n], {"units": u}) for n, u in REFERENCE_VARS.items()),
             ("k11", ("k11",), self.k11, _GAIN_ATTRS["k11"]),
@@ -181,4 +211,54 @@ def best_cell(ds: xr.Dataset | MapData) -> dict[str, float]:
     for name in (*ROLLOUT_VARS, *LINEAR_VARS):
         if name in ds:
             out[name] = float(np.asarray(ds[name])[i, j])
+    return out
+
+
+def _wider(axis: F64, low: bool) -> str:
+    """A START:STOP:COUNT range that extends ``axis`` past the side it was cut off on."""
+    a, b, n = float(axis[0]), float(axis[-1]), axis.size
+    log = n > 2 and a > 0 and np.allclose(np.diff(np.log(axis)), np.log(b / a) / (n - 1))
+    if log:
+        extra = round((n - 1) * np.log(8) / np.log(b / a))  # the same density, 8x further
+        a, b = (a / 8, b) if low else (a, b * 8)
+        return f"{a:.4g}:{b:.4g}:{n + extra}"
+    span = b - a
+    a, b = (a - span, b) if low else (a, b + span)
+    return f"{a:.4g}:{b:.4g}:{2 * n - 1}:lin"
+
+
+def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None = None) -> list[str]:
+    """What a user must know before trusting :func:`best_cell`'s gains, one sentence each.
+
+    - no scenario converged in any cell (the "best" cell is only the least bad);
+    - no cell converged in every scenario;
+    - the best cell lies on the grid's edge in ``k11`` or ``k23`` (the optimum may lie outside:
+      a wider range is suggested).
+    """
+    best = best_cell(ds) if best is None else best
+    conv = np.asarray(ds["converged_fraction"])
+    out = []
+    top = float(np.nanmax(conv)) if conv.size else 0.0
+    if top == 0.0:
+        out.append(
+            "no scenario converged in any cell: these gains are only the least bad of the grid; "
+            "change the range, the robot's limits or the reference"
+        )
+    elif top < 1.0:
+        out.append(
+            f"no cell converged in every scenario (the best converged in {100 * top:.0f}%): "
+            "these gains are not robust to the scenarios' initial errors"
+        )
+    for name in ("k11", "k23"):
+        axis = np.asarray(ds[name], dtype=float)
+        if axis.size < 2:
+            continue
+        v = best[name]
+        if v in (axis[0], axis[-1]):
+            low = v == axis[0]
+            side = "lowest" if low else "highest"
+            out.append(
+                f"the best cell lies on the grid's edge ({name} = {v:.4g}, the {side} value): the "
+                f"best gains may lie outside; try a wider range, e.g. --{name} {_wider(axis, low)}"
+            )
     return out

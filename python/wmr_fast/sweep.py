@@ -29,7 +29,7 @@ from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
-from .maps import LINEAR_VARS, ROLLOUT_VARS, MapData
+from .maps import LINEAR_VARS, ROLLOUT_VARS, STATISTICS, MapData
 from .simulate import core_options
 
 if TYPE_CHECKING:
@@ -301,7 +301,8 @@ def run_sweep(
         "base_gains": base.tolist(),
     }
     fp = _fingerprint(
-        {**inputs, "tile_cells": tile_cells},
+        # The statistics' definition too: a checkpoint of an older definition is not reused.
+        {**inputs, "tile_cells": tile_cells, "statistics": STATISTICS},
         [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w],
     )
     store = None if checkpoint is None else Checkpoint(checkpoint, fp, resume=resume)
@@ -354,6 +355,7 @@ def run_sweep(
         ts=reference.ts,
         fingerprint=fp,
         title="wmr_fast Monte-Carlo stability map over (k11, k23)",
+        statistics=STATISTICS,
     )
     attrs["timings"] = json.dumps(
         {

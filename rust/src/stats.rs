@@ -8,9 +8,11 @@ use crate::reference::Reference;
 use crate::rollout::{run_range, validate, with_threads, Batch, Config, Outcome};
 use rayon::prelude::*;
 
-/// The statistics of one cell. Order statistics follow NumPy's `quantile(...,
-/// method="inverted_cdf")`: an element of the sample, never an interpolation, so a diverged
-/// scenario's `inf` stays `inf` instead of turning into NaN.
+/// The statistics of one cell. Medians are NumPy's `median` and percentiles its default
+/// `quantile` (`method="linear"`), to the bit, wherever the values they interpolate between are
+/// finite. A diverged scenario counts as `inf`; where an interpolation reaches an `inf` with a
+/// positive weight the statistic is `inf` (NumPy gives NaN there, from `inf - inf`), and with a
+/// zero weight it is the finite lower element. See [`median`] and [`quantiles`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CellStats {
     pub converged_fraction: f64,
@@ -74,10 +76,14 @@ impl CellStats {
             .map(|o| frozen(o, o.final_error[2].abs()))
             .collect();
         let mut settle: Vec<f64> = outcomes.iter().map(|o| o.settling_time).collect();
-        let [ise_median, ise_p95] = quantiles(&mut ise, [0.5, 0.95]);
-        let [final_error_median, final_error_p95] = quantiles(&mut pos, [0.5, 0.95]);
-        let [final_heading_error_median] = quantiles(&mut head, [0.5]);
-        let [settling_time_median, settling_time_p95] = quantiles(&mut settle, [0.5, 0.95]);
+        let [ise_p95] = quantiles(&mut ise, [0.95]);
+        let [final_error_p95] = quantiles(&mut pos, [0.95]);
+        let [settling_time_p95] = quantiles(&mut settle, [0.95]);
+        // `quantiles` sorted them: the medians read the sorted rows.
+        let ise_median = median(&ise);
+        let final_error_median = median(&pos);
+        let final_heading_error_median = median_of(&mut head);
+        let settling_time_median = median(&settle);
         CellStats {
             converged_fraction: count(|o| o.converged),
             diverged_fraction: count(|o| o.diverged),
@@ -121,9 +127,14 @@ pub fn pairwise_sum(a: &[f64]) -> f64 {
     }
 }
 
-/// NumPy's `quantile(xs, qs, method="inverted_cdf")`, sorting `xs` in place: the element at
-/// `ceil(n·q) − 1`, computed in floating point exactly as NumPy does (`n·q − 1`, then up unless
-/// that is whole). NaN if any element is NaN, as NumPy.
+/// NumPy's `quantile(xs, qs)` (the default `method="linear"`), sorting `xs` in place: with
+/// `h = (n − 1)·q`, `lo = floor(h)` and `g = h − lo`, the interpolation `x[lo] + g (x[lo+1] −
+/// x[lo])`, computed in floating point exactly as NumPy's `_lerp` does (from the upper element,
+/// `x[lo+1] − (1 − g)(x[lo+1] − x[lo])`, when `g ≥ 0.5`). NaN if any element is NaN, as NumPy.
+///
+/// `inf` (a diverged scenario) is not NaN: an interpolation that reaches an `inf` with a weight
+/// `g > 0`, or starts from one, is `inf` (NumPy's arithmetic gives NaN from `inf − inf` there),
+/// and with `g = 0` it is the lower element, as the formula says.
 pub fn quantiles<const Q: usize>(xs: &mut [f64], qs: [f64; Q]) -> [f64; Q] {
     if xs.is_empty() || xs.iter().any(|x| x.is_nan()) {
         return [f64::NAN; Q];
@@ -131,15 +142,56 @@ pub fn quantiles<const Q: usize>(xs: &mut [f64], qs: [f64; Q]) -> [f64; Q] {
     xs.sort_unstable_by(f64::total_cmp);
     let n = xs.len();
     qs.map(|q| {
-        let index = n as f64 * q - 1.0;
-        let below = index.floor();
-        let i = if index - below == 0.0 {
-            below
+        let h = (n - 1) as f64 * q;
+        let lo = h.floor();
+        if lo >= (n - 1) as f64 {
+            return xs[n - 1];
+        }
+        let lo = lo.max(0.0);
+        let g = h - lo;
+        let (a, b) = (xs[lo as usize], xs[lo as usize + 1]);
+        if g == 0.0 {
+            a
+        } else if a.is_infinite() || b.is_infinite() {
+            // Sorted, no NaN, so `a <= b`: `+inf` if `b` is, else `a` (`-inf`).
+            if b.is_infinite() {
+                b
+            } else {
+                a
+            }
         } else {
-            below + 1.0
-        };
-        xs[(i.max(0.0) as usize).min(n - 1)]
+            let d = b - a;
+            if g >= 0.5 {
+                b - d * (1.0 - g)
+            } else {
+                a + d * g
+            }
+        }
     })
+}
+
+/// NumPy's `median` of a row already sorted (no NaN, at least one element): the middle element,
+/// or the mean of the two middle ones, `(a + b) / 2` as NumPy's `mean` sums and divides, so
+/// `inf` if either is `inf`. NaN for an empty row.
+pub fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n == 0 || sorted.iter().any(|x| x.is_nan()) {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        pairwise_sum(&sorted[n / 2 - 1..n / 2 + 1]) / 2.0
+    }
+}
+
+/// NumPy's `median(xs)`, sorting `xs` in place; NaN if any element is NaN.
+pub fn median_of(xs: &mut [f64]) -> f64 {
+    if xs.iter().any(|x| x.is_nan()) {
+        return f64::NAN;
+    }
+    xs.sort_unstable_by(f64::total_cmp);
+    median(xs)
 }
 
 /// A tile of a map: every row of `gains` against every pose (sample `s` of a cell is `poses[s]`,
@@ -187,26 +239,40 @@ mod tests {
     }
 
     #[test]
-    fn quantiles_pick_elements_as_numpy_inverted_cdf() {
-        // numpy.quantile(np.arange(1, n + 1), q, method="inverted_cdf") for these n and q.
-        let cases: [(usize, f64, f64); 8] = [
-            (1, 0.5, 1.0),
-            (2, 0.5, 1.0),
-            (3, 0.5, 2.0),
-            (4, 0.5, 2.0),
-            (20, 0.95, 19.0),
-            (21, 0.95, 20.0),
-            (128, 0.5, 64.0),
-            (128, 0.95, 122.0),
+    fn quantiles_and_medians_are_numpys_defaults() {
+        // numpy.quantile(np.arange(1, n + 1.0), q) and numpy.median(np.arange(1, n + 1.0)).
+        let cases: [(usize, f64, f64, f64); 9] = [
+            (1, 0.5, 1.0, 1.0),
+            (2, 0.5, 1.5, 1.5),
+            (3, 0.5, 2.0, 2.0),
+            (4, 0.5, 2.5, 2.5),
+            (12, 0.95, 11.45, 6.5),
+            (20, 0.95, 19.05, 10.5),
+            (21, 0.95, 20.0, 11.0),
+            (128, 0.5, 64.5, 64.5),
+            (128, 0.95, 121.64999999999999, 64.5),
         ];
-        for (n, q, want) in cases {
+        for (n, q, want, want_median) in cases {
             let mut xs: Vec<f64> = (1..=n).rev().map(|i| i as f64).collect();
             assert_eq!(quantiles(&mut xs, [q]), [want], "n={n} q={q}");
+            assert_eq!(median(&xs), want_median, "n={n}");
+            let mut again: Vec<f64> = (1..=n).rev().map(|i| i as f64).collect();
+            assert_eq!(median_of(&mut again), want_median, "n={n}");
         }
         let mut with_nan = vec![1.0, f64::NAN, 3.0];
         assert!(quantiles(&mut with_nan, [0.5])[0].is_nan());
+        assert!(median_of(&mut with_nan).is_nan());
+        // inf: where NumPy's arithmetic gives NaN (inf - inf) the map keeps inf ...
         let mut with_inf = vec![f64::INFINITY, 1.0, f64::INFINITY];
         assert_eq!(quantiles(&mut with_inf, [0.5, 0.95]), [f64::INFINITY; 2]);
+        assert_eq!(median(&with_inf), f64::INFINITY);
+        // ... as NumPy's mean does for a median between a finite value and inf ...
+        let mut half = vec![1.0, f64::INFINITY];
+        assert_eq!(median_of(&mut half), f64::INFINITY);
+        // ... and a zero weight on an inf neighbour leaves the lower element (NumPy: NaN).
+        let mut five = vec![1.0, 2.0, 3.0, f64::INFINITY, f64::INFINITY];
+        assert_eq!(quantiles(&mut five, [0.5]), [3.0]);
+        assert_eq!(quantiles(&mut five, [0.6]), [f64::INFINITY]);
     }
 
     #[test]
@@ -232,6 +298,7 @@ mod tests {
         let s = CellStats::of(&cell);
         assert_eq!(s.converged_fraction, 1.0 / 3.0);
         assert_eq!(s.diverged_fraction, 1.0 / 3.0);
+        // S = 3: the medians are the middle elements; p95 interpolates at 1.9 into the inf.
         assert_eq!((s.ise_median, s.ise_p95), (2.0, f64::INFINITY));
         assert_eq!(
             (s.final_error_median, s.final_error_p95),
@@ -242,6 +309,16 @@ mod tests {
             (s.settling_time_median, s.settling_time_p95),
             (2.0, f64::INFINITY)
         );
+        // S = 2: the median is the mean of the two.
+        let two = CellStats::of(
+            &cell[..1]
+                .iter()
+                .chain(&cell[2..])
+                .copied()
+                .collect::<Vec<_>>(),
+        );
+        assert_eq!(two.ise_median, 1.5);
+        assert_eq!(two.ise_p95, 2.0 - (2.0 - 1.0) * (1.0 - 0.95));
         assert_eq!(s.saturated_fraction_mean, 0.75 / 3.0);
     }
 
