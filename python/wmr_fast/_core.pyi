@@ -140,17 +140,23 @@ class Reference:
     def params(self) -> list[tuple[str, float]]:
         """The parameters of the family (empty for samples)."""
     @property
-    def t(self) -> npt.NDArray[np.float64]: ...
+    def t(self) -> npt.NDArray[np.float64]:
+        """Sample times ``t_k`` [s], ``(N + 1,)``."""
     @property
-    def x(self) -> npt.NDArray[np.float64]: ...
+    def x(self) -> npt.NDArray[np.float64]:
+        """Reference ``x_r`` [m] at each sample, ``(N + 1,)``."""
     @property
-    def y(self) -> npt.NDArray[np.float64]: ...
+    def y(self) -> npt.NDArray[np.float64]:
+        """Reference ``y_r`` [m] at each sample, ``(N + 1,)``."""
     @property
-    def theta(self) -> npt.NDArray[np.float64]: ...
+    def theta(self) -> npt.NDArray[np.float64]:
+        """Reference heading ``theta_r`` [rad] at each sample, ``(N + 1,)``."""
     @property
-    def v(self) -> npt.NDArray[np.float64]: ...
+    def v(self) -> npt.NDArray[np.float64]:
+        """Feedforward speed ``v_r`` [m/s] at each sample, ``(N + 1,)``."""
     @property
-    def w(self) -> npt.NDArray[np.float64]: ...
+    def w(self) -> npt.NDArray[np.float64]:
+        """Feedforward turn rate ``w_r`` [rad/s] at each sample, ``(N + 1,)``."""
     def __len__(self) -> int: ...
     def __eq__(self, other: object, /) -> bool: ...
 
@@ -189,13 +195,17 @@ class Robot:
     def _from_tuple(state: tuple[float, float, float, float]) -> Robot: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
     @property
-    def wheel_base(self) -> float: ...
+    def wheel_base(self) -> float:
+        """Distance ``L`` between the wheels [m]."""
     @property
-    def v_max(self) -> float: ...
+    def v_max(self) -> float:
+        """Largest tangential speed [m/s] (``inf``: none)."""
     @property
-    def w_max(self) -> float: ...
+    def w_max(self) -> float:
+        """Largest angular speed [rad/s] (``inf``: none)."""
     @property
-    def a_max(self) -> float: ...
+    def a_max(self) -> float:
+        """Largest wheel acceleration [m/s^2] (``inf``: none)."""
 
 def simulate(
     reference: Reference,
@@ -244,7 +254,9 @@ def grid_stats(
 ) -> dict[str, npt.NDArray[np.float64]]:
     """A map's tile: every gain row of ``(C, 6)`` against every pose of ``(S, 3)`` (sample ``s``
     of each cell starts from pose ``s``), reduced per row to the statistics of
-    :data:`wmr_fast.maps.ROLLOUT_VARS` (``(C,)`` each; quantiles as NumPy's ``inverted_cdf``)."""
+    :data:`wmr_fast.maps.ROLLOUT_VARS` (``(C,)`` each): medians as ``numpy.median``, 95th
+    percentiles as ``numpy.quantile`` (default linear method), a diverged scenario as ``inf``
+    and ``inf`` where an interpolation reaches one (:data:`wmr_fast.maps.STATISTICS`)."""
 
 def initial_poses(
     reference: Reference, spread: tuple[float, float, float], seed: int, samples: int

@@ -130,4 +130,5 @@ class Noise:
 
     @property
     def is_off(self) -> bool:
+        """True when no disturbance is on (the rollouts are then noise-free)."""
         return self.pose_std == (0.0, 0.0, 0.0) and self.slip_std == 0.0 and self.lag_tau == 0.0

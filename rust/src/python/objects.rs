@@ -75,6 +75,14 @@ fn real_vec(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     Ok(ro.as_array().iter().copied().collect())
 }
 
+/// A reference trajectory sampled at ``t_k = t_0 + k Ts``, ``k = 0..N``.
+///
+/// Every reference has ``ts`` and float64 arrays ``t, x, y, theta, v, w`` of length ``N + 1``:
+/// the reference poses ``q_r = (x_r, y_r, theta_r)`` [m, m, rad] and the feedforward
+/// ``(v_r, w_r)`` [m/s, rad/s]. Build one with the static constructors :meth:`figure_eight`,
+/// :meth:`circle`, :meth:`line`, :meth:`from_samples` or :meth:`from_arrays`;
+/// ``direction=-1`` drives the path in reverse (``v_r < 0``, heading flipped). Frozen,
+/// picklable, compared by value. See ``docs/MODEL.md`` for the conventions.
 #[pyclass(frozen, name = "Reference", module = "wmr_fast._core")]
 pub struct PyReference {
     pub(crate) inner: Arc<Reference>,
@@ -88,6 +96,26 @@ fn wrap(r: crate::Result<Reference>) -> PyResult<PyReference> {
 
 #[pymethods]
 impl PyReference {
+    /// The book's figure-eight, with analytic derivatives.
+    ///
+    /// ``x_r = cx + ax sin(2 pi t / P)``, ``y_r = cy + ay sin(4 pi t / P)``.
+    ///
+    /// Parameters
+    /// ----------
+    /// ts : float
+    ///     Sampling step ``Ts`` [s] (default 0.033).
+    /// duration : float
+    ///     Length of the run [s]; ``N = round(duration / Ts)`` steps (default 30, one period).
+    /// center, amplitude : (float, float)
+    ///     ``(cx, cy)`` and ``(ax, ay)`` [m] (default ``(1.1, 0.9)`` and ``(0.7, 0.7)``).
+    /// period : float
+    ///     ``P`` [s] (default 30).
+    /// direction : int
+    ///     1 forward, -1 reverse.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (ts=Real(0.033), duration=Real(30.0), center=(Real(1.1), Real(0.9)), amplitude=(Real(0.7), Real(0.7)), period=Real(30.0), direction=Direction(1)),
@@ -111,6 +139,28 @@ impl PyReference {
         ))
     }
 
+    /// A counter-clockwise circle from ``(cx + r, cy)``, with analytic derivatives.
+    ///
+    /// ``v_r = 2 pi r / P`` [m/s] and ``w_r = 2 pi / P`` [rad/s], both constant.
+    ///
+    /// Parameters
+    /// ----------
+    /// ts : float
+    ///     Sampling step ``Ts`` [s] (default 0.033).
+    /// duration : float
+    ///     Length of the run [s] (default 20, one period).
+    /// center : (float, float)
+    ///     ``(cx, cy)`` [m] (default the origin).
+    /// radius : float
+    ///     ``r`` [m] (default 1).
+    /// period : float
+    ///     Time of one lap ``P`` [s] (default 20).
+    /// direction : int
+    ///     1 forward, -1 reverse.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (ts=Real(0.033), duration=Real(20.0), center=(Real(0.0), Real(0.0)), radius=Real(1.0), period=Real(20.0), direction=Direction(1)),
@@ -134,6 +184,26 @@ impl PyReference {
         ))
     }
 
+    /// A straight line from ``start`` along ``heading`` at a constant ``speed``.
+    ///
+    /// Parameters
+    /// ----------
+    /// ts : float
+    ///     Sampling step ``Ts`` [s] (default 0.033).
+    /// duration : float
+    ///     Length of the run [s] (default 10).
+    /// start : (float, float)
+    ///     Start point [m] (default the origin).
+    /// heading : float
+    ///     Direction of travel [rad] (default 0, along +x).
+    /// speed : float
+    ///     ``v_r >= 0`` [m/s] (default 0.3); 0 stands still with the given heading.
+    /// direction : int
+    ///     1 forward, -1 reverse.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (ts=Real(0.033), duration=Real(10.0), start=(Real(0.0), Real(0.0)), heading=Real(0.0), speed=Real(0.3), direction=Direction(1)),
@@ -157,7 +227,27 @@ impl PyReference {
         ))
     }
 
-    /// A reference from uniformly spaced samples (see the stub for the derivative rule).
+    /// A reference from uniformly spaced samples (at least 3).
+    ///
+    /// Derivatives follow ``numpy.gradient(., ts, edge_order=2)`` (second-order central inside,
+    /// second-order one-sided at the ends; the second derivative applies the rule twice). With
+    /// ``theta``, the heading is ``theta`` and ``w_r`` its derivative (unwrapped); without it,
+    /// a sample slower than 1e-9 m/s raises :class:`ReferenceStopError`.
+    ///
+    /// Parameters
+    /// ----------
+    /// t : array_like
+    ///     Sample times [s], uniformly spaced (the spacing is ``Ts``).
+    /// x, y : array_like
+    ///     Positions [m].
+    /// theta : array_like, optional
+    ///     Headings [rad]; required where the reference stops.
+    /// direction : int
+    ///     1 forward, -1 reverse.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(signature = (t, x, y, theta=None, direction=Direction(1)), text_signature = "(t, x, y, theta=None, direction=1)")]
     fn from_samples(
@@ -177,7 +267,20 @@ impl PyReference {
         ))
     }
 
-    /// A reference from explicit poses and feedforward.
+    /// A reference from explicit poses and feedforward, as a planner gives them.
+    ///
+    /// Parameters
+    /// ----------
+    /// t : array_like
+    ///     Sample times [s], uniformly spaced.
+    /// x, y, theta : array_like
+    ///     Reference poses [m, m, rad].
+    /// v, w : array_like
+    ///     Feedforward speed [m/s] and turn rate [rad/s] at each sample.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     fn from_arrays(
         t: &Bound<'_, PyAny>,
@@ -301,26 +404,32 @@ impl PyReference {
     fn period(&self) -> Option<f64> {
         self.inner.period()
     }
+    /// Sample times ``t_k`` [s], ``(N + 1,)``.
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.t)
     }
+    /// Reference ``x_r`` [m] at each sample, ``(N + 1,)``.
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.x)
     }
+    /// Reference ``y_r`` [m] at each sample, ``(N + 1,)``.
     #[getter]
     fn y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.y)
     }
+    /// Reference heading ``theta_r`` [rad] at each sample, ``(N + 1,)``.
     #[getter]
     fn theta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.theta)
     }
+    /// Feedforward speed ``v_r`` [m/s] at each sample, ``(N + 1,)``.
     #[getter]
     fn v<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.v)
     }
+    /// Feedforward turn rate ``w_r`` [rad/s] at each sample, ``(N + 1,)``.
     #[getter]
     fn w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.w)
@@ -384,6 +493,23 @@ impl PyReference {
     }
 }
 
+/// A differential-drive robot's geometry and limits; ``math.inf`` means no limit.
+///
+/// The controller's ``(v, w)`` is scaled by ``sigma = max(1, |v|/v_max, |w|/w_max)``
+/// (curvature-preserving saturation), then each wheel's speed ``v_R = v + w L/2``,
+/// ``v_L = v - w L/2`` may change by at most ``a_max Ts`` per step.
+///
+/// Parameters
+/// ----------
+/// wheel_base : float
+///     Distance ``L`` between the wheels [m] (default 0.16).
+/// v_max : float
+///     Largest tangential speed [m/s] (default inf).
+/// w_max : float
+///     Largest angular speed [rad/s] (default inf).
+/// a_max : float
+///     Largest wheel acceleration [m/s^2], per wheel against its previous command
+///     (default inf).
 #[pyclass(frozen, eq, name = "Robot", module = "wmr_fast._core")]
 #[derive(PartialEq)]
 pub struct PyRobot {
@@ -400,6 +526,22 @@ impl PyRobot {
         })
     }
 
+    /// Limits from the wheels: ``v_max = w_M R``, ``w_max = 2 w_M R / L``.
+    ///
+    /// Parameters
+    /// ----------
+    /// wheel_radius : float
+    ///     ``R`` [m].
+    /// wheel_speed_max : float
+    ///     ``w_M``, the wheels' largest angular speed [rad/s] (not rpm).
+    /// wheel_base : float
+    ///     ``L`` [m].
+    /// a_max : float
+    ///     Largest wheel acceleration [m/s^2] (default inf).
+    ///
+    /// Returns
+    /// -------
+    /// Robot
     #[staticmethod]
     #[pyo3(signature = (*, wheel_radius, wheel_speed_max, wheel_base, a_max=Real(f64::INFINITY)))]
     fn from_wheels(
@@ -413,6 +555,14 @@ impl PyRobot {
         })
     }
 
+    /// The default sweep robot (``Robot.from_wheels`` of a small two-wheeled robot).
+    ///
+    /// ``L = 0.16 m``, ``R = 0.033 m``, ``w_M = 15 rad/s``: ``v_max = 0.495 m/s``,
+    /// ``w_max = 6.19 rad/s``; ``a_max = 1 m/s^2``.
+    ///
+    /// Returns
+    /// -------
+    /// Robot
     #[staticmethod]
     fn small() -> Self {
         Self {
@@ -433,18 +583,22 @@ impl PyRobot {
         PyTuple::new(py, [ctor, args.into_any()])
     }
 
+    /// Distance ``L`` between the wheels [m].
     #[getter]
     fn wheel_base(&self) -> f64 {
         self.inner.wheel_base
     }
+    /// Largest tangential speed [m/s] (``inf``: none).
     #[getter]
     fn v_max(&self) -> f64 {
         self.inner.v_max
     }
+    /// Largest angular speed [rad/s] (``inf``: none).
     #[getter]
     fn w_max(&self) -> f64 {
         self.inner.w_max
     }
+    /// Largest wheel acceleration [m/s^2] (``inf``: none).
     #[getter]
     fn a_max(&self) -> f64 {
         self.inner.a_max
