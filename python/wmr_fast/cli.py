@@ -9,7 +9,8 @@ import argparse
 import math
 import sys
 import threading
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from . import __version__
@@ -21,8 +22,40 @@ class UsageError(Exception):
     """Bad command-line input: reported on one line, exit status 2."""
 
 
+def _did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """`` (did you mean X?)`` for the closest candidate to a misspelt word, or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
 class _Parser(argparse.ArgumentParser):
+    """No abbreviations (``--sample`` is not ``--samples``), errors as :class:`UsageError`, and a
+    "did you mean" for a misspelt flag or choice."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        ns, extras = super().parse_known_args(args, namespace)
+        for x in extras:
+            if x.startswith("-"):
+                flag = x.split("=", 1)[0]
+                hint = _did_you_mean(flag, self._option_string_actions)
+                raise UsageError(f"{self.prog}: unrecognized argument {flag}{hint}")
+        return ns, extras
+
     def error(self, message: str) -> None:  # type: ignore[override]
+        import re
+
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m and "did you mean" not in message:
+            choices = re.findall(r"'([^']*)'", m.group(2)) or m.group(2).split(", ")
+            message += _did_you_mean(m.group(1), choices)
         raise UsageError(message)
 
 
@@ -92,6 +125,10 @@ _SWEEP_KEYS = {
     "progress",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
+_RANGE_HELP = (
+    "START:STOP:COUNT, log-spaced like the default grid (append :lin for linear spacing, :log "
+    "to say it), or a list in a TOML config (default {default})"
+)
 
 
 def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
@@ -103,16 +140,17 @@ def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--config FILE.toml (keys named like the flags, with underscores); flags win.",
     )
     p.add_argument("--config", help="a TOML file of options")
-    p.add_argument("--k11", help=f"START:STOP:COUNT (default {_DEFAULT_RANGE}, log-spaced)")
-    p.add_argument("--k23", help=f"START:STOP:COUNT (default {_DEFAULT_RANGE}, log-spaced)")
-    p.add_argument("--log", action="store_true", default=None, help="log spacing of given ranges")
+    p.add_argument("--k11", help=_RANGE_HELP.format(default=_DEFAULT_RANGE))
+    p.add_argument("--k23", help=_RANGE_HELP.format(default=_DEFAULT_RANGE))
+    p.add_argument(
+        "--log", action="store_true", default=None,
+        help="log spacing of ranges without a :lin/:log suffix (the default already)",
+    )  # fmt: skip
     p.add_argument("--samples", type=int, help="scenarios per cell (default 128)")
     p.add_argument("--seed", type=int, help="scenario seed (default 0)")
     p.add_argument("--base-gains", help="k11,k12,k13,k21,k22,k23 (default 0,0,0,0,5,0)")
     p.add_argument("--init-spread", help="along,across,heading half-widths (default 0.2,0.2,0.5)")
-    p.add_argument("--pose-noise", help="x,y,theta std of the measured pose (default off)")
-    p.add_argument("--slip", type=float, help="relative wheel slip std (default 0)")
-    p.add_argument("--lag", type=float, help="wheel time constant [s] (default 0)")
+    _add_noise_options(p)
     _add_model_options(p)
     p.add_argument("--out", help="output folder (default ./out)")
     p.add_argument("--resume", action="store_true", default=None, help="keep finished tiles")
@@ -126,7 +164,7 @@ def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.set_defaults(run=_run_sweep)
 
 
-def _load_config(path: str | None) -> dict[str, Any]:
+def _load_config(path: str | None, keys: Iterable[str] = _SWEEP_KEYS) -> dict[str, Any]:
     if path is None:
         return {}
     if sys.version_info >= (3, 11):
@@ -141,20 +179,25 @@ def _load_config(path: str | None) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as exc:
         raise UsageError(f"config: {path!r} is not valid TOML: {exc}") from None
     cfg = {k.replace("-", "_"): v for k, v in cfg.items()}
-    unknown = sorted(set(cfg) - _SWEEP_KEYS)
+    known = set(keys)
+    unknown = sorted(set(cfg) - known)
     if unknown:
-        raise UsageError(f"config: unknown key(s) {', '.join(unknown)} in {path!r}")
+        named = ", ".join(f"{k}{_did_you_mean(k, known)}" for k in unknown)
+        raise UsageError(f"config: unknown key(s) {named} in {path!r}")
     return cfg
 
 
 def _grid(text: Any, log: bool, name: str) -> Any:
+    """A grid axis from ``START:STOP:COUNT[:lin|:log]`` (log-spaced unless ``:lin``) or a list."""
     import numpy as np
 
     if isinstance(text, list):
         return np.asarray(text, dtype=float)
     parts = str(text).split(":")
+    if len(parts) == 4 and parts[3].strip().lower() in ("lin", "log"):
+        log = parts.pop().strip().lower() == "log"
     if len(parts) != 3:
-        raise UsageError(f"{name}: expected START:STOP:COUNT, got {text!r}")
+        raise UsageError(f"{name}: expected START:STOP:COUNT[:lin|:log], got {text!r}")
     try:
         a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
@@ -165,7 +208,9 @@ def _grid(text: Any, log: bool, name: str) -> Any:
         raise UsageError(f"{name}: need finite START < STOP, got {text!r}")
     if log:
         if a <= 0:
-            raise UsageError(f"{name}: log spacing needs START > 0, got {a}")
+            raise UsageError(
+                f"{name}: log spacing needs START > 0, got {a} (append :lin for linear spacing)"
+            )
         return np.geomspace(a, b, n)
     return np.linspace(a, b, n)
 
@@ -198,6 +243,11 @@ def _attr(ds: Any, key: str) -> Any:
     return json.loads(v) if isinstance(v, str) else v
 
 
+def _format_gains(k: list[list[float]]) -> str:
+    """``K`` as a Python literal, ready to paste."""
+    return "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in k) + "]"
+
+
 def _run_sweep(args: argparse.Namespace) -> int:
     import json
     import os
@@ -205,8 +255,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .checkpoint import atomic_write_bytes
-    from .config import Law, Noise
-    from .maps import best_cell
+    from .config import Law
+    from .maps import best_cell, best_cell_warnings
     from .plot import plot_map
     from .sweep import run_sweep
 
@@ -214,10 +264,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
     cfg = _load_config(args.config)
     opts = {k: getattr(args, k, None) for k in _SWEEP_KEYS}
     opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
-    default_grid = opts["k11"] is None and opts["k23"] is None
-    log = bool(opts["log"]) or default_grid
-    k11 = _grid(opts["k11"] or _DEFAULT_RANGE, log, "k11")
-    k23 = _grid(opts["k23"] or _DEFAULT_RANGE, log, "k23")
+    # Log spacing is the default, as the default grid's; ":lin" asks for linear.
+    k11 = _grid(opts["k11"] or _DEFAULT_RANGE, True, "k11")
+    k23 = _grid(opts["k23"] or _DEFAULT_RANGE, True, "k23")
     base = opts["base_gains"]
     base = [0, 0, 0, 0, 5, 0] if base is None else base
     base = base if isinstance(base, list) else _floats(base, 6, "base-gains")
@@ -233,11 +282,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
             raise UsageError(f"{key}: expected 3 numbers, got {v!r}")
         return tuple(float(x) for x in vals)
 
-    noise = Noise(
-        pose_std=triple("pose_noise", (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
-        slip_std=float(opts["slip"] or 0.0),
-        lag_tau=float(opts["lag"] or 0.0),
-    )
+    noise = _noise(opts)
     ref = _reference(opts)
     robot = _robot(opts)
     out = Path(opts["out"] or "out")
@@ -300,8 +345,14 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if "rollouts_s" in timings:  # tiles run here (not on a cluster)
         timings["non_rollout_share_of_sweep"] = 1.0 - timings["rollouts_s"] / timings["sweep_s"]
         timings["non_rollout_share_of_total"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
+    best = best_cell(ds)
+    gains = [list(map(float, base[:3])), list(map(float, base[3:]))]
+    gains[0][0], gains[1][2] = best["k11"], best["k23"]
+    best_out: dict[str, Any] = {**best, "gains": gains, "law": _attr(ds, "law")}
+    warnings = best_cell_warnings(ds, best)
     summary = {
-        "best": best_cell(ds),
+        "best": best_out,
+        "warnings": warnings,
         "score": "lexicographic: max converged_fraction, then min ise_p95, then min "
         "sampled_spectral_radius",
         "timings": timings,
@@ -311,15 +362,19 @@ def _run_sweep(args: argparse.Namespace) -> int:
         "files": {"map": "map.nc", "picture": "map.png"},
     }  # fmt: skip
     atomic_write_bytes(out / "summary.json", json.dumps(_json_safe(summary), indent=2).encode())
-    b = summary["best"]
+    b = best_out
     print(
         f"map of {k11.size}x{k23.size} cells x {ds.initial_pose.shape[0]} scenarios in "
         f"{timings['tiles_s']:.2f} s ({timings['robot_steps_per_s'] / 1e6:.0f} M robot-steps/s)"
     )
+    what = "best gains" if b["converged_fraction"] > 0 else "least bad gains (none converged)"
     print(
-        f"best gains: k11={b['k11']:.4g} k23={b['k23']:.4g} "
-        f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g})"
+        f"{what}: k11={b['k11']:.4g} k23={b['k23']:.4g} "
+        f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g}); "
+        f"K = {_format_gains(gains)}, law {b['law']['name']}"
     )
+    for text in warnings:
+        print(f"warning: {text}")
     if "rollouts_s" in timings:
         parts = {k: timings[f"{k}_s"] for k in ("total", "rollouts", "analysis", "files")}
         rest = parts["total"] - parts["rollouts"] - parts["analysis"] - parts["files"]
@@ -335,32 +390,100 @@ def _run_sweep(args: argparse.Namespace) -> int:
 # --- simulate ------------------------------------------------------------------------------------
 
 
+_SIMULATE_DEFAULTS: dict[str, Any] = {
+    "k11": 2.0, "k12": 0.0, "k13": 0.0, "k21": 0.0, "k22": 5.0, "k23": 5.0,
+    "pose": ["1.1,0.8,0"], "seed": 0,
+}  # fmt: skip
+
+
+def _add_noise_options(p: argparse.ArgumentParser) -> None:
+    """The disturbance flags, named alike in ``sweep`` and ``simulate``."""
+    p.add_argument("--pose-noise", help="x,y,theta std of the measured pose (default off)")
+    p.add_argument("--slip", type=float, help="relative wheel slip std (default 0)")
+    p.add_argument("--lag", type=float, help="wheel time constant [s] (default 0)")
+
+
+def _noise(opts: dict[str, Any]) -> Any:
+    from .config import Noise
+
+    v = opts.get("pose_noise")
+    pose: tuple[float, ...]
+    if v is None:
+        pose = (0.0, 0.0, 0.0)
+    else:
+        vals = v if isinstance(v, list) else _floats(v, 3, "pose-noise")
+        if len(vals) != 3:
+            raise UsageError(f"pose_noise: expected 3 numbers, got {v!r}")
+        pose = tuple(float(x) for x in vals)
+    return Noise(
+        pose_std=pose,  # type: ignore[arg-type]
+        slip_std=float(opts.get("slip") or 0.0),
+        lag_tau=float(opts.get("lag") or 0.0),
+    )
+
+
 def _add_simulate(sub: argparse._SubParsersAction[_Parser]) -> None:
-    p = sub.add_parser("simulate", help="one or a few rollouts: metrics, a PNG and a CSV")
-    for name, default in (("k11", 2.0), ("k12", 0.0), ("k13", 0.0), ("k21", 0.0), ("k22", 5.0),
-                          ("k23", 5.0)):  # fmt: skip
-        p.add_argument(f"--{name}", type=float, default=default, help=f"gain (default {default})")
+    p = sub.add_parser(
+        "simulate",
+        help="one or a few rollouts: metrics, a PNG and a CSV",
+        description="Every flag may also come from --config FILE.toml (keys named like the "
+        'flags, with underscores; pose as a list of "X,Y,THETA" strings or of triples); '
+        "flags win.",
+    )
+    p.add_argument("--config", help="a TOML file of options")
+    for name, default in _SIMULATE_DEFAULTS.items():
+        if name.startswith("k"):
+            p.add_argument(f"--{name}", type=float, help=f"gain (default {default})")
     p.add_argument(
         "--pose",
         action="append",
-        help="initial pose X,Y,THETA; repeat for more rollouts (default the book's 1.1,0.8,0)",
+        help="initial pose X,Y,THETA [m, m, rad]; repeat for more rollouts (default the book's "
+        "1.1,0.8,0)",
     )
+    _add_noise_options(p)
+    p.add_argument("--seed", type=int, help="seed of the noise streams (default 0)")
     _add_model_options(p)
     p.add_argument("--out", help="folder for rollout.png and rollout.csv (default: print only)")
-    p.set_defaults(run=_run_simulate)
+    keys = {a.dest for a in p._actions if a.option_strings and a.dest not in ("help", "config")}
+    p.set_defaults(run=_run_simulate, config_keys=frozenset(keys))
+
+
+def _poses(value: Any) -> Any:
+    import numpy as np
+
+    items = value if isinstance(value, list) else [value]
+    rows = []
+    for item in items:
+        if isinstance(item, list):
+            if len(item) != 3:
+                raise UsageError(f"pose: expected 3 numbers, got {item!r}")
+            rows.append([float(x) for x in item])
+        else:
+            rows.append(_floats(item, 3, "pose"))
+    if not rows:
+        raise UsageError("pose: expected at least one X,Y,THETA")
+    return np.array(rows)
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from . import Law, simulate
 
-    opts = vars(args)
+    cfg = _load_config(args.config, args.config_keys)
+    opts: dict[str, Any] = {k: getattr(args, k, None) for k in args.config_keys}
+    opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
+    opts = {k: (v if v is not None else _SIMULATE_DEFAULTS.get(k)) for k, v in opts.items()}
     ref = _reference(opts)
     robot = _robot(opts)
-    gains = [[args.k11, args.k12, args.k13], [args.k21, args.k22, args.k23]]
-    poses = np.array([_floats(p, 3, "pose") for p in (args.pose or ["1.1,0.8,0"])])
-    r = simulate(ref, gains, poses, robot=robot, law=Law(args.law or "linear"), record=True)
+    try:
+        gains = [[float(opts[f"k{i}{j}"]) for j in (1, 2, 3)] for i in (1, 2)]
+    except (TypeError, ValueError):
+        raise UsageError("gains: k11..k23 must be numbers") from None
+    poses = _poses(opts["pose"])
+    law = Law(opts["law"] or "linear")
+    seed = opts["seed"]
+    r = simulate(
+        ref, gains, poses, robot=robot, law=law, record=True, noise=_noise(opts), seed=seed
+    )
     print(f"reference  {ref.kind}, Ts={ref.ts} s, N={ref.steps}; robot {robot}")
     for b in range(len(r)):
         e = r.final_error[b]
@@ -369,9 +492,15 @@ def _run_simulate(args: argparse.Namespace) -> int:
             f"{e[2]:.2e} rad)  converged={bool(r.converged[b])}  diverged={bool(r.diverged[b])}"
             f"  settling={r.settling_time[b]:.3f} s  saturated={100 * r.saturated_fraction[b]:.1f}%"
         )
-    if args.out:
-        _write_rollouts(args.out, ref, robot, r)
+    if opts["out"]:
+        _write_rollouts(opts["out"], ref, robot, r)
     return 0
+
+
+def _default_wheel_base() -> float:
+    from . import Robot
+
+    return float(Robot().wheel_base)
 
 
 def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any) -> None:
@@ -391,15 +520,31 @@ def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any) -> None:
         raise UsageError(f"out: cannot create {folder!r}: {exc.strerror}") from None
     e = tracking_errors(ref, r.poses)
     n = ref.steps
+    half = (robot.wheel_base if robot is not None else _default_wheel_base()) / 2
     rows = []
     for b in range(len(r)):
         u = np.vstack([r.inputs[b], np.full((1, 2), np.nan)])  # no input after the last sample
+        wheels = np.column_stack([u[:, 0] + u[:, 1] * half, u[:, 0] - u[:, 1] * half])
         rows.append(
             np.column_stack(
-                [np.full(n + 1, b), ref.t, ref.x, ref.y, ref.theta, r.poses[b], e[b], u]
-            )
+                [
+                    np.full(n + 1, b),
+                    ref.t,
+                    ref.x,
+                    ref.y,
+                    ref.theta,
+                    ref.v,
+                    ref.w,
+                    r.poses[b],
+                    e[b],
+                    u,
+                    wheels,
+                ]
+            )  # fmt: skip
         )
-    header = "rollout,t,x_r,y_r,theta_r,x,y,theta,e1,e2,e3,v,w"
+    # Units: t [s]; x, y [m]; theta, e3 [rad]; v, v_R, v_L [m/s]; w [rad/s]; e1, e2 [m]. The
+    # inputs (v, w) are the ones the robot drove with after the limits, held from t to t + Ts.
+    header = "rollout,t,x_r,y_r,theta_r,v_r,w_r,x,y,theta,e1,e2,e3,v,w,v_R,v_L"
     import io
 
     buf = io.StringIO()
@@ -551,11 +696,26 @@ def build_parser() -> _Parser:
     return parser
 
 
+def _report_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """Each warning of a run (the unit sanity checks, say) once, on one line of stderr."""
+    seen = set()
+    for w in caught:
+        text = " ".join(str(w.message).split())
+        if text not in seen:
+            seen.add(text)
+            print(f"wmr-fast: warning: {text}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
-        args = build_parser().parse_args(argv)
-        run: Command = args.run
-        return run(args)
+        # Warnings are held until the run succeeds: an error stays the one line on stderr.
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            args = build_parser().parse_args(argv)
+            run: Command = args.run
+            rc = run(args)
+        _report_warnings(caught)
+        return rc
     except (UsageError, ValueError, TypeError, OSError) as exc:
         # One line, whatever the message holds (user text may carry newlines).
         print("wmr-fast: error: " + " ".join(str(exc).split()), file=sys.stderr)

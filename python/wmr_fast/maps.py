@@ -217,13 +217,14 @@ def best_cell(ds: xr.Dataset | MapData) -> dict[str, float]:
 def _wider(axis: F64, low: bool) -> str:
     """A START:STOP:COUNT range that extends ``axis`` past the side it was cut off on."""
     a, b, n = float(axis[0]), float(axis[-1]), axis.size
-    log = n > 2 and a > 0 and np.allclose(np.diff(np.log(axis)), np.log(b / a) / (n - 1))
+    # Two points look linear and log alike: log, as the CLI reads START:STOP:COUNT.
+    log = a > 0 and (n <= 2 or np.allclose(np.diff(np.log(axis)), np.log(b / a) / (n - 1)))
     if log:
         extra = round((n - 1) * np.log(8) / np.log(b / a))  # the same density, 8x further
         a, b = (a / 8, b) if low else (a, b * 8)
         return f"{a:.4g}:{b:.4g}:{n + extra}"
     span = b - a
-    a, b = (a - span, b) if low else (a, b + span)
+    a, b = (a - span if a - span > 0 or a <= 0 else a / 8, b) if low else (a, b + span)
     return f"{a:.4g}:{b:.4g}:{2 * n - 1}:lin"
 
 

@@ -1,0 +1,166 @@
+"""The command line a user can act on: no abbreviations, "did you mean", grid spacing said and
+consistent, simulate's config and noise flags, rollout.csv's columns, summary.json's full K and
+its warnings."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wmr_fast import cli
+
+SMALL = ["--samples", "4", "--duration", "2", "--threads", "1"]
+
+
+def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    rc = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def _one_line_error(rc: int, err: str) -> str:
+    assert rc == 2, err
+    assert err.startswith("wmr-fast: error:") and err.count("\n") == 1, err
+    return err
+
+
+def test_flags_are_never_abbreviated(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    err = _one_line_error(*_run(capsys, "sweep", "--sample", "8", "--out", str(tmp_path))[::2])
+    assert "--sample" in err and "did you mean --samples?" in err
+    err = _one_line_error(*_run(capsys, "simulate", "--po", "1,1,0")[::2])
+    assert "--po" in err
+
+
+def test_did_you_mean_for_flags_commands_and_toml_keys(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    err = _one_line_error(*_run(capsys, "sweep", "--smaples", "8")[::2])
+    assert "did you mean --samples?" in err
+    err = _one_line_error(*_run(capsys, "simulate", "--wheel-bsae=0.2")[::2])
+    assert "did you mean --wheel-base?" in err
+    err = _one_line_error(*_run(capsys, "swep")[::2])
+    assert "did you mean sweep?" in err
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("smaples = 3\nk-11 = '1:2:2'\n")
+    err = _one_line_error(*_run(capsys, "sweep", "--config", str(cfg))[::2])
+    assert "smaples (did you mean samples?)" in err
+    cfg.write_text("pose_nosie = '0.1,0.1,0.1'\n")
+    err = _one_line_error(*_run(capsys, "simulate", "--config", str(cfg))[::2])
+    assert "did you mean pose_noise?" in err
+
+
+def test_ranges_are_log_spaced_like_the_default_grid_unless_lin() -> None:
+    np.testing.assert_allclose(cli._grid("1:100:3", True, "k11"), [1, 10, 100])
+    np.testing.assert_allclose(cli._grid("1:100:3:log", False, "k11"), [1, 10, 100])
+    np.testing.assert_allclose(cli._grid("0:100:3:lin", True, "k11"), [0, 50, 100])
+    np.testing.assert_array_equal(
+        cli._grid(cli._DEFAULT_RANGE, True, "k11"), np.geomspace(0.5, 80, 48)
+    )
+    with pytest.raises(cli.UsageError, match=":lin"):
+        cli._grid("0:10:3", True, "k11")
+    with pytest.raises(cli.UsageError, match=r"START:STOP:COUNT\[:lin\|:log\]"):
+        cli._grid("1:10:3:cubic", True, "k11")
+
+
+def test_help_says_how_ranges_are_spaced(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "START:STOP:COUNT, log-spaced like the default grid" in text
+    assert ":lin for linear spacing" in text
+
+
+def test_summary_has_the_full_k_the_law_and_warnings(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    # 2 s of the figure-eight: no scenario can converge (1 s window, large initial errors).
+    out = tmp_path / "o"
+    rc, text, err = _run(
+        capsys, "sweep", "--out", str(out), "--k11", "1:2:2", "--k23", "1:2:2",
+        "--base-gains", "0,0.5,0,0.25,5,0", *SMALL,
+    )  # fmt: skip
+    assert rc == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    b = s["best"]
+    assert b["gains"] == [[b["k11"], 0.5, 0.0], [0.25, 5.0, b["k23"]]]
+    assert b["law"]["name"] == "linear"
+    assert b["converged_fraction"] == 0.0
+    assert any("no scenario converged in any cell" in w for w in s["warnings"])
+    assert any("grid's edge" in w and "--k11" in w for w in s["warnings"])
+    assert "best gains:" not in text and "least bad gains (none converged)" in text
+    for w in s["warnings"]:
+        assert f"warning: {w}\n" in text  # each one printed on one line
+
+
+def test_summary_warns_when_no_cell_converges_everywhere(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out = tmp_path / "o"
+    rc, text, err = _run(
+        capsys, "sweep", "--out", str(out), "--k11", "0.5:8:3", "--k23", "0.5:40:3",
+        "--samples", "16", "--duration", "8", "--threads", "1", "--init-spread", "1.5,1.5,3",
+    )  # fmt: skip
+    assert rc == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    conv = s["best"]["converged_fraction"]
+    assert 0 < conv < 1, conv
+    assert any("no cell converged in every scenario" in w for w in s["warnings"])
+    assert "best gains:" in text
+
+
+def test_no_warning_for_an_interior_best_cell_that_always_converges(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out = tmp_path / "o"
+    rc, text, err = _run(
+        capsys, "sweep", "--out", str(out), "--k11", "0.2:30:5", "--k23", "2:200:5",
+        "--samples", "8", "--duration", "12", "--threads", "1", "--init-spread", "0.05,0.05,0.1",
+    )  # fmt: skip
+    assert rc == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    b, grid = s["best"], s["grid"]
+    assert b["converged_fraction"] == 1.0
+    assert grid["k11"][0] < b["k11"] < grid["k11"][-1]
+    assert grid["k23"][0] < b["k23"] < grid["k23"][-1]
+    assert s["warnings"] == []
+    assert "warning:" not in text and "best gains:" in text
+
+
+def test_simulate_config_noise_flags_and_csv_columns(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    cfg = tmp_path / "sim.toml"
+    cfg.write_text(
+        'k11 = 3.0\nwheel_base = 0.2\npose = ["1.0,0.8,0", [1.2, 0.9, 0.1]]\n'
+        'pose_noise = "0.01,0.01,0.02"\nslip = 0.05\nseed = 3\n'
+    )
+    out = tmp_path / "run"
+    rc, text, err = _run(capsys, "simulate", "--config", str(cfg), "--k22", "4", "--out", str(out))
+    assert rc == 0, err
+    assert text.count("rollout ") == 2
+    data = np.genfromtxt(out / "rollout.csv", delimiter=",", names=True)
+    for col in ("x_r", "y_r", "theta_r", "v_r", "w_r", "v", "w", "v_R", "v_L"):
+        assert col in data.dtype.names, col
+    first = data[data["rollout"] == 0]
+    np.testing.assert_allclose(first["v_R"] - first["v_L"], 0.2 * first["w"], atol=1e-9)
+    np.testing.assert_allclose((first["v_R"] + first["v_L"]) / 2, first["v"], atol=1e-9)
+    import wmr_fast as w
+
+    ref = w.Reference.figure_eight()
+    np.testing.assert_allclose(first["v_r"], ref.v, atol=1e-9)
+    np.testing.assert_allclose(first["w_r"], ref.w, atol=1e-9)
+    # The flags and the config reach simulate: noise on, the gains of both.
+    r = w.simulate(
+        ref, [[3.0, 0, 0], [0, 4.0, 5.0]], [[1.0, 0.8, 0.0], [1.2, 0.9, 0.1]],
+        robot=w.Robot(wheel_base=0.2, v_max=0.495, w_max=6.1875, a_max=1.0),
+        noise=w.Noise(pose_std=(0.01, 0.01, 0.02), slip_std=0.05), seed=3,
+    )  # fmt: skip
+    assert f"ise={r.ise[0]:.6g} " in text
+    assert f"ise={r.ise[1]:.6g} " in text
+    # A flag wins over the config.
+    rc, text2, err = _run(capsys, "simulate", "--config", str(cfg), "--slip", "0")
+    assert rc == 0, err
+    assert text2 != text
