@@ -6,6 +6,7 @@ with the corrections of SPEC.md; this package is its thin, typed Python face.
 
 from ._core import InputError, Reference, ReferenceStopError, Robot, TooLargeError
 from ._core import __version__ as __version__
+from ._units import UnitWarning
 from .analysis import (
     FrozenPoles,
     PaperCriterion,
@@ -38,6 +39,7 @@ __all__ = [
     "Robot",
     "SimulationResult",
     "TooLargeError",
+    "UnitWarning",
     "closed_loop_matrix",
     "controllability_matrix",
     "controllability_rank",

@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._units import check_units
 from .config import Criteria, Law, Noise
 
 __all__ = ["SimulationResult", "simulate", "normalize_batch"]
@@ -175,6 +176,7 @@ def simulate(
     if not isinstance(record, (bool, np.bool_)):
         raise TypeError(f"record: expected a bool, got {type(record).__name__}")
     k, p = normalize_batch(gains, initial_poses)
+    check_units(reference=ref, robot=robot, poses=p, stacklevel=2)
     out = _core.simulate(
         ref,
         k,

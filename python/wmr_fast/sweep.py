@@ -27,6 +27,7 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._units import check_units
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
 from .maps import LINEAR_VARS, ROLLOUT_VARS, STATISTICS, MapData
@@ -266,6 +267,7 @@ def run_sweep(
     spread = _spread(init_spread)
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    check_units(reference=reference, robot=robot, spread=spread, stacklevel=2)
     n_cells = g11.size * g23.size
     steps = reference.steps
     if tile_cells is None:

@@ -1,0 +1,137 @@
+"""Unit sanity checks: inputs that run fine but look like the wrong unit (degrees for radians,
+millimetres for metres, rpm for m/s, milliseconds for seconds) draw a :class:`UnitWarning`, never
+an error. The model's units are SI throughout: m, s, rad, m/s, rad/s, m/s^2."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+
+__all__ = ["UnitWarning", "check_units", "LIMITS"]
+
+
+class UnitWarning(UserWarning):
+    """An input that looks like it is in the wrong unit (degrees, millimetres, rpm, ms).
+
+    The run goes on: the value may be meant. The model's units are metres, seconds and radians
+    (``docs/MODEL.md``). Silence with ``warnings.filterwarnings("ignore", category=UnitWarning)``.
+    """
+
+
+#: Beyond these a value draws a :class:`UnitWarning` (SI units).
+LIMITS = {
+    "angle": 2 * math.pi,  # rad: a heading beyond +-2 pi looks like degrees
+    "wheel_base": 5.0,  # m: a wheel base over 5 m looks like millimetres
+    "ts": 1.0,  # s: a control step over 1 s looks like milliseconds
+    "speed": 20.0,  # m/s: a speed over 20 m/s looks like rpm (or mm/s)
+    "turn_rate": 100.0,  # rad/s: a turn rate over 100 rad/s looks like rpm or deg/s
+    "acceleration": 100.0,  # m/s^2: over 100 m/s^2 looks like mm/s^2
+    "position": 1000.0,  # m: a reference beyond 1 km from the origin looks like millimetres
+}
+
+# The references already checked (by identity; a few, kept alive so an id is never reused).
+_CHECKED: dict[int, Any] = {}
+
+
+def _warn(message: str, stacklevel: int) -> None:
+    warnings.warn(message, UnitWarning, stacklevel=stacklevel + 1)
+
+
+def _reference(ref: Any, stacklevel: int) -> None:
+    if _CHECKED.get(id(ref)) is ref:
+        return
+    if len(_CHECKED) >= 16:
+        _CHECKED.clear()
+    _CHECKED[id(ref)] = ref
+    if ref.ts > LIMITS["ts"]:
+        _warn(
+            f"reference: Ts = {ref.ts:g} s is over 1 s; Ts is in seconds (milliseconds?)",
+            stacklevel,
+        )
+    pos = max(float(np.abs(ref.x).max()), float(np.abs(ref.y).max()))
+    if pos > LIMITS["position"]:
+        _warn(
+            f"reference: positions reach {pos:g} m from the origin; positions are in metres "
+            "(millimetres?)",
+            stacklevel,
+        )
+    v = float(np.abs(ref.v).max())
+    if v > LIMITS["speed"]:
+        _warn(f"reference: speed v_r reaches {v:g} m/s; speeds are in m/s (rpm, mm/s?)", stacklevel)
+    params = dict(ref.params)
+    if abs(params.get("heading", 0.0)) > LIMITS["angle"]:
+        _warn(
+            f"reference: heading = {params['heading']:g} rad is beyond 2 pi; angles are in "
+            "radians (degrees?)",
+            stacklevel,
+        )
+    th = float(np.abs(ref.theta).max())
+    if th > LIMITS["angle"]:
+        _warn(
+            f"reference: heading theta_r reaches {th:g} rad, beyond 2 pi; angles are in radians "
+            "(degrees? an unwrapped heading over several turns is fine)",
+            stacklevel,
+        )
+
+
+def _robot(robot: Any, stacklevel: int) -> None:
+    if robot.wheel_base > LIMITS["wheel_base"]:
+        _warn(
+            f"robot: wheel_base = {robot.wheel_base:g} m is over 5 m; lengths are in metres "
+            "(millimetres?)",
+            stacklevel,
+        )
+    if math.isfinite(robot.v_max) and robot.v_max > LIMITS["speed"]:
+        _warn(
+            f"robot: v_max = {robot.v_max:g} m/s is over 20 m/s; speeds are in m/s (rpm, mm/s?)",
+            stacklevel,
+        )
+    if math.isfinite(robot.w_max) and robot.w_max > LIMITS["turn_rate"]:
+        _warn(
+            f"robot: w_max = {robot.w_max:g} rad/s is over 100 rad/s; turn rates are in rad/s "
+            "(rpm, deg/s?)",
+            stacklevel,
+        )
+    if math.isfinite(robot.a_max) and robot.a_max > LIMITS["acceleration"]:
+        _warn(
+            f"robot: a_max = {robot.a_max:g} m/s^2 is over 100 m/s^2; accelerations are in "
+            "m/s^2 (mm/s^2?)",
+            stacklevel,
+        )
+
+
+def check_units(
+    *,
+    reference: Any = None,
+    robot: Any = None,
+    poses: Any = None,
+    spread: Any = None,
+    stacklevel: int = 2,
+) -> None:
+    """Warn (:class:`UnitWarning`) about inputs that look like the wrong unit; see :data:`LIMITS`.
+
+    ``poses`` is ``(B, 3)`` (x, y, theta), ``spread`` the sweep's initial-error half-widths
+    (along, across, heading). ``stacklevel`` counts from the caller of ``check_units``.
+    """
+    if reference is not None:
+        _reference(reference, stacklevel + 1)
+    if robot is not None:
+        _robot(robot, stacklevel + 1)
+    if poses is not None:
+        th = np.asarray(poses)[:, 2]
+        if th.size and (th.max() > LIMITS["angle"] or th.min() < -LIMITS["angle"]):
+            worst = float(th[np.argmax(np.abs(th))])
+            _warn(
+                f"initial_poses: heading {worst:g} rad is beyond 2 pi; angles are in radians "
+                "(degrees?)",
+                stacklevel + 1,
+            )
+    if spread is not None and spread[2] > LIMITS["angle"]:
+        _warn(
+            f"init_spread: heading half-width {spread[2]:g} rad is beyond 2 pi; angles are in "
+            "radians (degrees?)",
+            stacklevel + 1,
+        )

@@ -1,0 +1,77 @@
+"""Unit sanity warnings: degrees, millimetres, rpm and milliseconds run, with a UnitWarning."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import wmr_fast as w
+from wmr_fast import cli
+
+REF = w.Reference.figure_eight(duration=2.0)
+K = [[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
+
+
+def test_the_defaults_draw_no_warning() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot.small())
+        w.simulate(w.Reference.circle(direction=-1, duration=2.0), K, [1.0, 0.0, 1.5])
+        w.run_sweep(REF, [1.0], [2.0], samples=2, robot=w.Robot.small())
+
+
+def test_degrees_in_initial_poses() -> None:
+    with pytest.warns(w.UnitWarning, match=r"heading 90 rad is beyond 2 pi.*degrees"):
+        r = w.simulate(REF, K, [[1.1, 0.8, 0.0], [1.1, 0.8, 90.0]])
+    assert len(r) == 2  # a warning, not an error
+
+
+def test_degrees_in_a_reference_heading_and_the_spread() -> None:
+    with pytest.warns(w.UnitWarning, match=r"heading = 45 rad is beyond 2 pi"):
+        w.simulate(w.Reference.line(heading=45.0, duration=1.0), K, [0.0, 0.0, 0.0])
+    with pytest.warns(w.UnitWarning, match="init_spread: heading half-width 30 rad"):
+        w.run_sweep(REF, [1.0], [2.0], samples=2, init_spread=(0.1, 0.1, 30.0))
+
+
+def test_millimetres_for_the_wheel_base() -> None:
+    with pytest.warns(w.UnitWarning, match=r"wheel_base = 160 m is over 5 m.*millimetres"):
+        w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot(wheel_base=160.0))
+
+
+def test_a_step_over_a_second() -> None:
+    with pytest.warns(w.UnitWarning, match=r"Ts = 33 s is over 1 s"):
+        w.simulate(w.Reference.circle(ts=33.0, duration=660.0, period=660.0), K, [1, 0, 1.5])
+
+
+def test_rpm_for_speeds() -> None:
+    rpm = w.Robot(v_max=150.0, w_max=6.0)
+    with pytest.warns(w.UnitWarning, match=r"v_max = 150 m/s is over 20 m/s.*rpm"):
+        w.simulate(REF, K, [1.1, 0.8, 0.0], robot=rpm)
+    with pytest.warns(w.UnitWarning, match=r"w_max = 900 rad/s"):
+        w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot(w_max=900.0))
+    with pytest.warns(w.UnitWarning, match=r"speed v_r reaches 300 m/s"):
+        w.simulate(w.Reference.line(speed=300.0, duration=1.0), K, [0.0, 0.0, 0.0])
+
+
+def test_unit_warning_is_a_user_warning_and_can_be_silenced() -> None:
+    assert issubclass(w.UnitWarning, UserWarning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", category=w.UnitWarning)
+        w.simulate(REF, K, [1.1, 0.8, 90.0])
+
+
+def test_the_cli_prints_each_warning_on_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = cli.main(["simulate", "--duration", "1", "--pose", "1.1,0.8,90", "--v-max", "150"])
+    out, err = capsys.readouterr()
+    assert rc == 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 2, err
+    assert all(line.startswith("wmr-fast: warning: ") for line in lines)
+    assert any("degrees" in line for line in lines) and any("rpm" in line for line in lines)
+    # An error stays the one line on stderr, warnings or not.
+    rc = cli.main(["simulate", "--duration", "1", "--pose", "1.1,0.8,90", "--k11", "x"])
+    assert rc == 2 and capsys.readouterr().err.count("\n") == 1
+    np.testing.assert_equal(rc, 2)
