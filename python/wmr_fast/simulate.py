@@ -176,7 +176,8 @@ def simulate(
     if not isinstance(record, (bool, np.bool_)):
         raise TypeError(f"record: expected a bool, got {type(record).__name__}")
     k, p = normalize_batch(gains, initial_poses)
-    check_units(reference=ref, robot=robot, poses=p, stacklevel=2)
+    opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    check_units(reference=ref, robot=opts["robot"], poses=p, stacklevel=2)
     out = _core.simulate(
         ref,
         k,
@@ -184,6 +185,6 @@ def simulate(
         record=bool(record),
         threads=check_threads(threads),
         record_limit=memory_limit(),
-        **core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed),
+        **opts,
     )
     return SimulationResult(**out)
