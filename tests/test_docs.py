@@ -14,7 +14,10 @@ import wmr_fast as w
 from wmr_fast import _core
 
 ROOT = Path(__file__).resolve().parents[1]
-PLACEHOLDERS = re.compile(r"see the stub|\bTODO\b|\bFIXME\b|\bXXX\b|^\s*\.\.\.\s*$", re.I)
+# Placeholders, and SPEC.md: a design note outside the repository that a user cannot open.
+PLACEHOLDERS = re.compile(
+    r"see the stub|\bTODO\b|\bFIXME\b|\bXXX\b|^\s*\.\.\.\s*$|\bSPEC\b", re.I | re.M
+)
 
 
 def _public_members(cls: type) -> list[tuple[str, Any]]:
@@ -92,3 +95,32 @@ def test_stub_and_runtime_docstrings_agree(cls: type) -> None:
         first = _words(stub.split("\n\n")[0])
         missing = first - _words(runtime)
         assert len(missing) <= len(first) // 3, f"{key}: stub and runtime differ: {missing}"
+
+
+def test_model_md_exists_and_the_readme_links_it() -> None:
+    model = (ROOT / "docs" / "MODEL.md").read_text()
+    for must in (
+        "e = R(θ) (q_r − q)",
+        "u_F = (v_r cos e3, w_r)",
+        "u_B = K e",
+        "σ = max(1,",
+        "a_max·Ts",
+        "ISE",
+        "Converged",
+        "Diverged",
+        "(rad/s)/m",
+        "numpy.median",
+    ):
+        assert must in model, must
+    readme = (ROOT / "README.md").read_text()
+    assert "docs/MODEL.md" in readme
+    assert "SPEC.md" not in readme  # not in the repository
+    assert "u_F = (v_r cos e3, w_r)" in readme
+
+
+def test_module_docstrings_do_not_point_outside_the_repository() -> None:
+    import sys
+
+    names = ("wmr_fast", "wmr_fast.analysis", "wmr_fast.maps", "wmr_fast.sweep", "wmr_fast.config")
+    for mod in (sys.modules[n] for n in names):  # wmr_fast.sweep the module, not the function
+        assert "SPEC" not in (mod.__doc__ or ""), mod.__name__

@@ -1,7 +1,8 @@
 """wmr_fast: batched closed-loop rollouts of a differential-drive robot's tracking controller.
 
 The core (Rust, in ``wmr_fast._core``) simulates the tracking-error controller of the seed paper
-with the corrections of SPEC.md; this package is its thin, typed Python face.
+as ``docs/MODEL.md`` describes it (with the paper's slips corrected); this package is its thin,
+typed Python face.
 """
 
 from ._core import InputError, Reference, ReferenceStopError, Robot, TooLargeError

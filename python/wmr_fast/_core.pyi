@@ -42,7 +42,7 @@ class TooLargeError(InputError):
 
 @final
 class Reference:
-    """A reference trajectory sampled at ``t_k = t_0 + k Ts``, ``k = 0..N`` (SPEC §2).
+    """A reference trajectory sampled at ``t_k = t_0 + k Ts``, ``k = 0..N``.
 
     Every reference has ``ts`` and float64 arrays ``t, x, y, theta, v, w`` of length ``N + 1``:
     the reference poses and the feedforward ``(v_r, w_r)``. Build one with the static

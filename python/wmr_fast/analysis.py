@@ -1,4 +1,4 @@
-"""Linear analysis of the error model (SPEC §5), computed by the Rust core.
+"""Linear analysis of the error model (``docs/MODEL.md``), computed by the Rust core.
 
 The linearisation ``e' = A e + B u_B`` and its controllability, the frozen-time poles of the
 closed loop ``A_cl = A + B K`` along a reference, the paper's own ``k11`` rule (eqs. 15-17), and
@@ -74,7 +74,7 @@ def _law(law: str | Law) -> dict[str, Any]:
 
 
 def linearize(v_r: Any, w_r: Any) -> tuple[F64, F64]:
-    """``A`` and ``B`` of the linearised error model (SPEC §5, paper eq. 10).
+    """``A`` and ``B`` of the linearised error model (``docs/MODEL.md``, paper eq. 10).
 
     Parameters
     ----------
@@ -232,9 +232,9 @@ def paper_criterion(
 def step_jacobians(gains: Any, reference: _core.Reference, *, law: str | Law = "linear") -> F64:
     """Per-step Jacobians ``d e_{k+1} / d e_k`` at ``e_k = 0`` of the sampled loop, ``(N, 3, 3)``.
 
-    The step is SPEC §7 with the limits off: the pose with error ``e_k`` against sample ``k``, the
-    law's command, the exact arc for ``Ts``, the error against sample ``k + 1``. Parameters are as
-    in :func:`frozen_poles`.
+    The step is the control step of ``docs/MODEL.md`` with the limits off: the pose with error
+    ``e_k`` against sample ``k``, the law's command, the exact arc for ``Ts``, the error against
+    sample ``k + 1``. Parameters are as in :func:`frozen_poles`.
     """
     ref = _check_reference(reference)
     return _core.step_jacobians(ref, _gain_row(gains), **_law(law))

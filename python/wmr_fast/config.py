@@ -24,7 +24,7 @@ def _nonneg(name: str, x: float) -> float:
 
 @dataclass(frozen=True)
 class Law:
-    """A named control law (SPEC §4).
+    """A named control law (``docs/MODEL.md``, "The control laws").
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""``simulate``: a batch of closed-loop rollouts (SPEC §7) run by the Rust core."""
+"""``simulate``: a batch of closed-loop rollouts (``docs/MODEL.md``) run by the Rust core."""
 
 from __future__ import annotations
 
@@ -143,7 +143,7 @@ def simulate(
     noise: Noise | None = None,
     seed: int = 0,
 ) -> SimulationResult:
-    """Run B closed-loop rollouts of SPEC §7 along ``reference``.
+    """Run B closed-loop rollouts along ``reference`` (``docs/MODEL.md``, "One control step").
 
     Parameters
     ----------

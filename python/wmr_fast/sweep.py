@@ -1,4 +1,5 @@
-"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` (SPEC §8).
+"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` (``docs/MODEL.md``, "A stability
+map").
 
 The grid is cut into tiles of cells; each tile runs every one of its cells against the same ``S``
 scenarios in Rust with the GIL released, and is reduced to per-cell statistics at once, so no

@@ -1,4 +1,5 @@
-"""Tracking errors of recorded poses, in NumPy (SPEC §3), for pictures and files."""
+"""Tracking errors of recorded poses, in NumPy (``docs/MODEL.md``, "The tracking error"), for
+pictures and files."""
 
 from __future__ import annotations
 
