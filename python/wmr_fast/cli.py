@@ -328,11 +328,12 @@ def _run_sweep(args: argparse.Namespace) -> int:
         if client is not None:
             client.close()
     t_map = time.perf_counter()
+    best = best_cell(ds)
     tmp = out / ".map.nc.tmp"
     try:
         ds.to_netcdf(tmp)
         os.replace(tmp, out / "map.nc")
-        plot_map(ds, out / ".map.png.tmp.png")
+        plot_map(ds, out / ".map.png.tmp.png", best=best)
         os.replace(out / ".map.png.tmp.png", out / "map.png")
     except OSError as exc:
         raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
@@ -345,7 +346,6 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if "rollouts_s" in timings:  # tiles run here (not on a cluster)
         timings["non_rollout_share_of_sweep"] = 1.0 - timings["rollouts_s"] / timings["sweep_s"]
         timings["non_rollout_share_of_total"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
-    best = best_cell(ds)
     gains = [list(map(float, base[:3])), list(map(float, base[3:]))]
     gains[0][0], gains[1][2] = best["k11"], best["k23"]
     best_out: dict[str, Any] = {**best, "gains": gains, "law": _attr(ds, "law")}

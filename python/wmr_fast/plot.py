@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 
     from .maps import MapData
 
-__all__ = ["plot_map", "plot_rollout"]
+__all__ = ["map_figure", "map_subtitle", "plot_map", "plot_rollout", "rollout_figure"]
 
 
 def _figure(nrows: int, ncols: int, **kwargs: Any) -> tuple[Any, Any]:
@@ -55,12 +55,106 @@ def _is_log(c: F64) -> bool:
     return bool(np.allclose(r, r[0], rtol=1e-6)) and not np.allclose(np.diff(c), c[1] - c[0])
 
 
-def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
+def _attr(attrs: Any, key: str) -> Any:
+    import json
+
+    v = attrs.get(key)
+    if isinstance(v, str):
+        try:
+            return json.loads(v)
+        except ValueError:
+            return v
+    return v
+
+
+def _g(x: Any) -> str:
+    return f"{float(x):.3g}"
+
+
+def map_subtitle(attrs: Any) -> str:
+    """What a map shows, in one or two lines: the reference, the robot's limits, the fixed gains,
+    the law and the scenarios (from the map's attributes; missing ones are left out)."""
+    parts = []
+    ref = _attr(attrs, "reference")
+    if isinstance(ref, dict):
+        dur = ref.get("steps", 0) * ref.get("ts", 0.0)
+        rev = ", reverse" if ref.get("direction") == -1 else ""
+        parts.append(
+            f"reference {ref.get('kind', '?')} (Ts {_g(ref.get('ts', 0))} s, {_g(dur)} s{rev})"
+        )
+    if "robot" in attrs:
+        robot = _attr(attrs, "robot")
+        if isinstance(robot, dict):
+            lim = [
+                f"{name} {_g(robot[key])} {unit}"
+                for key, name, unit in (
+                    ("wheel_base", "L", "m"),
+                    ("v_max", "v_max", "m/s"),
+                    ("w_max", "w_max", "rad/s"),
+                    ("a_max", "a_max", "m/s²"),
+                )
+                if key in robot and np.isfinite(robot[key])
+            ]
+            parts.append("robot " + ", ".join(lim) if lim else "robot without limits")
+        else:
+            parts.append("robot without limits")
+    base = _attr(attrs, "base_gains")
+    if isinstance(base, list) and len(base) == 2:
+        names = ("k12", "k13", "k21", "k22")
+        vals = (base[0][1], base[0][2], base[1][0], base[1][1])
+        parts.append(
+            "fixed gains " + " ".join(f"{n}={_g(v)}" for n, v in zip(names, vals, strict=True))
+        )
+    law = _attr(attrs, "law")
+    if isinstance(law, dict):
+        extra = f" (g={_g(law['g'])})" if law.get("name") == "nonlinear" else ""
+        parts.append(f"law {law.get('name')}{extra}")
+    scen = []
+    if "samples" in attrs:
+        scen.append(f"{int(attrs['samples'])} scenarios per cell")
+    spread = _attr(attrs, "init_spread")
+    if isinstance(spread, list) and len(spread) == 3:
+        scen.append(f"initial errors within ±{_g(spread[0])} m, ±{_g(spread[1])} m, "
+                    f"±{_g(spread[2])} rad")  # fmt: skip
+    noise = _attr(attrs, "noise")
+    if isinstance(noise, dict):
+        on = [
+            f"{k} {v if not isinstance(v, list) else ','.join(_g(x) for x in v)}"
+            for k, v in noise.items()
+            if (any(v) if isinstance(v, list) else v)
+        ]
+        if on:
+            scen.append("noise " + ", ".join(on))
+    if "seed" in attrs:
+        scen.append(f"seed {attrs['seed']}")
+    lines = [" · ".join(parts), ", ".join(scen)]
+    return "\n".join(line for line in lines if line)
+
+
+def plot_map(
+    ds: xr.Dataset | MapData,
+    path: str | os.PathLike[str],
+    *,
+    best: dict[str, Any] | None = None,
+) -> None:
     """Heatmaps of converged fraction, median ISE and the sampled spectral radius over
-    ``(k11, k23)``, with the paper's k11 rule (dashed) and the sampled-loop line
-    ``k11 Ts = 2`` (dotted) on top."""
+    ``(k11, k23)``, with the paper's k11 rule (dashed), the sampled-loop line ``k11 Ts = 2``
+    (dotted) and the best cell (a star, :func:`wmr_fast.maps.best_cell` unless ``best`` is given)
+    on top; the subtitle says which reference, robot, fixed gains, law and scenarios."""
+    fig = map_figure(ds, best=best)
+    # zlib's fastest level: a fifth of the encoding time for a somewhat larger file.
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+
+
+def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) -> Any:
+    """The :class:`matplotlib.figure.Figure` that :func:`plot_map` saves."""
     from matplotlib.colors import LogNorm, TwoSlopeNorm
     from matplotlib.lines import Line2D
+    from matplotlib.ticker import FuncFormatter, PercentFormatter
+
+    from .maps import best_cell
+
+    best = best_cell(ds) if best is None else best
 
     k11 = np.asarray(ds["k11"])
     k23 = np.asarray(ds["k23"])
@@ -68,8 +162,8 @@ def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
     e11, e23 = _edges(k11, log11), _edges(k23, log23)
     ts = float(ds.attrs.get("ts", np.nan))
     # A fixed layout: constrained layout and tight bounding boxes cost most of the drawing time.
-    fig, axes = _figure(1, 3, figsize=(17, 5.8))
-    fig.subplots_adjust(left=0.045, right=0.975, bottom=0.2, top=0.87, wspace=0.28)
+    fig, axes = _figure(1, 3, figsize=(17, 6.4))
+    fig.subplots_adjust(left=0.045, right=0.975, bottom=0.2, top=0.8, wspace=0.28)
     ise = np.asarray(ds["ise_median"]).T
     finite = ise[np.isfinite(ise) & (ise > 0)]
     panels: list[tuple[str, F64, dict[str, Any]]] = [
@@ -96,7 +190,7 @@ def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
         lo, hi = float(np.nanmin(lr)), float(np.nanmax(lr))
         panels.append(
             (
-                "log10 sampled spectral radius over the run (clipped ±4)",
+                "sampled spectral radius over the run (log colour, clipped)",
                 lr,
                 {
                     "cmap": "RdBu_r",
@@ -105,14 +199,24 @@ def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
             )
         )
     paper = np.asarray(ds["paper_ok"]).T.astype(bool) if "paper_ok" in ds else None
-    paper_label = "the paper's k11 rule (eqs. 15-17): boundary, white dashed"
+    rule = "the paper's k11 rule (eqs. 15-17 as printed, k23 taken as 0; not a stability verdict)"
+    paper_label = f"{rule}: its boundary"
     if paper is not None and not paper.any():
-        paper_label = "the paper's k11 rule (eqs. 15-17): holds nowhere on this grid"
+        paper_label = f"{rule}: holds nowhere on this grid"
     elif paper is not None and paper.all():
-        paper_label = "the paper's k11 rule (eqs. 15-17): holds everywhere on this grid"
-    for ax, (title, z, kw) in zip(axes, panels, strict=False):
+        paper_label = f"{rule}: holds everywhere on this grid"
+    for n, (ax, (title, z, kw)) in enumerate(zip(axes, panels, strict=False)):
         mesh = ax.pcolormesh(e11, e23, z, shading="flat", **kw)
-        _plain_log_ticks(fig.colorbar(mesh, ax=ax).ax.yaxis)
+        bar = fig.colorbar(mesh, ax=ax)
+        if n == 0:
+            bar.ax.yaxis.set_major_formatter(PercentFormatter(1.0, decimals=0))
+        elif n == 2:
+            # The colour is log10(radius): label the radius itself, 1e-4 ... 1e4.
+            lo, hi = mesh.norm.vmin, mesh.norm.vmax
+            bar.set_ticks([t for t in range(-4, 5) if lo - 1e-9 <= t <= hi + 1e-9])
+            bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{10.0**v:g}"))
+        else:
+            _plain_log_ticks(bar.ax.yaxis)
         ax.set_title(title, y=1.0)  # a fixed place: no search for overlapping tick labels
         ax.set_xlabel("k11 [1/s]")
         ax.set_ylabel("k23 [1/s]")
@@ -130,7 +234,7 @@ def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
                 k23,
                 paper.astype(float),
                 levels=[0.5],
-                colors="w",
+                colors="gray",
                 linestyles="--",
                 linewidths=1.5,
             )
@@ -143,19 +247,36 @@ def plot_map(ds: xr.Dataset | MapData, path: str | os.PathLike[str]) -> None:
                 colors="c",
                 linewidths=1.0,
             )
+        ax.plot(
+            [best["k11"]], [best["k23"]], marker="*", ms=15, mfc="w", mec="k", mew=1.2, ls="none"
+        )
     handles = [
         Line2D([], [], color=c, ls=s, label=lbl)
         for c, s, lbl in (
             ("k", ":", "k11·Ts = 2 (sampled-loop bound of the e1 channel)"),
+            (
+                "c",
+                "-",
+                "sampled spectral radius = 1 (blue side: the linearised loop contracts)",
+            ),
             ("gray", "--", paper_label),
-            ("c", "-", "sampled spectral radius = 1"),
         )
     ]
-    fig.legend(handles=handles, loc="lower center", ncol=3, bbox_to_anchor=(0.5, 0.01))
+    handles.append(
+        Line2D(
+            [], [], marker="*", ms=12, mfc="w", mec="k", ls="none",
+            label=f"best cell: k11 = {best['k11']:.3g}, k23 = {best['k23']:.3g} 1/s (converged "
+            f"{100 * best['converged_fraction']:.0f}%, ISE p95 {best['ise_p95']:.3g} m² s)",
+        )
+    )  # fmt: skip
+    fig.legend(handles=handles, loc="lower center", ncol=2, bbox_to_anchor=(0.5, 0.005),
+               fontsize=9, frameon=False)  # fmt: skip
     samples = np.asarray(ds["initial_pose"]).shape[0]
-    fig.suptitle(f"{ds.attrs.get('title', 'stability map')}: {samples} scenarios per cell")
-    # zlib's fastest level: a fifth of the encoding time for a somewhat larger file.
-    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+    attrs = dict(ds.attrs)
+    attrs.setdefault("samples", samples)
+    fig.suptitle(f"{ds.attrs.get('title', 'stability map')}", y=0.985, fontsize=13)
+    fig.text(0.5, 0.905, map_subtitle(attrs), ha="center", va="center", fontsize=9.5)
+    return fig
 
 
 def plot_rollout(
@@ -169,6 +290,14 @@ def plot_rollout(
 ) -> None:
     """Reference and robot paths, the errors over time, and the wheel speeds against their
     limits, for one or a few recorded rollouts (``poses (B, N+1, 3)``, ``inputs (B, N, 2)``)."""
+    fig = rollout_figure(reference, poses, inputs, robot, labels=labels)
+    fig.savefig(path, dpi=110)
+
+
+def rollout_figure(
+    reference: Any, poses: F64, inputs: F64, robot: Any, *, labels: list[str] | None = None
+) -> Any:
+    """The :class:`matplotlib.figure.Figure` that :func:`plot_rollout` saves."""
     from .tracking import tracking_errors
 
     t = reference.t
@@ -177,8 +306,9 @@ def plot_rollout(
     a.plot(reference.x, reference.y, "k--", lw=1.2, label="reference")
     for b in range(poses.shape[0]):
         name = labels[b] if labels else f"rollout {b}"
-        a.plot(poses[b, :, 0], poses[b, :, 1], lw=1.2, label=name)
-        a.plot(poses[b, 0, 0], poses[b, 0, 1], "o", ms=4)
+        (line,) = a.plot(poses[b, :, 0], poses[b, :, 1], lw=1.2, label=name)
+        # The start dot in its line's colour.
+        a.plot(poses[b, 0, 0], poses[b, 0, 1], "o", ms=5, color=line.get_color())
     a.set_aspect("equal", adjustable="datalim")
     a.set_xlabel("x [m]")
     a.set_ylabel("y [m]")
@@ -209,4 +339,4 @@ def plot_rollout(
     ax[1, 1].set_xlabel("t [s]")
     ax[1, 1].set_title("driven inputs after the limits")
     ax[1, 1].legend()
-    fig.savefig(path, dpi=110)
+    return fig

@@ -1,0 +1,101 @@
+"""The pictures say what they show: the best cell marked on the map, a subtitle with the
+reference, robot, fixed gains, law and scenarios, readable colour-bar ticks, the paper's rule
+explained; rollout start dots in their lines' colours."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.colors import to_rgba
+
+import wmr_fast as w
+from wmr_fast.maps import best_cell
+from wmr_fast.plot import map_figure, map_subtitle, plot_map, rollout_figure
+
+REF = w.Reference.figure_eight(duration=6.0)
+BASE = [[0.0, 0.0, 0.0], [0.0, 5.0, 0.0]]
+
+
+def _map() -> w.MapData:
+    return w.run_sweep(
+        REF, np.geomspace(0.5, 40, 5), np.geomspace(0.5, 40, 4), samples=6, seed=2,
+        base_gains=BASE, robot=w.Robot.small(),
+    )  # fmt: skip
+
+
+def _texts(fig: Any) -> str:
+    from matplotlib.text import Text
+
+    return " ".join(t.get_text() for t in fig.findobj(Text))
+
+
+def test_the_map_marks_the_best_cell_in_every_panel() -> None:
+    ds = _map()
+    best = best_cell(ds)
+    fig = map_figure(ds)
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(panels) == 3
+    for ax in panels:
+        stars = [ln for ln in ax.get_lines() if ln.get_marker() == "*"]
+        assert len(stars) == 1, ax.get_title()
+        x, y = stars[0].get_data()
+        assert (float(x[0]), float(y[0])) == (best["k11"], best["k23"])
+    assert f"k11 = {best['k11']:.3g}" in _texts(fig)
+
+
+def test_the_subtitle_says_reference_robot_fixed_gains_law_and_scenarios() -> None:
+    ds = _map()
+    text = _texts(map_figure(ds))
+    sub = map_subtitle(ds.attrs)
+    assert sub in text
+    for part in ("reference figure_eight (Ts 0.033 s, 6.01 s)", "v_max 0.495 m/s",
+                 "w_max 6.19 rad/s", "a_max 1 m/s²", "k12=0 k13=0 k21=0 k22=5", "law linear",
+                 "6 scenarios per cell", "±0.2 m, ±0.2 m, ±0.5 rad", "seed 2"):  # fmt: skip
+        assert part in sub, (part, sub)
+    no_limits = w.run_sweep(REF, [1.0, 2.0], [1.0, 2.0], samples=2, law="nonlinear",
+                            noise=w.Noise(slip_std=0.1))  # fmt: skip
+    sub = map_subtitle(no_limits.attrs)
+    assert "robot without limits" in sub and "law nonlinear (g=85)" in sub
+    assert "noise slip_std 0.1" in sub
+
+
+def test_colour_bars_read_as_percent_and_as_the_radius_itself() -> None:
+    fig = map_figure(_map())
+    bars = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    assert len(bars) == 3
+    fig.canvas.draw()
+    conv = [t.get_text() for t in bars[0].get_yticklabels()]
+    assert "100%" in conv and "0%" in conv
+    rho = [t.get_text() for t in bars[2].get_yticklabels() if t.get_text()]
+    assert "1" in rho and all(not t.startswith("-") for t in rho), rho  # radii, not log10
+
+
+def test_the_legend_explains_the_paper_s_rule() -> None:
+    text = _texts(map_figure(_map()))
+    assert (
+        "the paper's k11 rule (eqs. 15-17 as printed, k23 taken as 0; not a stability verdict)"
+        in text
+    )
+    assert "k11·Ts = 2" in text and "best cell:" in text
+
+
+def test_plot_map_writes_a_png(tmp_path: Path) -> None:
+    plot_map(_map(), tmp_path / "m.png")
+    assert (tmp_path / "m.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_rollout_start_dots_match_their_lines() -> None:
+    poses = [[1.1, 0.8, 0.0], [1.0, 0.9, 0.5], [1.4, 0.7, -1.0]]
+    r = w.simulate(REF, [[2.0, 0, 0], [0, 5.0, 5.0]], poses, robot=w.Robot.small(), record=True)
+    assert r.poses is not None and r.inputs is not None
+    fig = rollout_figure(REF, r.poses, r.inputs, w.Robot.small())
+    ax = fig.axes[0]
+    lines = [ln for ln in ax.get_lines() if ln.get_label().startswith("rollout")]
+    dots = [ln for ln in ax.get_lines() if ln.get_marker() == "o"]
+    assert len(lines) == len(dots) == 3
+    for line, dot, p in zip(lines, dots, poses, strict=True):
+        assert to_rgba(dot.get_color()) == to_rgba(line.get_color())
+        assert (float(dot.get_xdata()[0]), float(dot.get_ydata()[0])) == (p[0], p[1])
+    assert len({to_rgba(ln.get_color()) for ln in lines}) == 3
