@@ -1,4 +1,4 @@
-"""The ``wmr-fast`` command line: ``sweep``, ``simulate`` and ``analyze``.
+"""The ``wmr-fast`` command line: ``sweep``, ``simulate``, ``analyze`` and ``report``.
 
 Errors in the user's input print one line on stderr and exit with status 2; Ctrl-C exits 130.
 """
@@ -678,12 +678,38 @@ def _run_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- report --------------------------------------------------------------------------------------
+
+
+def _add_report(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "report",
+        help="one self-contained HTML page from a sweep's output folder",
+        description="Reads DIR/map.nc and DIR/summary.json (and DIR/map.png) written by "
+        "'wmr-fast sweep --out DIR' and writes one HTML file with every image inlined: the map, "
+        "the best gains ready to paste, rollouts of the best cell's worst scenarios, a table of "
+        "the best cells.",
+    )
+    p.add_argument("dir", metavar="DIR", help="a sweep's output folder")
+    p.add_argument("--out", help="the HTML file (default DIR/report.html)")
+    p.set_defaults(run=_run_report)
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    path = write_report(args.dir, args.out)
+    print(f"wrote {path}")
+    return 0
+
+
 # --- entry point ---------------------------------------------------------------------------------
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_sweep,
     _add_simulate,
     _add_analyze,
+    _add_report,
 ]
 
 

@@ -81,6 +81,13 @@ REFERENCE_VARS: dict[str, str] = {
 }
 
 
+def _plain(v: Any) -> Any:
+    """A NetCDF attribute as a Python value (NumPy scalars to int/float)."""
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
 def _cell_attrs(name: str) -> dict[str, str]:
     attrs = {"long_name": _DESCR.get(name, name)}
     if name in _METHOD:
@@ -169,6 +176,29 @@ class MapData:
         for name, dims, a, attrs in self._variables():
             (coords if dims == (name,) else data_vars)[name] = (dims, a, attrs)
         return xr.Dataset(data_vars, coords=coords, attrs=self.attrs)
+
+    @classmethod
+    def from_netcdf(cls, path: str | os.PathLike[str]) -> MapData:
+        """A map written by :meth:`to_netcdf` (or ``wmr-fast sweep``), read back without xarray."""
+        import netCDF4
+
+        with netCDF4.Dataset(path, "r") as nc:
+            nc.set_auto_mask(False)
+
+            def arr(name: str) -> npt.NDArray[Any]:
+                return np.asarray(nc.variables[name][:])
+
+            cells = {n: arr(n) for n in (*ROLLOUT_VARS, *LINEAR_VARS) if n in nc.variables}
+            attrs = {k: _plain(nc.getncattr(k)) for k in nc.ncattrs()}
+            return cls(
+                arr("k11"),
+                arr("k23"),
+                cells,
+                arr("initial_pose"),
+                arr("time"),
+                {n: arr(n) for n in REFERENCE_VARS if n in nc.variables},
+                attrs,
+            )
 
     def to_netcdf(self, path: str | os.PathLike[str]) -> None:
         """Writes the map with netCDF4 as ``to_dataset().to_netcdf(path)`` would (the tests check

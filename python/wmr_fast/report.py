@@ -1,0 +1,318 @@
+"""``wmr-fast report DIR``: one self-contained HTML page from a sweep's output folder.
+
+The page holds the map (``map.png``, inlined), the best gains ready to paste (Python and the
+command line), the warnings, rollouts of the best cell's worst scenarios (re-run from the map's
+own scenarios, so they are the rollouts the statistics came from), and a table of the best cells.
+Every image is inlined as base64: the page is one file that can be mailed or archived.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ReportError", "build_report", "write_report", "TOP_CELLS", "WORST_SCENARIOS"]
+
+#: Rows of the table of the best cells.
+TOP_CELLS = 10
+#: Scenarios of the best cell drawn in the rollout picture.
+WORST_SCENARIOS = 3
+
+
+class ReportError(ValueError):
+    """The folder is not a sweep's output (a file is missing or unreadable)."""
+
+
+def _attr(attrs: dict[str, Any], key: str) -> Any:
+    v = attrs.get(key)
+    return json.loads(v) if isinstance(v, str) else v
+
+
+def _inputs(m: Any) -> dict[str, Any]:
+    """The reference, robot, law, criteria, noise and seed a map was made with."""
+    from . import _core
+    from .config import Criteria, Law, Noise
+
+    a = m.attrs
+    ref = _attr(a, "reference")
+    arrays = tuple(
+        np.ascontiguousarray(x, dtype=float)
+        for x in (m.time, *(m.reference[k] for k in ("reference_x", "reference_y",
+                  "reference_theta", "reference_v", "reference_w")))
+    )  # fmt: skip
+    # The pickling constructor: the very samples the sweep ran, bit for bit.
+    reference = _core.Reference._from_state(
+        ref["kind"], [float(v) for v in ref["params"].values()], float(ref["ts"]),
+        float(ref["direction"]), arrays,  # type: ignore[arg-type]
+    )  # fmt: skip
+    robot = _attr(a, "robot")
+    noise = _attr(a, "noise")
+    return {
+        "reference": reference,
+        "robot": None if robot is None else _core.Robot(**robot),
+        "law": Law(**_attr(a, "law")),
+        "criteria": Criteria(**_attr(a, "criteria")),
+        "noise": Noise(**{**noise, "pose_std": tuple(noise["pose_std"])}),
+        "seed": int(_attr(a, "seed")),
+    }
+
+
+def _png(fig: Any) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+def _num(x: Any, digits: int = 4) -> str:
+    x = float(x)
+    if math.isnan(x):
+        return "–"
+    if math.isinf(x):
+        return "∞" if x > 0 else "−∞"
+    return f"{x:.{digits}g}"
+
+
+def _table(headers: list[str], rows: list[list[str]], cls: str = "") -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
+    return f'<table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _top_cells(m: Any, n: int) -> list[list[str]]:
+    conv = m.cells["converged_fraction"].ravel()
+    ise = m.cells["ise_p95"].ravel()
+    keys = []
+    if "sampled_spectral_radius" in m.cells:
+        keys.append(np.nan_to_num(m.cells["sampled_spectral_radius"].ravel(), nan=np.inf))
+    order = np.lexsort((*keys, ise, -conv))[:n]
+    rows = []
+    for rank, flat in enumerate(order, 1):
+        i, j = np.unravel_index(int(flat), (m.k11.size, m.k23.size))
+        c = {k: v[i, j] for k, v in m.cells.items()}
+        rows.append(
+            [
+                str(rank),
+                _num(m.k11[i]),
+                _num(m.k23[j]),
+                f"{100 * c['converged_fraction']:.0f}%",
+                f"{100 * c['diverged_fraction']:.0f}%",
+                _num(c["ise_median"]),
+                _num(c["ise_p95"]),
+                _num(c["settling_time_median"]),
+                _num(c.get("sampled_spectral_radius", np.nan)),
+            ]
+        )
+    return rows
+
+
+def _python_snippet(inputs: dict[str, Any], gains: list[list[float]], pose: Any) -> str:
+    ref = inputs["reference"]
+    params = dict(ref.params)
+    kw: dict[str, Any] = {"ts": ref.ts, "duration": round(ref.steps * ref.ts, 9)}
+    if ref.kind == "figure_eight":
+        kw |= {"center": (params["center_x"], params["center_y"]),
+               "amplitude": (params["amplitude_x"], params["amplitude_y"]),
+               "period": params["period"]}  # fmt: skip
+    elif ref.kind == "circle":
+        kw |= {"center": (params["center_x"], params["center_y"]), "radius": params["radius"],
+               "period": params["period"]}  # fmt: skip
+    elif ref.kind == "line":
+        kw |= {"start": (params["start_x"], params["start_y"]), "heading": params["heading"],
+               "speed": params["speed"]}  # fmt: skip
+    if ref.direction == -1:
+        kw["direction"] = -1
+    args = ", ".join(f"{k}={v!r}" for k, v in kw.items())
+    make = f"w.Reference.{ref.kind}({args})" if ref.kind != "samples" else "...  # your samples"
+    robot = inputs["robot"]
+    law = inputs["law"]
+    k = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
+    lines = [
+        "import wmr_fast as w",
+        "",
+        f"K = {k}",
+        f"ref = {make}",
+        f"robot = {robot!r}" if robot is not None else "robot = None  # no limits",
+        f"r = w.simulate(ref, K, [{', '.join(f'{x:.6g}' for x in pose)}], robot=robot, "
+        f"law={law.name!r}, record=True)",
+    ]
+    return "\n".join(lines).replace("math.inf", "float('inf')")
+
+
+def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]]) -> str:
+    names = ("k11", "k12", "k13", "k21", "k22", "k23")
+    flat = [x for row in gains for x in row]
+    parts = ["wmr-fast simulate", *(f"--{n} {x:.6g}" for n, x in zip(names, flat, strict=True))]
+    law = inputs["law"].name
+    if law != "linear":
+        parts.append(f"--law {law}")
+    if inputs["robot"] is None:
+        parts.append("--no-limits")
+    return " ".join(parts) + " --out run"
+
+
+_CSS = """
+body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 2em auto;
+       max-width: 1200px; padding: 0 1em; color: #1d1d1f; background: #fff; }
+h1 { font-size: 1.6em; margin-bottom: .2em; } h2 { margin-top: 1.6em; font-size: 1.25em; }
+.sub { color: #555; white-space: pre-line; }
+img { max-width: 100%; border: 1px solid #ddd; }
+pre { background: #f4f5f7; padding: .8em 1em; overflow-x: auto; border-radius: 4px; }
+table { border-collapse: collapse; margin: .5em 0; font-variant-numeric: tabular-nums; }
+th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: right; }
+th { background: #eef1f5; } tr.best td { font-weight: bold; }
+.warn { background: #fff4d6; border-left: 4px solid #e0a800; padding: .5em 1em; margin: .4em 0; }
+.ok { background: #e7f6ea; border-left: 4px solid #2e9d47; padding: .5em 1em; }
+"""
+
+
+def build_report(folder: str | os.PathLike[str]) -> str:
+    """The HTML page of the sweep written to ``folder`` (``map.nc`` and ``summary.json``;
+    ``map.png`` if present, else it is drawn)."""
+    from .maps import MapData
+    from .plot import map_figure, map_subtitle, rollout_figure
+    from .simulate import simulate
+
+    folder = Path(folder)
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"report: {str(folder)!r} has no readable summary.json ({exc})") from None
+    try:
+        m = MapData.from_netcdf(folder / "map.nc")
+    except (OSError, KeyError, ValueError) as exc:
+        raise ReportError(f"report: {str(folder)!r} has no readable map.nc ({exc})") from None
+    if (folder / "map.png").is_file():
+        map_png = base64.b64encode((folder / "map.png").read_bytes()).decode()
+    else:
+        map_png = _png(map_figure(m))
+    best = summary["best"]
+    inputs = _inputs(m)
+    gains = best.get("gains")
+    if gains is None:  # a summary from before best.gains
+        base = _attr(m.attrs, "base_gains")
+        gains = [list(base[0]), list(base[1])]
+        gains[0][0], gains[1][2] = best["k11"], best["k23"]
+
+    # The best cell's scenarios, re-run: the worst by ISE (diverged first), then by final error.
+    poses = m.initial_pose
+    r = simulate(
+        inputs["reference"], gains, poses, robot=inputs["robot"], law=inputs["law"],
+        record=True, criteria=inputs["criteria"], noise=inputs["noise"], seed=inputs["seed"],
+    )  # fmt: skip
+    final = np.hypot(r.final_error[:, 0], r.final_error[:, 1])
+    worst = np.lexsort((-final, -np.nan_to_num(r.ise, posinf=np.finfo(float).max)))
+    worst = worst[: min(WORST_SCENARIOS, len(r))]
+    assert r.poses is not None and r.inputs is not None
+    fig = rollout_figure(
+        inputs["reference"], r.poses[worst], r.inputs[worst], inputs["robot"],
+        labels=[f"scenario {s} (ISE {_num(r.ise[s], 3)})" for s in worst],
+    )  # fmt: skip
+    rollout_png = _png(fig)
+    scen_rows = [
+        [
+            str(int(s)),
+            ", ".join(_num(x, 3) for x in poses[s]),
+            _num(r.ise[s]),
+            _num(final[s], 3),
+            "yes" if r.converged[s] else ("diverged" if r.diverged[s] else "no"),
+            _num(r.settling_time[s], 3),
+            f"{100 * r.saturated_fraction[s]:.0f}%",
+        ]
+        for s in worst
+    ]
+    warnings = summary.get("warnings", [])
+    warn_html = (
+        "".join(f'<div class="warn">⚠ {html.escape(w)}</div>' for w in warnings)
+        if warnings
+        else '<div class="ok">The best cell converged in every scenario and lies inside the '
+        "grid.</div>"
+    )
+    pose0 = poses[int(worst[0])] if len(worst) else poses[0]
+    k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
+    timings = summary.get("timings", {})
+    title = "wmr_fast stability map report"
+    top = _top_cells(m, TOP_CELLS)
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{title}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{title}</h1>",
+        f'<p class="sub">{html.escape(map_subtitle(m.attrs))}<br>'
+        f"{m.k11.size} × {m.k23.size} cells over k11 ∈ [{_num(m.k11[0])}, {_num(m.k11[-1])}], "
+        f"k23 ∈ [{_num(m.k23[0])}, {_num(m.k23[-1])}] 1/s · from {html.escape(str(folder))}</p>",
+        "<h2>Best gains</h2>",
+        f"<p>Lexicographic score: {html.escape(summary.get('score', ''))}. The best cell "
+        f"converged in <b>{100 * best['converged_fraction']:.0f}%</b> of its scenarios "
+        f"(ISE median {_num(best['ise_median'])}, p95 {_num(best['ise_p95'])} m² s; settling "
+        f"median {_num(best['settling_time_median'])} s), law "
+        f"<b>{html.escape(inputs['law'].name)}</b>.</p>",
+        f"<pre>K = {k_text}</pre>",
+        warn_html,
+        "<p>Ready to paste (Python, one of the worst scenarios):</p>",
+        f"<pre>{html.escape(_python_snippet(inputs, gains, pose0))}</pre>",
+        "<p>or the command line:</p>",
+        f"<pre>{html.escape(_cli_snippet(inputs, gains))}</pre>",
+        "<h2>The map</h2>",
+        f'<img alt="stability map" src="data:image/png;base64,{map_png}">',
+        "<h2>The best cell's worst scenarios</h2>",
+        f"<p>The {len(worst)} of {len(r)} scenarios with the largest ISE for the best gains, "
+        "re-run from the map's own initial poses.</p>",
+        _table(
+            [
+                "scenario",
+                "initial pose x, y, θ",
+                "ISE [m² s]",
+                "final |e| [m]",
+                "converged",
+                "settling [s]",
+                "saturated",
+            ],
+            scen_rows,
+        ),  # fmt: skip
+        f'<img alt="rollouts of the worst scenarios" src="data:image/png;base64,{rollout_png}">',
+        f"<h2>The {len(top)} best cells</h2>",
+        _table(
+            [
+                "rank",
+                "k11 [1/s]",
+                "k23 [1/s]",
+                "converged",
+                "diverged",
+                "ISE median",
+                "ISE p95",
+                "settling median [s]",
+                "sampled radius",
+            ],
+            top,
+            "cells",
+        ),  # fmt: skip
+        "<p>Medians are <code>numpy.median</code> and p95 <code>numpy.quantile</code> over the "
+        "cell's scenarios; a diverged scenario counts as ∞. The sampled radius is the spectral "
+        "radius of the linearised sampled loop over the run (below 1: it contracts). The model "
+        "and its conventions: <code>docs/MODEL.md</code>.</p>",
+    ]
+    if timings:
+        parts.append(
+            f'<p class="sub">Sweep: {_num(timings.get("robot_steps", 0))} robot-steps in '
+            f"{_num(timings.get('tiles_s', 0), 3)} s; wmr_fast "
+            f"{html.escape(str(_attr(m.attrs, 'version')))}.</p>"
+        )
+    parts.append("</body></html>")
+    return "\n".join(parts).replace("<tr><td>1</td>", '<tr class="best"><td>1</td>', 1)
+
+
+def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:
+    """Writes :func:`build_report`'s page to ``out`` (default ``folder/report.html``)."""
+    from .checkpoint import atomic_write_bytes
+
+    path = Path(out) if out is not None else Path(folder) / "report.html"
+    atomic_write_bytes(path, build_report(folder).encode())
+    return path

@@ -1,0 +1,115 @@
+"""``wmr-fast report DIR``: one self-contained HTML page from a sweep's output, rendered in a
+headless browser (skipped where none is installed)."""
+
+from __future__ import annotations
+
+import base64
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wmr_fast as w
+from wmr_fast import cli
+from wmr_fast.maps import MapData
+from wmr_fast.report import _inputs, build_report
+
+SWEEP = ["--k11", "0.5:20:4", "--k23", "1:40:3", "--samples", "6", "--duration", "6",
+         "--threads", "1"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def sweep_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sweep")
+    assert cli.main(["sweep", "--out", str(out), *SWEEP, "--slip", "0.02"]) == 0
+    return out
+
+
+def test_the_page_is_self_contained(sweep_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["report", str(sweep_dir)]) == 0
+    assert f"wrote {sweep_dir / 'report.html'}" in capsys.readouterr().out
+    page = (sweep_dir / "report.html").read_text()
+    images = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
+    assert len(images) == 2  # the map and the worst scenarios' rollouts
+    for b64 in images:
+        assert base64.b64decode(b64)[:8] == b"\x89PNG\r\n\x1a\n"
+    # Nothing is fetched from elsewhere.
+    assert not re.search(r'(src|href)="(?!data:)', page)
+    assert "<h2>Best gains</h2>" in page and "K = [[" in page
+    assert "wmr-fast simulate --k11 " in page and "w.simulate(ref, K" in page
+    assert "The 10 best cells" in page and "worst scenarios" in page
+    assert page.count("<tr") >= 10
+
+
+def test_the_map_png_is_inlined_as_written(sweep_dir: Path, tmp_path: Path) -> None:
+    page = build_report(sweep_dir)
+    png = base64.b64encode((sweep_dir / "map.png").read_bytes()).decode()
+    assert png in page
+    # Without map.png the page draws the map itself.
+    for name in ("map.nc", "summary.json"):
+        shutil.copy(sweep_dir / name, tmp_path / name)
+    assert page.count("data:image/png") == build_report(tmp_path).count("data:image/png")
+
+
+def test_the_rollouts_are_the_map_s_own(sweep_dir: Path) -> None:
+    """The report re-runs the best cell from the map's inputs (noise included): its statistics
+    are the cell's."""
+    import json
+
+    m = MapData.from_netcdf(sweep_dir / "map.nc")
+    best = json.loads((sweep_dir / "summary.json").read_text())["best"]
+    inp = _inputs(m)
+    assert inp["noise"].slip_std == 0.02
+    r = w.simulate(
+        inp["reference"], best["gains"], m.initial_pose, robot=inp["robot"], law=inp["law"],
+        criteria=inp["criteria"], noise=inp["noise"], seed=inp["seed"],
+    )  # fmt: skip
+    assert np.median(r.ise) == best["ise_median"]
+    assert r.converged.mean() == best["converged_fraction"]
+
+
+def test_a_folder_without_a_sweep_is_a_one_line_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli.main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("wmr-fast: error: report:") and err.count("\n") == 1, err
+
+
+def _browser() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        if path := shutil.which(name):
+            return path
+    return None
+
+
+def test_the_page_renders_in_a_headless_browser(sweep_dir: Path, tmp_path: Path) -> None:
+    browser = _browser()
+    if browser is None:
+        pytest.skip("no chromium installed (apt-get install chromium) to render the report")
+    from PIL import Image
+
+    page = sweep_dir / "report.html"
+    if not page.exists():
+        page.write_text(build_report(sweep_dir))
+    shot = tmp_path / "shot.png"
+    subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+         "--window-size=1280,2400", f"--screenshot={shot}", page.resolve().as_uri()],
+        capture_output=True, timeout=180, check=False,
+    )  # fmt: skip
+    assert shot.exists(), "the browser wrote no screenshot"
+    img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    assert img.shape[0] >= 2000 and img.shape[1] >= 1200
+    # Not blank: dark text and the map's colours over much of the page.
+    ink = (img.sum(axis=2) < 600).mean()
+    colours = len(np.unique(img[::4, ::4].reshape(-1, 3), axis=0))
+    assert ink > 0.02, ink
+    assert colours > 500, colours
+    assert img.std() > 20
+    # The map (viridis yellow of converged cells) is drawn, in the upper part of the page.
+    yellow = (img[..., 0] > 200) & (img[..., 1] > 200) & (img[..., 2] < 80)
+    assert yellow.sum() > 1000
