@@ -383,6 +383,8 @@ def test_cli_analyze_prints_the_table_and_json(capsys: pytest.CaptureFixture[str
     assert main(["analyze", "--reference", "line"]) == 0
     out = capsys.readouterr().out
     assert "not periodic" in out and "sampled loop" in out and "paper's rule" in out
+    # What each verdict means is said next to them.
+    assert "neither is a\n" in out and "stability verdict" in out and "exact linear" in out
 
 
 @pytest.mark.parametrize(

@@ -675,7 +675,17 @@ def _run_analyze(args: argparse.Namespace) -> int:
     else:
         mult = ", ".join(f"{z['re']:.4g}{z['im']:+.3g}j" for z in fm)
         print(f"Floquet          multipliers {mult}: {_verdict(fm[0]['abs'] < 1)}")
+    print(_ANALYZE_NOTE)
     return 0
+
+
+_ANALYZE_NOTE = """\
+reading          the paper's rule is its eqs. 15-17 as printed (with their sign slip, k23 taken
+                 as 0) and frozen poles are a heuristic for a time-varying loop: neither is a
+                 stability verdict. The exact linear verdicts are the sampled loop's radius (< 1:
+                 small errors shrink, with the loop sampled every Ts as it runs) and, on a
+                 periodic reference, the Floquet multipliers (continuous time). None of them sees
+                 the robot's limits: 'wmr-fast sweep' runs the real loop (docs/MODEL.md)."""
 
 
 # --- report --------------------------------------------------------------------------------------
