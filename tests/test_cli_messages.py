@@ -164,3 +164,15 @@ def test_simulate_config_noise_flags_and_csv_columns(
     rc, text2, err = _run(capsys, "simulate", "--config", str(cfg), "--slip", "0")
     assert rc == 0, err
     assert text2 != text
+
+
+def test_simulate_config_takes_one_pose_as_a_list_of_numbers(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    cfg = tmp_path / "one.toml"
+    cfg.write_text("pose = [1.0, 0.8, 0.0]\nduration = 2.0\n")
+    rc, text, err = _run(capsys, "simulate", "--config", str(cfg))
+    assert rc == 0, err
+    assert text.count("rollout ") == 1
+    cfg.write_text("pose = [1.0, 0.8]\n")
+    _one_line_error(*_run(capsys, "simulate", "--config", str(cfg))[::2])

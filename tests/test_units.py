@@ -75,3 +75,14 @@ def test_the_cli_prints_each_warning_on_one_line(capsys: pytest.CaptureFixture[s
     rc = cli.main(["simulate", "--duration", "1", "--pose", "1.1,0.8,90", "--k11", "x"])
     assert rc == 2 and capsys.readouterr().err.count("\n") == 1
     np.testing.assert_equal(rc, 2)
+
+
+def test_warnings_point_at_the_caller() -> None:
+    for call in (
+        lambda: w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot(wheel_base=160.0)),
+        lambda: w.simulate(REF, K, [1.1, 0.8, 90.0]),
+        lambda: w.simulate(w.Reference.line(heading=45.0, duration=1.0), K, [0.0, 0.0, 0.0]),
+    ):
+        with pytest.warns(w.UnitWarning) as rec:
+            call()
+        assert rec[0].filename == __file__, rec[0].filename

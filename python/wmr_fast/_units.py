@@ -117,9 +117,9 @@ def check_units(
     (along, across, heading). ``stacklevel`` counts from the caller of ``check_units``.
     """
     if reference is not None:
-        _reference(reference, stacklevel + 1)
+        _reference(reference, stacklevel + 2)
     if robot is not None:
-        _robot(robot, stacklevel + 1)
+        _robot(robot, stacklevel + 2)
     if poses is not None:
         th = np.asarray(poses)[:, 2]
         if th.size and (th.max() > LIMITS["angle"] or th.min() < -LIMITS["angle"]):

@@ -349,10 +349,10 @@ def _run_sweep(args: argparse.Namespace) -> int:
     gains = [list(map(float, base[:3])), list(map(float, base[3:]))]
     gains[0][0], gains[1][2] = best["k11"], best["k23"]
     best_out: dict[str, Any] = {**best, "gains": gains, "law": _attr(ds, "law")}
-    warnings = best_cell_warnings(ds, best)
+    cautions = best_cell_warnings(ds, best)
     summary = {
         "best": best_out,
-        "warnings": warnings,
+        "warnings": cautions,
         "score": "lexicographic: max converged_fraction, then min ise_p95, then min "
         "sampled_spectral_radius",
         "timings": timings,
@@ -373,7 +373,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g}); "
         f"K = {_format_gains(gains)}, law {b['law']['name']}"
     )
-    for text in warnings:
+    for text in cautions:
         print(f"warning: {text}")
     if "rollouts_s" in timings:
         parts = {k: timings[f"{k}_s"] for k in ("total", "rollouts", "analysis", "files")}
@@ -452,6 +452,8 @@ def _poses(value: Any) -> Any:
     import numpy as np
 
     items = value if isinstance(value, list) else [value]
+    if len(items) == 3 and all(isinstance(x, (int, float)) for x in items):
+        items = [items]  # one pose as a TOML list of numbers
     rows = []
     for item in items:
         if isinstance(item, list):
