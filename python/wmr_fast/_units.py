@@ -32,8 +32,9 @@ LIMITS = {
     "position": 1000.0,  # m: a reference beyond 1 km from the origin looks like millimetres
 }
 
-# The references already checked (by identity; a few, kept alive so an id is never reused).
-_CHECKED: dict[int, Any] = {}
+# The references already checked, by identity and a cheap description (not kept alive: a big
+# reference's arrays must not outlive it; a reused id with the same description skips a check).
+_CHECKED: dict[int, tuple[Any, ...]] = {}
 
 
 def _warn(message: str, stacklevel: int) -> None:
@@ -41,11 +42,12 @@ def _warn(message: str, stacklevel: int) -> None:
 
 
 def _reference(ref: Any, stacklevel: int) -> None:
-    if _CHECKED.get(id(ref)) is ref:
+    key = (ref.kind, ref.ts, ref.steps, ref.direction, tuple(ref.params))
+    if _CHECKED.get(id(ref)) == key:
         return
-    if len(_CHECKED) >= 16:
+    if len(_CHECKED) >= 64:
         _CHECKED.clear()
-    _CHECKED[id(ref)] = ref
+    _CHECKED[id(ref)] = key
     if ref.ts > LIMITS["ts"]:
         _warn(
             f"reference: Ts = {ref.ts:g} s is over 1 s; Ts is in seconds (milliseconds?)",
