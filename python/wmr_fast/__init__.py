@@ -1,11 +1,13 @@
 """wmr_fast: batched closed-loop rollouts of a differential-drive robot's tracking controller.
 
 The core (Rust, in ``wmr_fast._core``) simulates the tracking-error controller of the seed paper
-with the corrections of SPEC.md; this package is its thin, typed Python face.
+as ``docs/MODEL.md`` describes it (with the paper's slips corrected); this package is its thin,
+typed Python face.
 """
 
 from ._core import InputError, Reference, ReferenceStopError, Robot, TooLargeError
 from ._core import __version__ as __version__
+from ._units import UnitWarning
 from .analysis import (
     FrozenPoles,
     PaperCriterion,
@@ -38,6 +40,7 @@ __all__ = [
     "Robot",
     "SimulationResult",
     "TooLargeError",
+    "UnitWarning",
     "closed_loop_matrix",
     "controllability_matrix",
     "controllability_rank",

@@ -24,7 +24,7 @@ def _nonneg(name: str, x: float) -> float:
 
 @dataclass(frozen=True)
 class Law:
-    """A named control law (SPEC §4).
+    """A named control law (``docs/MODEL.md``, "The control laws").
 
     Parameters
     ----------
@@ -130,4 +130,5 @@ class Noise:
 
     @property
     def is_off(self) -> bool:
+        """True when no disturbance is on (the rollouts are then noise-free)."""
         return self.pose_std == (0.0, 0.0, 0.0) and self.slip_std == 0.0 and self.lag_tau == 0.0

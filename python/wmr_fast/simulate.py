@@ -1,4 +1,4 @@
-"""``simulate``: a batch of closed-loop rollouts (SPEC §7) run by the Rust core."""
+"""``simulate``: a batch of closed-loop rollouts (``docs/MODEL.md``) run by the Rust core."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._units import check_units
 from .config import Criteria, Law, Noise
 
 __all__ = ["SimulationResult", "simulate", "normalize_batch"]
@@ -142,7 +143,7 @@ def simulate(
     noise: Noise | None = None,
     seed: int = 0,
 ) -> SimulationResult:
-    """Run B closed-loop rollouts of SPEC §7 along ``reference``.
+    """Run B closed-loop rollouts along ``reference`` (``docs/MODEL.md``, "One control step").
 
     Parameters
     ----------
@@ -175,6 +176,8 @@ def simulate(
     if not isinstance(record, (bool, np.bool_)):
         raise TypeError(f"record: expected a bool, got {type(record).__name__}")
     k, p = normalize_batch(gains, initial_poses)
+    opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    check_units(reference=ref, robot=opts["robot"], poses=p, stacklevel=2)
     out = _core.simulate(
         ref,
         k,
@@ -182,6 +185,6 @@ def simulate(
         record=bool(record),
         threads=check_threads(threads),
         record_limit=memory_limit(),
-        **core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed),
+        **opts,
     )
     return SimulationResult(**out)

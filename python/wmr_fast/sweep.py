@@ -1,4 +1,5 @@
-"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` (SPEC §8).
+"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` (``docs/MODEL.md``, "A stability
+map").
 
 The grid is cut into tiles of cells; each tile runs every one of its cells against the same ``S``
 scenarios in Rust with the GIL released, and is reduced to per-cell statistics at once, so no
@@ -27,9 +28,10 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._units import check_units
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
-from .maps import LINEAR_VARS, ROLLOUT_VARS, MapData
+from .maps import LINEAR_VARS, ROLLOUT_VARS, STATISTICS, MapData
 from .simulate import core_options
 
 if TYPE_CHECKING:
@@ -266,6 +268,7 @@ def run_sweep(
     spread = _spread(init_spread)
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    check_units(reference=reference, robot=robot, spread=spread, stacklevel=2)
     n_cells = g11.size * g23.size
     steps = reference.steps
     if tile_cells is None:
@@ -301,7 +304,8 @@ def run_sweep(
         "base_gains": base.tolist(),
     }
     fp = _fingerprint(
-        {**inputs, "tile_cells": tile_cells},
+        # The statistics' definition too: a checkpoint of an older definition is not reused.
+        {**inputs, "tile_cells": tile_cells, "statistics": STATISTICS},
         [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w],
     )
     store = None if checkpoint is None else Checkpoint(checkpoint, fp, resume=resume)
@@ -354,6 +358,7 @@ def run_sweep(
         ts=reference.ts,
         fingerprint=fp,
         title="wmr_fast Monte-Carlo stability map over (k11, k23)",
+        statistics=STATISTICS,
     )
     attrs["timings"] = json.dumps(
         {

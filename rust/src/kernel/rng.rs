@@ -81,7 +81,12 @@ macro_rules! quarter {
 /// Block `counter` of ChaCha8 under `key` on each lane's stream (`streams`: low and high words of
 /// the stream number): `out[i][lane]` is the lane's `x_{8·counter + i}`.
 #[inline(always)]
-pub(super) fn block(key: &[u32; 8], counter: u64, streams: &[[u32; PAD]; 2], out: &mut [[u64; PAD]; 8]) {
+pub(super) fn block(
+    key: &[u32; 8],
+    counter: u64,
+    streams: &[[u32; PAD]; 2],
+    out: &mut [[u64; PAD]; 8],
+) {
     let init: [Row; 16] = [
         [SIGMA[0]; PAD],
         [SIGMA[1]; PAD],
@@ -113,7 +118,10 @@ pub(super) fn block(key: &[u32; 8], counter: u64, streams: &[[u32; PAD]; 2], out
         quarter!(x, 3, 4, 9, 14);
     }
     for (i, o) in out.iter_mut().enumerate() {
-        let (lo, hi) = (add(x[2 * i], init[2 * i]), add(x[2 * i + 1], init[2 * i + 1]));
+        let (lo, hi) = (
+            add(x[2 * i], init[2 * i]),
+            add(x[2 * i + 1], init[2 * i + 1]),
+        );
         for l in 0..PAD {
             o[l] = lo[l] as u64 | ((hi[l] as u64) << 32);
         }

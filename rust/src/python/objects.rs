@@ -99,6 +99,14 @@ fn real_rows(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize)> {
     Ok((real_vec(name, &flat)?, shape[1]))
 }
 
+/// A reference trajectory sampled at ``t_k = t_0 + k Ts``, ``k = 0..N``.
+///
+/// Every reference has ``ts`` and float64 arrays ``t, x, y, theta, v, w`` of length ``N + 1``:
+/// the reference poses ``q_r = (x_r, y_r, theta_r)`` [m, m, rad] and the feedforward
+/// ``(v_r, w_r)`` [m/s, rad/s]. Build one with the static constructors :meth:`figure_eight`,
+/// :meth:`circle`, :meth:`line`, :meth:`from_samples` or :meth:`from_arrays`;
+/// ``direction=-1`` drives the path in reverse (``v_r < 0``, heading flipped). Frozen,
+/// picklable, compared by value. See ``docs/MODEL.md`` for the conventions.
 #[pyclass(frozen, name = "Reference", module = "wmr_fast._core")]
 pub struct PyReference {
     pub(crate) inner: Arc<Reference>,
@@ -112,6 +120,26 @@ fn wrap(r: crate::Result<Reference>) -> PyResult<PyReference> {
 
 #[pymethods]
 impl PyReference {
+    /// The book's figure-eight, with analytic derivatives.
+    ///
+    /// ``x_r = cx + ax sin(2 pi t / P)``, ``y_r = cy + ay sin(4 pi t / P)``.
+    ///
+    /// Parameters
+    /// ----------
+    /// ts : float
+    ///     Sampling step ``Ts`` [s] (default 0.033).
+    /// duration : float
+    ///     Length of the run [s]; ``N = round(duration / Ts)`` steps (default 30, one period).
+    /// center, amplitude : (float, float)
+    ///     ``(cx, cy)`` and ``(ax, ay)`` [m] (default ``(1.1, 0.9)`` and ``(0.7, 0.7)``).
+    /// period : float
+    ///     ``P`` [s] (default 30).
+    /// direction : int
+    ///     1 forward, -1 reverse.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (ts=Real(0.033), duration=Real(30.0), center=(Real(1.1), Real(0.9)), amplitude=(Real(0.7), Real(0.7)), period=Real(30.0), direction=Direction(1)),
@@ -135,6 +163,28 @@ impl PyReference {
         ))
     }
 
+    /// A counter-clockwise circle from ``(cx + r, cy)``, with analytic derivatives.
+    ///
+    /// ``v_r = 2 pi r / P`` [m/s] and ``w_r = 2 pi / P`` [rad/s], both constant.
+    ///
+    /// Parameters
+    /// ----------
+    /// ts : float
+    ///     Sampling step ``Ts`` [s] (default 0.033).
+    /// duration : float
+    ///     Length of the run [s] (default 20, one period).
+    /// center : (float, float)
+    ///     ``(cx, cy)`` [m] (default the origin).
+    /// radius : float
+    ///     ``r`` [m] (default 1).
+    /// period : float
+    ///     Time of one lap ``P`` [s] (default 20).
+    /// direction : int
+    ///     1 forward, -1 reverse.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (ts=Real(0.033), duration=Real(20.0), center=(Real(0.0), Real(0.0)), radius=Real(1.0), period=Real(20.0), direction=Direction(1)),
@@ -158,6 +208,26 @@ impl PyReference {
         ))
     }
 
+    /// A straight line from ``start`` along ``heading`` at a constant ``speed``.
+    ///
+    /// Parameters
+    /// ----------
+    /// ts : float
+    ///     Sampling step ``Ts`` [s] (default 0.033).
+    /// duration : float
+    ///     Length of the run [s] (default 10).
+    /// start : (float, float)
+    ///     Start point [m] (default the origin).
+    /// heading : float
+    ///     Direction of travel [rad] (default 0, along +x).
+    /// speed : float
+    ///     ``v_r >= 0`` [m/s] (default 0.3); 0 stands still with the given heading.
+    /// direction : int
+    ///     1 forward, -1 reverse.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (ts=Real(0.033), duration=Real(10.0), start=(Real(0.0), Real(0.0)), heading=Real(0.0), speed=Real(0.3), direction=Direction(1)),
@@ -181,7 +251,35 @@ impl PyReference {
         ))
     }
 
-    /// A reference from samples or a recorded log (see the stub for the derivative rule).
+    /// A reference from samples ``(t, x, y[, theta])`` or a recorded log.
+    ///
+    /// Times are shifted to start at 0. Uniformly spaced samples with ``smooth=0`` take
+    /// derivatives by ``numpy.gradient(., ts, edge_order=2)`` (second-order central inside,
+    /// one-sided at the ends; the second derivative applies the rule twice). Jittered or
+    /// non-uniform times need ``ts``: the log is resampled to it by a local cubic fit (tricube
+    /// weights over ``smooth`` seconds either side), which also smooths noisy positions. With
+    /// ``theta``, the heading is ``theta``, the driving direction follows it (``v_r < 0`` where
+    /// the robot drives backwards) and ``w_r`` is its derivative; without it, a sample slower
+    /// than 1e-9 m/s raises :class:`ReferenceStopError`.
+    ///
+    /// Parameters
+    /// ----------
+    /// t : array_like
+    ///     Sample times [s], strictly increasing.
+    /// x, y : array_like
+    ///     Positions [m].
+    /// theta : array_like, optional
+    ///     Headings [rad]; required where the reference stops.
+    /// direction : int
+    ///     1 forward, -1 reverse (used when ``theta`` is not given).
+    /// ts : float, optional
+    ///     The step to resample to [s].
+    /// smooth : float
+    ///     Half-width of the local fit [s]; 0 for none.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (t, x, y, theta=None, direction=Direction(1), *, ts=None, smooth=Real(0.0)),
@@ -222,7 +320,27 @@ impl PyReference {
         Ok(Self { inner: Arc::new(r) })
     }
 
-    /// A reference from a CSV log (``wmr_fast._paths.from_csv``; see the stub).
+    /// A reference from a CSV log with a header line, read by :meth:`from_samples`.
+    ///
+    /// Parameters
+    /// ----------
+    /// path : str or os.PathLike
+    ///     The file; blank lines and lines starting with ``#`` are skipped.
+    /// t, x, y, theta : str
+    ///     Column names of the time [s], positions [m] and (optional) heading [rad].
+    /// ts : float, optional
+    ///     Output step [s]; None: the log's own step, or, for a jittered log, its median step.
+    /// smooth : float
+    ///     Half-width [s] of the local cubic regression (default 0.2 s; 0: none on a uniform
+    ///     log).
+    /// direction, delimiter
+    ///     As :meth:`from_samples`; the field separator.
+    ///
+    /// Raises
+    /// ------
+    /// InputError
+    ///     A missing column, a malformed or short row, or a non-increasing time, naming the
+    ///     file's line.
     #[staticmethod]
     #[pyo3(
         signature = (*args, **kwargs),
@@ -238,7 +356,9 @@ impl PyReference {
             .call(args, kwargs)
     }
 
-    /// Samples a robotpy-wpimath ``Trajectory`` (``wmr_fast._paths.from_wpilib``; see the stub).
+    /// Samples a robotpy-wpimath ``Trajectory`` at ``t_k = k ts`` (its ``sample``; the last
+    /// state held past its end): ``v_r`` its velocity, ``w_r = velocity x curvature``. Needs
+    /// ``robotpy-wpimath`` (an ImportError naming it otherwise).
     #[staticmethod]
     #[pyo3(signature = (*args, **kwargs), text_signature = "(trajectory, ts=0.033)")]
     fn from_wpilib<'py>(
@@ -251,7 +371,32 @@ impl PyReference {
             .call(args, kwargs)
     }
 
-    /// A reference through waypoints, time-parameterised under limits (see the stub).
+    /// A time-parameterised path through waypoints, as WPILib's ``TrajectoryGenerator``.
+    ///
+    /// Parameters
+    /// ----------
+    /// waypoints : array_like
+    ///     ``(M, 3)`` poses ``(x, y, theta)``: one quintic Hermite segment per pair, tangent
+    ///     magnitude 1.2 x the chord, then WPILib's curvature pass at the knots. ``(M, 2)``
+    ///     points: a clamped cubic through them, end headings along the first and last chords.
+    /// ts : float
+    ///     Sampling step [s].
+    /// v_max, a_max : float
+    ///     Largest speed [m/s] and along-path acceleration [m/s^2].
+    /// centripetal_max : float
+    ///     Largest centripetal acceleration ``v^2 |kappa|`` [m/s^2] (default: none).
+    /// robot : Robot, optional
+    ///     Adds the robot's speed, turn-rate, wheel-speed and wheel-acceleration limits.
+    /// wheel_speed_max : float, optional
+    ///     Largest wheel speed [m/s] (needs ``robot`` for the wheel base).
+    /// start_speed, end_speed : float
+    ///     Speeds at the ends [m/s].
+    /// reversed : bool
+    ///     Drive the path backwards: ``v_r < 0``, ``theta_r`` the robot's heading.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     #[pyo3(
         signature = (waypoints, *, ts=Real(0.033), v_max, a_max, centripetal_max=Real(f64::INFINITY), robot=None, wheel_speed_max=None, start_speed=Real(0.0), end_speed=Real(0.0), reversed=false),
@@ -288,7 +433,20 @@ impl PyReference {
         wrap(r)
     }
 
-    /// A reference from explicit poses and feedforward.
+    /// A reference from explicit poses and feedforward, as a planner gives them.
+    ///
+    /// Parameters
+    /// ----------
+    /// t : array_like
+    ///     Sample times [s], uniformly spaced.
+    /// x, y, theta : array_like
+    ///     Reference poses [m, m, rad].
+    /// v, w : array_like
+    ///     Feedforward speed [m/s] and turn rate [rad/s] at each sample.
+    ///
+    /// Returns
+    /// -------
+    /// Reference
     #[staticmethod]
     fn from_arrays(
         t: &Bound<'_, PyAny>,
@@ -412,26 +570,32 @@ impl PyReference {
     fn period(&self) -> Option<f64> {
         self.inner.period()
     }
+    /// Sample times ``t_k`` [s], ``(N + 1,)``.
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.t)
     }
+    /// Reference ``x_r`` [m] at each sample, ``(N + 1,)``.
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.x)
     }
+    /// Reference ``y_r`` [m] at each sample, ``(N + 1,)``.
     #[getter]
     fn y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.y)
     }
+    /// Reference heading ``theta_r`` [rad] at each sample, ``(N + 1,)``.
     #[getter]
     fn theta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.theta)
     }
+    /// Feedforward speed ``v_r`` [m/s] at each sample, ``(N + 1,)``.
     #[getter]
     fn v<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.v)
     }
+    /// Feedforward turn rate ``w_r`` [rad/s] at each sample, ``(N + 1,)``.
     #[getter]
     fn w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.w)
@@ -495,6 +659,23 @@ impl PyReference {
     }
 }
 
+/// A differential-drive robot's geometry and limits; ``math.inf`` means no limit.
+///
+/// The controller's ``(v, w)`` is scaled by ``sigma = max(1, |v|/v_max, |w|/w_max)``
+/// (curvature-preserving saturation), then each wheel's speed ``v_R = v + w L/2``,
+/// ``v_L = v - w L/2`` may change by at most ``a_max Ts`` per step.
+///
+/// Parameters
+/// ----------
+/// wheel_base : float
+///     Distance ``L`` between the wheels [m] (default 0.16).
+/// v_max : float
+///     Largest tangential speed [m/s] (default inf).
+/// w_max : float
+///     Largest angular speed [rad/s] (default inf).
+/// a_max : float
+///     Largest wheel acceleration [m/s^2], per wheel against its previous command
+///     (default inf).
 #[pyclass(frozen, eq, name = "Robot", module = "wmr_fast._core")]
 #[derive(PartialEq)]
 pub struct PyRobot {
@@ -511,6 +692,22 @@ impl PyRobot {
         })
     }
 
+    /// Limits from the wheels: ``v_max = w_M R``, ``w_max = 2 w_M R / L``.
+    ///
+    /// Parameters
+    /// ----------
+    /// wheel_radius : float
+    ///     ``R`` [m].
+    /// wheel_speed_max : float
+    ///     ``w_M``, the wheels' largest angular speed [rad/s] (not rpm).
+    /// wheel_base : float
+    ///     ``L`` [m].
+    /// a_max : float
+    ///     Largest wheel acceleration [m/s^2] (default inf).
+    ///
+    /// Returns
+    /// -------
+    /// Robot
     #[staticmethod]
     #[pyo3(signature = (*, wheel_radius, wheel_speed_max, wheel_base, a_max=Real(f64::INFINITY)))]
     fn from_wheels(
@@ -524,6 +721,14 @@ impl PyRobot {
         })
     }
 
+    /// The default sweep robot (``Robot.from_wheels`` of a small two-wheeled robot).
+    ///
+    /// ``L = 0.16 m``, ``R = 0.033 m``, ``w_M = 15 rad/s``: ``v_max = 0.495 m/s``,
+    /// ``w_max = 6.19 rad/s``; ``a_max = 1 m/s^2``.
+    ///
+    /// Returns
+    /// -------
+    /// Robot
     #[staticmethod]
     fn small() -> Self {
         Self {
@@ -544,18 +749,22 @@ impl PyRobot {
         PyTuple::new(py, [ctor, args.into_any()])
     }
 
+    /// Distance ``L`` between the wheels [m].
     #[getter]
     fn wheel_base(&self) -> f64 {
         self.inner.wheel_base
     }
+    /// Largest tangential speed [m/s] (``inf``: none).
     #[getter]
     fn v_max(&self) -> f64 {
         self.inner.v_max
     }
+    /// Largest angular speed [rad/s] (``inf``: none).
     #[getter]
     fn w_max(&self) -> f64 {
         self.inner.w_max
     }
+    /// Largest wheel acceleration [m/s^2] (``inf``: none).
     #[getter]
     fn a_max(&self) -> f64 {
         self.inner.a_max
