@@ -252,6 +252,9 @@ CTOR_CASES: list[tuple[str, Callable[[], Any]]] = [
     ("w_max", lambda: w.Robot(w_max=NAN)),
     ("a_max", lambda: w.Robot(a_max=-1.0)),
     ("a_max", lambda: w.Robot(a_max=NAN)),
+    ("wheel_speed_max", lambda: w.Robot(wheel_speed_max=0.0)),
+    ("wheel_speed_max", lambda: w.Robot(wheel_speed_max=-0.22)),
+    ("wheel_speed_max", lambda: w.Robot(wheel_speed_max=NAN)),
     ("wheel_radius", lambda: w.Robot.from_wheels(wheel_radius=0, wheel_speed_max=1, wheel_base=1)),
     (
         "wheel_speed_max",
@@ -495,7 +498,9 @@ def robots(draw: st.DrawFn) -> Any:
         return draw(st.sampled_from(["small", 1.0, object()]))
     kw = {
         k: draw(mostly(st.one_of(st.floats(1e-3, 1e3), st.just(INF)), HOSTILE_SCALARS))
-        for k in draw(st.sets(st.sampled_from(["wheel_base", "v_max", "w_max", "a_max"])))
+        for k in draw(
+            st.sets(st.sampled_from(["wheel_base", "v_max", "w_max", "a_max", "wheel_speed_max"]))
+        )
     }
     return check_call(lambda: w.Robot(**kw))
 
@@ -687,7 +692,10 @@ def test_fuzz_sampled_references(samples, direction, with_arrays, v) -> None:
 @FUZZ
 @given(
     kw=st.dictionaries(
-        mostly(st.sampled_from(["wheel_base", "v_max", "w_max", "a_max"]), st.just("bogus")),
+        mostly(
+            st.sampled_from(["wheel_base", "v_max", "w_max", "a_max", "wheel_speed_max"]),
+            st.just("bogus"),
+        ),
         mostly(st.one_of(st.floats(1e-3, 1e3), st.just(INF)), HOSTILE_SCALARS),
     )
 )
@@ -696,7 +704,7 @@ def test_fuzz_robot(kw) -> None:
     if robot is None:
         return
     assert robot.wheel_base > 0 and math.isfinite(robot.wheel_base)
-    for lim in (robot.v_max, robot.w_max, robot.a_max):
+    for lim in (robot.v_max, robot.w_max, robot.a_max, robot.wheel_speed_max):
         assert lim > 0  # NaN fails this too
     assert pickle.loads(pickle.dumps(robot)) == robot
     check_simulation(lambda: w.simulate(SMALL_REFS[0], K, P, robot=robot))

@@ -62,9 +62,10 @@ def spec_loop(
     law = law or w.Law()
     crit = criteria or w.Criteria()
     if robot is None:  # robot=None means no limits
-        wheel_base, v_max, w_max, a_max = 0.16, math.inf, math.inf, math.inf
+        wheel_base, v_max, w_max, a_max, wheel_max = 0.16, math.inf, math.inf, math.inf, math.inf
     else:
         wheel_base, v_max, w_max, a_max = robot.wheel_base, robot.v_max, robot.w_max, robot.a_max
+        wheel_max = robot.wheel_speed_max
     ts, n = ref.ts, ref.steps
     xr, yr, thr, vr_, wr_ = ref.x, ref.y, ref.theta, ref.v, ref.w
     k = np.asarray(gains, dtype=np.float64).reshape(-1, 6)
@@ -105,8 +106,9 @@ def spec_loop(
         else:
             v = vr * np.cos(e3) + k[:, 0] * e1
             om = wr + law.g * vr * sinc(e3) * e2 + k[:, 5] * e3
-        # §6.1: curvature-preserving saturation.
+        # §6.1, §9.2: one curvature-preserving saturation for every speed limit.
         sigma = np.maximum(1.0, np.maximum(np.abs(v) / v_max, np.abs(om) / w_max))
+        sigma = np.maximum(sigma, (np.abs(v) + np.abs(om) * wheel_base / 2.0) / wheel_max)
         limited = sigma > 1.0
         v, om = v / sigma, om / sigma
         # §6.2: wheel speeds, then the acceleration limit per wheel against its last command.
@@ -186,6 +188,9 @@ ERRORS = np.array(
 )
 
 TIGHT = w.Robot(wheel_base=0.2, v_max=0.25, w_max=1.5, a_max=0.4)
+# The small robot with its motors' wheel-speed limit too (SPEC §9.2).
+WHEELS = w.Robot.from_wheels(wheel_radius=0.033, wheel_speed_max=15.0, wheel_base=0.16, a_max=1.0)
+TIGHT_WHEELS = w.Robot(wheel_base=0.2, v_max=0.25, w_max=1.5, a_max=0.4, wheel_speed_max=0.22)
 
 CASES = {
     "figure_eight": (w.Reference.figure_eight(), BOOK_K),
@@ -237,8 +242,9 @@ def replay(poses0: np.ndarray, inputs: np.ndarray, ts: float) -> np.ndarray:
         (w.Reference.figure_eight(), w.Robot.small(), ERRORS),
         (w.Reference.figure_eight(duration=12.0), TIGHT, 4.0 * ERRORS),
         (w.Reference.circle(duration=8.0, direction=-1), TIGHT, 4.0 * ERRORS),
+        (w.Reference.figure_eight(duration=12.0), TIGHT_WHEELS, 4.0 * ERRORS),
     ],
-    ids=["figure_eight-small", "figure_eight-tight", "circle_reverse-tight"],
+    ids=["figure_eight-small", "figure_eight-tight", "circle_reverse-tight", "fig8-wheels"],
 )
 def test_recorded_poses_are_the_exact_motion_under_the_held_inputs(ref, robot, errors) -> None:
     gains = REVERSE_K if ref.direction < 0 else BOOK_K
@@ -247,12 +253,15 @@ def test_recorded_poses_are_the_exact_motion_under_the_held_inputs(ref, robot, e
     assert r.poses is not None and r.inputs is not None
     assert not r.diverged.any()
     # The limits must actually act for this to test them.
-    assert r.saturated_fraction.max() > (0.2 if robot is TIGHT else 0.0)
+    assert r.saturated_fraction.max() > (0.2 if robot in (TIGHT, TIGHT_WHEELS) else 0.0)
     # The driven inputs respect the limits (SPEC §6): |v| <= v_max, |w| <= w_max, wheel steps.
     v, om = r.inputs[..., 0], r.inputs[..., 1]
     assert np.all(np.abs(v) <= robot.v_max * (1 + 1e-12))
     assert np.all(np.abs(om) <= robot.w_max * (1 + 1e-12))
     wheels = np.stack([v + om * robot.wheel_base / 2, v - om * robot.wheel_base / 2], axis=-1)
+    assert np.all(np.abs(wheels) <= robot.wheel_speed_max * (1 + 1e-12))
+    if robot is TIGHT_WHEELS:  # the wheel limit binds where the box alone would not
+        assert np.abs(wheels).max() >= robot.wheel_speed_max * (1 - 1e-12)
     steps = np.diff(wheels, axis=1, prepend=0.0)
     assert np.all(np.abs(steps) <= robot.a_max * ref.ts * (1 + 1e-9) + 1e-15)
     if robot is TIGHT:  # the acceleration limit itself binds, not only the saturation
@@ -269,10 +278,10 @@ def test_recorded_poses_are_the_exact_motion_under_the_held_inputs(ref, robot, e
 
 @pytest.mark.parametrize("law", ["linear", "scheduled", "nonlinear"])
 @pytest.mark.parametrize("case", list(CASES))
-@pytest.mark.parametrize("limits", [False, True], ids=["unlimited", "small"])
-def test_metrics_match_the_numpy_spec_loop(case: str, law: str, limits: bool) -> None:
+@pytest.mark.parametrize("limits", ["unlimited", "small", "wheels"])
+def test_metrics_match_the_numpy_spec_loop(case: str, law: str, limits: str) -> None:
     ref, gains = CASES[case]
-    robot = w.Robot.small() if limits else None
+    robot = {"unlimited": None, "small": w.Robot.small(), "wheels": WHEELS}[limits]
     p0 = start_poses(ref, ERRORS)
     lw = w.Law(law)
     r = w.simulate(ref, gains, p0, robot=robot, law=lw, record=True)

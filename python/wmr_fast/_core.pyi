@@ -166,6 +166,9 @@ class Robot:
         Largest tangential [m/s] and angular [rad/s] speed (curvature-preserving saturation).
     a_max
         Largest wheel acceleration [m/s^2], applied per wheel against its previous command.
+    wheel_speed_max
+        Largest ground speed of either wheel [m/s]: one curvature-preserving scale
+        ``sigma = max(1, |v|/v_max, |w|/w_max, (|v| + |w| L/2)/wheel_speed_max)`` for all three.
     """
 
     def __new__(
@@ -175,18 +178,21 @@ class Robot:
         v_max: float = ...,
         w_max: float = ...,
         a_max: float = ...,
+        wheel_speed_max: float = ...,
     ) -> Robot: ...
     @staticmethod
     def from_wheels(
         *, wheel_radius: float, wheel_speed_max: float, wheel_base: float, a_max: float = ...
     ) -> Robot:
-        """Limits from the wheels: ``v_max = w_M R``, ``w_max = 2 w_M R / L``."""
+        """Limits from the wheels (``wheel_speed_max`` is the motor's ``w_M`` [rad/s]):
+        ``v_max = w_M R``, ``w_max = 2 w_M R / L`` and each wheel at most ``w_M R`` [m/s]."""
     @staticmethod
     def small() -> Robot:
         """The default sweep robot: ``L = 0.16 m``, ``R = 0.033 m``, ``w_M = 15 rad/s``
-        (``v_max = 0.495 m/s``, ``w_max = 6.19 rad/s``), ``a_max = 1 m/s^2``."""
+        (``v_max = 0.495 m/s``, ``w_max = 6.19 rad/s``), ``a_max = 1 m/s^2``; the paper's box only
+        (``wheel_speed_max = inf``) until the lane kernel applies the wheel limit."""
     @staticmethod
-    def _from_tuple(state: tuple[float, float, float, float]) -> Robot: ...
+    def _from_tuple(state: tuple[float, float, float, float, float]) -> Robot: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
     @property
     def wheel_base(self) -> float: ...
@@ -196,6 +202,8 @@ class Robot:
     def w_max(self) -> float: ...
     @property
     def a_max(self) -> float: ...
+    @property
+    def wheel_speed_max(self) -> float: ...
 
 def simulate(
     reference: Reference,

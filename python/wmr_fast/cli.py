@@ -52,6 +52,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--v-max", type=float, help="largest speed [m/s] (default 0.495)")
     g.add_argument("--w-max", type=float, help="largest turn rate [rad/s] (default 6.19)")
     g.add_argument("--a-max", type=float, help="largest wheel acceleration [m/s^2] (default 1)")
+    g.add_argument("--wheel-speed-max", type=float, help="largest wheel speed [m/s] (default inf)")
     g.add_argument("--law", choices=("linear", "nonlinear", "scheduled"), help="control law")
 
 
@@ -78,7 +79,7 @@ def _robot(opts: dict[str, Any]) -> Any:
     small = Robot.small()
     kw = {
         k: float(opts[k]) if opts.get(k) is not None else getattr(small, k)
-        for k in ("wheel_base", "v_max", "w_max", "a_max")
+        for k in ("wheel_base", "v_max", "w_max", "a_max", "wheel_speed_max")
     }
     return Robot(**kw)
 
@@ -89,7 +90,7 @@ _SWEEP_KEYS = {
     "k11", "k23", "log", "samples", "seed", "base_gains", "reference", "ts", "duration",
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
-    "progress",
+    "progress", "wheel_speed_max",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
 

@@ -198,9 +198,12 @@ def plot_rollout(
     if robot is not None and np.isfinite(robot.v_max):
         for s in (1, -1):
             ax[1, 0].axhline(s * robot.v_max, color="r", ls=":", lw=1)
+    if robot is not None and np.isfinite(robot.wheel_speed_max):
+        for s in (1, -1):
+            ax[1, 0].axhline(s * robot.wheel_speed_max, color="m", ls="--", lw=1)
     ax[1, 0].set_xlabel("t [s]")
     ax[1, 0].set_ylabel("wheel speed [m/s]")
-    ax[1, 0].set_title("wheel speeds (red: ±v_max; σ bounds v and w, not each wheel)")
+    ax[1, 0].set_title("wheel speeds (red: ±v_max; magenta: ±wheel_speed_max)")
     ax[1, 0].legend()
     ax[1, 1].step(t[:-1], inputs[0, :, 0], where="post", label="v [m/s]")
     ax[1, 1].step(t[:-1], inputs[0, :, 1], where="post", label="w [rad/s]")

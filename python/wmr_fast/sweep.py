@@ -143,6 +143,7 @@ def _robot_state(robot: _core.Robot | None) -> dict[str, float] | None:
         "v_max": robot.v_max,
         "w_max": robot.w_max,
         "a_max": robot.a_max,
+        "wheel_speed_max": robot.wheel_speed_max,
     }
 
 

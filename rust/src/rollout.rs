@@ -111,8 +111,7 @@ impl Default for Config {
 impl Config {
     pub fn validate(&self) -> Result<()> {
         // Re-check the robot: its fields are public.
-        let r = self.robot;
-        Robot::new(r.wheel_base, r.v_max, r.w_max, r.a_max)?;
+        self.robot.validate()?;
         let c = self.criteria;
         for (name, x) in [
             ("position_tol", c.position_tol),
@@ -362,7 +361,7 @@ pub fn rollout(
             }
         };
         let (v, w) = cfg.law.command(k, e_seen, reference.v[kk], reference.w[kk]);
-        let (mut v, mut w, mut limited) = saturate(v, w, robot.v_max, robot.w_max);
+        let (mut v, mut w, mut limited) = saturate(v, w, robot);
         if wheel_path {
             let (vr, vl) = body_to_wheels(v, w, robot.wheel_base);
             let (vr, ar) = accel_limit(vr, cmd_prev.0, dv_max);
@@ -495,7 +494,8 @@ pub fn validate(
 
 /// Rollouts `start..start + out.len()` of a validated batch, written into `out` (and `record`,
 /// laid out for exactly those rollouts). Parallel over rollouts when `parallel`. Noise-free runs
-/// without a record go to the lane kernel ([`crate::kernel`]), the rest to [`rollout`].
+/// without a record go to the lane kernel ([`crate::kernel`]), the rest to [`rollout`]. A finite
+/// `wheel_speed_max` goes to [`rollout`] too until the lane kernel applies it (SPEC §9.2).
 pub fn run_range(
     reference: &Reference,
     cfg: &Config,
@@ -505,7 +505,7 @@ pub fn run_range(
     record: Option<(&mut [f64], &mut [f64])>,
     parallel: bool,
 ) {
-    if record.is_none() && kernel::supports(cfg) {
+    if record.is_none() && kernel::supports(cfg) && !cfg.robot.wheel_speed_max.is_finite() {
         return kernel::run_range(
             kernel::Path::detect(),
             reference,

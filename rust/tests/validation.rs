@@ -52,12 +52,14 @@ fn any_robot() -> impl Strategy<Value = Robot> {
         limit(),
         limit(),
         limit(),
+        limit(),
     )
-        .prop_map(|(wheel_base, v_max, w_max, a_max)| Robot {
+        .prop_map(|(wheel_base, v_max, w_max, a_max, wheel_speed_max)| Robot {
             wheel_base,
             v_max,
             w_max,
             a_max,
+            wheel_speed_max,
         })
 }
 
@@ -358,6 +360,16 @@ fn validation_names_the_argument() {
                 robot: Robot {
                     a_max: -1.0,
                     ..Robot::unlimited()
+                },
+                ..Config::default()
+            },
+        ),
+        (
+            "wheel_speed_max",
+            Config {
+                robot: Robot {
+                    wheel_speed_max: 0.0,
+                    ..Robot::small()
                 },
                 ..Config::default()
             },

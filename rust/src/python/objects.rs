@@ -393,10 +393,17 @@ pub struct PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (*, wheel_base=Real(Robot::DEFAULT_WHEEL_BASE), v_max=Real(f64::INFINITY), w_max=Real(f64::INFINITY), a_max=Real(f64::INFINITY)))]
-    fn new(wheel_base: Real, v_max: Real, w_max: Real, a_max: Real) -> PyResult<Self> {
+    #[pyo3(signature = (*, wheel_base=Real(Robot::DEFAULT_WHEEL_BASE), v_max=Real(f64::INFINITY), w_max=Real(f64::INFINITY), a_max=Real(f64::INFINITY), wheel_speed_max=Real(f64::INFINITY)))]
+    fn new(
+        wheel_base: Real,
+        v_max: Real,
+        w_max: Real,
+        a_max: Real,
+        wheel_speed_max: Real,
+    ) -> PyResult<Self> {
         Ok(Self {
-            inner: Robot::new(wheel_base.0, v_max.0, w_max.0, a_max.0)?,
+            inner: Robot::new(wheel_base.0, v_max.0, w_max.0, a_max.0)?
+                .with_wheel_speed_max(wheel_speed_max.0)?,
         })
     }
 
@@ -421,15 +428,16 @@ impl PyRobot {
     }
 
     #[staticmethod]
-    fn _from_tuple(state: (Real, Real, Real, Real)) -> PyResult<Self> {
-        Self::new(state.0, state.1, state.2, state.3)
+    fn _from_tuple(state: (Real, Real, Real, Real, Real)) -> PyResult<Self> {
+        Self::new(state.0, state.1, state.2, state.3, state.4)
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let r = slf.get().inner;
         let ctor = slf.get_type().getattr("_from_tuple")?;
-        let args = ((r.wheel_base, r.v_max, r.w_max, r.a_max),).into_pyobject(py)?;
+        let args =
+            ((r.wheel_base, r.v_max, r.w_max, r.a_max, r.wheel_speed_max),).into_pyobject(py)?;
         PyTuple::new(py, [ctor, args.into_any()])
     }
 
@@ -449,11 +457,15 @@ impl PyRobot {
     fn a_max(&self) -> f64 {
         self.inner.a_max
     }
+    #[getter]
+    fn wheel_speed_max(&self) -> f64 {
+        self.inner.wheel_speed_max
+    }
     fn __repr__(&self) -> String {
         let r = self.inner;
         format!(
-            "Robot(wheel_base={}, v_max={}, w_max={}, a_max={})",
-            r.wheel_base, r.v_max, r.w_max, r.a_max
+            "Robot(wheel_base={}, v_max={}, w_max={}, a_max={}, wheel_speed_max={})",
+            r.wheel_base, r.v_max, r.w_max, r.a_max, r.wheel_speed_max
         )
         .replace("inf", "math.inf")
     }
