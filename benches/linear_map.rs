@@ -34,7 +34,7 @@ fn bench(c: &mut Criterion) {
         let start = (gains.len() - rows) / 2;
         let tile = &gains[start..start + rows];
         group.bench_function(BenchmarkId::new("1 thread", format!("{rows} rows")), |b| {
-            b.iter(|| black_box(analysis::linear_map(&r, &law, tile, Some(1)).unwrap()))
+            b.iter(|| black_box(analysis::linear_map(&r, &law, tile, 0, Some(1)).unwrap()))
         });
     }
     let k = gains[gains.len() / 2];
@@ -45,7 +45,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(analysis::paper_criterion(&r, &law, &k).unwrap()))
     });
     group.bench_function("sampled_spectral_radius", |b| {
-        b.iter(|| black_box(analysis::sampled_spectral_radius(&r, &law, &k).unwrap()))
+        b.iter(|| black_box(analysis::sampled_spectral_radius(&r, &law, &k, 0).unwrap()))
     });
     group.bench_function("floquet_multipliers", |b| {
         b.iter(|| black_box(analysis::floquet_multipliers(&r, &law, &k, FLOQUET_STEPS).unwrap()))

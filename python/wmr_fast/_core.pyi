@@ -314,8 +314,10 @@ def step_jacobians(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    delay_steps: int = 0,
 ) -> npt.NDArray[np.float64]:
-    """Per-step Jacobians ``(N, 3, 3)`` of the sampled loop at zero error."""
+    """Per-step Jacobians ``(N, 3 + 2d, 3 + 2d)`` of the sampled loop at zero error, the state
+    augmented with the FIFO of the last ``d = delay_steps`` command deviations."""
 
 def sampled_spectral_radius(
     reference: Reference,
@@ -324,6 +326,7 @@ def sampled_spectral_radius(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    delay_steps: int = 0,
 ) -> float:
     """Spectral radius of the product of the per-step Jacobians."""
 
@@ -347,6 +350,7 @@ def linear_map(
     zeta: float = ...,
     g: float = ...,
     threads: int | None = None,
+    delay_steps: int = 0,
 ) -> dict[str, npt.NDArray[Any]]:
     """Per gain row of ``(C, 6)``: ``frozen_max_real``, ``sampled_spectral_radius``,
     ``paper_ok`` (bool), ``floquet_radius`` (NaN for a non-periodic reference)."""

@@ -229,30 +229,57 @@ def paper_criterion(
     )
 
 
-def step_jacobians(gains: Any, reference: _core.Reference, *, law: str | Law = "linear") -> F64:
-    """Per-step Jacobians ``d e_{k+1} / d e_k`` at ``e_k = 0`` of the sampled loop, ``(N, 3, 3)``.
+def _delay(delay_steps: Any, ref: _core.Reference) -> int:
+    """``delay_steps`` as a whole number of steps in ``0 .. N-1``, or a ValueError naming it."""
+    if isinstance(delay_steps, bool) or not isinstance(delay_steps, (int, np.integer)):
+        raise ValueError(f"delay_steps: must be a whole number of steps (int), got {delay_steps!r}")
+    d = int(delay_steps)
+    if d < 0:
+        raise ValueError(f"delay_steps: must be >= 0, got {d}")
+    if d >= ref.steps:
+        raise ValueError(f"delay_steps: must be < {ref.steps} (the reference's steps), got {d}")
+    return d
+
+
+def step_jacobians(
+    gains: Any, reference: _core.Reference, *, law: str | Law = "linear", delay_steps: int = 0
+) -> F64:
+    """Per-step Jacobians of the sampled loop at zero error, ``(N, 3 + 2d, 3 + 2d)``.
 
     The step is SPEC §7 with the limits off: the pose with error ``e_k`` against sample ``k``, the
-    law's command, the exact arc for ``Ts``, the error against sample ``k + 1``. Parameters are as
-    in :func:`frozen_poles`.
+    law's command, the exact arc for ``Ts``, the error against sample ``k + 1``; with
+    ``delay_steps = 0`` this is ``d e_{k+1} / d e_k``, ``(N, 3, 3)``. Parameters are as in
+    :func:`frozen_poles`, and:
+
+    delay_steps
+        Actuation delay ``d`` in whole steps (SPEC §9.4, ``0 <= d < N``): the robot drives the
+        command computed ``d`` steps earlier. The state is ``x_k = (e_k, du_{k-1}, ...,
+        du_{k-d})``, the error and the FIFO of the last ``d`` command deviations
+        ``du = (dv, dw)`` (``du_k = G_k e_k``, ``G_k`` the law's gain at zero error), and
+        ``e_{k+1} = J0_k e_k + a_k dv_{k-d} + b_k dw_{k-d}``. The feedforward is taken as driven
+        on time (its own delay forces the error but does not change its stability).
     """
     ref = _check_reference(reference)
-    return _core.step_jacobians(ref, _gain_row(gains), **_law(law))
+    d = _delay(delay_steps, ref)
+    return _core.step_jacobians(ref, _gain_row(gains), delay_steps=d, **_law(law))
 
 
 def sampled_spectral_radius(
-    gains: Any, reference: _core.Reference, *, law: str | Law = "linear"
+    gains: Any, reference: _core.Reference, *, law: str | Law = "linear", delay_steps: int = 0
 ) -> float:
     """Spectral radius of ``J_{N-1} ... J_0`` (:func:`step_jacobians`) over the whole reference.
 
     For a periodic reference sampled over one period this is the exact linear verdict on the
     loop as it runs (sampled every ``Ts``, zero-order hold): < 1 stable, > 1 unstable. It shows
-    the boundary ``k Ts = 2`` that continuous-time analysis misses. The product is rescaled as it
-    goes, so only a result beyond float64's range is ``inf`` or 0. Parameters are as in
-    :func:`frozen_poles`.
+    the boundary ``k Ts = 2`` that continuous-time analysis misses; with ``delay_steps = d`` the
+    product of the augmented steps, whose boundary on the ``e1`` channel moves to
+    ``k11 Ts = 2 sin(pi / (2 (2d + 1)))`` (1, 0.618, 0.445 for d = 1, 2, 3; SPEC §9). The
+    product is rescaled as it goes, so only a result beyond float64's range is ``inf`` or 0.
+    Parameters are as in :func:`step_jacobians`.
     """
     ref = _check_reference(reference)
-    return float(_core.sampled_spectral_radius(ref, _gain_row(gains), **_law(law)))
+    d = _delay(delay_steps, ref)
+    return float(_core.sampled_spectral_radius(ref, _gain_row(gains), delay_steps=d, **_law(law)))
 
 
 def floquet_multipliers(
@@ -295,6 +322,7 @@ def linear_map(
     *,
     law: str | Law = "linear",
     threads: int | None = None,
+    delay_steps: int = 0,
 ) -> dict[str, npt.NDArray[Any]]:
     """The linear figures for C gain rows on one reference, in parallel.
 
@@ -308,6 +336,9 @@ def linear_map(
         As in :func:`frozen_poles`.
     threads
         ``None`` uses every core; the results do not depend on it.
+    delay_steps
+        Actuation delay in whole steps, as in :func:`step_jacobians`: it moves
+        ``"sampled_spectral_radius"`` only (the other figures are continuous-time, without delay).
 
     Returns
     -------
@@ -323,4 +354,5 @@ def linear_map(
         k = k.reshape(-1, 6)
     elif not (k.ndim == 2 and k.shape[1] == 6):
         raise ValueError(f"gains: expected shape (C, 6) or (C, 2, 3), got {k.shape}")
-    return _core.linear_map(ref, k, threads=check_threads(threads), **_law(law))
+    d = _delay(delay_steps, ref)
+    return _core.linear_map(ref, k, threads=check_threads(threads), delay_steps=d, **_law(law))

@@ -444,6 +444,7 @@ def _add_analyze(sub: argparse._SubParsersAction[_Parser]) -> None:
         action="store_true",
         help="print the results as JSON (an overflowed radius as Infinity, as Python writes it)",
     )
+    p.add_argument("--delay", type=int, default=0, help="actuation delay in steps (default 0)")
     p.set_defaults(run=_run_analyze)
 
 
@@ -457,7 +458,7 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
     rank = analysis.controllability_rank(ref.v, ref.w)
     frozen = analysis.frozen_poles(gains, ref, law=args.law)
     paper = analysis.paper_criterion(gains, ref, law=args.law)
-    sampled = analysis.sampled_spectral_radius(gains, ref, law=args.law)
+    sampled = analysis.sampled_spectral_radius(gains, ref, law=args.law, delay_steps=args.delay)
     floquet = None if ref.period is None else analysis.floquet_multipliers(gains, ref, law=args.law)
     worst_bound = int(np.argmax(paper.bound))
     return {
@@ -483,6 +484,7 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
         },
         "samples": len(ref),
         "sampled_spectral_radius": sampled,
+        "delay_steps": args.delay,
         "floquet_multipliers": None
         if floquet is None
         else [{"re": float(z.real), "im": float(z.imag), "abs": float(abs(z))} for z in floquet],
@@ -520,9 +522,10 @@ def _run_analyze(args: argparse.Namespace) -> int:
         f"{pr['max_bound']:.4g} at t={pr['max_bound_time']:.3f} s): "
         f"{'holds' if pr['holds'] else 'fails'}"
     )
-    rho = r["sampled_spectral_radius"]
+    rho, d = r["sampled_spectral_radius"], r["delay_steps"]
+    delayed = f" with {d} step{'s' if d > 1 else ''} of delay" if d else ""
     print(
-        f"sampled loop     spectral radius of the {ref['steps']}-step product {rho:.4g}: "
+        f"sampled loop     spectral radius of the {ref['steps']}-step product{delayed} {rho:.4g}: "
         f"{_verdict(rho < 1)}"
     )
     fm = r["floquet_multipliers"]

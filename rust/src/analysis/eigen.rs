@@ -2,7 +2,7 @@
 //! to sample along a reference, lane by lane), and Schur for the ill-conditioned products.
 
 use super::C64;
-use nalgebra::Matrix3;
+use nalgebra::{DMatrix, Matrix3};
 
 /// `(a, b, c)` of the characteristic polynomial `λ³ + aλ² + bλ + c` of a 3×3 matrix.
 pub(super) fn charpoly(m: &Matrix3<f64>) -> (f64, f64, f64) {
@@ -264,4 +264,20 @@ pub(super) fn schur_eigenvalues(m: &Matrix3<f64>) -> [C64; 3] {
 pub(super) fn spectral_radius(m: &Matrix3<f64>) -> f64 {
     let z = schur_eigenvalues(m);
     z[0].norm().max(z[1].norm()).max(z[2].norm())
+}
+
+/// Largest modulus of the eigenvalues of a square matrix by Schur; NaN where it is not finite or
+/// the iteration does not converge.
+pub(super) fn dense_spectral_radius(m: &DMatrix<f64>) -> f64 {
+    if !m.iter().all(|x| x.is_finite()) {
+        return f64::NAN;
+    }
+    let limit = 10_000 * m.nrows().max(1);
+    match nalgebra::Schur::try_new(m.clone(), f64::EPSILON, limit) {
+        Some(s) => s
+            .complex_eigenvalues()
+            .iter()
+            .fold(0.0f64, |r, z| r.max(z.norm())),
+        None => f64::NAN,
+    }
 }

@@ -4,7 +4,7 @@ use super::eigen::spectral_radius;
 use super::floquet::{gauss_nodes, monodromy_kernel, FLOQUET_STEPS};
 use super::frozen::frozen_kernel;
 use super::lanes::{LANES, ROWS};
-use super::sampled::{all_step_terms, sampled_kernel};
+use super::sampled::{all_step_terms, check_delay, delayed_radius, sampled_kernel};
 use crate::control::{Gains, Law};
 use crate::error::{all_finite, Result};
 use crate::reference::Reference;
@@ -16,6 +16,7 @@ use rayon::prelude::*;
 pub struct MapCell {
     /// Max over samples of the largest real part of the frozen poles.
     pub frozen_max_real: f64,
+    /// As [`super::sampled_spectral_radius`], with the map's delay.
     pub sampled_spectral_radius: f64,
     /// The paper's rule holds at every sample.
     pub paper_ok: bool,
@@ -24,11 +25,15 @@ pub struct MapCell {
 }
 
 /// The linear figures for many gain rows on one reference, parallel over rows. What depends on
-/// the reference alone (step terms, Gauss-node feedforward) is computed once.
+/// the reference alone (step terms, Gauss-node feedforward) is computed once. `delay_steps`
+/// (`d < N`) moves only the sampled loop's verdict (the state augmented with the command FIFO,
+/// see [`super::delayed_step_jacobian`]); the frozen poles, the paper's rule and the Floquet
+/// multipliers are continuous-time figures without delay.
 pub fn linear_map(
     reference: &Reference,
     law: &Law,
     gains: &[Gains],
+    delay_steps: usize,
     threads: Option<usize>,
 ) -> Result<Vec<MapCell>> {
     Config {
@@ -37,6 +42,7 @@ pub fn linear_map(
     }
     .validate()?;
     all_finite("gains", gains.as_flattened())?;
+    check_delay(reference, delay_steps)?;
     let terms = all_step_terms(reference);
     let period = reference.period();
     let nodes = period.map(|p| gauss_nodes(reference, p, FLOQUET_STEPS));
@@ -51,7 +57,12 @@ pub fn linear_map(
         let floquet = floquet.map_or([f64::NAN; LANES], |(nodes, period)| {
             monodromy_kernel(nodes, period, law, &k).map(|m| spectral_radius(&m))
         });
-        (sampled_kernel(&terms, law, &k), floquet)
+        let sampled = if delay_steps == 0 {
+            sampled_kernel(&terms, law, &k)
+        } else {
+            k.map(|k| delayed_radius(&terms, law, &k, delay_steps))
+        };
+        (sampled, floquet)
     };
     let (frozen, products): (Vec<_>, Vec<_>) = with_threads(threads, |par| {
         if par {

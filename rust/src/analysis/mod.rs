@@ -66,7 +66,7 @@ pub use linearize::{
     closed_loop, controllability_matrix, controllability_rank, linearize, paper_matrix, RANK_RTOL,
 };
 pub use map::{linear_map, MapCell};
-pub use sampled::{sampled_spectral_radius, step_jacobian};
+pub use sampled::{augmented_dim, delayed_step_jacobian, sampled_spectral_radius, step_jacobian};
 
 pub type C64 = Complex<f64>;
 

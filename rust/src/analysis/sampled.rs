@@ -2,13 +2,14 @@
 //! off) and the spectral radius of their product over the run.
 
 use super::check;
-use super::eigen::spectral_radius;
+use super::eigen::{dense_spectral_radius, spectral_radius};
 use super::lanes::{gain_at_zero_lanes, gain_lanes, identity, mul, LANES};
 use crate::control::{Gains, Law};
 use crate::error::{invalid, Result};
 use crate::math::{sinc, sinc_prime};
 use crate::reference::Reference;
-use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use nalgebra::{DMatrix, Matrix2, Matrix3, Vector2, Vector3};
+use std::collections::VecDeque;
 
 /// `R(θ)` of SPEC §3 restricted to the plane, and its derivative.
 pub(super) fn rot(theta: f64) -> (Matrix2<f64>, Matrix2<f64>) {
@@ -165,10 +166,21 @@ pub(super) fn sampled_lanes<const L: usize>(
 
 /// The spectral radius of the product of the per-step Jacobians over the whole reference: for a
 /// periodic reference sampled over one period, the exact linear verdict on the sampled loop
-/// (< 1 stable, > 1 unstable).
-pub fn sampled_spectral_radius(reference: &Reference, law: &Law, k: &Gains) -> Result<f64> {
+/// (< 1 stable, > 1 unstable). With `delay_steps = d > 0` the product is that of the augmented
+/// steps of [`delayed_step_jacobian`] (`d < N`).
+pub fn sampled_spectral_radius(
+    reference: &Reference,
+    law: &Law,
+    k: &Gains,
+    delay_steps: usize,
+) -> Result<f64> {
     check(law, k)?;
-    let [rho] = sampled_lanes(&all_step_terms(reference), law, &[*k]);
+    check_delay(reference, delay_steps)?;
+    let terms = all_step_terms(reference);
+    if delay_steps > 0 {
+        return Ok(delayed_radius(&terms, law, k, delay_steps));
+    }
+    let [rho] = sampled_lanes(&terms, law, &[*k]);
     Ok(rho)
 }
 
@@ -177,3 +189,151 @@ dispatch!(pub(super) sampled_kernel, avx512: true, (
     law: &Law,
     k: &[Gains; LANES]
 ) -> [f64; LANES] = sampled_lanes(terms, law, k));
+
+/// Dimension `3 + 2d` of the sampled loop's state under `d` steps of actuation delay: the error
+/// and the FIFO of the last `d` command deviations `δu = (δv, δw)`.
+pub fn augmented_dim(delay_steps: usize) -> usize {
+    3 + 2 * delay_steps
+}
+
+/// Checks a delay against the reference: `0 ≤ d < N`.
+pub(super) fn check_delay(reference: &Reference, delay_steps: usize) -> Result<()> {
+    if delay_steps >= reference.steps() {
+        return Err(invalid(
+            "delay_steps",
+            format!(
+                "must be < {} (the reference's steps), got {delay_steps}",
+                reference.steps()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The step `k → k+1` of the sampled loop under `d` steps of actuation delay (SPEC §9.4, limits
+/// off), linearised at zero error: `x_{k+1} = M_k x_k` with `x_k = (e_k, δu_{k−1}, …, δu_{k−d})`,
+///
+/// - `e_{k+1} = base_k e_k + a_k δv_{k−d} + b_k δw_{k−d}` (the robot drives the command computed
+///   `d` steps earlier),
+/// - `δu_k = G_k e_k` (`G_k` the law's gain at zero error at sample `k`) enters the FIFO,
+/// - the rest of the FIFO moves one place.
+///
+/// The feedforward is taken as driven on time: its own delay is a forcing term of the error, not
+/// a matter of its stability. With `d = 0` this is [`step_jacobian`].
+pub fn delayed_step_jacobian(
+    reference: &Reference,
+    law: &Law,
+    k: &Gains,
+    step: usize,
+    delay_steps: usize,
+) -> Result<DMatrix<f64>> {
+    let j = step_jacobian(reference, law, k, step)?;
+    check_delay(reference, delay_steps)?;
+    let d = delay_steps;
+    if d == 0 {
+        return Ok(DMatrix::from_fn(3, 3, |r, c| j[(r, c)]));
+    }
+    let t = StepTerms::new(reference, step);
+    let g = law.gain_at_zero(k, t.v_r, t.w_r);
+    let n = augmented_dim(d);
+    let mut m = DMatrix::zeros(n, n);
+    let old = 3 + 2 * (d - 1);
+    for r in 0..3 {
+        for c in 0..3 {
+            m[(r, c)] = t.base[(r, c)];
+            m[(3, c)] = g[c];
+            m[(4, c)] = g[3 + c];
+        }
+        m[(r, old)] = t.a[r];
+        m[(r, old + 1)] = t.b[r];
+    }
+    for i in 5..n {
+        m[(i, i - 2)] = 1.0;
+    }
+    Ok(m)
+}
+
+/// Rows of the running product `M_{k−1}···M_0` for one state component, with their largest
+/// modulus.
+#[derive(Clone)]
+struct Row {
+    x: Vec<f64>,
+    max: f64,
+}
+
+impl Row {
+    fn unit(n: usize, i: usize) -> Self {
+        let mut x = vec![0.0; n];
+        x[i] = 1.0;
+        Self { x, max: 1.0 }
+    }
+
+    fn set_max(&mut self) {
+        // `f64::max` without its NaN rule, as in the lanes.
+        self.max = self
+            .x
+            .iter()
+            .fold(0.0f64, |m, &v| if v.abs() > m { v.abs() } else { m });
+    }
+}
+
+/// The spectral radius of `M_{N−1}···M_0` ([`delayed_step_jacobian`]) for one gain row, `d ≥ 1`.
+/// The product is kept by rows, the FIFO's rows in a ring, so that a step costs `O(3 + 2d)` per
+/// row it writes (the shift moves no numbers); rescaled by exact powers of two as
+/// [`sampled_lanes`] does.
+pub(super) fn delayed_radius(terms: &[StepTerms], law: &Law, k: &Gains, d: usize) -> f64 {
+    const BIG: f64 = 2.582249878086908e120; // 2^400
+    let n = augmented_dim(d);
+    let mut e: [Row; 3] = std::array::from_fn(|i| Row::unit(n, i));
+    // Newest first: slot s holds δu_{k−1−s}.
+    let mut fifo: VecDeque<[Row; 2]> = (0..d)
+        .map(|s| [Row::unit(n, 3 + 2 * s), Row::unit(n, 4 + 2 * s)])
+        .collect();
+    let mut next: [Row; 3] = std::array::from_fn(|_| Row {
+        x: vec![0.0; n],
+        max: 0.0,
+    });
+    let mut exp2 = 0i32;
+    for t in terms {
+        let g = law.gain_at_zero(k, t.v_r, t.w_r);
+        let mut oldest = fifo.pop_back().expect("d >= 1");
+        for (r, out) in next.iter_mut().enumerate() {
+            let (b0, b1, b2) = (t.base[(r, 0)], t.base[(r, 1)], t.base[(r, 2)]);
+            let (a, b) = (t.a[r], t.b[r]);
+            for c in 0..n {
+                out.x[c] = b0 * e[0].x[c]
+                    + b1 * e[1].x[c]
+                    + b2 * e[2].x[c]
+                    + a * oldest[0].x[c]
+                    + b * oldest[1].x[c];
+            }
+            out.set_max();
+        }
+        // The oldest slot's storage takes the newest command deviation, from the old error.
+        for (i, out) in oldest.iter_mut().enumerate() {
+            let (g0, g1, g2) = (g[3 * i], g[3 * i + 1], g[3 * i + 2]);
+            for c in 0..n {
+                out.x[c] = g0 * e[0].x[c] + g1 * e[1].x[c] + g2 * e[2].x[c];
+            }
+            out.set_max();
+        }
+        fifo.push_front(oldest);
+        std::mem::swap(&mut e, &mut next);
+        let m =
+            e.iter()
+                .chain(fifo.iter().flatten())
+                .fold(0.0f64, |m, r| if r.max > m { r.max } else { m });
+        if m.is_finite() && m > 0.0 && !(1.0 / BIG..=BIG).contains(&m) {
+            let s = m.log2().round() as i32;
+            let f = 2f64.powi(-s);
+            for r in e.iter_mut().chain(fifo.iter_mut().flatten()) {
+                r.x.iter_mut().for_each(|x| *x *= f);
+                r.max *= f;
+            }
+            exp2 += s;
+        }
+    }
+    let rows: Vec<&Row> = e.iter().chain(fifo.iter().flatten()).collect();
+    let p = DMatrix::from_fn(n, n, |i, j| rows[i].x[j]);
+    dense_spectral_radius(&p) * 2f64.powi(exp2)
+}

@@ -205,12 +205,12 @@ fn sampled_radius_is_the_radius_of_the_plain_product() {
     for i in 0..r.steps() {
         p = step_jacobian(&r, &Law::Linear, &BOOK, i).unwrap() * p;
     }
-    let got = sampled_spectral_radius(&r, &Law::Linear, &BOOK).unwrap();
+    let got = sampled_spectral_radius(&r, &Law::Linear, &BOOK, 0).unwrap();
     assert!((got - spectral_radius(&p)).abs() < 1e-12 * got);
     // Far past k·Ts = 2: ρ ≈ |1 − k11 Ts|^N, near f64's top, reached without overflow.
     let k = [150.0, 0.0, 0.0, 0.0, 5.0, 5.0];
     let long = Reference::figure_eight(0.033, 16.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
-    let rho = sampled_spectral_radius(&long, &Law::Linear, &k).unwrap();
+    let rho = sampled_spectral_radius(&long, &Law::Linear, &k, 0).unwrap();
     let per_step = rho.ln() / long.steps() as f64;
     assert!(rho.is_finite() && rho > 1e200, "{rho}");
     assert!(
@@ -223,7 +223,7 @@ fn sampled_radius_is_the_radius_of_the_plain_product() {
 fn sampled_boundary_is_near_k_ts_two() {
     let r = fig8();
     let rho = |k11: f64| {
-        sampled_spectral_radius(&r, &Law::Linear, &[k11, 0.0, 0.0, 0.0, 5.0, 5.0]).unwrap()
+        sampled_spectral_radius(&r, &Law::Linear, &[k11, 0.0, 0.0, 0.0, 5.0, 5.0], 0).unwrap()
     };
     let edge = 2.0 / r.ts;
     assert!(rho(0.99 * edge) < 1.0 && rho(1.01 * edge) > 1.0);
@@ -263,14 +263,14 @@ fn map_agrees_with_the_functions_for_every_law_and_thread_count() {
         [30.0, 0.2, 0.1, 0.3, 4.0, 50.0],
     ];
     for law in &LAWS {
-        let one = linear_map(&r, law, &gains, Some(1)).unwrap();
-        assert_eq!(one, linear_map(&r, law, &gains, Some(2)).unwrap());
+        let one = linear_map(&r, law, &gains, 0, Some(1)).unwrap();
+        assert_eq!(one, linear_map(&r, law, &gains, 0, Some(2)).unwrap());
         for (c, k) in one.iter().zip(&gains) {
             let f = frozen_poles(&r, law, k).unwrap();
             assert_eq!(c.frozen_max_real, f.worst_real);
             assert_eq!(
                 c.sampled_spectral_radius,
-                sampled_spectral_radius(&r, law, k).unwrap()
+                sampled_spectral_radius(&r, law, k, 0).unwrap()
             );
             assert_eq!(c.paper_ok, paper_criterion(&r, law, k).unwrap().holds());
             let m = monodromy(&r, law, k, FLOQUET_STEPS).unwrap();
@@ -280,7 +280,7 @@ fn map_agrees_with_the_functions_for_every_law_and_thread_count() {
         }
     }
     let line = Reference::line(0.1, 2.0, [0.0, 0.0], 0.0, 0.3, 1).unwrap();
-    assert!(linear_map(&line, &Law::Linear, &gains, None).unwrap()[0]
+    assert!(linear_map(&line, &Law::Linear, &gains, 0, None).unwrap()[0]
         .floquet_radius
         .is_nan());
 }
@@ -291,7 +291,7 @@ fn absurdly_stiff_gains_give_nan_not_a_hang() {
     let k = [1e6, 0.0, 0.0, 0.0, 5.0, 5.0];
     let z = floquet_multipliers(&r, &Law::Linear, &k, 10).unwrap();
     assert!(z.iter().all(|z| z.re.is_nan() || z.norm().is_finite()));
-    let cell = linear_map(&r, &Law::Linear, &[k], Some(1)).unwrap()[0];
+    let cell = linear_map(&r, &Law::Linear, &[k], 0, Some(1)).unwrap()[0];
     assert!(cell.floquet_radius.is_nan() || cell.floquet_radius.is_finite());
     assert!(spectral_radius(&Matrix3::from_element(f64::NAN)).is_nan());
 }
@@ -310,7 +310,127 @@ fn bad_input_is_named() {
         zeta: -1.0,
         g: 85.0,
     };
-    assert!(sampled_spectral_radius(&line, &bad_law, &BOOK).is_err());
+    assert!(sampled_spectral_radius(&line, &bad_law, &BOOK, 0).is_err());
     assert!(step_jacobian(&line, &Law::Linear, &BOOK, line.steps()).is_err());
-    assert!(linear_map(&line, &Law::Linear, &[BOOK], Some(0)).is_err());
+    assert!(linear_map(&line, &Law::Linear, &[BOOK], 0, Some(0)).is_err());
+}
+
+/// The plain product of the augmented steps, `M_{N−1}···M_0`.
+fn dense_product(r: &Reference, law: &Law, k: &Gains, d: usize) -> nalgebra::DMatrix<f64> {
+    let n = augmented_dim(d);
+    let mut p = nalgebra::DMatrix::identity(n, n);
+    for i in 0..r.steps() {
+        p = delayed_step_jacobian(r, law, k, i, d).unwrap() * p;
+    }
+    p
+}
+
+#[test]
+fn delayed_radius_is_the_radius_of_the_plain_augmented_product() {
+    let r = Reference::figure_eight(0.033, 3.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+    let k = [2.0, 0.4, -0.3, 0.2, 5.0, 5.0];
+    for law in &LAWS {
+        // d = 0: the 3×3 steps themselves.
+        let j0 = delayed_step_jacobian(&r, law, &k, 5, 0).unwrap();
+        let j = step_jacobian(&r, law, &k, 5).unwrap();
+        assert_eq!(j0.shape(), (3, 3));
+        assert!(j0.iter().zip(j.iter()).all(|(a, b)| a == b));
+        for d in 1..=4 {
+            let p = dense_product(&r, law, &k, d);
+            let s = nalgebra::Schur::new(p.clone()).complex_eigenvalues();
+            let want = s.iter().fold(0.0f64, |m, z| m.max(z.norm()));
+            let got = sampled_spectral_radius(&r, law, &k, d).unwrap();
+            assert!(
+                (got - want).abs() <= 1e-10 * want,
+                "{law:?} d={d}: {got} vs {want}"
+            );
+        }
+    }
+    // The augmented step: the error rows read the oldest FIFO slot, the new slot is G e, the rest
+    // shifts.
+    let m = delayed_step_jacobian(&r, &Law::Linear, &k, 7, 2).unwrap();
+    assert_eq!(m.shape(), (7, 7));
+    assert_eq!(
+        (m[(3, 0)], m[(4, 2)], m[(5, 3)], m[(6, 4)]),
+        (2.0, 5.0, 1.0, 1.0)
+    );
+    assert_eq!(m[(2, 6)], -r.ts);
+    assert_eq!(m.view((0, 3), (3, 2)), nalgebra::Matrix3x2::zeros());
+}
+
+/// SPEC §9: on a straight line the `e1` channel is `e_{k+1} = e_k − k11·Ts·e_{k−d}`, stable iff
+/// `k11·Ts < 2 sin(π / (2(2d + 1)))`: 2, 1, (√5 − 1)/2, 0.445 for d = 0..3. The radius crosses 1
+/// there (the `(e2, e3)` channel, decoupled on a line, is stable throughout).
+#[test]
+fn delay_moves_the_sampled_boundary_to_the_analytic_bound() {
+    let r = Reference::line(0.1, 20.0, [0.0, 0.0], 0.3, 0.4, 1).unwrap();
+    let rho = |x: f64, d: usize| {
+        let k = [x / r.ts, 0.0, 0.0, 0.0, 1.0, 1.0];
+        sampled_spectral_radius(&r, &Law::Linear, &k, d).unwrap()
+    };
+    for (d, want) in [
+        (0, 2.0),
+        (1, 1.0),
+        (2, 0.5 * (5f64.sqrt() - 1.0)),
+        (3, 0.445),
+    ] {
+        let exact = 2.0 * (std::f64::consts::PI / (2.0 * (2 * d + 1) as f64)).sin();
+        assert!((exact - want).abs() < 1e-3);
+        let (mut lo, mut hi) = (0.5 * exact, 1.5 * exact);
+        assert!(rho(lo, d) < 1.0 && rho(hi, d) > 1.0, "d={d}");
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if rho(mid, d) < 1.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        eprintln!("d={d}: crossing at k11·Ts = {lo:.9} (analytic {exact:.9})");
+        assert!((lo - exact).abs() < 1e-6 * exact, "d={d}: {lo} vs {exact}");
+    }
+}
+
+#[test]
+fn delayed_map_agrees_with_the_function_and_bad_delays_are_named() {
+    let r = Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
+    let gains = [
+        BOOK,
+        [10.0, 0.5, 0.0, 0.1, 3.0, 2.0],
+        [40.0, 0.0, 0.0, 0.0, 5.0, 5.0],
+    ];
+    let plain = linear_map(&r, &Law::Linear, &gains, 0, Some(1)).unwrap();
+    for d in [1, 3] {
+        let one = linear_map(&r, &Law::Linear, &gains, d, Some(1)).unwrap();
+        assert_eq!(
+            one,
+            linear_map(&r, &Law::Linear, &gains, d, Some(2)).unwrap()
+        );
+        for ((c, p), k) in one.iter().zip(&plain).zip(&gains) {
+            let want = sampled_spectral_radius(&r, &Law::Linear, k, d).unwrap();
+            assert_eq!(c.sampled_spectral_radius.to_bits(), want.to_bits());
+            assert_eq!(
+                (c.frozen_max_real, c.paper_ok, c.floquet_radius),
+                (p.frozen_max_real, p.paper_ok, p.floquet_radius)
+            );
+        }
+    }
+    // k11·Ts = 1.32: stable without delay, unstable with one step of it.
+    assert!(plain[2].sampled_spectral_radius < 1.0);
+    assert!(
+        linear_map(&r, &Law::Linear, &gains, 1, None).unwrap()[2].sampled_spectral_radius > 1.0
+    );
+    let line = Reference::line(0.1, 2.0, [0.0, 0.0], 0.0, 0.3, 1).unwrap();
+    let n = line.steps();
+    for e in [
+        sampled_spectral_radius(&line, &Law::Linear, &BOOK, n).unwrap_err(),
+        delayed_step_jacobian(&line, &Law::Linear, &BOOK, 0, n + 5).unwrap_err(),
+        linear_map(&line, &Law::Linear, &[BOOK], n, None).unwrap_err(),
+    ] {
+        assert!(
+            e.to_string().starts_with("delay_steps: must be < 20"),
+            "{e}"
+        );
+    }
+    assert!(sampled_spectral_radius(&line, &Law::Linear, &BOOK, n - 1).is_ok());
 }

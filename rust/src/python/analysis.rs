@@ -210,8 +210,14 @@ fn paper_criterion<'py>(
     Ok(d)
 }
 
+/// A delay in whole steps, `>= 0` (the core checks it against the reference).
+fn delay(delay_steps: i64) -> PyResult<usize> {
+    usize::try_from(delay_steps)
+        .map_err(|_| InputError::new_err(format!("delay_steps: must be >= 0, got {delay_steps}")))
+}
+
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, delay_steps=0))]
 fn step_jacobians<'py>(
     py: Python<'py>,
     reference: &PyReference,
@@ -219,18 +225,21 @@ fn step_jacobians<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    delay_steps: i64,
 ) -> PyResult<Arr<'py, f64>> {
     let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let d = delay(delay_steps)?;
     let j = py.detach(|| {
         (0..r.steps())
-            .map(|i| analysis::step_jacobian(&r, &law, &k, i))
+            .map(|i| analysis::delayed_step_jacobian(&r, &law, &k, i, d))
             .collect::<Result<Vec<_>>>()
     })?;
-    stack(py, &j, 3, 3)
+    let n = analysis::augmented_dim(d);
+    stack(py, &j, n, n)
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, delay_steps=0))]
 fn sampled_spectral_radius(
     py: Python<'_>,
     reference: &PyReference,
@@ -238,9 +247,11 @@ fn sampled_spectral_radius(
     law: &str,
     zeta: f64,
     g: f64,
+    delay_steps: i64,
 ) -> PyResult<f64> {
     let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
-    Ok(py.detach(|| analysis::sampled_spectral_radius(&r, &law, &k))?)
+    let d = delay(delay_steps)?;
+    Ok(py.detach(|| analysis::sampled_spectral_radius(&r, &law, &k, d))?)
 }
 
 #[pyfunction]
@@ -260,7 +271,8 @@ fn floquet_multipliers<'py>(
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, threads=None))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, threads=None, delay_steps=0))]
+#[allow(clippy::too_many_arguments)]
 fn linear_map<'py>(
     py: Python<'py>,
     reference: &PyReference,
@@ -269,9 +281,11 @@ fn linear_map<'py>(
     zeta: f64,
     g: f64,
     threads: Option<i64>,
+    delay_steps: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let r = reference.inner.clone();
     let law = parse_law(law, zeta, g)?;
+    let d = delay(delay_steps)?;
     let threads = match threads {
         Some(n) if n < 1 => {
             return Err(InputError::new_err(format!(
@@ -281,7 +295,7 @@ fn linear_map<'py>(
         n => n.map(|n| n as usize),
     };
     let k = gain_rows(&gains)?;
-    let cells = py.detach(|| analysis::linear_map(&r, &law, k, threads))?;
+    let cells = py.detach(|| analysis::linear_map(&r, &law, k, d, threads))?;
     let d = PyDict::new(py);
     let col =
         |f: fn(&analysis::MapCell) -> f64| PyArray1::from_vec(py, cells.iter().map(f).collect());
