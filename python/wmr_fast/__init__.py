@@ -21,18 +21,22 @@ from .analysis import (
     step_jacobians,
 )
 from .config import Criteria, Law, Noise
+from .feasibility import Feasibility, FeasibilityWarning, Peak, feasibility
 from .maps import MapData
 from .simulate import SimulationResult, simulate
 from .sweep import run_sweep, sweep  # the function; the module stays importable as wmr_fast.sweep
 
 __all__ = [
     "Criteria",
+    "Feasibility",
+    "FeasibilityWarning",
     "FrozenPoles",
     "InputError",
     "Law",
     "MapData",
     "Noise",
     "PaperCriterion",
+    "Peak",
     "Reference",
     "ReferenceStopError",
     "Robot",
@@ -41,6 +45,7 @@ __all__ = [
     "closed_loop_matrix",
     "controllability_matrix",
     "controllability_rank",
+    "feasibility",
     "floquet_multipliers",
     "frozen_poles",
     "linear_map",

@@ -5,6 +5,8 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
+from wmr_fast.feasibility import Feasibility
+
 __all__ = [
     "__version__",
     "InputError",
@@ -27,6 +29,7 @@ __all__ = [
     "sampled_spectral_radius",
     "floquet_multipliers",
     "linear_map",
+    "feasibility",
 ]
 
 __version__: str
@@ -153,6 +156,8 @@ class Reference:
     def w(self) -> npt.NDArray[np.float64]: ...
     def __len__(self) -> int: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def feasibility(self, robot: Robot | None) -> Feasibility:
+        """``wmr_fast.feasibility(self, robot)``: what this reference needs of ``robot``."""
 
 @final
 class Robot:
@@ -354,3 +359,7 @@ def linear_map(
 ) -> dict[str, npt.NDArray[Any]]:
     """Per gain row of ``(C, 6)``: ``frozen_max_real``, ``sampled_spectral_radius``,
     ``paper_ok`` (bool), ``floquet_radius`` (NaN for a non-periodic reference)."""
+
+def feasibility(reference: Reference, robot: Robot) -> list[tuple[str, float, float, float, float]]:
+    """Per limit ``(name, ratio, time, need, limit)``: speed, turn_rate, wheel_speed,
+    wheel_acceleration (typed by ``wmr_fast.feasibility``)."""

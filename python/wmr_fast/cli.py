@@ -9,6 +9,7 @@ import argparse
 import math
 import sys
 import threading
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -555,11 +556,17 @@ def build_parser() -> _Parser:
     return parser
 
 
+def _warning_line(message: Warning | str, *_: Any, **__: Any) -> None:
+    print("wmr-fast: warning: " + " ".join(str(message).split()), file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         run: Command = args.run
-        return run(args)
+        with warnings.catch_warnings():  # a warning (e.g. feasibility) is one line on stderr
+            warnings.showwarning = _warning_line
+            return run(args)
     except (UsageError, ValueError, TypeError, OSError) as exc:
         # One line, whatever the message holds (user text may carry newlines).
         print("wmr-fast: error: " + " ".join(str(exc).split()), file=sys.stderr)

@@ -11,6 +11,7 @@ import numpy.typing as npt
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from .config import Criteria, Law, Noise
+from .feasibility import warn_if_infeasible
 
 __all__ = ["SimulationResult", "simulate", "normalize_batch"]
 
@@ -170,11 +171,19 @@ def simulate(
     Returns
     -------
     SimulationResult
+
+    Warns
+    -----
+    FeasibilityWarning
+        When the reference needs more of some limit of ``robot`` than it has
+        (:func:`wmr_fast.feasibility`); the run goes on, saturated.
     """
     ref = _check_reference(reference)
     if not isinstance(record, (bool, np.bool_)):
         raise TypeError(f"record: expected a bool, got {type(record).__name__}")
     k, p = normalize_batch(gains, initial_poses)
+    opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    warn_if_infeasible(ref, opts["robot"])
     out = _core.simulate(
         ref,
         k,
@@ -182,6 +191,6 @@ def simulate(
         record=bool(record),
         threads=check_threads(threads),
         record_limit=memory_limit(),
-        **core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed),
+        **opts,
     )
     return SimulationResult(**out)

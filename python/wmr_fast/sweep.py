@@ -29,6 +29,7 @@ from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
+from .feasibility import warn_if_infeasible
 from .maps import LINEAR_VARS, ROLLOUT_VARS, MapData
 from .simulate import core_options
 
@@ -251,6 +252,12 @@ def run_sweep(
         :data:`wmr_fast.maps.LINEAR_VARS`; ``initial_pose (sample, 3)``, the reference's samples,
         and attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
         writes it.
+
+    Warns
+    -----
+    FeasibilityWarning
+        When the reference needs more of some limit of ``robot`` than it has
+        (:func:`wmr_fast.feasibility`); the sweep goes on.
     """
     t_start = time.perf_counter()
     if not isinstance(reference, _core.Reference):
@@ -267,6 +274,7 @@ def run_sweep(
     spread = _spread(init_spread)
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    warn_if_infeasible(reference, opts["robot"])
     n_cells = g11.size * g23.size
     steps = reference.steps
     if tile_cells is None:

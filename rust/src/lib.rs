@@ -7,6 +7,7 @@
 pub mod analysis;
 pub mod control;
 pub mod error;
+pub mod feasibility;
 pub mod kernel;
 pub mod math;
 pub mod reference;

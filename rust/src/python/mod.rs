@@ -3,6 +3,7 @@
 //! [`WmrError`] into Python exceptions in one place.
 
 mod analysis;
+mod feasibility;
 mod objects;
 mod scenario;
 mod simulate;
@@ -81,5 +82,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     simulate::register(m)?;
     scenario::register(m)?;
     analysis::register(m)?;
+    feasibility::register(m)?;
     Ok(())
 }

@@ -371,6 +371,17 @@ impl PyReference {
             .cast::<PyReference>()
             .is_ok_and(|o| *o.get().inner == *self.inner)
     }
+    /// `wmr_fast.feasibility(self, robot)`: what this reference needs of `robot`, per limit.
+    fn feasibility<'py>(
+        slf: &Bound<'py, Self>,
+        robot: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        slf.py()
+            .import("wmr_fast.feasibility")?
+            .getattr("feasibility")?
+            .call1((slf, robot))
+    }
+
     fn __repr__(&self) -> String {
         let r = &self.inner;
         format!(

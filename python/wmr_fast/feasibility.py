@@ -1,0 +1,121 @@
+"""Can the robot drive the reference at all? Per limit, the peak ratio of what the reference's
+feedforward needs to what the robot has (SPEC §1, §9.2), computed by the Rust core.
+
+A ratio above 1 means the loop saturates on the reference itself, whatever the gains:
+:func:`wmr_fast.simulate` and :func:`wmr_fast.sweep` then warn (:class:`FeasibilityWarning`).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+from . import _core
+
+__all__ = ["Feasibility", "FeasibilityWarning", "Peak", "feasibility"]
+
+
+class FeasibilityWarning(UserWarning):
+    """The reference needs more of some limit than the robot has."""
+
+
+@dataclass(frozen=True)
+class Peak:
+    """The peak of one need along the reference.
+
+    Attributes
+    ----------
+    ratio : float
+        ``need / limit``; 0 where the robot has no such limit.
+    time : float
+        Time of the (first) peak [s].
+    need, limit : float
+        What the reference needs there, and what the robot has.
+    """
+
+    ratio: float
+    time: float
+    need: float
+    limit: float
+
+
+_UNITS = {
+    "speed": ("speed |v_r|", "v_max", "m/s"),
+    "turn_rate": ("turn rate |w_r|", "w_max", "rad/s"),
+    "wheel_speed": ("wheel speed |v_r| + |w_r| L/2", "wheel_speed_max", "m/s"),
+    "wheel_acceleration": ("wheel acceleration", "a_max", "m/s^2"),
+}
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """What a reference needs of a robot, per limit (see :func:`feasibility`)."""
+
+    speed: Peak
+    turn_rate: Peak
+    wheel_speed: Peak
+    wheel_acceleration: Peak
+
+    @property
+    def feasible(self) -> bool:
+        """Every ratio is at most 1."""
+        return not self.exceeded
+
+    @property
+    def exceeded(self) -> list[str]:
+        """The names of the limits whose ratio exceeds 1."""
+        return [name for name in _UNITS if getattr(self, name).ratio > 1.0]
+
+    def message(self) -> str:
+        """One line naming every exceeded limit, its ratio, need and time."""
+        parts = []
+        for name in self.exceeded:
+            p: Peak = getattr(self, name)
+            label, limit, unit = _UNITS[name]
+            parts.append(
+                f"{label} {p.need:.3g} {unit} at t={p.time:.2f} s is {p.ratio:.3g}x "
+                f"{limit}={p.limit:.3g}"
+            )
+        if not parts:
+            return "the robot can drive the reference within every limit"
+        return "the reference needs more than the robot has: " + "; ".join(parts)
+
+
+def feasibility(reference: _core.Reference, robot: _core.Robot | None) -> Feasibility:
+    """Per limit, the peak ratio of what ``reference`` needs to what ``robot`` has.
+
+    The needs are the feedforward's: speed ``|v_r|`` against ``v_max``, turn rate ``|w_r|``
+    against ``w_max``, the faster wheel ``|v_r| + |w_r| L/2`` against ``wheel_speed_max``, and
+    the wheel acceleration ``max(|dv_R|, |dv_L|) / Ts`` between consecutive samples (timed at the
+    later one; the start from rest is not counted) against ``a_max``. ``robot=None`` has no
+    limits (every ratio 0). Also ``reference.feasibility(robot)``.
+    """
+    if not isinstance(reference, _core.Reference):
+        raise TypeError(f"reference: expected a wmr_fast.Reference, got {type(reference).__name__}")
+    if robot is None:
+        robot = _core.Robot()
+    if not isinstance(robot, _core.Robot):
+        raise TypeError(f"robot: expected a wmr_fast.Robot or None, got {type(robot).__name__}")
+    peaks = {name: Peak(*rest) for name, *rest in _core.feasibility(reference, robot)}
+    return Feasibility(**peaks)
+
+
+# The last (reference, robot) pair found feasible: both are immutable, so a loop of calls on the
+# same objects pays for the check once.
+_feasible: tuple[object, object] = (None, None)
+
+
+def warn_if_infeasible(
+    reference: _core.Reference, robot: _core.Robot | None, stacklevel: int = 3
+) -> None:
+    """A :class:`FeasibilityWarning` (one line) when some ratio exceeds 1."""
+    global _feasible
+    last = _feasible
+    if robot is None or (last[0] is reference and last[1] is robot):
+        return
+    peaks = _core.feasibility(reference, robot)
+    if any(ratio > 1.0 for _, ratio, *_ in peaks):
+        f = Feasibility(**{name: Peak(*rest) for name, *rest in peaks})
+        warnings.warn(f.message(), FeasibilityWarning, stacklevel=stacklevel)
+    else:
+        _feasible = (reference, robot)
