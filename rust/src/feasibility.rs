@@ -11,7 +11,7 @@ use crate::robot::{body_to_wheels, Robot};
 pub struct Peak {
     /// `need / limit` at the peak; 0 where the limit is `inf`.
     pub ratio: f64,
-    /// Time of the peak [s] (the first, if it repeats).
+    /// Time of the peak, in s (the first, if it repeats).
     pub time: f64,
     /// What the reference needs there.
     pub need: f64,

@@ -197,7 +197,7 @@ impl<const L: usize> Roots<L> {
         ]
     }
 
-    /// [`max_re`] of lane `l`.
+    /// The largest real part of lane `l`.
     #[inline(always)]
     pub(super) fn max_re(&self, l: usize) -> f64 {
         self.r[l].max(self.re1[l]).max(self.re2[l])
@@ -237,7 +237,7 @@ pub(super) fn sorted(mut z: [C64; 3]) -> [C64; 3] {
     z
 }
 
-/// Eigenvalues of a 3×3 matrix from its characteristic polynomial, sorted as [`sorted`].
+/// Eigenvalues of a 3×3 matrix from its characteristic polynomial, by decreasing real part (then imaginary part).
 pub fn eigenvalues3(m: &Matrix3<f64>) -> [C64; 3] {
     let (a, b, c) = charpoly(m);
     sorted(cubic_roots(a, b, c))

@@ -11,7 +11,7 @@ use crate::error::{invalid, Result};
 use crate::reference::Reference;
 use nalgebra::Matrix3;
 
-/// Magnus steps per period of [`linear_map`] and the default of [`floquet_multipliers`]. The
+/// Magnus steps per period of [`linear_map`](super::linear_map) and the default of [`floquet_multipliers`]. The
 /// exact matrix exponential keeps each step stable for any gain; the error grows with `h·|A_cl|`.
 /// On the book's figure-eight (P = 30 s, h = 0.05 s) the largest multiplier is within a relative
 /// 3e-11 of a tight `solve_ivp` for gains of order 1 (the book's; 300 steps: 2e-9), 6e-9 for
@@ -266,7 +266,7 @@ pub fn monodromy(
 }
 
 /// Floquet multipliers of the continuous closed loop over one period, by decreasing modulus, with
-/// `steps` Magnus steps ([`FLOQUET_STEPS`] is what [`linear_map`] uses; stiffer gains need more
+/// `steps` Magnus steps ([`FLOQUET_STEPS`] is what [`linear_map`](super::linear_map) uses; stiffer gains need more
 /// for the same accuracy). The feedforward is exact for the analytic families. NaN when the
 /// integration overflows: gains so stiff that `h·|A_cl|` is in the thousands.
 pub fn floquet_multipliers(

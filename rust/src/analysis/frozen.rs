@@ -47,7 +47,7 @@ pub(super) fn max_re(z: &[C64; 3]) -> f64 {
 /// Frozen-time eigenvalues of `A_cl` along a reference.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrozenPoles {
-    /// Per sample `k = 0..N`, sorted as [`eigenvalues3`].
+    /// Per sample `k = 0..N`, sorted as [`eigenvalues3`](super::eigenvalues3).
     pub poles: Vec<[C64; 3]>,
     /// The largest real part over all samples, and the first sample where it occurs.
     pub worst_real: f64,

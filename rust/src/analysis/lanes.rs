@@ -48,7 +48,7 @@ pub(super) fn gain_at_zero_lanes<const L: usize>(
 /// multiply-add), so a lane of a group gives the same bits as a group of one.
 pub(super) type Lanes<const L: usize> = [[f64; L]; 9];
 
-/// Gain rows integrated together by [`linear_map`] (one AVX-512 register of f64, two of AVX2).
+/// Gain rows integrated together by [`linear_map`](super::linear_map) (one AVX-512 register of f64, two of AVX2).
 pub(super) const LANES: usize = 8;
 
 #[inline(always)]
@@ -95,7 +95,7 @@ pub(super) fn comm<const L: usize>(a: &Lanes<L>, b: &Lanes<L>) -> Lanes<L> {
     zip(&mul(a, b), &mul(b, a), |x, y| x - y)
 }
 
-/// Gain rows of one root-tracker work item of [`linear_map`]: two groups of [`LANES`], whose
+/// Gain rows of one root-tracker work item of [`linear_map`](super::linear_map): two groups of [`LANES`], whose
 /// sequential Newton steps (a chain of divisions from sample to sample) then overlap in two
 /// registers instead of waiting on one.
 pub(super) const ROWS: usize = 2 * LANES;
