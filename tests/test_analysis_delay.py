@@ -182,3 +182,70 @@ def test_cli_analyze_takes_the_delay(capsys: pytest.CaptureFixture[str]) -> None
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.startswith("wmr-fast: error:")
         assert "delay" in err
+
+
+# --- the verdict against the delayed plant itself ----------------------------------------------
+
+
+def delayed_plant(ref: w.Reference, gains: np.ndarray, e0: np.ndarray, d: int) -> np.ndarray:
+    """SPEC §9 with limits off and no mismatch, in plain Python: the linear law, wheel commands
+    into a FIFO, the robot driving the ones computed ``d`` steps earlier (rest before), the exact
+    arc. Returns ``|e_k|`` per sample."""
+    k = np.asarray(gains, dtype=float).reshape(2, 3)
+    half_l = 0.08
+    th = ref.theta[0] - e0[2]
+    c, s = math.cos(th), math.sin(th)
+    q = [ref.x[0] - (c * e0[0] - s * e0[1]), ref.y[0] - (s * e0[0] + c * e0[1]), th]
+    fifo: list[tuple[float, float]] = []
+    norms = []
+    for i in range(ref.steps + 1):
+        dx, dy = ref.x[i] - q[0], ref.y[i] - q[1]
+        c, s = math.cos(q[2]), math.sin(q[2])
+        e = np.array([c * dx + s * dy, -s * dx + c * dy, wrap(ref.theta[i] - q[2])])
+        norms.append(float(np.linalg.norm(e)))
+        if i == ref.steps or norms[-1] > 10.0:
+            break
+        v = ref.v[i] * math.cos(e[2]) + k[0] @ e
+        om = ref.w[i] + k[1] @ e
+        fifo.append((v + om * half_l, v - om * half_l))
+        vr, vl = fifo[i - d] if i >= d else (0.0, 0.0)
+        v, om = 0.5 * (vr + vl), (vr - vl) / (2 * half_l)
+        half = 0.5 * om * ref.ts
+        arc = v * ref.ts * sinc(half)
+        q = [
+            q[0] + arc * math.cos(q[2] + half),
+            q[1] + arc * math.sin(q[2] + half),
+            q[2] + om * ref.ts,
+        ]
+    return np.array(norms)
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_the_delayed_plant_converges_inside_the_bound_and_grows_beyond(d: int) -> None:
+    ref = w.Reference.line(ts=0.1, duration=60.0, heading=0.3, speed=0.4)
+    e0 = np.array([0.02, 0.01, 0.01])
+    for factor, stable in ((0.9, True), (1.1, False)):
+        gains = line_gains(factor * exact_bound(d), ref.ts)
+        rho = w.sampled_spectral_radius(gains, ref, delay_steps=d)
+        assert (rho < 1.0) == stable
+        e = delayed_plant(ref, gains, e0, d)
+        if stable:
+            assert e[-1] < 1e-3 * e.max(), (d, factor, e[-1], e.max())
+        else:
+            assert e[-1] > 10 * e[: 5 * (d + 1)].max(), (d, factor, e[-1])
+
+
+def test_on_the_figure_eight_one_step_of_delay_breaks_what_the_radius_says() -> None:
+    ref = w.Reference.figure_eight()
+    e0 = np.array([0.02, 0.02, 0.02])
+    cases = [(1.3, 0, True), (1.3, 1, False), (0.5, 1, True), (0.5, 2, True), (0.5, 3, False)]
+    for x, d, stable in cases:
+        gains = np.array([[x / ref.ts, 0.0, 0.0], [0.0, 5.0, 5.0]])
+        rho = w.sampled_spectral_radius(gains, ref, delay_steps=d)
+        assert (rho < 1.0) == stable, (x, d, rho)
+        e = delayed_plant(ref, gains, e0, d)
+        # The delayed feedforward leaves a small forced error; an unstable loop leaves the bound.
+        if stable:
+            assert len(e) == ref.steps + 1 and e[-100:].max() < 0.05, (x, d, e[-100:].max())
+        else:
+            assert e[-1] > 1.0, (x, d, e[-1])
