@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import wmr_fast as w
 from wmr_fast.cli import main
@@ -249,3 +251,31 @@ def test_on_the_figure_eight_one_step_of_delay_breaks_what_the_radius_says() -> 
             assert len(e) == ref.steps + 1 and e[-100:].max() < 0.05, (x, d, e[-100:].max())
         else:
             assert e[-1] > 1.0, (x, d, e[-1])
+
+
+@settings(max_examples=150, deadline=None, database=None)
+@given(
+    delay=st.one_of(
+        st.integers(-5, 40),
+        st.integers(-(2**80), 2**80),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.sampled_from(
+            [None, "1", True, False, b"x", (), [1], object(), np.int8(3), np.uint64(7)]
+        ),
+    ),
+    k11=st.floats(-1e3, 1e3),
+    law=st.sampled_from(["linear", "scheduled", "nonlinear"]),
+)
+def test_fuzz_delay_steps(delay: object, k11: float, law: str) -> None:
+    ref = w.Reference.line(duration=1.0)  # 30 steps
+    k = [[k11, 0.0, 0.0], [0.0, 5.0, 5.0]]
+    try:
+        rho = w.sampled_spectral_radius(k, ref, law=law, delay_steps=delay)  # type: ignore[arg-type]
+    except ValueError as exc:
+        assert str(exc).startswith("delay_steps:"), exc
+        return
+    assert isinstance(delay, (int, np.integer)) and not isinstance(delay, bool)
+    assert 0 <= int(delay) < ref.steps
+    assert rho >= 0.0 or math.isnan(rho)
+    jac = w.step_jacobians(k, ref, law=law, delay_steps=delay)  # type: ignore[arg-type]
+    assert jac.shape == (ref.steps, 3 + 2 * int(delay), 3 + 2 * int(delay))
