@@ -24,6 +24,9 @@ def test_wheel_speed_max_is_a_robot_field() -> None:
     assert lim != w.Robot(wheel_base=0.16, v_max=0.22, w_max=2.84)
     assert "wheel_speed_max=0.22" in repr(lim)
     assert "wheel_speed_max=math.inf" in repr(r)
+    assert w.Robot(0.3) == w.Robot(wheel_base=0.3)  # the wheel base may be positional
+    with pytest.raises(TypeError):
+        w.Robot(0.3, 1.0)  # type: ignore[misc]  # the limits are keywords
 
 
 def test_from_wheels_limits_each_wheel_and_keeps_the_box() -> None:
@@ -74,7 +77,7 @@ def test_cli_robot_takes_wheel_speed_max() -> None:
 
 # --- feasibility ---------------------------------------------------------------------------------
 
-BURGER = w.Robot(wheel_base=0.16, v_max=0.22, w_max=2.84)  # TurtleBot3-like box
+BURGER = w.Robot(0.16, v_max=0.22, w_max=2.84)  # TurtleBot3-like box
 
 
 def test_feasibility_of_the_figure_eight() -> None:

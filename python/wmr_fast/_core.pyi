@@ -178,8 +178,8 @@ class Robot:
 
     def __new__(
         cls,
-        *,
         wheel_base: float = ...,
+        *,
         v_max: float = ...,
         w_max: float = ...,
         a_max: float = ...,

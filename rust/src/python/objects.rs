@@ -404,7 +404,7 @@ pub struct PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (*, wheel_base=Real(Robot::DEFAULT_WHEEL_BASE), v_max=Real(f64::INFINITY), w_max=Real(f64::INFINITY), a_max=Real(f64::INFINITY), wheel_speed_max=Real(f64::INFINITY)))]
+    #[pyo3(signature = (wheel_base=Real(Robot::DEFAULT_WHEEL_BASE), *, v_max=Real(f64::INFINITY), w_max=Real(f64::INFINITY), a_max=Real(f64::INFINITY), wheel_speed_max=Real(f64::INFINITY)))]
     fn new(
         wheel_base: Real,
         v_max: Real,
