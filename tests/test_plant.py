@@ -24,6 +24,13 @@ def test_wheel_speed_max_is_a_robot_field() -> None:
     assert lim != w.Robot(wheel_base=0.16, v_max=0.22, w_max=2.84)
     assert "wheel_speed_max=0.22" in repr(lim)
     assert "wheel_speed_max=math.inf" in repr(r)
+    # A pickle from before wheel_speed_max has four fields.
+    assert w.Robot._from_tuple((0.16, 0.22, 2.84, math.inf)) == w.Robot(
+        0.16, v_max=0.22, w_max=2.84
+    )
+    for bad in ((0.16, 0.22), (0.16, 0.22, 2.84, 1.0, -1.0), ("a", 1, 1, 1)):
+        with pytest.raises((ValueError, TypeError)):
+            w.Robot._from_tuple(bad)  # type: ignore[arg-type]
     assert w.Robot(0.3) == w.Robot(wheel_base=0.3)  # the wheel base may be positional
     with pytest.raises(TypeError):
         w.Robot(0.3, 1.0)  # type: ignore[misc]  # the limits are keywords

@@ -438,9 +438,17 @@ impl PyRobot {
         }
     }
 
+    /// From `__reduce__`'s state; a pickle of four fields (before `wheel_speed_max`) has none.
     #[staticmethod]
-    fn _from_tuple(state: (Real, Real, Real, Real, Real)) -> PyResult<Self> {
-        Self::new(state.0, state.1, state.2, state.3, state.4)
+    fn _from_tuple(state: &Bound<'_, PyTuple>) -> PyResult<Self> {
+        let (l, v, w, a, s) = match state.len() {
+            4 => {
+                let (l, v, w, a): (Real, Real, Real, Real) = state.extract()?;
+                (l, v, w, a, Real(f64::INFINITY))
+            }
+            _ => state.extract()?,
+        };
+        Self::new(l, v, w, a, s)
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
