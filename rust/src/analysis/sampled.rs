@@ -296,7 +296,9 @@ pub(super) fn delayed_radius(terms: &[StepTerms], law: &Law, k: &Gains, d: usize
     let mut exp2 = 0i32;
     for t in terms {
         let g = law.gain_at_zero(k, t.v_r, t.w_r);
-        let mut oldest = fifo.pop_back().expect("d >= 1");
+        let Some(mut oldest) = fifo.pop_back() else {
+            return f64::NAN; // d = 0 is sampled_lanes' case
+        };
         for (r, out) in next.iter_mut().enumerate() {
             let (b0, b1, b2) = (t.base[(r, 0)], t.base[(r, 1)], t.base[(r, 2)]);
             let (a, b) = (t.a[r], t.b[r]);
