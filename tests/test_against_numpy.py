@@ -36,7 +36,9 @@ def spec_loop(ref, gains, poses, robot, law):  # type: ignore[no-untyped-def]
             sinc = np.where(np.abs(e[2]) < 1e-4, 1 - e[2] ** 2 / 6, np.sin(e[2]) / e[2])
             v = vr * np.cos(e[2]) + k[:, 0] * e[0]
             om = wr + law.g * vr * sinc * e[1] + k[:, 5] * e[2]
+        wheel = np.abs(v) + np.abs(om) * lim.wheel_base / 2  # the faster wheel (SPEC §9.2)
         sigma = np.maximum(np.maximum(1.0, np.abs(v) / lim.v_max), np.abs(om) / lim.w_max)
+        sigma = np.maximum(sigma, wheel / lim.wheel_speed_max)
         v, om = v / sigma, om / sigma
         if np.isfinite(lim.a_max):
             dv = lim.a_max * ts

@@ -155,7 +155,7 @@ def test_simulate_config_noise_flags_and_csv_columns(
     # The flags and the config reach simulate: noise on, the gains of both.
     r = w.simulate(
         ref, [[3.0, 0, 0], [0, 4.0, 5.0]], [[1.0, 0.8, 0.0], [1.2, 0.9, 0.1]],
-        robot=w.Robot(wheel_base=0.2, v_max=0.495, w_max=6.1875, a_max=1.0),
+        robot=w.Robot(wheel_base=0.2, v_max=0.495, w_max=6.1875, a_max=1.0, wheel_speed_max=0.495),
         noise=w.Noise(pose_std=(0.01, 0.01, 0.02), slip_std=0.05), seed=3,
     )  # fmt: skip
     assert f"ise={r.ise[0]:.6g} " in text

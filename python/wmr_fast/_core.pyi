@@ -6,6 +6,8 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
+from wmr_fast.feasibility import Feasibility
+
 __all__ = [
     "__version__",
     "InputError",
@@ -28,6 +30,7 @@ __all__ = [
     "sampled_spectral_radius",
     "floquet_multipliers",
     "linear_map",
+    "feasibility",
 ]
 
 __version__: str
@@ -288,6 +291,8 @@ class Reference:
         """Feedforward turn rate ``w_r`` [rad/s] at each sample, ``(N + 1,)``."""
     def __len__(self) -> int: ...
     def __eq__(self, other: object, /) -> bool: ...
+    def feasibility(self, robot: Robot | None) -> Feasibility:
+        """``wmr_fast.feasibility(self, robot)``: what this reference needs of ``robot``."""
 
 @final
 class Robot:
@@ -301,27 +306,37 @@ class Robot:
         Largest tangential [m/s] and angular [rad/s] speed (curvature-preserving saturation).
     a_max
         Largest wheel acceleration [m/s^2], applied per wheel against its previous command.
+    wheel_speed_max
+        Largest ground speed of either wheel [m/s]: one curvature-preserving scale
+        ``sigma = max(1, |v|/v_max, |w|/w_max, (|v| + |w| L/2)/wheel_speed_max)`` for all three.
     """
 
     def __new__(
         cls,
-        *,
         wheel_base: float = ...,
+        *,
         v_max: float = ...,
         w_max: float = ...,
         a_max: float = ...,
+        wheel_speed_max: float = ...,
     ) -> Robot: ...
     @staticmethod
     def from_wheels(
         *, wheel_radius: float, wheel_speed_max: float, wheel_base: float, a_max: float = ...
     ) -> Robot:
-        """Limits from the wheels: ``v_max = w_M R``, ``w_max = 2 w_M R / L``."""
+        """Limits from the wheels (``wheel_speed_max`` is the motor's ``w_M`` [rad/s]):
+        ``v_max = w_M R``, ``w_max = 2 w_M R / L`` and each wheel at most ``w_M R`` [m/s]."""
     @staticmethod
     def small() -> Robot:
-        """The default sweep robot: ``L = 0.16 m``, ``R = 0.033 m``, ``w_M = 15 rad/s``
-        (``v_max = 0.495 m/s``, ``w_max = 6.19 rad/s``), ``a_max = 1 m/s^2``."""
+        """The default sweep robot (``Robot.from_wheels`` of a small two-wheeled robot).
+
+        ``L = 0.16 m``, ``R = 0.033 m``, ``w_M = 15 rad/s``: ``v_max = 0.495 m/s``,
+        ``w_max = 6.19 rad/s``, each wheel at most ``wheel_speed_max = 0.495 m/s``;
+        ``a_max = 1 m/s^2``."""
     @staticmethod
-    def _from_tuple(state: tuple[float, float, float, float]) -> Robot: ...
+    def _from_tuple(
+        state: tuple[float, float, float, float, float] | tuple[float, float, float, float],
+    ) -> Robot: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
     @property
     def wheel_base(self) -> float:
@@ -335,6 +350,10 @@ class Robot:
     @property
     def a_max(self) -> float:
         """Largest wheel acceleration [m/s^2] (``inf``: none)."""
+    @property
+    def wheel_speed_max(self) -> float:
+        """Largest wheel speed [m/s]: the saturation keeps ``|v| + |w| L/2`` within it
+        (``inf``: none)."""
 
 def simulate(
     reference: Reference,
@@ -447,8 +466,10 @@ def step_jacobians(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    delay_steps: int = 0,
 ) -> npt.NDArray[np.float64]:
-    """Per-step Jacobians ``(N, 3, 3)`` of the sampled loop at zero error."""
+    """Per-step Jacobians ``(N, 3 + 2d, 3 + 2d)`` of the sampled loop at zero error, the state
+    augmented with the FIFO of the last ``d = delay_steps`` command deviations."""
 
 def sampled_spectral_radius(
     reference: Reference,
@@ -457,6 +478,7 @@ def sampled_spectral_radius(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    delay_steps: int = 0,
 ) -> float:
     """Spectral radius of the product of the per-step Jacobians."""
 
@@ -480,6 +502,11 @@ def linear_map(
     zeta: float = ...,
     g: float = ...,
     threads: int | None = None,
+    delay_steps: int = 0,
 ) -> dict[str, npt.NDArray[Any]]:
     """Per gain row of ``(C, 6)``: ``frozen_max_real``, ``sampled_spectral_radius``,
     ``paper_ok`` (bool), ``floquet_radius`` (NaN for a non-periodic reference)."""
+
+def feasibility(reference: Reference, robot: Robot) -> list[tuple[str, float, float, float, float]]:
+    """Per limit ``(name, ratio, time, need, limit)``: speed, turn_rate, wheel_speed,
+    wheel_acceleration (typed by ``wmr_fast.feasibility``)."""

@@ -85,6 +85,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--v-max", type=float, help="largest speed [m/s] (default 0.495)")
     g.add_argument("--w-max", type=float, help="largest turn rate [rad/s] (default 6.19)")
     g.add_argument("--a-max", type=float, help="largest wheel acceleration [m/s^2] (default 1)")
+    g.add_argument("--wheel-speed-max", type=float, help="largest wheel speed [m/s] (default inf)")
     g.add_argument("--law", choices=("linear", "nonlinear", "scheduled"), help="control law")
 
 
@@ -199,7 +200,7 @@ def _robot(opts: dict[str, Any]) -> Any:
     small = Robot.small()
     kw = {
         k: float(opts[k]) if opts.get(k) is not None else getattr(small, k)
-        for k in ("wheel_base", "v_max", "w_max", "a_max")
+        for k in ("wheel_base", "v_max", "w_max", "a_max", "wheel_speed_max")
     }
     return Robot(**kw)
 
@@ -210,7 +211,7 @@ _SWEEP_KEYS = {
     "k11", "k23", "log", "samples", "seed", "base_gains", "reference", "ts", "duration",
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
-    "progress", "radius", "center", "speed",
+    "progress", "radius", "center", "speed", "wheel_speed_max",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
 _RANGE_HELP = (
@@ -678,6 +679,7 @@ def _add_analyze(sub: argparse._SubParsersAction[_Parser]) -> None:
         action="store_true",
         help="print the results as JSON (an overflowed radius as Infinity, as Python writes it)",
     )
+    p.add_argument("--delay", type=int, default=0, help="actuation delay in steps (default 0)")
     p.set_defaults(run=_run_analyze)
 
 
@@ -691,7 +693,7 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
     rank = analysis.controllability_rank(ref.v, ref.w)
     frozen = analysis.frozen_poles(gains, ref, law=args.law)
     paper = analysis.paper_criterion(gains, ref, law=args.law)
-    sampled = analysis.sampled_spectral_radius(gains, ref, law=args.law)
+    sampled = analysis.sampled_spectral_radius(gains, ref, law=args.law, delay_steps=args.delay)
     floquet = None if ref.period is None else analysis.floquet_multipliers(gains, ref, law=args.law)
     worst_bound = int(np.argmax(paper.bound))
     return {
@@ -717,6 +719,7 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
         },
         "samples": len(ref),
         "sampled_spectral_radius": sampled,
+        "delay_steps": args.delay,
         "floquet_multipliers": None
         if floquet is None
         else [{"re": float(z.real), "im": float(z.imag), "abs": float(abs(z))} for z in floquet],
@@ -754,9 +757,10 @@ def _run_analyze(args: argparse.Namespace) -> int:
         f"{pr['max_bound']:.4g} at t={pr['max_bound_time']:.3f} s): "
         f"{'holds' if pr['holds'] else 'fails'}"
     )
-    rho = r["sampled_spectral_radius"]
+    rho, d = r["sampled_spectral_radius"], r["delay_steps"]
+    delayed = f" with {d} step{'s' if d > 1 else ''} of delay" if d else ""
     print(
-        f"sampled loop     spectral radius of the {ref['steps']}-step product {rho:.4g}: "
+        f"sampled loop     spectral radius of the {ref['steps']}-step product{delayed} {rho:.4g}: "
         f"{_verdict(rho < 1)}"
     )
     fm = r["floquet_multipliers"]

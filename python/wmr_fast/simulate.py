@@ -12,6 +12,7 @@ from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from ._units import check_units
 from .config import Criteria, Law, Noise
+from .feasibility import warn_if_infeasible
 
 __all__ = ["SimulationResult", "simulate", "normalize_batch"]
 
@@ -171,6 +172,12 @@ def simulate(
     Returns
     -------
     SimulationResult
+
+    Warns
+    -----
+    FeasibilityWarning
+        When the reference needs more of some limit of ``robot`` than it has
+        (:func:`wmr_fast.feasibility`); the run goes on, saturated.
     """
     ref = _check_reference(reference)
     if not isinstance(record, (bool, np.bool_)):
@@ -178,6 +185,7 @@ def simulate(
     k, p = normalize_batch(gains, initial_poses)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     check_units(reference=ref, robot=opts["robot"], poses=p, stacklevel=2)
+    warn_if_infeasible(ref, opts["robot"])
     out = _core.simulate(
         ref,
         k,

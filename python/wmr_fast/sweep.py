@@ -31,6 +31,7 @@ from ._arrays import F64, as_f64, check_threads, memory_limit
 from ._units import check_units
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
+from .feasibility import warn_if_infeasible
 from .maps import LINEAR_VARS, ROLLOUT_VARS, STATISTICS, MapData
 from .simulate import core_options
 
@@ -145,6 +146,7 @@ def _robot_state(robot: _core.Robot | None) -> dict[str, float] | None:
         "v_max": robot.v_max,
         "w_max": robot.w_max,
         "a_max": robot.a_max,
+        "wheel_speed_max": robot.wheel_speed_max,
     }
 
 
@@ -252,6 +254,12 @@ def run_sweep(
         :data:`wmr_fast.maps.LINEAR_VARS`; ``initial_pose (sample, 3)``, the reference's samples,
         and attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
         writes it.
+
+    Warns
+    -----
+    FeasibilityWarning
+        When the reference needs more of some limit of ``robot`` than it has
+        (:func:`wmr_fast.feasibility`); the sweep goes on.
     """
     t_start = time.perf_counter()
     if not isinstance(reference, _core.Reference):
@@ -269,6 +277,7 @@ def run_sweep(
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     check_units(reference=reference, robot=robot, spread=spread, stacklevel=2)
+    warn_if_infeasible(reference, opts["robot"])
     n_cells = g11.size * g23.size
     steps = reference.steps
     if tile_cells is None:

@@ -10,6 +10,7 @@ pub mod analysis;
 pub mod control;
 pub mod engine;
 pub mod error;
+pub mod feasibility;
 pub mod kernel;
 pub mod math;
 pub mod reference;

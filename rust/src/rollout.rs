@@ -104,8 +104,7 @@ impl Default for Config {
 impl Config {
     pub fn validate(&self) -> Result<()> {
         // Re-check the robot: its fields are public.
-        let r = self.robot;
-        Robot::new(r.wheel_base, r.v_max, r.w_max, r.a_max)?;
+        self.robot.validate()?;
         let c = self.criteria;
         for (name, x) in [
             ("position_tol", c.position_tol),

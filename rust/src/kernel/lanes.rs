@@ -51,6 +51,8 @@ pub(super) struct Limits<'a> {
     pub heading_tol: f64,
     pub v_max: f64,
     pub w_max: f64,
+    /// The largest wheel speed `|v| + |w|·L/2` (SPEC §9.2).
+    pub wheel_speed_max: f64,
     pub wheel_base: f64,
     pub dv_max: f64,
     /// The disturbances that are on (SPEC §7, [`crate::rollout::Noise`]): per-axis standard
@@ -271,6 +273,8 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     let c = V::splat;
     // Reciprocals once: a multiply is much cheaper than a divide, and within an ulp of it.
     let (inv_v_max, inv_w_max) = (c(1.0 / lim.v_max), c(1.0 / lim.w_max));
+    let inv_wheel_max = c(1.0 / lim.wheel_speed_max);
+    let half_base = c(0.5 * lim.wheel_base);
     let inv_wheel_base = c(1.0 / lim.wheel_base);
     let n = r.steps();
     let noisy = lim.noisy();
@@ -325,7 +329,13 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 // Command and limits (SPEC §4, §6); multiplying by 1/σ = 1 is exact: no select.
                 let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
                 let (mut v, mut w) = law.command(&k, e_seen, cos_seen, &feed);
-                let sigma = max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max);
+                // One curvature-preserving σ over every speed limit (SPEC §9.2): the box and the
+                // faster wheel, `max(|v_R|, |v_L|) = |v| + |w|·L/2`.
+                let wheel = v.abs() + w.abs() * half_base;
+                let sigma = max(
+                    max(max(c(1.0), v.abs() * inv_v_max), w.abs() * inv_w_max),
+                    wheel * inv_wheel_max,
+                );
                 // 1/σ is exactly 1 where nothing saturates: skip the divide and the products
                 // when no lane does.
                 let saturating = sigma.gt(c(1.0));

@@ -181,6 +181,7 @@ fn run_group(
         heading_tol: crit.heading_tol,
         v_max: robot.v_max,
         w_max: robot.w_max,
+        wheel_speed_max: robot.wheel_speed_max,
         wheel_base: robot.wheel_base,
         dv_max: robot.a_max * ts,
         pose_noise: (noise.pose_std != [0.0; 3])

@@ -108,7 +108,7 @@ pub(crate) fn rollout(
             }
         };
         let (v, w) = cfg.law.command(k, e_seen, reference.v[kk], reference.w[kk]);
-        let (mut v, mut w, mut limited) = saturate(v, w, robot.v_max, robot.w_max);
+        let (mut v, mut w, mut limited) = saturate(v, w, robot);
         if wheel_path {
             let (vr, vl) = body_to_wheels(v, w, robot.wheel_base);
             let (vr, ar) = accel_limit(vr, cmd_prev.0, dv_max);

@@ -27,11 +27,16 @@ fn laws() -> [Law; 3] {
     ]
 }
 
-fn robots() -> [Robot; 3] {
+fn robots() -> [Robot; 4] {
     [
         Robot::unlimited(),
         Robot::small(),
         Robot::new(0.16, 0.4, 3.0, f64::INFINITY).unwrap(),
+        // The wheel limit alone (a TurtleBot3's 0.22 m/s), where the box would let a wheel run
+        // at 0.4 + 3·0.08 m/s.
+        Robot::new(0.16, 0.4, 3.0, 2.0)
+            .and_then(|r| r.with_wheel_speed_max(0.22))
+            .unwrap(),
     ]
 }
 
@@ -132,7 +137,7 @@ fn bits(o: &[Outcome]) -> Vec<[u64; 8]> {
 }
 
 #[test]
-fn typical_rollouts_agree_with_libm_to_1e_12() {
+fn typical_rollouts_agree_with_libm_to_2e_12() {
     let r = fig8();
     let gains: Vec<Gains> = vec![
         [2.0, 0.0, 0.0, 0.0, 5.0, 5.0],
@@ -157,7 +162,8 @@ fn typical_rollouts_agree_with_libm_to_1e_12() {
             let want = scalar(&r, &cfg, &grid, 9);
             assert!(want.iter().all(|o| !o.diverged));
             let worst = compare(&fast(Path::detect(), &r, &cfg, &grid, 9), &want);
-            assert!(worst <= 1e-12, "{law:?} {robot:?}: {worst:e}");
+            // 2e-12: the wheel limit's σ adds a reciprocal where the reference loop divides.
+            assert!(worst <= 2e-12, "{law:?} {robot:?}: {worst:e}");
         }
     }
 }

@@ -646,6 +646,17 @@ impl PyReference {
             .cast::<PyReference>()
             .is_ok_and(|o| *o.get().inner == *self.inner)
     }
+    /// `wmr_fast.feasibility(self, robot)`: what this reference needs of `robot`, per limit.
+    fn feasibility<'py>(
+        slf: &Bound<'py, Self>,
+        robot: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        slf.py()
+            .import("wmr_fast.feasibility")?
+            .getattr("feasibility")?
+            .call1((slf, robot))
+    }
+
     fn __repr__(&self) -> String {
         let r = &self.inner;
         format!(
@@ -685,10 +696,17 @@ pub struct PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (*, wheel_base=Real(Robot::DEFAULT_WHEEL_BASE), v_max=Real(f64::INFINITY), w_max=Real(f64::INFINITY), a_max=Real(f64::INFINITY)))]
-    fn new(wheel_base: Real, v_max: Real, w_max: Real, a_max: Real) -> PyResult<Self> {
+    #[pyo3(signature = (wheel_base=Real(Robot::DEFAULT_WHEEL_BASE), *, v_max=Real(f64::INFINITY), w_max=Real(f64::INFINITY), a_max=Real(f64::INFINITY), wheel_speed_max=Real(f64::INFINITY)))]
+    fn new(
+        wheel_base: Real,
+        v_max: Real,
+        w_max: Real,
+        a_max: Real,
+        wheel_speed_max: Real,
+    ) -> PyResult<Self> {
         Ok(Self {
-            inner: Robot::new(wheel_base.0, v_max.0, w_max.0, a_max.0)?,
+            inner: Robot::new(wheel_base.0, v_max.0, w_max.0, a_max.0)?
+                .with_wheel_speed_max(wheel_speed_max.0)?,
         })
     }
 
@@ -724,7 +742,8 @@ impl PyRobot {
     /// The default sweep robot (``Robot.from_wheels`` of a small two-wheeled robot).
     ///
     /// ``L = 0.16 m``, ``R = 0.033 m``, ``w_M = 15 rad/s``: ``v_max = 0.495 m/s``,
-    /// ``w_max = 6.19 rad/s``; ``a_max = 1 m/s^2``.
+    /// ``w_max = 6.19 rad/s``, each wheel at most ``wheel_speed_max = 0.495 m/s``;
+    /// ``a_max = 1 m/s^2``.
     ///
     /// Returns
     /// -------
@@ -736,16 +755,25 @@ impl PyRobot {
         }
     }
 
+    /// From `__reduce__`'s state; a pickle of four fields (before `wheel_speed_max`) has none.
     #[staticmethod]
-    fn _from_tuple(state: (Real, Real, Real, Real)) -> PyResult<Self> {
-        Self::new(state.0, state.1, state.2, state.3)
+    fn _from_tuple(state: &Bound<'_, PyTuple>) -> PyResult<Self> {
+        let (l, v, w, a, s) = match state.len() {
+            4 => {
+                let (l, v, w, a): (Real, Real, Real, Real) = state.extract()?;
+                (l, v, w, a, Real(f64::INFINITY))
+            }
+            _ => state.extract()?,
+        };
+        Self::new(l, v, w, a, s)
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let r = slf.get().inner;
         let ctor = slf.get_type().getattr("_from_tuple")?;
-        let args = ((r.wheel_base, r.v_max, r.w_max, r.a_max),).into_pyobject(py)?;
+        let args =
+            ((r.wheel_base, r.v_max, r.w_max, r.a_max, r.wheel_speed_max),).into_pyobject(py)?;
         PyTuple::new(py, [ctor, args.into_any()])
     }
 
@@ -769,11 +797,17 @@ impl PyRobot {
     fn a_max(&self) -> f64 {
         self.inner.a_max
     }
+    /// Largest wheel speed [m/s]: the saturation keeps ``|v| + |w| L/2`` within it
+    /// (``inf``: none).
+    #[getter]
+    fn wheel_speed_max(&self) -> f64 {
+        self.inner.wheel_speed_max
+    }
     fn __repr__(&self) -> String {
         let r = self.inner;
         format!(
-            "Robot(wheel_base={}, v_max={}, w_max={}, a_max={})",
-            r.wheel_base, r.v_max, r.w_max, r.a_max
+            "Robot(wheel_base={}, v_max={}, w_max={}, a_max={}, wheel_speed_max={})",
+            r.wheel_base, r.v_max, r.w_max, r.a_max, r.wheel_speed_max
         )
         .replace("inf", "math.inf")
     }
