@@ -25,6 +25,7 @@ from .analysis import (
 from .config import Criteria, Law, Noise
 from .feasibility import Feasibility, FeasibilityWarning, Peak, feasibility
 from .maps import MapData
+from .plant import Plant, PlantSpread
 from .simulate import SimulationResult, simulate
 from .sweep import run_sweep, sweep  # the function; the module stays importable as wmr_fast.sweep
 
@@ -38,6 +39,8 @@ __all__ = [
     "MapData",
     "Noise",
     "PaperCriterion",
+    "Plant",
+    "PlantSpread",
     "Peak",
     "Reference",
     "ReferenceStopError",

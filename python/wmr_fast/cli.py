@@ -87,6 +87,90 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--a-max", type=float, help="largest wheel acceleration [m/s^2] (default 1)")
     g.add_argument("--wheel-speed-max", type=float, help="largest wheel speed [m/s] (default inf)")
     g.add_argument("--law", choices=("linear", "nonlinear", "scheduled"), help="control law")
+    g = p.add_argument_group(
+        "the real robot against the controller's model (docs/MODEL.md; a range LO:HI draws one "
+        "robot per scenario or rollout from --seed)"
+    )
+    g.add_argument("--delay", metavar="N|LO:HI", help="actuation delay in whole steps (default 0)")
+    g.add_argument(
+        "--wheel-base-scale", metavar="S|LO:HI",
+        help="real wheel base / the controller's (default 1)",
+    )  # fmt: skip
+    g.add_argument(
+        "--wheel-scale", metavar="S|R,L|LO:HI",
+        help="each wheel's ground speed / its command, both wheels or right,left (default 1)",
+    )  # fmt: skip
+
+
+def _plant_value(key: str, value: Any, whole: bool) -> Any:
+    """A plant option: a number (fixed), ``"LO:HI"`` (a range, as a tuple) or, for
+    ``wheel_scale``, ``"R,L"`` / ``[R, L]`` (a fixed pair, as a list)."""
+    flag = key.replace("_", "-")
+    kind = "a whole number of steps N or LO:HI" if whole else "a number S or LO:HI"
+    if key == "wheel_scale":
+        kind = "a number S, R,L or LO:HI"
+
+    def num(text: Any) -> Any:
+        if isinstance(text, bool):
+            raise UsageError(f"{flag}: expected {kind}, got {text!r}")
+        if whole:
+            if isinstance(text, int):
+                return text
+            try:
+                return int(str(text).strip())
+            except ValueError:
+                raise UsageError(f"{flag}: expected {kind}, got {text!r}") from None
+        if isinstance(text, (int, float)):
+            return float(text)
+        try:
+            return float(str(text).strip())
+        except ValueError:
+            raise UsageError(f"{flag}: expected {kind}, got {text!r}") from None
+
+    if isinstance(value, list):
+        if key == "wheel_scale" and len(value) == 2:
+            return [num(x) for x in value]
+        raise UsageError(f"{flag}: expected {kind}, got {value!r}")
+    if isinstance(value, str) and ":" in value:
+        parts = value.split(":")
+        if len(parts) != 2:
+            raise UsageError(f"{flag}: expected {kind}, got {value!r}")
+        lo, hi = num(parts[0]), num(parts[1])
+        if lo > hi:
+            raise UsageError(f"{flag}: the range is reversed (LO {lo} > HI {hi}), got {value!r}")
+        return (lo, hi)
+    if key == "wheel_scale" and isinstance(value, str) and "," in value:
+        return [num(x) for x in _floats(value, 2, flag)]
+    return num(value)
+
+
+def _plant(opts: dict[str, Any]) -> tuple[Any, Any]:
+    """``(Plant or None, PlantSpread or None)`` from the delay and scale options: a spread when
+    any of them is a range, else a fixed plant (None when every one is left out)."""
+    from .plant import Plant, PlantSpread
+
+    vals = {
+        key: None if opts.get(key) is None else _plant_value(key, opts[key], key == "delay")
+        for key in ("delay", "wheel_base_scale", "wheel_scale")
+    }
+    if all(v is None for v in vals.values()):
+        return None, None
+    d = 0 if vals["delay"] is None else vals["delay"]
+    b = 1.0 if vals["wheel_base_scale"] is None else vals["wheel_base_scale"]
+    ws = 1.0 if vals["wheel_scale"] is None else vals["wheel_scale"]
+    if not any(isinstance(v, tuple) for v in (d, b, ws)):
+        return Plant(delay_steps=d, wheel_base_scale=b, wheel_scale=ws), None
+    if isinstance(ws, list):
+        raise UsageError(
+            "wheel-scale: a fixed R,L pair cannot go with a range of another plant option; give "
+            "LO:HI (each wheel drawn in it) or one number"
+        )
+
+    def pair(x: Any) -> tuple[Any, Any]:
+        return x if isinstance(x, tuple) else (x, x)
+
+    spread = PlantSpread(delay_steps=pair(d), wheel_base_scale=pair(b), wheel_scale=pair(ws))
+    return None, spread
 
 
 def _add_reference_options(g: Any) -> None:
@@ -211,7 +295,8 @@ _SWEEP_KEYS = {
     "k11", "k23", "log", "samples", "seed", "base_gains", "reference", "ts", "duration",
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
-    "progress", "radius", "center", "speed", "wheel_speed_max",
+    "progress", "radius", "center", "speed", "wheel_speed_max", "delay", "wheel_base_scale",
+    "wheel_scale",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
 _RANGE_HELP = (
@@ -379,6 +464,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     noise = _noise(opts)
     ref = _reference(opts)
     robot = _robot(opts)
+    plant, spread = _plant(opts)
     out = Path(opts["out"] or "out")
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -417,6 +503,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
             progress=opts["progress"],
             tile_cells=opts["tile_cells"],
             resume=bool(opts["resume"]),
+            plant=plant,
+            plant_spread=spread,
         )
     finally:
         if client is not None:
@@ -451,7 +539,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
         "sampled_spectral_radius",
         "timings": timings,
         "inputs": {k: _attr(ds, k) for k in ("reference", "robot", "law", "criteria", "noise",
-                   "seed", "samples", "init_spread", "base_gains", "version")},
+                   "seed", "samples", "init_spread", "base_gains", "plant", "linear_delay_steps",
+                   "version")},
         "grid": {"k11": k11.tolist(), "k23": k23.tolist()},
         "files": {"map": "map.nc", "picture": "map.png"},
     }  # fmt: skip
@@ -577,10 +666,23 @@ def _run_simulate(args: argparse.Namespace) -> int:
     poses = _poses(opts["pose"])
     law = Law(opts["law"] or "linear")
     seed = opts["seed"]
+    plant, spread = _plant(opts)
+    if spread is not None:  # one robot per rollout, drawn as a sweep draws its scenarios'
+        from .plant import Plant
+
+        plant = Plant.from_table(spread.draw(seed, poses.shape[0]))
     r = simulate(
-        ref, gains, poses, robot=robot, law=law, record=True, noise=_noise(opts), seed=seed
-    )
+        ref, gains, poses, robot=robot, law=law, record=True, noise=_noise(opts), seed=seed,
+        plant=plant,
+    )  # fmt: skip
     print(f"reference  {ref.kind}, Ts={ref.ts} s, N={ref.steps}; robot {robot}")
+    if plant is not None:
+        for b, row in enumerate(plant.table):
+            which = f"rollout {b}" if len(plant) > 1 else "every rollout"
+            print(
+                f"plant      {which}: delay {int(row[0])} steps, wheel base x{row[1]:.6g}, "
+                f"wheels x{row[2]:.6g} (R) x{row[3]:.6g} (L)"
+            )
     for b in range(len(r)):
         e = r.final_error[b]
         print(
@@ -589,7 +691,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
             f"  settling={r.settling_time[b]:.3f} s  saturated={100 * r.saturated_fraction[b]:.1f}%"
         )
     if opts["out"]:
-        _write_rollouts(opts["out"], ref, robot, r)
+        _write_rollouts(opts["out"], ref, robot, r, plant)
     return 0
 
 
@@ -599,7 +701,7 @@ def _default_wheel_base() -> float:
     return float(Robot().wheel_base)
 
 
-def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any) -> None:
+def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any, plant: Any = None) -> None:
     import os
     from pathlib import Path
 
@@ -616,9 +718,11 @@ def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any) -> None:
         raise UsageError(f"out: cannot create {folder!r}: {exc.strerror}") from None
     e = tracking_errors(ref, r.poses)
     n = ref.steps
-    half = (robot.wheel_base if robot is not None else _default_wheel_base()) / 2
+    half0 = (robot.wheel_base if robot is not None else _default_wheel_base()) / 2
     rows = []
     for b in range(len(r)):
+        # The wheels' ground speeds: on the real wheel base s_B L with a plant.
+        half = half0 if plant is None else half0 * plant.table[min(b, len(plant) - 1), 1]
         u = np.vstack([r.inputs[b], np.full((1, 2), np.nan)])  # no input after the last sample
         wheels = np.column_stack([u[:, 0] + u[:, 1] * half, u[:, 0] - u[:, 1] * half])
         rows.append(

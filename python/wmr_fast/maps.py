@@ -19,6 +19,7 @@ __all__ = [
     "ROLLOUT_VARS",
     "LINEAR_VARS",
     "REFERENCE_VARS",
+    "PLANT_VARS",
     "STATISTICS",
     "MapData",
     "best_cell",
@@ -67,6 +68,13 @@ LINEAR_VARS: dict[str, str] = {
 
 _DESCR = {**ROLLOUT_VARS, **LINEAR_VARS}
 _POSE = "initial pose (x [m], y [m], theta [rad]) of each scenario"
+#: The plant of each scenario (docs/MODEL.md, "The real robot"), stored with a map made with a
+#: plant or a spread.
+PLANT_VARS: dict[str, str] = {
+    "delay_steps": "actuation delay of each scenario's robot [control steps]",
+    "wheel_base_scale": "real wheel base / the controller's wheel base, per scenario",
+    "wheel_scale": "each wheel's ground speed / its command (right, left), per scenario",
+}
 _GAIN_ATTRS = {
     "k11": {"units": "1/s", "long_name": "gain k11 (e1 -> v)"},
     "k23": {"units": "1/s", "long_name": "gain k23 (e3 -> w)"},
@@ -113,6 +121,10 @@ class MapData:
         The reference's sample times and its samples (:data:`REFERENCE_VARS`).
     attrs
         Every input, JSON-encoded where not a number, and the timings.
+    plant
+        ``(sample, 4)``: each scenario's plant ``[delay_steps, wheel_base_scale, s_R, s_L]``
+        (:attr:`wmr_fast.Plant.table`), or None for the ideal robot; stored as the variables of
+        :data:`PLANT_VARS`.
     """
 
     k11: F64
@@ -122,6 +134,7 @@ class MapData:
     time: F64
     reference: dict[str, F64]
     attrs: dict[str, Any]
+    plant: F64 | None = None
 
     @classmethod
     def from_cells(
@@ -133,6 +146,7 @@ class MapData:
         time: F64,
         reference: dict[str, F64],
         attrs: dict[str, Any],
+        plant: F64 | None = None,
     ) -> MapData:
         """A map from per-cell columns in row-major (``k11``, then ``k23``) order."""
         shape = (k11.size, k23.size)
@@ -140,21 +154,36 @@ class MapData:
             name: (a.astype(np.int8) if a.dtype == np.bool_ else a).reshape(shape)
             for name, a in flat.items()
         }
-        return cls(k11, k23, cells, initial_pose, time, reference, attrs)
+        return cls(k11, k23, cells, initial_pose, time, reference, attrs, plant)
 
     def _variables(self) -> list[tuple[str, tuple[str, ...], npt.NDArray[Any], dict[str, str]]]:
         """Every variable as ``(name, dims, values, attrs)``: the data, then the coordinates (the
         variables named as their one dimension), in the order xarray writes them."""
         s = self.initial_pose.shape[0]
+        plant: list[tuple[str, tuple[str, ...], npt.NDArray[Any], dict[str, str]]] = []
+        if self.plant is not None:
+            p = self.plant
+            plant = [
+                ("delay_steps", ("sample",), p[:, 0].astype(np.int64),
+                 {"long_name": PLANT_VARS["delay_steps"], "units": "1"}),
+                ("wheel_base_scale", ("sample",), p[:, 1].copy(),
+                 {"long_name": PLANT_VARS["wheel_base_scale"], "units": "1"}),
+                ("wheel_scale", ("sample", "wheel"), p[:, 2:].copy(),
+                 {"long_name": PLANT_VARS["wheel_scale"], "units": "1"}),
+            ]  # fmt: skip
+        wheel: list[tuple[str, tuple[str, ...], npt.NDArray[Any], dict[str, str]]]
+        wheel = [("wheel", ("wheel",), np.array(["right", "left"]), {})] if plant else []
         return [
             *((n, ("k11", "k23"), a, _cell_attrs(n)) for n, a in self.cells.items()),
             ("initial_pose", ("sample", "component"), self.initial_pose, {"long_name": _POSE}),
+            *plant,
             *((n, ("time",), self.reference[n], {"units": u}) for n, u in REFERENCE_VARS.items()),
             ("k11", ("k11",), self.k11, _GAIN_ATTRS["k11"]),
             ("k23", ("k23",), self.k23, _GAIN_ATTRS["k23"]),
             ("sample", ("sample",), np.arange(s), {}),
             ("component", ("component",), np.array(["x", "y", "theta"]), {}),
             ("time", ("time",), self.time, {"units": "s"}),
+            *wheel,
         ]
 
     def __contains__(self, name: object) -> bool:
@@ -190,6 +219,12 @@ class MapData:
 
             cells = {n: arr(n) for n in (*ROLLOUT_VARS, *LINEAR_VARS) if n in nc.variables}
             attrs = {k: _plain(nc.getncattr(k)) for k in nc.ncattrs()}
+            plant = None
+            if all(n in nc.variables for n in PLANT_VARS):
+                plant = np.column_stack(
+                    [arr("delay_steps").astype(np.float64), arr("wheel_base_scale"),
+                     arr("wheel_scale")]
+                )  # fmt: skip
             return cls(
                 arr("k11"),
                 arr("k23"),
@@ -198,6 +233,7 @@ class MapData:
                 arr("time"),
                 {n: arr(n) for n in REFERENCE_VARS if n in nc.variables},
                 attrs,
+                plant,
             )
 
     def to_netcdf(self, path: str | os.PathLike[str]) -> None:

@@ -14,7 +14,14 @@ if TYPE_CHECKING:
 
     from .maps import MapData
 
-__all__ = ["map_figure", "map_subtitle", "plot_map", "plot_rollout", "rollout_figure"]
+__all__ = [
+    "map_figure",
+    "map_subtitle",
+    "plant_text",
+    "plot_map",
+    "plot_rollout",
+    "rollout_figure",
+]
 
 
 def _figure(nrows: int, ncols: int, **kwargs: Any) -> tuple[Any, Any]:
@@ -71,6 +78,46 @@ def _g(x: Any) -> str:
     return f"{float(x):.3g}"
 
 
+def _range(x: Any, unit: str = "") -> str:
+    if isinstance(x, list) and len(x) == 2 and x[0] != x[1]:
+        return f"{_g(x[0])}–{_g(x[1])}{unit}"
+    return f"{_g(x[0] if isinstance(x, list) else x)}{unit}"
+
+
+def plant_text(attrs: Any) -> str:
+    """The plant of a map in a few words (``""`` for the ideal robot), with the delay the linear
+    panel was computed with."""
+    plant = _attr(attrs, "plant")
+    if not isinstance(plant, dict):
+        return ""
+    kind = plant.get("kind")
+    if kind not in ("fixed", "spread"):
+        text = "plant per scenario"
+    else:
+        bits = []
+        d = plant.get("delay_steps", 0)
+        if d not in (0, [0, 0]):
+            one = d in (1, [1, 1])
+            bits.append(f"delay {_range(d)} step{'' if one else 's'}")
+        b = plant.get("wheel_base_scale", 1.0)
+        if b not in (1.0, [1.0, 1.0]):
+            bits.append(f"wheel base ×{_range(b)}")
+        ws = plant.get("wheel_scale", [1.0, 1.0])
+        if ws != [1.0, 1.0]:
+            if kind == "spread":
+                bits.append(f"each wheel ×{_range(ws)}")
+            else:
+                bits.append(f"wheels ×{_g(ws[0])} (R), ×{_g(ws[1])} (L)")
+        text = ("robots drawn per scenario: " if kind == "spread" else "plant ") + (
+            ", ".join(bits) or "ideal"
+        )
+    lin = _attr(attrs, "linear_delay_steps")
+    if isinstance(lin, int) and lin > 0:
+        worst = " (the worst case)" if kind != "fixed" else ""
+        text += f"; linear panel with {lin} step{'' if lin == 1 else 's'} of delay{worst}"
+    return text
+
+
 def map_subtitle(attrs: Any) -> str:
     """What a map shows, in one or two lines: the reference, the robot's limits, the fixed gains,
     the law and the scenarios (from the map's attributes; missing ones are left out)."""
@@ -98,6 +145,9 @@ def map_subtitle(attrs: Any) -> str:
             parts.append("robot " + ", ".join(lim) if lim else "robot without limits")
         else:
             parts.append("robot without limits")
+    plant = plant_text(attrs)
+    if plant:
+        parts.append(plant)
     base = _attr(attrs, "base_gains")
     if isinstance(base, list) and len(base) == 2:
         names = ("k12", "k13", "k21", "k22")
@@ -161,6 +211,12 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     log11, log23 = _is_log(k11), _is_log(k23)
     e11, e23 = _edges(k11, log11), _edges(k23, log23)
     ts = float(ds.attrs.get("ts", np.nan))
+    # The e1 channel's sampled bound k11 Ts < 2 sin(pi / (2 (2d + 1))) under d steps of delay
+    # (SPEC §9): 2 for d = 0, 1 for d = 1, 0.618, 0.445, ...
+    delay = _attr(ds.attrs, "linear_delay_steps")
+    delay = delay if isinstance(delay, int) and delay > 0 else 0
+    bound = 2.0 * np.sin(np.pi / (2 * (2 * delay + 1)))
+    bound_text = f"k11·Ts = {bound:.3g}"
     # A fixed layout: constrained layout and tight bounding boxes cost most of the drawing time.
     fig, axes = _figure(1, 3, figsize=(17, 6.4))
     fig.subplots_adjust(left=0.045, right=0.975, bottom=0.2, top=0.8, wspace=0.28)
@@ -226,8 +282,8 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         if log23:
             ax.set_yscale("log")
             _plain_log_ticks(ax.yaxis)
-        if np.isfinite(ts) and e11[0] < 2 / ts < e11[-1]:
-            ax.axvline(2 / ts, color="k", ls=":", lw=1.5, label="k11·Ts = 2")
+        if np.isfinite(ts) and e11[0] < bound / ts < e11[-1]:
+            ax.axvline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
         if paper is not None and k11.size > 1 and k23.size > 1 and 0 < paper.sum() < paper.size:
             ax.contour(
                 k11,
@@ -253,7 +309,12 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     handles = [
         Line2D([], [], color=c, ls=s, label=lbl)
         for c, s, lbl in (
-            ("k", ":", "k11·Ts = 2 (sampled-loop bound of the e1 channel)"),
+            (
+                "k",
+                ":",
+                f"{bound_text} (sampled-loop bound of the e1 channel"
+                + (f", {delay} step{'s' if delay > 1 else ''} of delay)" if delay else ")"),
+            ),
             (
                 "c",
                 "-",

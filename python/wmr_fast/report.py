@@ -202,10 +202,14 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         gains[0][0], gains[1][2] = best["k11"], best["k23"]
 
     # The best cell's scenarios, re-run: the worst by ISE (diverged first), then by final error.
+    from .plant import Plant
+
     poses = m.initial_pose
+    plant = None if m.plant is None else Plant.from_table(m.plant)
     r = simulate(
         inputs["reference"], gains, poses, robot=inputs["robot"], law=inputs["law"],
         record=True, criteria=inputs["criteria"], noise=inputs["noise"], seed=inputs["seed"],
+        plant=plant,
     )  # fmt: skip
     final = np.hypot(r.final_error[:, 0], r.final_error[:, 1])
     worst = np.lexsort((-final, -np.nan_to_num(r.ise, posinf=np.finfo(float).max)))

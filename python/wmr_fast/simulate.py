@@ -13,6 +13,7 @@ from ._arrays import F64, as_f64, check_threads, memory_limit
 from ._units import check_units
 from .config import Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
+from .plant import Plant, plant_table
 
 __all__ = ["SimulationResult", "simulate", "normalize_batch"]
 
@@ -143,6 +144,7 @@ def simulate(
     criteria: Criteria | None = None,
     noise: Noise | None = None,
     seed: int = 0,
+    plant: Plant | None = None,
 ) -> SimulationResult:
     """Run B closed-loop rollouts along ``reference`` (``docs/MODEL.md``, "One control step").
 
@@ -168,6 +170,11 @@ def simulate(
     noise, seed
         Disturbances (:class:`wmr_fast.Noise`), drawn from streams keyed by ``(seed, b)`` for
         rollout ``b``.
+    plant
+        The real robot against the controller's model (:class:`wmr_fast.Plant`): actuation
+        delay and wheel-base and wheel-radius mismatch, shared or one per rollout; ``None`` is
+        the ideal robot. With ``record=True`` the ``inputs`` are the ``(v, w)`` the body moved
+        with (after the delay, the limits, the lag and the mismatch).
 
     Returns
     -------
@@ -186,6 +193,8 @@ def simulate(
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     check_units(reference=ref, robot=opts["robot"], poses=p, stacklevel=2)
     warn_if_infeasible(ref, opts["robot"])
+    table = plant_table(plant, ref, max(k.shape[0], p.shape[0]))
+    extra: dict[str, Any] = {} if table is None else {"plant": table}
     out = _core.simulate(
         ref,
         k,
@@ -194,5 +203,6 @@ def simulate(
         threads=check_threads(threads),
         record_limit=memory_limit(),
         **opts,
+        **extra,
     )
     return SimulationResult(**out)

@@ -33,6 +33,7 @@ from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
 from .maps import LINEAR_VARS, ROLLOUT_VARS, STATISTICS, MapData
+from .plant import Plant, PlantSpread, delay_limit, plant_table
 from .simulate import core_options
 
 if TYPE_CHECKING:
@@ -55,19 +56,27 @@ LINEAR_ROWS = 1 << 15
 
 @dataclass(frozen=True)
 class TileJob:
-    """What every tile of one sweep shares (pickled once per Dask worker)."""
+    """What every tile of one sweep shares (pickled with each Dask task).
+
+    ``plant`` is the core's ``(P, 4)`` plant table (P 1 or the scenarios; None: the ideal
+    robot), ``delay_steps`` the delay of the linear verdicts."""
 
     reference: _core.Reference
     poses: F64
     options: dict[str, Any]
     threads: int | None
+    plant: F64 | None = None
+    delay_steps: int = 0
 
 
 def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) -> dict[str, F64]:
     """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell (the
     variables of :data:`wmr_fast.maps.ROLLOUT_VARS`); adds its seconds to ``timings`` if given."""
     t0 = time.perf_counter()
-    cells = _core.grid_stats(job.reference, gains, job.poses, threads=job.threads, **job.options)
+    extra: dict[str, Any] = {} if job.plant is None else {"plant": job.plant}
+    cells = _core.grid_stats(
+        job.reference, gains, job.poses, threads=job.threads, **job.options, **extra
+    )
     if timings is not None:
         timings["rollouts_s"] = timings.get("rollouts_s", 0.0) + (time.perf_counter() - t0)
     return cells
@@ -85,6 +94,7 @@ def linear_cells(job: TileJob, gains: F64) -> dict[str, F64]:
             zeta=opts["zeta"],
             g=opts["g"],
             threads=job.threads,
+            delay_steps=job.delay_steps,
         )
         for a in range(0, gains.shape[0], LINEAR_ROWS)
     ]
@@ -150,6 +160,44 @@ def _robot_state(robot: _core.Robot | None) -> dict[str, float] | None:
     }
 
 
+def _plant_state(plant: Plant | None, spread: PlantSpread | None) -> dict[str, Any] | None:
+    if spread is not None:
+        return {
+            "kind": "spread",
+            "delay_steps": list(spread.delay_steps),
+            "wheel_base_scale": list(spread.wheel_base_scale),
+            "wheel_scale": list(spread.wheel_scale),
+        }
+    if plant is None:
+        return None
+    if len(plant) == 1:
+        row = plant.table[0]
+        return {
+            "kind": "fixed",
+            "delay_steps": int(row[0]),
+            "wheel_base_scale": float(row[1]),
+            "wheel_scale": [float(row[2]), float(row[3])],
+        }
+    return {"kind": "per scenario (the variables delay_steps, wheel_base_scale, wheel_scale)"}
+
+
+def _sweep_plant(
+    plant: Any, spread: Any, reference: _core.Reference, samples: int, seed: int
+) -> F64 | None:
+    """The core's plant table of a sweep: a fixed Plant (shared or one per scenario) or a
+    spread drawn per scenario from ``(seed, sample)``; None for the ideal robot."""
+    if spread is None:
+        return plant_table(plant, reference, samples)
+    if plant is not None:
+        raise ValueError("plant_spread: give a plant or a plant_spread, not both")
+    if not isinstance(spread, PlantSpread):
+        raise TypeError(
+            f"plant_spread: expected a wmr_fast.PlantSpread or None, got {type(spread).__name__}"
+        )
+    delay_limit(np.array([[spread.delay_steps[1], 1.0, 1.0, 1.0]]), reference)
+    return spread.draw(seed, samples)
+
+
 def _fingerprint(inputs: dict[str, Any], arrays: list[F64]) -> str:
     h = hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode())
     for a in arrays:
@@ -207,6 +255,8 @@ def run_sweep(
     criteria: Criteria | None = None,
     tile_cells: int | None = None,
     resume: bool = True,
+    plant: Plant | None = None,
+    plant_spread: PlantSpread | None = None,
 ) -> MapData:
     """A Monte-Carlo stability map over ``(k11, k23)``, as plain arrays (:func:`sweep` labels it).
 
@@ -246,13 +296,22 @@ def run_sweep(
         Cells per tile (default: about ``2**24`` robot-steps per tile).
     resume
         With a checkpoint: keep its finished tiles (``False`` starts afresh).
+    plant
+        A fixed real robot (:class:`wmr_fast.Plant`: delay, wheel-base and wheel-radius
+        mismatch), shared by every scenario or one per scenario (``S`` values).
+    plant_spread
+        A population of robots instead (:class:`wmr_fast.PlantSpread`): each scenario draws its
+        own plant from ``(seed, sample)``, the same in every cell. The linear verdicts take the
+        largest delay of the plants (the worst case); they do not see the scales.
 
     Returns
     -------
     MapData
         On ``(k11, k23)``: the variables of :data:`wmr_fast.maps.ROLLOUT_VARS` and
-        :data:`wmr_fast.maps.LINEAR_VARS`; ``initial_pose (sample, 3)``, the reference's samples,
-        and attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
+        :data:`wmr_fast.maps.LINEAR_VARS`; ``initial_pose (sample, 3)`` (with a plant also
+        ``delay_steps (sample,)``, ``wheel_base_scale (sample,)``, ``wheel_scale (sample, 2)``:
+        ``simulate(..., plant=Plant(those))`` re-runs any cell), the reference's samples, and
+        attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
         writes it.
 
     Warns
@@ -296,6 +355,8 @@ def run_sweep(
         )
 
     poses = _core.initial_poses(reference, spread, opts["seed"], n_samples)
+    table = _sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"])
+    lin_delay = 0 if table is None else int(table[:, 0].max())
     gains = np.repeat(base.reshape(1, 6), n_cells, axis=0)
     gains[:, 0] = np.repeat(g11, g23.size)
     gains[:, 5] = np.tile(g23, g11.size)
@@ -311,11 +372,14 @@ def run_sweep(
         "samples": n_samples,
         "init_spread": list(spread),
         "base_gains": base.tolist(),
+        "plant": _plant_state(plant, plant_spread),
+        "linear_delay_steps": lin_delay,
     }
     fp = _fingerprint(
         # The statistics' definition too: a checkpoint of an older definition is not reused.
         {**inputs, "tile_cells": tile_cells, "statistics": STATISTICS},
-        [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w],
+        [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w]
+        + ([] if table is None else [table]),
     )
     store = None if checkpoint is None else Checkpoint(checkpoint, fp, resume=resume)
 
@@ -330,7 +394,14 @@ def run_sweep(
             if got is not None and all(k in got and got[k].shape == (b - a,) for k in ROLLOUT_VARS):
                 results[t] = {k: got[k] for k in ROLLOUT_VARS}
     pending = [tile for tile in tiles if tile[0] not in results]
-    job = TileJob(reference=reference, poses=poses, options=opts, threads=threads)
+    job = TileJob(
+        reference=reference,
+        poses=poses,
+        options=opts,
+        threads=threads,
+        plant=table,
+        delay_steps=lin_delay,
+    )
 
     def finish(t: int, cells: dict[str, F64]) -> None:
         results[t] = cells
@@ -369,6 +440,16 @@ def run_sweep(
         title="wmr_fast Monte-Carlo stability map over (k11, k23)",
         statistics=STATISTICS,
     )
+    if lin_delay:
+        worst = (
+            " (the largest of the scenarios' delays: the worst case)"
+            if (table is not None and table.shape[0] > 1 and (table[:, 0] != lin_delay).any())
+            else ""
+        )
+        attrs["linear_delay_comment"] = (
+            f"the linear verdicts are computed with {lin_delay} step(s) of actuation delay{worst};"
+            " they do not see the wheel-base or wheel-radius scales"
+        )
     attrs["timings"] = json.dumps(
         {
             "setup_s": t_roll - t_start,
@@ -388,7 +469,10 @@ def run_sweep(
         "reference_v": reference.v,
         "reference_w": reference.w,
     }
-    return MapData.from_cells(g11, g23, cells, poses, reference.t, samples_of, attrs)
+    scenario_plant = None if table is None else np.broadcast_to(table, (n_samples, 4)).copy()
+    return MapData.from_cells(
+        g11, g23, cells, poses, reference.t, samples_of, attrs, plant=scenario_plant
+    )
 
 
 def _labelled(run: Callable[_P, MapData]) -> Callable[_P, xr.Dataset]:
