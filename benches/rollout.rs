@@ -23,10 +23,7 @@ fn bench(c: &mut Criterion) {
     // B = 1: the latency of one rollout (one padded chunk), what a B = 1 call of simulate waits for.
     for (b, n) in [(1, 909), (64, 1000), (4096, 100), (4096, 1000)] {
         let (r, cfg, gains, poses) = common::setup(b, n);
-        let batch = Batch::Broadcast {
-            gains: &gains,
-            poses: &poses,
-        };
+        let batch = Batch::broadcast(&gains, &poses);
         let mut out = vec![Outcome::default(); b];
         group.throughput(Throughput::Elements((b * n) as u64));
         let id = |name: &str| BenchmarkId::new(name, format!("B={b}/N={n}"));
@@ -41,10 +38,7 @@ fn bench(c: &mut Criterion) {
     }
     let (b, n) = (4096, 1000);
     let (r, _, gains, poses) = common::setup(b, n);
-    let batch = Batch::Broadcast {
-        gains: &gains,
-        poses: &poses,
-    };
+    let batch = Batch::broadcast(&gains, &poses);
     let mut out = vec![Outcome::default(); b];
     let (mut rp, mut ri) = (vec![0.0; b * 3 * (n + 1)], vec![0.0; b * 2 * n]);
     group.throughput(Throughput::Elements((b * n) as u64));

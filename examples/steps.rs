@@ -26,10 +26,7 @@ fn main() {
         .unwrap_or_else(|| panic!("unknown case {case}"))
         .1;
     let record = case == "record";
-    let batch = Batch::Broadcast {
-        gains: &gains,
-        poses: &poses,
-    };
+    let batch = Batch::broadcast(&gains, &poses);
     let mut out = vec![Outcome::default(); b];
     let (mut rp, mut ri) = if record {
         (vec![0.0; b * 3 * (n + 1)], vec![0.0; b * 2 * n])

@@ -376,10 +376,13 @@ def simulate(
     lag_tau: float = 0.0,
     seed: int = 0,
     record_limit: int | None = None,
+    plant: npt.NDArray[np.float64] | None = None,
 ) -> dict[str, npt.NDArray[Any]]:
     """The raw batch kernel behind :func:`wmr_fast.simulate`: gains ``(G, 6)`` and poses
     ``(P, 3)`` as contiguous float64. ``grid=True`` runs every gain row against every pose (rollout
-    ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast."""
+    ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast. ``plant``: ``(Q, 4)``
+    rows ``[delay_steps, wheel_base_scale, wheel_scale_right, wheel_scale_left]``, one shared or
+    one per rollout (per pose with ``grid=True``)."""
 
 def grid_stats(
     reference: Reference,
@@ -399,9 +402,10 @@ def grid_stats(
     slip_std: float = 0.0,
     lag_tau: float = 0.0,
     seed: int = 0,
+    plant: npt.NDArray[np.float64] | None = None,
 ) -> dict[str, npt.NDArray[np.float64]]:
     """A map's tile: every gain row of ``(C, 6)`` against every pose of ``(S, 3)`` (sample ``s``
-    of each cell starts from pose ``s``), reduced per row to the statistics of
+    of each cell starts from pose ``s`` on plant row ``s``, or the one shared row), reduced per row to the statistics of
     :data:`wmr_fast.maps.ROLLOUT_VARS` (``(C,)`` each): medians as ``numpy.median``, 95th
     percentiles as ``numpy.quantile`` (default linear method), a diverged scenario as ``inf``
     and ``inf`` where an interpolation reaches one (:data:`wmr_fast.maps.STATISTICS`)."""
@@ -413,6 +417,19 @@ def initial_poses(
     ``[-spread, spread]`` in the reference's frame at ``t_0`` (along, across, heading), so
     ``q_0 = q_r(0) - (R(theta_r)^T (d1, d2), d3)``; sample ``s`` is drawn from ChaCha8 keyed by
     ``seed`` on stream ``s``, the same whatever else is drawn."""
+
+def plant_scenarios(
+    *,
+    delay_steps: tuple[int, int],
+    wheel_base_scale: tuple[float, float],
+    wheel_scale: tuple[float, float],
+    seed: int,
+    samples: int,
+) -> npt.NDArray[np.float64]:
+    """The plants of a map's scenarios, ``(samples, 4)`` rows ``[delay_steps, wheel_base_scale,
+    wheel_scale_right, wheel_scale_left]``: per scenario an integer delay uniform in ``lo..hi``
+    (inclusive), the wheel-base scale and each wheel's scale uniform in ``[lo, hi]``; scenario
+    ``s`` from ``(seed, s)`` alone, on a stream of its own."""
 
 # --- linear analysis (wmr_fast.analysis wraps these) ---------------------------------------------
 

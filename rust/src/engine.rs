@@ -60,7 +60,7 @@ pub fn validate(
 ) -> Result<usize> {
     reference.validate()?;
     cfg.validate()?;
-    let b = batch.validate()?;
+    let b = batch.validate(reference.steps())?;
     if record {
         let bytes = record_bytes(b, reference.steps());
         if bytes > record_limit {

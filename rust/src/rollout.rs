@@ -140,28 +140,138 @@ impl Config {
     }
 }
 
-/// How rollouts get their gains and initial poses.
+/// The real robot against the controller's model (SPEC §9), per rollout and constant over it:
+/// the commands reach the wheels `delay_steps` steps late, each wheel's ground speed is its speed
+/// times `wheel_scale` (right, left: wheel-radius errors), and the real wheel base is
+/// `wheel_base_scale` times the controller's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plant {
+    pub delay_steps: usize,
+    pub wheel_base_scale: f64,
+    pub wheel_scale: [f64; 2],
+}
+
+impl Default for Plant {
+    fn default() -> Self {
+        Self {
+            delay_steps: 0,
+            wheel_base_scale: 1.0,
+            wheel_scale: [1.0, 1.0],
+        }
+    }
+}
+
+impl Plant {
+    /// The most steps a delay may have: fewer than the reference's, and small enough for the
+    /// kernel's per-rollout command queue.
+    pub const MAX_DELAY: usize = 1 << 16;
+
+    /// A plant from a row `[delay_steps, wheel_base_scale, wheel_scale_right, wheel_scale_left]`.
+    pub fn from_row(row: [f64; 4]) -> Result<Self> {
+        let d = row[0];
+        if !(d.is_finite() && d >= 0.0 && d.fract() == 0.0 && d <= Self::MAX_DELAY as f64) {
+            return Err(invalid(
+                "delay_steps",
+                format!(
+                    "must be a whole number of steps in [0, {}], got {d}",
+                    Self::MAX_DELAY
+                ),
+            ));
+        }
+        let p = Self {
+            delay_steps: d as usize,
+            wheel_base_scale: row[1],
+            wheel_scale: [row[2], row[3]],
+        };
+        p.check_scales()?;
+        Ok(p)
+    }
+
+    fn check_scales(&self) -> Result<()> {
+        let s = self.wheel_base_scale;
+        if !(s.is_finite() && s > 0.0) {
+            return Err(invalid(
+                "wheel_base_scale",
+                format!("must be finite and > 0, got {s}"),
+            ));
+        }
+        for (i, s) in self.wheel_scale.iter().enumerate() {
+            if !(s.is_finite() && *s > 0.0) {
+                return Err(invalid(
+                    "wheel_scale",
+                    format!("must be finite and > 0, got {s} at index {i}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the plant for a reference of `steps` steps.
+    pub fn validate(&self, steps: usize) -> Result<()> {
+        if self.delay_steps >= steps || self.delay_steps > Self::MAX_DELAY {
+            return Err(invalid(
+                "delay_steps",
+                format!(
+                    "must be below the reference's {steps} steps (and at most {}), got {}",
+                    Self::MAX_DELAY,
+                    self.delay_steps
+                ),
+            ));
+        }
+        self.check_scales()
+    }
+
+    /// Whether the wheels' ground speeds or the wheel base differ from the model.
+    pub fn mismatched(&self) -> bool {
+        self.wheel_base_scale != 1.0 || self.wheel_scale != [1.0, 1.0]
+    }
+}
+
+/// How rollouts get their gains, initial poses and plants.
 #[derive(Clone, Copy, Debug)]
-pub enum Batch<'a> {
-    /// `gains` and `poses` each hold 1 or B entries (one is broadcast); rollout `b` is sample `b`.
-    Broadcast {
-        gains: &'a [Gains],
-        poses: &'a [[f64; 3]],
-    },
+pub struct Batch<'a> {
+    pub gains: &'a [Gains],
+    pub poses: &'a [[f64; 3]],
+    /// None (every rollout the nominal plant), one (shared), or one per rollout (broadcast) or
+    /// per scenario (grid).
+    pub plants: &'a [Plant],
     /// Every gain against every pose (a tile of a map): rollout `b` runs `gains[b / S]` from
-    /// `poses[b % S]` as sample `b % S`, `S = poses.len()` (common random numbers across cells).
-    Grid {
-        gains: &'a [Gains],
-        poses: &'a [[f64; 3]],
-    },
+    /// `poses[b % S]` with `plants[b % S]` as sample `b % S`, `S = poses.len()` (common random
+    /// numbers across cells). Otherwise `gains`, `poses` and `plants` each hold 1 or B entries
+    /// (one is broadcast), and rollout `b` is sample `b`.
+    pub grid: bool,
+}
+
+impl<'a> Batch<'a> {
+    /// `gains` and `poses` each with 1 or B entries; the nominal plant.
+    pub fn broadcast(gains: &'a [Gains], poses: &'a [[f64; 3]]) -> Self {
+        Self {
+            gains,
+            poses,
+            plants: &[],
+            grid: false,
+        }
+    }
+
+    /// Every gain against every pose; the nominal plant.
+    pub fn grid(gains: &'a [Gains], poses: &'a [[f64; 3]]) -> Self {
+        Self {
+            grid: true,
+            ..Self::broadcast(gains, poses)
+        }
+    }
+
+    /// The same batch with these plants.
+    pub fn with_plants(self, plants: &'a [Plant]) -> Self {
+        Self { plants, ..self }
+    }
 }
 
 impl Batch<'_> {
-    /// Number of rollouts, after checking the shapes and values.
-    pub fn validate(&self) -> Result<usize> {
-        let (gains, poses) = match self {
-            Batch::Broadcast { gains, poses } | Batch::Grid { gains, poses } => (gains, poses),
-        };
+    /// Number of rollouts, after checking the shapes and values (plants against a reference of
+    /// `steps` steps).
+    pub fn validate(&self, steps: usize) -> Result<usize> {
+        let (gains, poses) = (self.gains, self.poses);
         if gains.is_empty() {
             return Err(invalid("gains", "the batch is empty"));
         }
@@ -170,38 +280,72 @@ impl Batch<'_> {
         }
         all_finite("gains", gains.as_flattened())?;
         all_finite("initial_poses", poses.as_flattened())?;
-        match self {
-            Batch::Grid { .. } => gains
+        for p in self.plants {
+            p.validate(steps)?;
+        }
+        let n = self.plants.len();
+        if self.grid {
+            if n > 1 && n != poses.len() {
+                return Err(invalid(
+                    "plant",
+                    format!(
+                        "has {n} rows, one per scenario ({}) or one expected",
+                        poses.len()
+                    ),
+                ));
+            }
+            return gains
                 .len()
                 .checked_mul(poses.len())
-                .ok_or_else(|| invalid("gains", "the grid is too large")),
-            Batch::Broadcast { .. } => {
-                let (g, p) = (gains.len(), poses.len());
-                if g != p && g != 1 && p != 1 {
-                    return Err(invalid(
-                        "gains",
-                        format!("batch of {g} does not match initial_poses' batch of {p}"),
-                    ));
-                }
-                Ok(g.max(p))
-            }
+                .ok_or_else(|| invalid("gains", "the grid is too large"));
         }
+        let (g, p) = (gains.len(), poses.len());
+        if g != p && g != 1 && p != 1 {
+            return Err(invalid(
+                "gains",
+                format!("batch of {g} does not match initial_poses' batch of {p}"),
+            ));
+        }
+        let b = g.max(p);
+        if n > 1 && b > 1 && n != b {
+            return Err(invalid(
+                "plant",
+                format!("batch of {n} does not match the batch of {b}"),
+            ));
+        }
+        Ok(b.max(n))
     }
 
     /// Gains, initial pose and sample index of rollout `b`.
     #[inline]
     pub fn rollout(&self, b: usize) -> (&Gains, [f64; 3], u64) {
-        match *self {
-            Batch::Broadcast { gains, poses } => (
+        let (gains, poses) = (self.gains, self.poses);
+        if self.grid {
+            let s = poses.len();
+            (&gains[b / s], poses[b % s], (b % s) as u64)
+        } else {
+            (
                 &gains[if gains.len() == 1 { 0 } else { b }],
                 poses[if poses.len() == 1 { 0 } else { b }],
                 b as u64,
-            ),
-            Batch::Grid { gains, poses } => {
-                let s = poses.len();
-                (&gains[b / s], poses[b % s], (b % s) as u64)
-            }
+            )
         }
+    }
+
+    /// The plant of rollout `b`.
+    #[inline]
+    pub fn plant(&self, b: usize) -> Plant {
+        match self.plants.len() {
+            0 => Plant::default(),
+            1 => self.plants[0],
+            _ if self.grid => self.plants[b % self.poses.len()],
+            _ => self.plants[b],
+        }
+    }
+
+    /// The largest delay of any rollout.
+    pub fn max_delay(&self) -> usize {
+        self.plants.iter().map(|p| p.delay_steps).max().unwrap_or(0)
     }
 }
 

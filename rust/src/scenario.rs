@@ -4,6 +4,7 @@
 
 use crate::error::{invalid, Result};
 use crate::reference::Reference;
+use crate::rollout::Plant;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 use std::f64::consts::TAU;
@@ -15,6 +16,7 @@ pub enum Purpose {
     InitialPose = 0,
     PoseNoise = 1,
     Slip = 2,
+    Plant = 3,
 }
 
 /// A generator for one `(seed, purpose, sample)`.
@@ -80,6 +82,81 @@ pub fn initial_poses(
     Ok(out)
 }
 
+/// The ranges a population of robots is drawn from (SPEC §9): inclusive integer delays, and
+/// uniform scales of the wheel base and of each wheel (independently).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantSpread {
+    pub delay_steps: (usize, usize),
+    pub wheel_base_scale: (f64, f64),
+    pub wheel_scale: (f64, f64),
+}
+
+impl PlantSpread {
+    fn validate(&self) -> Result<()> {
+        let (lo, hi) = self.delay_steps;
+        if lo > hi {
+            return Err(invalid(
+                "delay_steps",
+                format!("the spread ({lo}, {hi}) is reversed"),
+            ));
+        }
+        if hi > Plant::MAX_DELAY {
+            return Err(invalid(
+                "delay_steps",
+                format!("must be at most {}, got {hi}", Plant::MAX_DELAY),
+            ));
+        }
+        for (name, (lo, hi)) in [
+            ("wheel_base_scale", self.wheel_base_scale),
+            ("wheel_scale", self.wheel_scale),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0) {
+                return Err(invalid(
+                    name,
+                    format!("the spread ({lo}, {hi}) must be finite and > 0"),
+                ));
+            }
+            if lo > hi {
+                return Err(invalid(
+                    name,
+                    format!("the spread ({lo}, {hi}) is reversed"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The plants of `samples` scenarios drawn from `spread`, scenario `s` from `(seed, s)` alone (its
+/// own stream: turning a spread on never moves the initial poses or the noise). Per scenario, in
+/// order: the delay (`lo + ⌊u·(hi − lo + 1)⌋`), the wheel-base scale, the right and the left
+/// wheel's scale (`lo + u·(hi − lo)`), `u` uniform on [0, 1).
+pub fn plant_scenarios(spread: &PlantSpread, seed: u64, samples: usize) -> Result<Vec<Plant>> {
+    if samples == 0 {
+        return Err(invalid("samples", "must be >= 1, got 0"));
+    }
+    spread.validate()?;
+    let scale = |(lo, hi): (f64, f64), u: f64| if lo == hi { lo } else { lo + u * (hi - lo) };
+    Ok((0..samples)
+        .map(|s| {
+            let mut g = Stream::new(seed, Purpose::Plant, s as u64);
+            let (lo, hi) = spread.delay_steps;
+            let span = (hi - lo + 1) as f64;
+            let delay_steps = lo + ((g.uniform() * span) as usize).min(hi - lo);
+            let wheel_base_scale = scale(spread.wheel_base_scale, g.uniform());
+            let wheel_scale = [
+                scale(spread.wheel_scale, g.uniform()),
+                scale(spread.wheel_scale, g.uniform()),
+            ];
+            Plant {
+                delay_steps,
+                wheel_base_scale,
+                wheel_scale,
+            }
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -111,6 +188,59 @@ mod tests {
         }
         assert!((s1 / n as f64).abs() < 0.01);
         assert!((s2 / n as f64 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn plants_are_drawn_per_scenario_within_the_spread() {
+        let spread = PlantSpread {
+            delay_steps: (1, 3),
+            wheel_base_scale: (0.95, 1.05),
+            wheel_scale: (0.98, 1.02),
+        };
+        let p = plant_scenarios(&spread, 9, 3000).unwrap();
+        assert_eq!(&plant_scenarios(&spread, 9, 10).unwrap()[..], &p[..10]);
+        let mut counts = [0usize; 4];
+        for q in &p {
+            counts[q.delay_steps] += 1;
+            assert!((0.95..=1.05).contains(&q.wheel_base_scale));
+            assert!(q.wheel_scale.iter().all(|s| (0.98..=1.02).contains(s)));
+        }
+        // Each delay of 1..=3 about a third of the time (5σ of a binomial).
+        assert_eq!(counts[0], 0);
+        for c in &counts[1..] {
+            assert!(
+                (*c as f64 - 1000.0).abs() < 5.0 * (3000.0f64 * 2.0 / 9.0).sqrt(),
+                "{counts:?}"
+            );
+        }
+        assert_ne!(p[0].wheel_scale[0], p[0].wheel_scale[1]);
+        let fixed = PlantSpread {
+            delay_steps: (2, 2),
+            wheel_base_scale: (1.0, 1.0),
+            wheel_scale: (1.0, 1.0),
+        };
+        let q = plant_scenarios(&fixed, 1, 5).unwrap();
+        assert!(q.iter().all(|q| q.delay_steps == 2 && !q.mismatched()));
+        for bad in [
+            PlantSpread {
+                delay_steps: (3, 1),
+                ..spread
+            },
+            PlantSpread {
+                wheel_base_scale: (1.1, 0.9),
+                ..spread
+            },
+            PlantSpread {
+                wheel_scale: (0.0, 1.0),
+                ..spread
+            },
+            PlantSpread {
+                wheel_scale: (1.0, f64::INFINITY),
+                ..spread
+            },
+        ] {
+            assert!(plant_scenarios(&bad, 1, 5).is_err(), "{bad:?}");
+        }
     }
 
     #[test]

@@ -6,7 +6,7 @@ use crate::control::Gains;
 use crate::engine::{run_range, validate, with_threads};
 use crate::error::Result;
 use crate::reference::Reference;
-use crate::rollout::{Batch, Config, Outcome};
+use crate::rollout::{Batch, Config, Outcome, Plant};
 use rayon::prelude::*;
 
 /// The statistics of one cell. Medians are NumPy's `median` and percentiles its default
@@ -195,7 +195,8 @@ pub fn median_of(xs: &mut [f64]) -> f64 {
     median(xs)
 }
 
-/// A tile of a map: every row of `gains` against every pose (sample `s` of a cell is `poses[s]`,
+/// A tile of a map: every row of `gains` against every pose (sample `s` of a cell is `poses[s]`
+/// on `plants[s]` (or the one plant, or the nominal one),
 /// common random numbers across cells), reduced to one [`CellStats`] per row. Parallel over
 /// rollouts, then over cells, unless `threads` is 1.
 pub fn grid_stats(
@@ -203,9 +204,10 @@ pub fn grid_stats(
     cfg: &Config,
     gains: &[Gains],
     poses: &[[f64; 3]],
+    plants: &[Plant],
     threads: Option<usize>,
 ) -> Result<Vec<CellStats>> {
-    let batch = Batch::Grid { gains, poses };
+    let batch = Batch::grid(gains, poses).with_plants(plants);
     let b = validate(reference, cfg, &batch, false, 0)?;
     let mut outcomes = vec![Outcome::default(); b];
     with_threads(threads, |par| {
@@ -343,14 +345,14 @@ mod tests {
                     [1.1 + 0.4 * f, 0.9 - 0.3 * f, 0.8 * f]
                 })
                 .collect();
-            let got = grid_stats(&reference, &cfg, &gains, &poses, Some(threads)).unwrap();
+            let got = grid_stats(&reference, &cfg, &gains, &poses, &[], Some(threads)).unwrap();
             prop_assert_eq!(got.len(), cells);
             for (k, stats) in gains.iter().zip(&got) {
                 // The reference loop's outcomes agree with the kernel's to rounding only.
                 let scalar: Vec<Outcome> = poses
                     .iter()
                     .enumerate()
-                    .map(|(s, p)| rollout(&reference, &cfg, k, *p, s as u64, None))
+                    .map(|(s, p)| rollout(&reference, &cfg, k, *p, s as u64, Default::default(), None))
                     .collect();
                 let want = CellStats::of(&scalar);
                 prop_assert_eq!(stats.converged_fraction, want.converged_fraction);

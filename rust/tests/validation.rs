@@ -7,7 +7,7 @@
 use proptest::prelude::*;
 use wmr_fast::engine;
 use wmr_fast::reference::Shape;
-use wmr_fast::rollout::{Batch, Config, Criteria, Noise};
+use wmr_fast::rollout::{Batch, Config, Criteria, Noise, Plant};
 use wmr_fast::{Law, Reference, Robot};
 
 /// Any f64, weighted toward the values that break arithmetic.
@@ -114,6 +114,21 @@ fn config() -> impl Strategy<Value = Config> {
             seed,
         },
     )
+}
+
+/// Plants (SPEC §9): none, plausible ones, and hostile delays and scales.
+fn plants() -> impl Strategy<Value = Vec<Plant>> {
+    let plant = (
+        prop_oneof![3 => 0usize..4, 1 => Just(1999usize), 1 => Just(usize::MAX / 2)],
+        prop_oneof![3 => 0.9..1.1f64, 1 => hostile()],
+        prop::array::uniform2(prop_oneof![3 => 0.95..1.05f64, 1 => hostile()]),
+    )
+        .prop_map(|(delay_steps, wheel_base_scale, wheel_scale)| Plant {
+            delay_steps,
+            wheel_base_scale,
+            wheel_scale,
+        });
+    prop_oneof![3 => Just(vec![]), 2 => prop::collection::vec(plant, 1..4)]
 }
 
 fn gains() -> impl Strategy<Value = Vec<[f64; 6]>> {
@@ -263,13 +278,15 @@ proptest! {
         grid in any::<bool>(),
         record in any::<bool>(),
         threads in threads(),
+        plants in plants(),
     ) {
         let Some(reference) = reference else { return Ok(()) };
         let batch = if grid {
-            Batch::Grid { gains: &gains, poses: &poses }
+            Batch::grid(&gains, &poses)
         } else {
-            Batch::Broadcast { gains: &gains, poses: &poses }
-        };
+            Batch::broadcast(&gains, &poses)
+        }
+        .with_plants(&plants);
         let checked = engine::validate(&reference, &cfg, &batch, record, u128::MAX);
         let sim = engine::simulate(&reference, &cfg, &batch, record, threads);
         match (&checked, &sim) {
@@ -317,7 +334,7 @@ proptest! {
         };
         let gains = [k];
         let poses = [p];
-        let batch = Batch::Broadcast { gains: &gains, poses: &poses };
+        let batch = Batch::broadcast(&gains, &poses);
         if engine::validate(&reference, &cfg, &batch, true, u128::MAX).is_ok() {
             let sim = engine::simulate(&reference, &cfg, &batch, true, Some(1)).unwrap();
             check_outcomes(&sim, 1, reference.steps(), true);
@@ -330,10 +347,7 @@ fn validation_names_the_argument() {
     let reference = Reference::circle(0.05, 1.0, [0.0, 0.0], 1.0, 10.0, 1).unwrap();
     let k = [[1.0, 0.0, 0.0, 0.0, 1.0, 1.0]];
     let p = [[0.0, 0.0, 0.0]];
-    let ok = Batch::Broadcast {
-        gains: &k,
-        poses: &p,
-    };
+    let ok = Batch::broadcast(&k, &p);
     let bad_cfgs: Vec<(&str, Config)> = vec![
         (
             "wheel_base",
@@ -435,27 +449,9 @@ fn validation_names_the_argument() {
     let two = [[0.0; 3], [0.0; 3]];
     let three = [[0.0; 6], [0.0; 6], [0.0; 6]];
     let bad_batches: Vec<(&str, Batch<'_>)> = vec![
-        (
-            "gains",
-            Batch::Broadcast {
-                gains: &empty,
-                poses: &p,
-            },
-        ),
-        (
-            "initial_poses",
-            Batch::Grid {
-                gains: &k,
-                poses: &nan_pose,
-            },
-        ),
-        (
-            "gains",
-            Batch::Broadcast {
-                gains: &three,
-                poses: &two,
-            },
-        ),
+        ("gains", Batch::broadcast(&empty, &p)),
+        ("initial_poses", Batch::grid(&k, &nan_pose)),
+        ("gains", Batch::broadcast(&three, &two)),
     ];
     for (name, batch) in bad_batches {
         let e =
@@ -471,10 +467,7 @@ fn a_hand_built_reference_is_checked() {
     let good = Reference::line(0.1, 1.0, [0.0, 0.0], 0.0, 0.3, 1).unwrap();
     let k = [[1.0, 0.0, 0.0, 0.0, 1.0, 1.0]];
     let p = [[0.0, 0.0, 0.0]];
-    let batch = Batch::Broadcast {
-        gains: &k,
-        poses: &p,
-    };
+    let batch = Batch::broadcast(&k, &p);
     let cases: Vec<Reference> = vec![
         Reference {
             t: vec![],

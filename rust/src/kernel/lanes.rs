@@ -20,6 +20,7 @@ use super::simd::Vector;
 use super::trig::{kernels, sin_cos, sin_cos_sinc, wrap_near};
 use crate::control::Gains;
 use crate::reference::Reference;
+use crate::rollout::Plant;
 
 /// Lanes in a group: enough independent work per step to hide the latency of one step's chain.
 pub(super) const GROUP: usize = 64;
@@ -110,6 +111,15 @@ pub(super) struct Chunk {
     /// Each lane's sample (its random streams), low and high words.
     pub stream: [[u32; PAD]; 2],
     draws: Draws,
+    /// The plant (SPEC §9): each lane's delay in steps, its wheels' ground-speed scales (right,
+    /// left) and `1/(s_B·L)`, the real wheel base's reciprocal.
+    delay: [usize; PAD],
+    scale_r: [f64; PAD],
+    scale_l: [f64; PAD],
+    inv_real_base: [f64; PAD],
+    /// The wheel commands of the last `ring.len()` steps (right, left), slot `k mod len` for step
+    /// `k`: what the delayed robot receives. Empty without a delay.
+    ring: Vec<[[f64; PAD]; 2]>,
 }
 
 impl Chunk {
@@ -136,6 +146,11 @@ impl Chunk {
             pose: [[[0.0; PAD]; 5]; FILL],
             slip: [[[1.0; PAD]; 2]; FILL],
         },
+        delay: [0; PAD],
+        scale_r: [1.0; PAD],
+        scale_l: [1.0; PAD],
+        inv_real_base: [0.0; PAD],
+        ring: Vec::new(),
     };
 }
 
@@ -144,6 +159,9 @@ pub(super) struct Group {
     chunks: Vec<Chunk>,
     /// Lanes holding a rollout; the last chunk's others are stepped only up to the vector width.
     used: usize,
+    /// Whether any lane has a delay, or a plant that differs from the model.
+    delayed: bool,
+    mismatched: bool,
 }
 
 /// Where a group's per-step record goes: its rollouts' rows of `poses` `(N+1)·3` and `inputs`
@@ -161,6 +179,8 @@ impl Group {
         Self {
             chunks: (0..used.div_ceil(PAD)).map(|_| Chunk::EMPTY).collect(),
             used,
+            delayed: false,
+            mismatched: false,
         }
     }
 
@@ -174,15 +194,38 @@ impl Group {
         (self.used - ci * PAD).min(PAD)
     }
 
+    /// Whether any lane's plant differs from the model's (a delay or a mismatch).
+    pub fn has_plant(&self) -> bool {
+        self.delayed || self.mismatched
+    }
+
     /// Lane `l`: its chunk and its index there.
     pub fn lane(&self, l: usize) -> (&Chunk, usize) {
         (&self.chunks[l / PAD], l % PAD)
     }
 
-    /// Puts a rollout with gains `k` from `pose` in lane `l`, drawing from the streams of
-    /// `sample`; wheels start at rest (SPEC §6.3).
-    pub fn set(&mut self, l: usize, k: &Gains, pose: [f64; 3], sample: u64) {
+    /// Puts a rollout with gains `k` from `pose` on `plant` in lane `l`, drawing from the
+    /// streams of `sample`; wheels start at rest (SPEC §6.3), and so does the delayed robot's
+    /// queue of commands. `wheel_base` is the controller's.
+    pub fn set(
+        &mut self,
+        l: usize,
+        k: &Gains,
+        pose: [f64; 3],
+        sample: u64,
+        plant: Plant,
+        wheel_base: f64,
+    ) {
+        self.delayed |= plant.delay_steps > 0;
+        self.mismatched |= plant.mismatched();
         let (c, i) = (&mut self.chunks[l / PAD], l % PAD);
+        c.delay[i] = plant.delay_steps;
+        c.scale_r[i] = plant.wheel_scale[0];
+        c.scale_l[i] = plant.wheel_scale[1];
+        c.inv_real_base[i] = 1.0 / (plant.wheel_base_scale * wheel_base);
+        if c.ring.len() <= plant.delay_steps {
+            c.ring.resize(plant.delay_steps + 1, [[0.0; PAD]; 2]);
+        }
         for (kc, ki) in c.k.iter_mut().zip(k) {
             kc[i] = *ki;
         }
@@ -278,6 +321,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     let inv_wheel_base = c(1.0 / lim.wheel_base);
     let n = r.steps();
     let noisy = lim.noisy();
+    let (delayed, mismatched) = (g.delayed, g.mismatched);
     if let Some(rec) = record.as_mut() {
         for l in 0..g.used {
             let (ch, i) = g.lane(l);
@@ -346,9 +390,14 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let mut limited = saturating;
                 if WHEELS {
                     let half = c(0.5) * w * c(lim.wheel_base);
+                    let (mut vr, mut vl) = (v + half, v - half);
+                    if delayed {
+                        // The robot receives the commands of `delay` steps ago (SPEC §9.4).
+                        (vr, vl) = delay::<V>(ch, j, kk, vr, vl);
+                    }
                     let dv_max = c(lim.dv_max);
-                    let (vr, ar) = accel_limit(v + half, ld(&ch.prev_r), dv_max);
-                    let (vl, al) = accel_limit(v - half, ld(&ch.prev_l), dv_max);
+                    let (vr, ar) = accel_limit(vr, ld(&ch.prev_r), dv_max);
+                    let (vl, al) = accel_limit(vl, ld(&ch.prev_l), dv_max);
                     vr.store(&mut ch.prev_r[j..]);
                     vl.store(&mut ch.prev_l[j..]);
                     limited = limited | ar | al;
@@ -369,8 +418,16 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                         dr = dr * V::load(&d[0][j..]);
                         dl = dl * V::load(&d[1][j..]);
                     }
-                    v = c(0.5) * (dr + dl);
-                    w = (dr - dl) * inv_wheel_base;
+                    if mismatched {
+                        // The real wheels and wheel base (SPEC §9.7).
+                        dr = dr * ld(&ch.scale_r);
+                        dl = dl * ld(&ch.scale_l);
+                        v = c(0.5) * (dr + dl);
+                        w = (dr - dl) * ld(&ch.inv_real_base);
+                    } else {
+                        v = c(0.5) * (dr + dl);
+                        w = (dr - dl) * inv_wheel_base;
+                    }
                 }
                 let saturated = ld(&ch.saturated);
                 (saturated + c(1.0)).store_where(live & limited, saturated, &mut ch.saturated[j..]);
@@ -447,6 +504,26 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
             observe::<V>(ch, j, q, lim, target, target_sc, c(n as f64));
         }
     }
+}
+
+/// Queues step `kk`'s wheel commands of lanes `j..j + WIDTH` and returns the ones each lane's
+/// robot receives now, those of step `kk − delay` (rest before the first). Lanes differ in their
+/// delays, so the reads are one by one; the ring is as long as the chunk's longest delay + 1.
+#[inline(always)]
+#[allow(clippy::manual_memcpy)] // the slot differs per lane: not a copy of a slice
+fn delay<V: Vector>(ch: &mut Chunk, j: usize, kk: usize, vr: V, vl: V) -> (V, V) {
+    let len = ch.ring.len();
+    let now = kk % len;
+    vr.store(&mut ch.ring[now][0][j..]);
+    vl.store(&mut ch.ring[now][1][j..]);
+    let (mut got_r, mut got_l) = ([0.0; PAD], [0.0; PAD]);
+    for i in j..j + V::WIDTH {
+        let d = ch.delay[i];
+        let slot = if now >= d { now - d } else { now + len - d };
+        got_r[i] = ch.ring[slot][0][i];
+        got_l[i] = ch.ring[slot][1][i];
+    }
+    (V::load(&got_r[j..]), V::load(&got_l[j..]))
 }
 
 /// `[x, y, θ, sin θ, cos θ]` of lanes `j..j + WIDTH` of a chunk.

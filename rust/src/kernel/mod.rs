@@ -168,8 +168,9 @@ fn run_group(
     let mut g = Group::new(count);
     for l in 0..lanes {
         // Padding lanes repeat the last rollout: ordinary work, thrown away.
-        let (k, pose, sample) = batch.rollout(first + l.min(count - 1));
-        g.set(l, k, pose, sample);
+        let b = first + l.min(count - 1);
+        let (k, pose, sample) = batch.rollout(b);
+        g.set(l, k, pose, sample, batch.plant(b), cfg.robot.wheel_base);
     }
     let ts = reference.ts;
     let (robot, crit, noise) = (&cfg.robot, &cfg.criteria, &cfg.noise);
@@ -189,7 +190,8 @@ fn run_group(
         slip: (noise.slip_std > 0.0).then(|| (noise.slip_std, rng::key(cfg.seed, Purpose::Slip))),
         lag: (noise.lag_tau > 0.0).then(|| 1.0 - (-ts / noise.lag_tau).exp()),
     };
-    let wheels = robot.a_max.is_finite() || lim.lag.is_some() || lim.slip.is_some();
+    let wheels =
+        robot.a_max.is_finite() || lim.lag.is_some() || lim.slip.is_some() || g.has_plant();
     let rec = record.as_mut().map(|r| Record {
         poses: &mut r.poses[..],
         inputs: &mut r.inputs[..],

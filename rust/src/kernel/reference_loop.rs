@@ -6,11 +6,12 @@
 use crate::control::Gains;
 use crate::reference::Reference;
 use crate::robot::{accel_limit, arc_step, body_to_wheels, saturate, wheels_to_body};
-use crate::rollout::{Config, Outcome};
+use crate::rollout::{Config, Outcome, Plant};
 use crate::scenario::Purpose;
 use crate::tracking::tracking_error;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
+use std::collections::VecDeque;
 
 /// The normals of one `(seed, purpose, sample)` stream, in order, as [`super::rng`] documents
 /// them: pair `j` is Box–Muller on the stream's 64-bit words `2j`, `2j + 1`.
@@ -43,14 +44,16 @@ impl Normals {
     }
 }
 
-/// One rollout of SPEC §7 from `pose0` with gains `k`; `sample` keys its random streams. With
-/// `record`, the poses `(N+1)·3` and the driven inputs `N·2` (NaN after a divergence).
+/// One rollout of SPEC §7 and §9 from `pose0` with gains `k` on `plant`; `sample` keys its random
+/// streams. With `record`, the poses `(N+1)·3` and the driven inputs `N·2` (NaN after a
+/// divergence).
 pub(crate) fn rollout(
     reference: &Reference,
     cfg: &Config,
     k: &Gains,
     pose0: [f64; 3],
     sample: u64,
+    plant: Plant,
     mut record: Option<(&mut [f64], &mut [f64])>,
 ) -> Outcome {
     let n = reference.steps();
@@ -58,7 +61,13 @@ pub(crate) fn rollout(
     let robot = &cfg.robot;
     let crit = &cfg.criteria;
     let noise = &cfg.noise;
-    let wheel_path = robot.a_max.is_finite() || noise.slip_std > 0.0 || noise.lag_tau > 0.0;
+    let wheel_path = robot.a_max.is_finite()
+        || noise.slip_std > 0.0
+        || noise.lag_tau > 0.0
+        || plant != Plant::default();
+    // The commands on their way to the wheels: the robot starts with `d` rest commands queued.
+    let mut queue: VecDeque<(f64, f64)> =
+        std::iter::repeat_n((0.0, 0.0), plant.delay_steps).collect();
     let dv_max = robot.a_max * ts;
     let lag = 1.0 - (-ts / noise.lag_tau).exp();
     let mut pose_rng =
@@ -111,6 +120,8 @@ pub(crate) fn rollout(
         let (mut v, mut w, mut limited) = saturate(v, w, robot);
         if wheel_path {
             let (vr, vl) = body_to_wheels(v, w, robot.wheel_base);
+            queue.push_back((vr, vl));
+            let (vr, vl) = queue.pop_front().expect("the queue holds d + 1 commands");
             let (vr, ar) = accel_limit(vr, cmd_prev.0, dv_max);
             let (vl, al) = accel_limit(vl, cmd_prev.1, dv_max);
             cmd_prev = (vr, vl);
@@ -128,7 +139,8 @@ pub(crate) fn rollout(
                 dr *= 1.0 + noise.slip_std * g.next();
                 dl *= 1.0 + noise.slip_std * g.next();
             }
-            (v, w) = wheels_to_body(dr, dl, robot.wheel_base);
+            let [sr, sl] = plant.wheel_scale;
+            (v, w) = wheels_to_body(dr * sr, dl * sl, plant.wheel_base_scale * robot.wheel_base);
         }
         saturated_steps += limited as usize;
         q = arc_step(q, v, w, ts);

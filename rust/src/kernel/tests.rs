@@ -7,7 +7,7 @@ use crate::control::{Gains, Law};
 use crate::engine;
 use crate::reference::Reference;
 use crate::robot::Robot;
-use crate::rollout::{Batch, Config, Criteria, Noise, Outcome};
+use crate::rollout::{Batch, Config, Criteria, Noise, Outcome, Plant};
 use crate::tracking::pose_from_error;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
@@ -75,7 +75,7 @@ fn scalar(r: &Reference, cfg: &Config, batch: &Batch<'_>, b: usize) -> Vec<Outco
     (0..b)
         .map(|i| {
             let (k, p, s) = batch.rollout(i);
-            rollout(r, cfg, k, p, s, None)
+            rollout(r, cfg, k, p, s, batch.plant(i), None)
         })
         .collect()
 }
@@ -148,10 +148,7 @@ fn typical_rollouts_agree_with_libm_to_2e_12() {
         .iter()
         .map(|e| pose_from_error(r.pose(0), *e))
         .collect();
-    let grid = Batch::Grid {
-        gains: &gains,
-        poses: &poses,
-    };
+    let grid = Batch::grid(&gains, &poses);
     for law in laws() {
         for robot in robots() {
             let cfg = Config {
@@ -175,7 +172,7 @@ fn sensitivity(r: &Reference, cfg: &Config, k: &Gains, p: [f64; 3], base: &Outco
         .iter()
         .map(|d| {
             let q = [p[0] + d[0], p[1], p[2] + d[2]];
-            diff(&rollout(r, cfg, k, q, 0, None), base)
+            diff(&rollout(r, cfg, k, q, 0, Plant::default(), None), base)
         })
         .fold(0.0, f64::max)
 }
@@ -188,10 +185,7 @@ fn sensitivity(r: &Reference, cfg: &Config, k: &Gains, p: [f64; 3], base: &Outco
 fn stiff_random_batch_agrees_with_libm_to_1e_7() {
     let r = fig8();
     let (gains, poses) = random_batch(&r, 4096, 20.0, [0.5, 0.5, 1.0], 7);
-    let batch = Batch::Broadcast {
-        gains: &gains,
-        poses: &poses,
-    };
+    let batch = Batch::broadcast(&gains, &poses);
     for law in laws() {
         for robot in [Robot::unlimited(), Robot::small()] {
             let cfg = Config {
@@ -242,10 +236,7 @@ fn divergence_is_caught_at_the_same_sample() {
         pose_from_error(r.pose(0), [0.3, 0.3, 0.2]),
         [40.0, 0.0, 0.0],
     ];
-    let grid = Batch::Grid {
-        gains: &gains,
-        poses: &poses,
-    };
+    let grid = Batch::grid(&gains, &poses);
     let cfg = Config {
         robot: Robot::small(),
         criteria: Criteria {
@@ -271,10 +262,7 @@ fn criteria_edges_match_the_scalar_kernel() {
     let n = r.steps();
     let gains: Vec<Gains> = vec![[2.0, 0.0, 0.0, 0.0, 5.0, 5.0]];
     let poses = vec![pose_from_error(r.pose(0), [0.1, 0.1, 0.3])];
-    let grid = Batch::Grid {
-        gains: &gains,
-        poses: &poses,
-    };
+    let grid = Batch::grid(&gains, &poses);
     let base = scalar(&r, &Config::default(), &grid, 1)[0];
     let last = (base.settling_time / r.ts).round() as usize - 1; // last sample out of tolerance
                                                                  // The window reaches back to just after `last`, plus 0.6 of a step: rounding would count
@@ -294,10 +282,7 @@ fn criteria_edges_match_the_scalar_kernel() {
     // Gains 0 keep every angle small, so no lane falls back to libm.
     let gains: Vec<Gains> = vec![[0.0; 6]];
     let poses = vec![[1e155, 0.0, 0.0]];
-    let far = Batch::Grid {
-        gains: &gains,
-        poses: &poses,
-    };
+    let far = Batch::grid(&gains, &poses);
     let cfg = Config {
         criteria: Criteria {
             divergence_bound: 1e200,
@@ -327,10 +312,7 @@ fn angles_of_any_size_stay_in_the_lanes() {
         [1.1, 0.85, 0.0],
         [1.1, 0.85, -3e12],
     ];
-    let grid = Batch::Grid {
-        gains: &gains,
-        poses: &poses,
-    };
+    let grid = Batch::grid(&gains, &poses);
     let cfg = Config::default();
     let want = scalar(&r, &cfg, &grid, 8);
     for path in Path::available() {
@@ -374,10 +356,7 @@ fn noises() -> [Noise; 4] {
 fn noisy_rollouts_agree_with_the_reference_loop() {
     let r = fig8();
     let (gains, poses) = random_batch(&r, 96, 8.0, [0.2, 0.2, 0.5], 5);
-    let batch = Batch::Broadcast {
-        gains: &gains,
-        poses: &poses,
-    };
+    let batch = Batch::broadcast(&gains, &poses);
     for noise in noises() {
         for law in laws() {
             let cfg = Config {
@@ -419,10 +398,7 @@ fn a_record_keeps_the_bits_and_matches_the_reference_loop() {
     let (mut gains, mut poses) = random_batch(&r, 70, 8.0, [0.2, 0.2, 0.5], 9);
     gains[3] = [-2.0, 0.0, 0.0, 0.0, -3.0, 5.0]; // diverges
     poses[3] = pose_from_error(r.pose(0), [0.3, 0.3, 0.2]);
-    let batch = Batch::Broadcast {
-        gains: &gains,
-        poses: &poses,
-    };
+    let batch = Batch::broadcast(&gains, &poses);
     let b = gains.len();
     let plain = Noise::default();
     for noise in [plain].into_iter().chain(noises()) {
@@ -455,7 +431,7 @@ fn a_record_keeps_the_bits_and_matches_the_reference_loop() {
             for i in 0..b {
                 let (k, p, s) = batch.rollout(i);
                 let (mut wp, mut wi) = (vec![0.0; 3 * (n + 1)], vec![0.0; 2 * n]);
-                rollout(&r, &cfg, k, p, s, Some((&mut wp, &mut wi)));
+                rollout(&r, &cfg, k, p, s, batch.plant(i), Some((&mut wp, &mut wi)));
                 let got_p = &rp[i * 3 * (n + 1)..][..3 * (n + 1)];
                 let got_i = &ri[i * 2 * n..][..2 * n];
                 for (g, w) in got_p.iter().zip(&wp).chain(got_i.iter().zip(&wi)) {
@@ -474,10 +450,7 @@ fn bits_do_not_depend_on_split_lane_threads_or_path() {
     let r = Reference::figure_eight(0.033, 6.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap();
     let b = 203;
     let (gains, poses) = random_batch(&r, b, 12.0, [0.4, 0.4, 1.0], 3);
-    let batch = Batch::Broadcast {
-        gains: &gains,
-        poses: &poses,
-    };
+    let batch = Batch::broadcast(&gains, &poses);
     let cases = laws()
         .into_iter()
         .map(|law| (law, Noise::default()))
@@ -508,5 +481,114 @@ fn bits_do_not_depend_on_split_lane_threads_or_path() {
             let sim = engine::simulate(&r, &cfg, &batch, false, Some(threads)).unwrap();
             assert_eq!(bits(&sim.outcomes), whole, "threads={threads}");
         }
+    }
+}
+
+/// Plants of every kind (SPEC §9): delays 0–3, wheel-base and wheel-radius mismatch, shared or one
+/// per rollout, with the limits and the disturbances on — the lanes agree with the reference loop.
+#[test]
+fn plants_agree_with_the_reference_loop() {
+    let r = fig8();
+    let (gains, poses) = random_batch(&r, 80, 6.0, [0.2, 0.2, 0.5], 21);
+    let per_rollout: Vec<Plant> = (0..80)
+        .map(|i| Plant {
+            delay_steps: i % 4,
+            wheel_base_scale: 0.95 + 0.1 * (i % 7) as f64 / 6.0,
+            wheel_scale: [1.0 + 0.01 * (i % 3) as f64, 0.99 + 0.005 * (i % 5) as f64],
+        })
+        .collect();
+    let shared = [Plant {
+        delay_steps: 2,
+        wheel_base_scale: 1.05,
+        wheel_scale: [1.0, 0.98],
+    }];
+    for plants in [&per_rollout[..], &shared[..]] {
+        let batch = Batch::broadcast(&gains, &poses).with_plants(plants);
+        for (robot, noise) in [
+            (Robot::unlimited(), Noise::default()),
+            (Robot::small(), Noise::default()),
+            (Robot::small(), noises()[3]),
+        ] {
+            let cfg = Config {
+                robot,
+                noise,
+                seed: 5,
+                ..Config::default()
+            };
+            let want = scalar(&r, &cfg, &batch, 80);
+            let got = fast(Path::detect(), &r, &cfg, &batch, 80);
+            // With the limits acting on more than half the steps, a command an ulp apart can sit
+            // on the other side of a limit in one step: the count of limited steps may differ
+            // by one; everything else agrees.
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!((g.diverged, g.converged), (w.diverged, w.converged), "{i}");
+                assert_eq!(g.settling_time, w.settling_time, "{i}");
+                let steps = (g.saturated_fraction - w.saturated_fraction).abs() * r.steps() as f64;
+                assert!(steps <= 1.0 + 1e-9, "{i}: {steps} steps apart");
+                let d = diff(g, w);
+                assert!(
+                    d <= 1e-9,
+                    "{robot:?} {noise:?} {:?} {i}: {d:e}",
+                    batch.plant(i)
+                );
+            }
+            for path in Path::available() {
+                assert_eq!(
+                    bits(&fast(path, &r, &cfg, &batch, 80)),
+                    bits(&got),
+                    "{path:?}"
+                );
+            }
+        }
+    }
+    // The nominal plant, given explicitly, is no plant at all: the same bits.
+    let cfg = Config {
+        robot: Robot::small(),
+        ..Config::default()
+    };
+    let nominal = [Plant::default()];
+    let a = fast(
+        Path::detect(),
+        &r,
+        &cfg,
+        &Batch::broadcast(&gains, &poses),
+        80,
+    );
+    let b = fast(
+        Path::detect(),
+        &r,
+        &cfg,
+        &Batch::broadcast(&gains, &poses).with_plants(&nominal),
+        80,
+    );
+    assert_eq!(bits(&a), bits(&b));
+}
+
+/// One step of delay moves the sampled `e1` channel's boundary from `k11·Ts = 2` to 1 (SPEC §9):
+/// along a line with only an along-track error and no limits, `e_{k+1} = e_k − k11·Ts·e_{k−1}`.
+#[test]
+fn one_step_of_delay_moves_the_boundary_to_k11_ts_1() {
+    let r = Reference::line(0.05, 20.0, [0.0, 0.0], 0.0, 0.3, 1).unwrap();
+    let poses = vec![[-0.1, 0.0, 0.0]];
+    for (d, bound) in [(0, 2.0), (1, 1.0), (2, 0.618_034), (3, 0.445_042)] {
+        let gains: Vec<Gains> = [0.95, 1.05]
+            .iter()
+            .map(|f| [f * bound / r.ts, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .collect();
+        let plant = [Plant {
+            delay_steps: d,
+            ..Plant::default()
+        }];
+        let batch = Batch::grid(&gains, &poses).with_plants(&plant);
+        let cfg = Config {
+            criteria: Criteria {
+                divergence_bound: 1.0,
+                ..Criteria::default()
+            },
+            ..Config::default()
+        };
+        let out = fast(Path::detect(), &r, &cfg, &batch, 2);
+        assert!(out[0].converged, "d={d}: 0.95× the bound should converge");
+        assert!(out[1].diverged, "d={d}: 1.05× the bound should diverge");
     }
 }

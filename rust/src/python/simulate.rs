@@ -6,7 +6,7 @@ use super::{slice2, InputError};
 use crate::control::{Gains, Law};
 use crate::engine;
 use crate::robot::Robot;
-use crate::rollout::{Batch, Config, Criteria, Noise, Outcome};
+use crate::rollout::{Batch, Config, Criteria, Noise, Outcome, Plant};
 use crate::stats::{grid_stats as grid_stats_core, CellStats};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -24,6 +24,24 @@ pub(crate) fn parse_law(law: &str, zeta: f64, g: f64) -> PyResult<Law> {
             "law: unknown law {other:?}; expected 'linear', 'scheduled' or 'nonlinear'"
         ))),
     }
+}
+
+/// The plants of a `(P, 4)` array `[delay_steps, wheel_base_scale, wheel_scale_right,
+/// wheel_scale_left]` (none: the nominal plant).
+fn plant_rows(plant: Option<&PyReadonlyArray2<'_, f64>>) -> PyResult<Vec<Plant>> {
+    let Some(a) = plant else {
+        return Ok(vec![]);
+    };
+    let flat = slice2("plant", a, 4)?;
+    if flat.is_empty() {
+        return Err(InputError::new_err("plant: has no rows"));
+    }
+    Ok(flat
+        .as_chunks::<4>()
+        .0
+        .iter()
+        .map(|row| Plant::from_row(*row))
+        .collect::<Result<_, _>>()?)
 }
 
 /// Rows of 6 gains from a flat slice (shape checked by the caller).
@@ -71,7 +89,7 @@ fn config(
     reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G,
     record=false, threads=None, grid=false, position_tol=0.02, heading_tol=0.05, window=1.0,
     divergence_bound=10.0, pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0,
-    record_limit=None,
+    record_limit=None, plant=None,
 ))]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -94,6 +112,7 @@ pub fn simulate<'py>(
     lag_tau: f64,
     seed: u64,
     record_limit: Option<u128>,
+    plant: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let reference = reference.inner.clone();
     let cfg = config(
@@ -105,11 +124,13 @@ pub fn simulate<'py>(
     );
     let gains = gains_rows(slice2("gains", &gains, 6)?);
     let poses = pose_rows(slice2("initial_poses", &initial_poses, 3)?);
+    let plants = plant_rows(plant.as_ref())?;
     let batch = if grid {
-        Batch::Grid { gains, poses }
+        Batch::grid(gains, poses)
     } else {
-        Batch::Broadcast { gains, poses }
-    };
+        Batch::broadcast(gains, poses)
+    }
+    .with_plants(&plants);
     let b = engine::validate(
         &reference,
         &cfg,
@@ -178,7 +199,7 @@ pub fn simulate<'py>(
 #[pyo3(signature = (
     reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G,
     threads=None, position_tol=0.02, heading_tol=0.05, window=1.0, divergence_bound=10.0,
-    pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0,
+    pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0, plant=None,
 ))]
 pub fn grid_stats<'py>(
     py: Python<'py>,
@@ -198,6 +219,7 @@ pub fn grid_stats<'py>(
     slip_std: f64,
     lag_tau: f64,
     seed: u64,
+    plant: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let reference = reference.inner.clone();
     let cfg = config(
@@ -209,12 +231,15 @@ pub fn grid_stats<'py>(
     );
     let gains = gains_rows(slice2("gains", &gains, 6)?);
     let poses = pose_rows(slice2("initial_poses", &initial_poses, 3)?);
-    engine::validate(&reference, &cfg, &Batch::Grid { gains, poses }, false, 0)?;
+    let plants = plant_rows(plant.as_ref())?;
+    let batch = Batch::grid(gains, poses).with_plants(&plants);
+    engine::validate(&reference, &cfg, &batch, false, 0)?;
     let block = (BLOCK_STEPS / (reference.steps() * poses.len())).max(1);
     let mut cells = Vec::with_capacity(gains.len());
     for rows in gains.chunks(block) {
         let (reference, cfg) = (&*reference, &cfg);
-        cells.extend(py.detach(|| grid_stats_core(reference, cfg, rows, poses, threads))?);
+        let plants = &plants[..];
+        cells.extend(py.detach(|| grid_stats_core(reference, cfg, rows, poses, plants, threads))?);
         py.check_signals()?;
     }
     let d = PyDict::new(py);
