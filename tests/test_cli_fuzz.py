@@ -39,10 +39,12 @@ TOKENS = st.one_of(
     st.sampled_from(
         ["--k11", "--k23", "--samples", "--seed", "--base-gains", "--init-spread", "--v-max",
          "--a-max", "--wheel-base", "--law", "--reference", "--ts", "--direction", "--log",
-         "--no-limits", "--pose-noise", "--slip", "--lag", "--tile-cells", "--bogus", "-x"]
+         "--no-limits", "--pose-noise", "--slip", "--lag", "--tile-cells", "--bogus", "-x",
+         "--delay", "--wheel-base-scale", "--wheel-scale"]
     ),
     st.sampled_from(["0", "-1", "1e400", "nan", "inf", "2:1:3", "1:2:0", "1:2:2", "a,b,c",
-                     "0.1,0,0", "1,2,3,4,5,6", "linear", "pid", "circle", "x"]),
+                     "0.1,0,0", "1,2,3,4,5,6", "linear", "pid", "circle", "x", "0:2", "1.05:0.95",
+                     "1.02,0.98", "1.5"]),
     st.text(max_size=8),
 )  # fmt: skip
 

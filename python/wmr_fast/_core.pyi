@@ -18,6 +18,7 @@ __all__ = [
     "simulate",
     "grid_stats",
     "initial_poses",
+    "plant_scenarios",
     "FLOQUET_STEPS",
     "RANK_TOL",
     "linearize",
@@ -405,10 +406,11 @@ def grid_stats(
     plant: npt.NDArray[np.float64] | None = None,
 ) -> dict[str, npt.NDArray[np.float64]]:
     """A map's tile: every gain row of ``(C, 6)`` against every pose of ``(S, 3)`` (sample ``s``
-    of each cell starts from pose ``s`` on plant row ``s``, or the one shared row), reduced per row to the statistics of
-    :data:`wmr_fast.maps.ROLLOUT_VARS` (``(C,)`` each): medians as ``numpy.median``, 95th
-    percentiles as ``numpy.quantile`` (default linear method), a diverged scenario as ``inf``
-    and ``inf`` where an interpolation reaches one (:data:`wmr_fast.maps.STATISTICS`)."""
+    of each cell starts from pose ``s`` on plant row ``s``, or the one shared row), reduced per row
+    to the statistics of :data:`wmr_fast.maps.ROLLOUT_VARS` (``(C,)`` each): medians as
+    ``numpy.median``, 95th percentiles as ``numpy.quantile`` (default linear method), a diverged
+    scenario as ``inf`` and ``inf`` where an interpolation reaches one
+    (:data:`wmr_fast.maps.STATISTICS`)."""
 
 def initial_poses(
     reference: Reference, spread: tuple[float, float, float], seed: int, samples: int

@@ -252,7 +252,7 @@ class PlantSpread:
     def draw(self, seed: int, samples: int) -> F64:
         """The ``(samples, 4)`` table of scenarios ``0 .. samples-1`` drawn from ``seed``."""
         return np.ascontiguousarray(
-            _core.plant_scenarios(  # type: ignore[attr-defined]
+            _core.plant_scenarios(
                 delay_steps=self.delay_steps,
                 wheel_base_scale=self.wheel_base_scale,
                 wheel_scale=self.wheel_scale,

@@ -194,7 +194,6 @@ def simulate(
     check_units(reference=ref, robot=opts["robot"], poses=p, stacklevel=2)
     warn_if_infeasible(ref, opts["robot"])
     table = plant_table(plant, ref, max(k.shape[0], p.shape[0]))
-    extra: dict[str, Any] = {} if table is None else {"plant": table}
     out = _core.simulate(
         ref,
         k,
@@ -202,7 +201,7 @@ def simulate(
         record=bool(record),
         threads=check_threads(threads),
         record_limit=memory_limit(),
+        plant=table,
         **opts,
-        **extra,
     )
     return SimulationResult(**out)

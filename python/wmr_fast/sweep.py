@@ -73,9 +73,8 @@ def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) 
     """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell (the
     variables of :data:`wmr_fast.maps.ROLLOUT_VARS`); adds its seconds to ``timings`` if given."""
     t0 = time.perf_counter()
-    extra: dict[str, Any] = {} if job.plant is None else {"plant": job.plant}
     cells = _core.grid_stats(
-        job.reference, gains, job.poses, threads=job.threads, **job.options, **extra
+        job.reference, gains, job.poses, threads=job.threads, plant=job.plant, **job.options
     )
     if timings is not None:
         timings["rollouts_s"] = timings.get("rollouts_s", 0.0) + (time.perf_counter() - t0)
