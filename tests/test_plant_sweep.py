@@ -125,7 +125,9 @@ def test_the_plant_changes_the_map_and_an_ideal_one_does_not() -> None:
 
     sub = map_subtitle(delayed.attrs)
     assert "delay 0–3 steps" in sub and "wheel base ×0.95–1.05" in sub
-    assert "linear panel with 3 steps of delay (the worst case)" in sub
+    assert (
+        "linear panel with 3 steps of delay (the largest of the scenarios': the worst case)" in sub
+    )
 
 
 def test_bit_identical_across_threads_tiles_and_dask() -> None:
@@ -291,7 +293,7 @@ def test_the_picture_draws_the_delayed_bound_and_says_worst_case() -> None:
     text = " ".join(t.get_text() for t in fig.findobj(Text))
     bound = 2 * np.sin(np.pi / 14)  # d = 3, the largest delay of the scenarios
     assert f"k11·Ts = {bound:.3g} (sampled-loop bound of the e1 channel, 3 steps of delay)" in text
-    assert "(the worst case)" in text
+    assert "the worst case)" in text
     xs = {
         round(float(line.get_xdata()[0]), 6)
         for line in fig.findobj(Line2D)

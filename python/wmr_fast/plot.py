@@ -113,7 +113,9 @@ def plant_text(attrs: Any) -> str:
         )
     lin = _attr(attrs, "linear_delay_steps")
     if isinstance(lin, int) and lin > 0:
-        worst = " (the worst case)" if kind != "fixed" else ""
+        d = plant.get("delay_steps")
+        varies = kind not in ("fixed", "spread") or (isinstance(d, list) and d[0] != d[1])
+        worst = " (the largest of the scenarios': the worst case)" if varies else ""
         text += f"; linear panel with {lin} step{'' if lin == 1 else 's'} of delay{worst}"
     return text
 
@@ -145,9 +147,7 @@ def map_subtitle(attrs: Any) -> str:
             parts.append("robot " + ", ".join(lim) if lim else "robot without limits")
         else:
             parts.append("robot without limits")
-    plant = plant_text(attrs)
-    if plant:
-        parts.append(plant)
+    plant = plant_text(attrs)  # a line of its own: it can be long
     base = _attr(attrs, "base_gains")
     if isinstance(base, list) and len(base) == 2:
         names = ("k12", "k13", "k21", "k22")
@@ -177,7 +177,7 @@ def map_subtitle(attrs: Any) -> str:
             scen.append("noise " + ", ".join(on))
     if "seed" in attrs:
         scen.append(f"seed {attrs['seed']}")
-    lines = [" · ".join(parts), ", ".join(scen)]
+    lines = [" · ".join(parts), plant, ", ".join(scen)]
     return "\n".join(line for line in lines if line)
 
 
