@@ -241,6 +241,16 @@ def test_cli_config_keys_and_did_you_mean(
     summary = json.loads((out / "summary.json").read_text())
     assert summary["inputs"]["plant"]["kind"] == "spread"
     assert summary["inputs"]["linear_delay_steps"] == 1
+    # The report re-runs the worst scenarios with their robots, and its snippets carry them.
+    assert cli.main(["report", str(out)]) == 0
+    import html
+
+    page = html.unescape((out / "report.html").read_text())
+    assert "plant = w.Plant(delay_steps=1, wheel_base_scale=" in page
+    assert "--delay 1 --wheel-base-scale 0.95:1.05 --out run" in page
+    i = page.index("import wmr_fast as w")
+    ns: dict[str, object] = {}
+    exec(page[i : page.index("</pre>", i)].replace("math.inf", "float('inf')"), ns)
     capsys.readouterr()
 
 
@@ -253,7 +263,8 @@ def test_cli_simulate_draws_a_range_per_rollout_as_a_sweep_does(
     out = capsys.readouterr().out
     want = w.PlantSpread(delay_steps=(0, 3), wheel_scale=(0.97, 1.03)).draw(5, 2)
     for b, row in enumerate(want):
-        assert f"plant      rollout {b}: delay {int(row[0])} steps" in out
+        d = int(row[0])
+        assert f"plant      rollout {b}: delay {d} step{'' if d == 1 else 's'}," in out
     # The same numbers as a direct simulate with the drawn plant.
     ref = w.Reference.figure_eight(duration=3.0)
     r = w.simulate(
@@ -262,7 +273,7 @@ def test_cli_simulate_draws_a_range_per_rollout_as_a_sweep_does(
     )  # fmt: skip
     assert f"rollout 1: ise={r.ise[1]:.6g}" in out
     assert cli.main(["simulate", "--duration", "3", "--delay", "2"]) == 0
-    assert "every rollout: delay 2 steps" in capsys.readouterr().out
+    assert "every rollout: delay 2 steps," in capsys.readouterr().out
 
 
 def test_core_plant_table_is_checked_by_the_core_too() -> None:

@@ -680,7 +680,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
         for b, row in enumerate(plant.table):
             which = f"rollout {b}" if len(plant) > 1 else "every rollout"
             print(
-                f"plant      {which}: delay {int(row[0])} steps, wheel base x{row[1]:.6g}, "
+                f"plant      {which}: delay {int(row[0])} step{'' if row[0] == 1 else 's'}, "
+                f"wheel base x{row[1]:.6g}, "
                 f"wheels x{row[2]:.6g} (R) x{row[3]:.6g} (L)"
             )
     for b in range(len(r)):

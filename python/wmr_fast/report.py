@@ -113,7 +113,9 @@ def _top_cells(m: Any, n: int) -> list[list[str]]:
     return rows
 
 
-def _python_snippet(inputs: dict[str, Any], gains: list[list[float]], pose: Any) -> str:
+def _python_snippet(
+    inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any = None
+) -> str:
     ref = inputs["reference"]
     params = dict(ref.params)
     kw: dict[str, Any] = {"ts": ref.ts, "duration": round(ref.steps * ref.ts, 9)}
@@ -139,14 +141,44 @@ def _python_snippet(inputs: dict[str, Any], gains: list[list[float]], pose: Any)
         "",
         f"K = {k}",
         f"ref = {make}",
-        f"robot = {robot!r}" if robot is not None else "robot = None  # no limits",
+        f"robot = w.{robot!r}" if robot is not None else "robot = None  # no limits",
         f"r = w.simulate(ref, K, [{', '.join(f'{x:.6g}' for x in pose)}], robot=robot, "
-        f"law={law.name!r}, record=True)",
+        f"law={law.name!r}, record=True{'' if plant is None else ', plant=plant'})",
     ]
+    if plant is not None:  # the scenario's robot (delay, wheel-base and wheel scales)
+        lines.insert(
+            -1,
+            f"plant = w.Plant(delay_steps={int(plant[0])}, wheel_base_scale={float(plant[1])!r}, "
+            f"wheel_scale=({float(plant[2])!r}, {float(plant[3])!r}))",
+        )
     return "\n".join(lines).replace("math.inf", "float('inf')")
 
 
-def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]]) -> str:
+def _plant_flags(plant: Any) -> list[str]:
+    """The simulate flags of a map's ``plant`` attribute (fixed values or spreads)."""
+    if not isinstance(plant, dict) or plant.get("kind") not in ("fixed", "spread"):
+        return []
+
+    def text(x: Any) -> str:
+        return (
+            f"{x[0]:.6g}:{x[1]:.6g}"
+            if isinstance(x, list) and x[0] != x[1]
+            else (f"{(x[0] if isinstance(x, list) else x):.6g}")
+        )
+
+    out = []
+    if plant["delay_steps"] not in (0, [0, 0]):
+        out.append(f"--delay {text(plant['delay_steps'])}")
+    if plant["wheel_base_scale"] not in (1.0, [1.0, 1.0]):
+        out.append(f"--wheel-base-scale {text(plant['wheel_base_scale'])}")
+    ws = plant["wheel_scale"]
+    if ws != [1.0, 1.0]:
+        fixed = plant["kind"] == "fixed"
+        out.append(f"--wheel-scale {f'{ws[0]:.6g},{ws[1]:.6g}' if fixed else text(ws)}")
+    return out
+
+
+def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]], plant: Any = None) -> str:
     names = ("k11", "k12", "k13", "k21", "k22", "k23")
     flat = [x for row in gains for x in row]
     parts = ["wmr-fast simulate", *(f"--{n} {x:.6g}" for n, x in zip(names, flat, strict=True))]
@@ -155,6 +187,7 @@ def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]]) -> str:
         parts.append(f"--law {law}")
     if inputs["robot"] is None:
         parts.append("--no-limits")
+    parts += _plant_flags(plant)
     return " ".join(parts) + " --out run"
 
 
@@ -240,6 +273,8 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         "grid.</div>"
     )
     pose0 = poses[int(worst[0])] if len(worst) else poses[0]
+    # That scenario's robot, when the map has a plant.
+    plant0 = None if m.plant is None else m.plant[int(worst[0]) if len(worst) else 0]
     k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
     timings = summary.get("timings", {})
     title = "wmr_fast stability map report"
@@ -261,9 +296,9 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         f"<pre>K = {k_text}</pre>",
         warn_html,
         "<p>Ready to paste (Python, one of the worst scenarios):</p>",
-        f"<pre>{html.escape(_python_snippet(inputs, gains, pose0))}</pre>",
+        f"<pre>{html.escape(_python_snippet(inputs, gains, pose0, plant0))}</pre>",
         "<p>or the command line:</p>",
-        f"<pre>{html.escape(_cli_snippet(inputs, gains))}</pre>",
+        f"<pre>{html.escape(_cli_snippet(inputs, gains, _attr(m.attrs, 'plant')))}</pre>",
         "<h2>The map</h2>",
         f'<img alt="stability map" src="data:image/png;base64,{map_png}">',
         "<h2>The best cell's worst scenarios</h2>",
