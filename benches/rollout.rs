@@ -1,7 +1,7 @@
 //! Cost per robot-step of the rollout kernel on each CPU path this machine has, on one thread,
 //! across batch size B and step count N (figure-eight, `Robot::small()` limits, the book's gains,
 //! initial errors up to 0.3 m / 0.5 rad), and per disturbance case at B = 4096, N = 1000: plain,
-//! pose noise, slip, lag, all three, and a record.
+//! pose noise, slip, lag, all three, a record, and a plant with delay and mismatch.
 //!
 //! `cargo bench --bench rollout` (release profile); criterion reports time per batch, and the
 //! throughput line is in robot-steps (elements) per second.
@@ -38,7 +38,8 @@ fn bench(c: &mut Criterion) {
     }
     let (b, n) = (4096, 1000);
     let (r, _, gains, poses) = common::setup(b, n);
-    let batch = Batch::broadcast(&gains, &poses);
+    let plant = [common::PLANT];
+    let plant = [common::PLANT];
     let mut out = vec![Outcome::default(); b];
     let (mut rp, mut ri) = (vec![0.0; b * 3 * (n + 1)], vec![0.0; b * 2 * n]);
     group.throughput(Throughput::Elements((b * n) as u64));
@@ -46,6 +47,12 @@ fn bench(c: &mut Criterion) {
     for (case, cfg) in common::cases() {
         let id = BenchmarkId::new(case, format!("B={b}/N={n}"));
         let record = case == "record";
+        let batch = Batch::broadcast(&gains, &poses);
+        let batch = if case == "plant" {
+            batch.with_plants(&plant)
+        } else {
+            batch
+        };
         group.bench_function(id, |bench| {
             bench.iter(|| {
                 let rec = record.then(|| (&mut rp[..], &mut ri[..]));

@@ -1,6 +1,6 @@
 //! Drives the lane kernel for timing and instruction counts (callgrind):
 //! `steps PATH B N REPS THREADS CASE` (PATH: avx512, avx2, baseline; THREADS 0 = run_range
-//! serial; CASE: plain, pose-noise, slip, lag, all-three, record).
+//! serial; CASE: plain, pose-noise, slip, lag, all-three, record, plant).
 use std::time::Instant;
 use wmr_fast::engine::simulate;
 use wmr_fast::kernel::{self, Path};
@@ -26,7 +26,14 @@ fn main() {
         .unwrap_or_else(|| panic!("unknown case {case}"))
         .1;
     let record = case == "record";
+    let plant = [common::PLANT];
+    let plant = [common::PLANT];
     let batch = Batch::broadcast(&gains, &poses);
+    let batch = if case == "plant" {
+        batch.with_plants(&plant)
+    } else {
+        batch
+    };
     let mut out = vec![Outcome::default(); b];
     let (mut rp, mut ri) = if record {
         (vec![0.0; b * 3 * (n + 1)], vec![0.0; b * 2 * n])

@@ -4,7 +4,7 @@
 
 #![allow(dead_code)] // each user takes what it needs
 
-use wmr_fast::rollout::{Config, Noise};
+use wmr_fast::rollout::{Config, Noise, Plant};
 use wmr_fast::tracking::pose_from_error;
 use wmr_fast::{Gains, Reference, Robot};
 
@@ -25,8 +25,16 @@ pub fn setup(b: usize, n: usize) -> (Reference, Config, Vec<Gains>, Vec<[f64; 3]
     (r, cfg, gains, poses)
 }
 
+/// The plant of the `plant` case: one step of delay, 5 % wheel-base and 2 % left-wheel mismatch.
+pub const PLANT: Plant = Plant {
+    delay_steps: 1,
+    wheel_base_scale: 1.05,
+    wheel_scale: [1.0, 0.98],
+};
+
 /// The disturbance cases: their names and configurations (`record` is the plain configuration
-/// with a per-step record kept). The noise is that of `benches/peers.py`.
+/// with a per-step record kept, `plant` the plain one on [`PLANT`]). The noise is that of
+/// `benches/peers.py`.
 pub fn cases() -> Vec<(&'static str, Config)> {
     let plain = Config {
         robot: Robot::small(),
@@ -57,5 +65,6 @@ pub fn cases() -> Vec<(&'static str, Config)> {
         ("lag", with(lag)),
         ("all-three", with(all)),
         ("record", plain),
+        ("plant", plain),
     ]
 }

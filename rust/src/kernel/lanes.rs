@@ -171,6 +171,63 @@ pub(super) struct Record<'a> {
     pub inputs: &'a mut [f64],
 }
 
+/// Steps of a record held per lane before they go out in one contiguous copy per row: the rows
+/// of a group's rollouts are far apart, and writing a few bytes into each of them every step
+/// spends the time on cache and TLB misses.
+const STAGED: usize = 16;
+
+/// A group's record, [`STAGED`] steps at a time: per lane the poses after each step and the
+/// inputs driven during it.
+struct Stage {
+    poses: Vec<[f64; 3 * STAGED]>,
+    inputs: Vec<[f64; 2 * STAGED]>,
+    /// The first step held, and how many are.
+    first: usize,
+    held: usize,
+}
+
+impl Stage {
+    fn new(lanes: usize) -> Self {
+        Self {
+            poses: vec![[0.0; 3 * STAGED]; lanes],
+            inputs: vec![[0.0; 2 * STAGED]; lanes],
+            first: 0,
+            held: 0,
+        }
+    }
+
+    fn full(&self) -> bool {
+        self.held == STAGED
+    }
+
+    /// Step `kk` of every lane holding a rollout.
+    #[inline(always)]
+    fn push(&mut self, g: &Group, kk: usize) {
+        if self.held == 0 {
+            self.first = kk;
+        }
+        let s = self.held;
+        for (ci, ch) in g.chunks.iter().enumerate() {
+            for i in 0..g.holding(ci) {
+                let l = ci * PAD + i;
+                self.poses[l][3 * s..3 * s + 3].copy_from_slice(&[ch.x[i], ch.y[i], ch.th[i]]);
+                self.inputs[l][2 * s..2 * s + 2].copy_from_slice(&[ch.drv_v[i], ch.drv_w[i]]);
+            }
+        }
+        self.held += 1;
+    }
+
+    /// Writes the held steps into the record's rows (of `n` steps) and empties the stage.
+    fn flush(&mut self, rec: &mut Record<'_>, n: usize) {
+        let (k0, h) = (self.first, self.held);
+        for (l, (p, u)) in self.poses.iter().zip(&self.inputs).enumerate() {
+            rec.poses[l * 3 * (n + 1) + 3 * (k0 + 1)..][..3 * h].copy_from_slice(&p[..3 * h]);
+            rec.inputs[l * 2 * n + 2 * k0..][..2 * h].copy_from_slice(&u[..2 * h]);
+        }
+        self.held = 0;
+    }
+}
+
 impl Group {
     /// A group for `used` rollouts, at most [`GROUP`], in empty lanes; fill every lane of its
     /// chunks with [`Group::set`].
@@ -322,6 +379,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
     let n = r.steps();
     let noisy = lim.noisy();
     let (delayed, mismatched) = (g.delayed, g.mismatched);
+    let mut stage = Stage::new(if record.is_some() { g.used } else { 0 });
     if let Some(rec) = record.as_mut() {
         for l in 0..g.used {
             let (ch, i) = g.lane(l);
@@ -477,21 +535,21 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
             }
         }
         if let Some(rec) = record.as_mut() {
-            for ci in 0..g.chunks.len() {
-                let ch = &g.chunks[ci];
-                for i in 0..g.holding(ci) {
-                    let l = ci * PAD + i;
-                    let p = &mut rec.poses[l * 3 * (n + 1) + 3 * (kk + 1)..][..3];
-                    p.copy_from_slice(&[ch.x[i], ch.y[i], ch.th[i]]);
-                    let u = &mut rec.inputs[l * 2 * n + 2 * kk..][..2];
-                    u.copy_from_slice(&[ch.drv_v[i], ch.drv_w[i]]);
-                }
+            stage.push(g, kk);
+            if stage.full() {
+                stage.flush(rec, n);
             }
         }
         // Every lane frozen: nothing is left to compute (a record's later rows become NaN).
         if !any_alive {
+            if let Some(rec) = record.as_mut() {
+                stage.flush(rec, n);
+            }
             return;
         }
+    }
+    if let Some(rec) = record.as_mut() {
+        stage.flush(rec, n);
     }
     let target = [r.x[n], r.y[n], r.theta[n]].map(c);
     let target_sc = lim.target_sc[n];
