@@ -27,7 +27,6 @@ fn main() {
         .1;
     let record = case == "record";
     let plant = [common::PLANT];
-    let plant = [common::PLANT];
     let batch = Batch::broadcast(&gains, &poses);
     let batch = if case == "plant" {
         batch.with_plants(&plant)
