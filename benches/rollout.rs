@@ -39,7 +39,6 @@ fn bench(c: &mut Criterion) {
     let (b, n) = (4096, 1000);
     let (r, _, gains, poses) = common::setup(b, n);
     let plant = [common::PLANT];
-    let plant = [common::PLANT];
     let mut out = vec![Outcome::default(); b];
     let (mut rp, mut ri) = (vec![0.0; b * 3 * (n + 1)], vec![0.0; b * 2 * n]);
     group.throughput(Throughput::Elements((b * n) as u64));
