@@ -141,6 +141,7 @@ def map_subtitle(attrs: Any) -> str:
                     ("v_max", "v_max", "m/s"),
                     ("w_max", "w_max", "rad/s"),
                     ("a_max", "a_max", "m/s²"),
+                    ("wheel_speed_max", "wheel ≤", "m/s"),
                 )
                 if key in robot and np.isfinite(robot[key])
             ]
