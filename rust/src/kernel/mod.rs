@@ -11,15 +11,19 @@
 //! [`crate::engine`] on top validates, picks the threads and calls [`run_range`].
 //!
 //! **What is compiled per case.** The lane loop is compiled per CPU path (3), per law (3) and per
-//! `WHEELS` (2: whether any wheel stage — acceleration limit, lag, slip — runs): 18 copies.
-//! Everything else — pose noise, slip, lag, the record — is a run-time branch on a value that is
-//! the same for every lane and every step: a compare and a jump per vector of lanes, predicted
-//! perfectly. Measured with callgrind on the AVX2 path (`examples/steps.rs`, B = 4096, N = 1000,
-//! `Robot::small()`): the noise-free loop takes the same instructions per robot-step with these
-//! branches as without them (see `benches/README.md`), so compiling them as const generics
-//! would multiply the copies (and the build time) for nothing. Plant features and laws added
-//! later follow the same rule: a const generic only where a measured count shows the branch
-//! costs, a uniform run-time branch everywhere else, so the matrix grows additively.
+//! `WHEELS` (2: whether any wheel stage — acceleration limit, lag, slip, delay, mismatch — runs):
+//! 18 copies. Everything else — pose noise, slip, lag, delay, mismatch, the record — is a run-time
+//! branch on a value that is the same for every lane and every step: a compare and a jump per
+//! vector of lanes, predicted perfectly. Instructions per robot-step, callgrind on the AVX2 path
+//! (`examples/steps.rs avx2 2048 500 1 0 CASE`, `Robot::small()`): the noise-free loop of the
+//! previous kernel, which had none of these branches, 74.8; this one 80.9, with the six branches
+//! and the wheel-speed term of σ that `Robot::small()` now has (~1 of the 6) — so a branch costs
+//! well under an instruction per robot-step, and compiling them as const generics would multiply
+//! the copies (and the build time) for nothing. The cases themselves: lag 83.5, delay and
+//! mismatch 100.8, record 112.0, slip 154.6, pose noise 237.2, all three 313.2 — the normals'
+//! ChaCha8 and Box–Muller, not the switches, are what a noisy step costs. Laws and plant
+//! features added later follow the same rule: a const generic only where a measured count shows
+//! the branch costs, a uniform run-time branch everywhere else, so the matrix grows additively.
 //!
 //! **Determinism.** Every lane of every group on every path goes through the same IEEE-rounded
 //! operations in the same order: no fused multiply-add (none is written, and Rust never contracts
