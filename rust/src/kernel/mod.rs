@@ -4,7 +4,7 @@
 //! ([`Path`]), so that a wheel built for baseline x86-64 is fast too. Pose noise, slip, lag, a
 //! per-step record and angles of any size are all handled in the lanes: there is no second
 //! kernel. A plain scalar loop of the same model exists only as the tests' reference
-//! ([`reference_loop`], compiled for tests alone).
+//! (`reference_loop`, compiled for tests alone).
 //!
 //! **Layers.** [`crate::rollout`] holds the types every part shares (configuration, batch,
 //! outcome and its metrics); this module imports it and [`crate::control`], never the reverse;
