@@ -1,0 +1,81 @@
+"""Issue 10: every rollout in the one lane kernel — the same bits with and without a record,
+with ``Noise()`` and with no noise, for any thread count, and noise that is exact standard normal
+(moments and a Kolmogorov–Smirnov test by scipy on the kernel's own draws, recovered from a
+rollout)."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+import wmr_fast as w
+
+REF = w.Reference.figure_eight(duration=6.0)
+K = [[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
+
+
+def _poses(b: int) -> np.ndarray:
+    rng = np.random.default_rng(4)
+    p = np.tile([REF.x[0], REF.y[0], REF.theta[0]], (b, 1))
+    return p + rng.uniform(-1, 1, (b, 3)) * [0.2, 0.2, 0.4]
+
+
+def _bits(r: w.SimulationResult) -> tuple[bytes, ...]:
+    return tuple(
+        np.ascontiguousarray(getattr(r, n)).tobytes()
+        for n in ("ise", "final_error", "diverged", "converged", "settling_time",
+                  "saturated_fraction")
+    )  # fmt: skip
+
+
+NOISES = [
+    None,
+    w.Noise(pose_std=(0.01, 0.01, 0.02)),
+    w.Noise(slip_std=0.05),
+    w.Noise(lag_tau=0.05),
+    w.Noise(pose_std=(0.005, 0.01, 0.03), slip_std=0.03, lag_tau=0.05),
+]
+
+
+@pytest.mark.parametrize("noise", NOISES, ids=["none", "pose", "slip", "lag", "all"])
+@pytest.mark.parametrize("robot", [None, w.Robot.small()], ids=["free", "small"])
+def test_a_record_and_the_thread_count_never_change_the_bits(noise, robot) -> None:  # type: ignore[no-untyped-def]
+    p = _poses(75)  # a partial group too
+    plain = w.simulate(REF, K, p, robot=robot, noise=noise, seed=9, threads=1)
+    for threads in (1, 2, None):
+        rec = w.simulate(REF, K, p, robot=robot, noise=noise, seed=9, threads=threads,
+                         record=True)  # fmt: skip
+        assert _bits(rec) == _bits(plain), threads
+    # The recorded poses are those the metrics came from: the final error is the last pose's.
+    assert rec.poses is not None
+    q, (x, y, th) = rec.poses[:, -1], (REF.x[-1], REF.y[-1], REF.theta[-1])
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    e1 = c * (x - q[:, 0]) + s * (y - q[:, 1])
+    live = ~rec.diverged
+    np.testing.assert_allclose(e1[live], rec.final_error[live, 0], atol=1e-12)
+
+
+def test_noise_of_zeros_is_no_noise_to_the_bit() -> None:
+    p = _poses(20)
+    none = w.simulate(REF, K, p, robot=w.Robot.small(), seed=3)
+    zero = w.simulate(REF, K, p, robot=w.Robot.small(), noise=w.Noise(), seed=3)
+    assert _bits(none) == _bits(zero)
+
+
+def test_the_pose_noise_the_controller_sees_is_standard_normal() -> None:
+    """With pose noise on x alone, a robot held on a line by zero gains... would still move; so
+    recover the draws instead from the law: with K = [[k11, 0, 0], [0, 0, 0]] on a line at rest
+    (v_r = w_r = 0, heading 0) and the robot on the reference, the command is v = k11·(−n·σ):
+    the robot's first step moves it by v·Ts. One step per rollout, many rollouts: each start
+    draws its own stream, so the first normal of 20000 samples is an i.i.d. sample."""
+    line = w.Reference.line(ts=0.1, duration=0.2, speed=0.0)
+    b, sigma, k11 = 20_000, 0.01, 2.0
+    p = np.tile([line.x[0], line.y[0], line.theta[0]], (b, 1))
+    r = w.simulate(line, [[k11, 0, 0], [0, 0, 0]], p, noise=w.Noise(pose_std=(sigma, 0, 0)),
+                   record=True, seed=1)  # fmt: skip
+    assert r.inputs is not None
+    n = -r.inputs[:, 0, 0] / (k11 * sigma)  # v = k11 e1, e1 = −σ n on the reference
+    assert abs(n.mean()) < 5 / np.sqrt(b)
+    assert abs(n.var() - 1) < 5 * np.sqrt(2 / b)
+    assert stats.kstest(n, "norm").pvalue > 1e-3
+    # Independent across samples: neighbours' draws are uncorrelated.
+    assert abs(np.corrcoef(n[1:], n[:-1])[0, 1]) < 5 / np.sqrt(b)
