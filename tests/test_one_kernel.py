@@ -47,7 +47,7 @@ def test_a_record_and_the_thread_count_never_change_the_bits(noise, robot) -> No
         assert _bits(rec) == _bits(plain), threads
     # The recorded poses are those the metrics came from: the final error is the last pose's.
     assert rec.poses is not None
-    q, (x, y, th) = rec.poses[:, -1], (REF.x[-1], REF.y[-1], REF.theta[-1])
+    q, (x, y) = rec.poses[:, -1], (REF.x[-1], REF.y[-1])
     c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
     e1 = c * (x - q[:, 0]) + s * (y - q[:, 1])
     live = ~rec.diverged
@@ -62,11 +62,10 @@ def test_noise_of_zeros_is_no_noise_to_the_bit() -> None:
 
 
 def test_the_pose_noise_the_controller_sees_is_standard_normal() -> None:
-    """With pose noise on x alone, a robot held on a line by zero gains... would still move; so
-    recover the draws instead from the law: with K = [[k11, 0, 0], [0, 0, 0]] on a line at rest
-    (v_r = w_r = 0, heading 0) and the robot on the reference, the command is v = k11·(−n·σ):
-    the robot's first step moves it by v·Ts. One step per rollout, many rollouts: each start
-    draws its own stream, so the first normal of 20000 samples is an i.i.d. sample."""
+    """The draws, recovered from the law: with pose noise on x alone, K = [[k11, 0, 0], [0, 0, 0]]
+    and the robot on a reference at rest (v_r = w_r = 0, heading 0), the first command is
+    v = k11·e1 = −k11·σ·n. Each rollout has its own stream, so the first draws of 20000 rollouts
+    are an i.i.d. sample."""
     line = w.Reference.line(ts=0.1, duration=0.2, speed=0.0)
     b, sigma, k11 = 20_000, 0.01, 2.0
     p = np.tile([line.x[0], line.y[0], line.theta[0]], (b, 1))
