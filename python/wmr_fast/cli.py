@@ -296,7 +296,7 @@ _SWEEP_KEYS = {
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
     "progress", "radius", "center", "speed", "wheel_speed_max", "delay", "wheel_base_scale",
-    "wheel_scale",
+    "wheel_scale", "axis", "effort_weight",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
 _RANGE_HELP = (
@@ -308,7 +308,8 @@ _RANGE_HELP = (
 def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "sweep",
-        help="Monte-Carlo stability map over (k11, k23): map.nc, map.png, summary.json",
+        help="Monte-Carlo stability map over (k11, k23) or any two gains: map.nc, map.png, "
+        "summary.json",
         description="With no flags: figure-eight, the small robot's limits, a 48x48 log-spaced "
         "grid from 0.5 to 80 1/s, 128 scenarios per cell. Every flag may also come from "
         "--config FILE.toml (keys named like the flags, with underscores); flags win.",
@@ -316,6 +317,17 @@ def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--config", help="a TOML file of options")
     p.add_argument("--k11", help=_RANGE_HELP.format(default=_DEFAULT_RANGE))
     p.add_argument("--k23", help=_RANGE_HELP.format(default=_DEFAULT_RANGE))
+    p.add_argument(
+        "--axis", action="append", metavar="NAME=START:STOP:COUNT[:lin|:log]",
+        help="instead of --k11/--k23: an axis over any gain k11 k12 k13 k21 k22 k23, given "
+        "twice (the first is the map's x); log-spaced unless :lin, the other gains from "
+        '--base-gains; in a TOML config axis = ["k22=1:40:24", "k23=0.5:80:24"]',
+    )  # fmt: skip
+    p.add_argument(
+        "--effort-weight", type=float, metavar="W",
+        help="weight of the effort term in the best cell's score: most converged first, then "
+        "the smallest ise_p95 + W * saturated_fraction_mean (default 0)",
+    )  # fmt: skip
     p.add_argument(
         "--log", action="store_true", default=None,
         help="log spacing of ranges without a :lin/:log suffix (the default already)",
@@ -394,6 +406,25 @@ def _grid(text: Any, log: bool, name: str) -> Any:
     return np.linspace(a, b, n)
 
 
+def _axes(value: Any, log: bool) -> dict[str, Any]:
+    """``--axis NAME=START:STOP:COUNT[:lin|:log]`` twice (a list of two strings in TOML) as the
+    ``axes`` of :func:`wmr_fast.sweep`; the names are checked there."""
+    items = value if isinstance(value, list) else [value]
+    if len(items) != 2:
+        raise UsageError(
+            f"axis: give two --axis NAME=START:STOP:COUNT (one per map axis), got {len(items)}"
+        )
+    out: dict[str, Any] = {}
+    for item in items:
+        if not isinstance(item, str) or "=" not in item:
+            raise UsageError(f"axis: expected NAME=START:STOP:COUNT[:lin|:log], got {item!r}")
+        name, rng = (t.strip() for t in item.split("=", 1))
+        if name in out:
+            raise UsageError(f"axis: {name!r} given twice; the two axes must be different gains")
+        out[name] = _grid(rng, log, f"axis {name}")
+    return out
+
+
 def _json_safe(x: Any) -> Any:
     if isinstance(x, float) and not math.isfinite(x):
         return str(x)
@@ -435,7 +466,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
     from .checkpoint import atomic_write_bytes
     from .config import Law
-    from .maps import best_cell, best_cell_warnings
+    from .maps import best_cell, best_cell_warnings, best_gains, score_text
     from .plot import plot_map
     from .sweep import run_sweep
 
@@ -444,8 +475,20 @@ def _run_sweep(args: argparse.Namespace) -> int:
     opts = {k: getattr(args, k, None) for k in _SWEEP_KEYS}
     opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
     # Log spacing is the default, as the default grid's; ":lin" asks for linear.
-    k11 = _grid(opts["k11"] or _DEFAULT_RANGE, True, "k11")
-    k23 = _grid(opts["k23"] or _DEFAULT_RANGE, True, "k23")
+    axes = None
+    if opts["axis"] is not None:
+        given = [f"--{k}" for k in ("k11", "k23") if opts[k] is not None]
+        if given:
+            raise UsageError(f"axis: give --axis twice or {'/'.join(given)}, not both")
+        axes = _axes(opts["axis"], True)
+        k11 = k23 = None
+    else:
+        k11 = _grid(opts["k11"] or _DEFAULT_RANGE, True, "k11")
+        k23 = _grid(opts["k23"] or _DEFAULT_RANGE, True, "k23")
+    weight = opts["effort_weight"]
+    if weight is not None and (isinstance(weight, bool) or not isinstance(weight, (int, float))):
+        raise UsageError(f"effort-weight: expected a number, got {weight!r}")
+    weight = 0.0 if weight is None else float(weight)
     base = opts["base_gains"]
     base = [0, 0, 0, 0, 5, 0] if base is None else base
     base = base if isinstance(base, list) else _floats(base, 6, "base-gains")
@@ -490,6 +533,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
             ref,
             k11,
             k23,
+            axes=axes,
+            effort_weight=weight,
             samples=opts["samples"] if opts["samples"] is not None else 128,
             seed=opts["seed"] if opts["seed"] is not None else 0,
             base_gains=[base[:3], base[3:]],
@@ -528,32 +573,40 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if "rollouts_s" in timings:  # tiles run here (not on a cluster)
         timings["non_rollout_share_of_sweep"] = 1.0 - timings["rollouts_s"] / timings["sweep_s"]
         timings["non_rollout_share_of_total"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
-    gains = [list(map(float, base[:3])), list(map(float, base[3:]))]
-    gains[0][0], gains[1][2] = best["k11"], best["k23"]
+    gains = best_gains(ds, best)
+    xn, yn = ds.names
     best_out: dict[str, Any] = {**best, "gains": gains, "law": _attr(ds, "law")}
     cautions = best_cell_warnings(ds, best)
     summary = {
         "best": best_out,
         "warnings": cautions,
-        "score": "lexicographic: max converged_fraction, then min ise_p95, then min "
-        "sampled_spectral_radius",
+        "score": score_text(weight),
+        "effort_weight": weight,
+        "axes": [xn, yn],
         "timings": timings,
         "inputs": {k: _attr(ds, k) for k in ("reference", "robot", "law", "criteria", "noise",
                    "seed", "samples", "init_spread", "base_gains", "plant", "linear_delay_steps",
                    "version")},
-        "grid": {"k11": k11.tolist(), "k23": k23.tolist()},
+        "grid": {xn: ds.x.tolist(), yn: ds.y.tolist()},
         "files": {"map": "map.nc", "picture": "map.png"},
     }  # fmt: skip
     atomic_write_bytes(out / "summary.json", json.dumps(_json_safe(summary), indent=2).encode())
     b = best_out
     print(
-        f"map of {k11.size}x{k23.size} cells x {ds.initial_pose.shape[0]} scenarios in "
+        f"map of {ds.x.size}x{ds.y.size} cells over ({xn}, {yn}) x {ds.initial_pose.shape[0]} "
+        f"scenarios in "
         f"{timings['tiles_s']:.2f} s ({timings['robot_steps_per_s'] / 1e6:.0f} M robot-steps/s)"
     )
     what = "best gains" if b["converged_fraction"] > 0 else "least bad gains (none converged)"
     print(
-        f"{what}: k11={b['k11']:.4g} k23={b['k23']:.4g} "
-        f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g}); "
+        f"{what}: {xn}={b[xn]:.4g} {yn}={b[yn]:.4g} "
+        f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g}"
+        + (
+            f", saturated {100 * b['saturated_fraction_mean']:.0f}%, score {b['score']:.3g}"
+            if weight
+            else ""
+        )
+        + "); "
         f"K = {_format_gains(gains)}, law {b['law']['name']}"
     )
     for text in cautions:

@@ -22,9 +22,22 @@ __all__ = [
     "PLANT_VARS",
     "STATISTICS",
     "MapData",
+    "GAIN_NAMES",
+    "LAW_PARAMETERS",
+    "axis_names",
     "best_cell",
     "best_cell_warnings",
+    "best_gains",
+    "score_order",
 ]
+
+#: The gains a map's axes may name, in the order of a flattened ``K``
+#: (``[[k11, k12, k13], [k21, k22, k23]]``).
+GAIN_NAMES = ("k11", "k12", "k13", "k21", "k22", "k23")
+#: Parameters of laws still to come (issue 13): refused as axes until then.
+LAW_PARAMETERS = ("b", "zeta", "q1", "q2", "q3", "r1", "r2")
+#: The classic map's axes (the positional ``sweep(reference, k11, k23)``).
+DEFAULT_AXES = ("k11", "k23")
 
 #: Per-cell statistics of the nonlinear rollouts over the cell's scenarios. Medians are
 #: ``numpy.median`` and 95th percentiles ``numpy.quantile(..., 0.95)`` (NumPy's default, linear
@@ -75,10 +88,23 @@ PLANT_VARS: dict[str, str] = {
     "wheel_base_scale": "real wheel base / the controller's wheel base, per scenario",
     "wheel_scale": "each wheel's ground speed / its command (right, left), per scenario",
 }
+#: Units and meaning of each gain (v = k11 e1 + k12 e2 + k13 e3, w = k21 e1 + k22 e2 + k23 e3;
+#: e1, e2 in m, e3 in rad, v in m/s, w in rad/s).
 _GAIN_ATTRS = {
     "k11": {"units": "1/s", "long_name": "gain k11 (e1 -> v)"},
+    "k12": {"units": "1/s", "long_name": "gain k12 (e2 -> v)"},
+    "k13": {"units": "m/s", "long_name": "gain k13 (e3 -> v)"},
+    "k21": {"units": "1/(m s)", "long_name": "gain k21 (e1 -> w)"},
+    "k22": {"units": "1/(m s)", "long_name": "gain k22 (e2 -> w)"},
     "k23": {"units": "1/s", "long_name": "gain k23 (e3 -> w)"},
 }
+
+
+def gain_unit(name: str) -> str:
+    """The unit of gain ``name`` (``"1/s"`` for k11)."""
+    return _GAIN_ATTRS.get(name, {}).get("units", "")
+
+
 #: The reference's samples kept with a map, and their units.
 REFERENCE_VARS: dict[str, str] = {
     "reference_x": "m",
@@ -111,10 +137,10 @@ class MapData:
 
     Attributes
     ----------
-    k11, k23
-        The grid axes.
+    x, y
+        The grid axes (the first and second dimension of every per-cell variable).
     cells
-        Each per-cell variable on ``(k11, k23)``; ``paper_ok`` as int8 (NetCDF has no bool).
+        Each per-cell variable on ``names``; ``paper_ok`` as int8 (NetCDF has no bool).
     initial_pose
         ``(sample, 3)``: each scenario's initial pose.
     time, reference
@@ -125,41 +151,47 @@ class MapData:
         ``(sample, 4)``: each scenario's plant ``[delay_steps, wheel_base_scale, s_R, s_L]``
         (:attr:`wmr_fast.Plant.table`), or None for the ideal robot; stored as the variables of
         :data:`PLANT_VARS`.
+    names
+        The axes' names: two of :data:`GAIN_NAMES` (default ``("k11", "k23")``), the names of
+        the dimensions and coordinates.
     """
 
-    k11: F64
-    k23: F64
+    x: F64
+    y: F64
     cells: dict[str, npt.NDArray[Any]]
     initial_pose: F64
     time: F64
     reference: dict[str, F64]
     attrs: dict[str, Any]
     plant: F64 | None = None
+    names: tuple[str, str] = DEFAULT_AXES
 
     @classmethod
     def from_cells(
         cls,
-        k11: F64,
-        k23: F64,
+        x: F64,
+        y: F64,
         flat: dict[str, npt.NDArray[Any]],
         initial_pose: F64,
         time: F64,
         reference: dict[str, F64],
         attrs: dict[str, Any],
         plant: F64 | None = None,
+        names: tuple[str, str] = DEFAULT_AXES,
     ) -> MapData:
-        """A map from per-cell columns in row-major (``k11``, then ``k23``) order."""
-        shape = (k11.size, k23.size)
+        """A map from per-cell columns in row-major (``x``, then ``y``) order."""
+        shape = (x.size, y.size)
         cells = {
             name: (a.astype(np.int8) if a.dtype == np.bool_ else a).reshape(shape)
             for name, a in flat.items()
         }
-        return cls(k11, k23, cells, initial_pose, time, reference, attrs, plant)
+        return cls(x, y, cells, initial_pose, time, reference, attrs, plant, names)
 
     def _variables(self) -> list[tuple[str, tuple[str, ...], npt.NDArray[Any], dict[str, str]]]:
         """Every variable as ``(name, dims, values, attrs)``: the data, then the coordinates (the
         variables named as their one dimension), in the order xarray writes them."""
         s = self.initial_pose.shape[0]
+        xn, yn = self.names
         plant: list[tuple[str, tuple[str, ...], npt.NDArray[Any], dict[str, str]]] = []
         if self.plant is not None:
             p = self.plant
@@ -174,12 +206,12 @@ class MapData:
         wheel: list[tuple[str, tuple[str, ...], npt.NDArray[Any], dict[str, str]]]
         wheel = [("wheel", ("wheel",), np.array(["right", "left"]), {})] if plant else []
         return [
-            *((n, ("k11", "k23"), a, _cell_attrs(n)) for n, a in self.cells.items()),
+            *((n, self.names, a, _cell_attrs(n)) for n, a in self.cells.items()),
             ("initial_pose", ("sample", "component"), self.initial_pose, {"long_name": _POSE}),
             *plant,
             *((n, ("time",), self.reference[n], {"units": u}) for n, u in REFERENCE_VARS.items()),
-            ("k11", ("k11",), self.k11, _GAIN_ATTRS["k11"]),
-            ("k23", ("k23",), self.k23, _GAIN_ATTRS["k23"]),
+            (xn, (xn,), self.x, _GAIN_ATTRS[xn]),
+            (yn, (yn,), self.y, _GAIN_ATTRS[yn]),
             ("sample", ("sample",), np.arange(s), {}),
             ("component", ("component",), np.array(["x", "y", "theta"]), {}),
             ("time", ("time",), self.time, {"units": "s"}),
@@ -196,8 +228,8 @@ class MapData:
         raise KeyError(name)
 
     def to_dataset(self) -> xr.Dataset:
-        """The labelled map: every per-cell variable on ``(k11, k23)``, the scenarios on
-        ``(sample, component)``, the reference on ``time``."""
+        """The labelled map: every per-cell variable on the axes (``(k11, k23)`` by default), the
+        scenarios on ``(sample, component)``, the reference on ``time``."""
         import xarray as xr
 
         data_vars: dict[str, Any] = {}
@@ -225,15 +257,17 @@ class MapData:
                     [arr("delay_steps").astype(np.float64), arr("wheel_base_scale"),
                      arr("wheel_scale")]
                 )  # fmt: skip
+            xn, yn = (str(d) for d in nc.variables["converged_fraction"].dimensions)
             return cls(
-                arr("k11"),
-                arr("k23"),
+                arr(xn),
+                arr(yn),
                 cells,
                 arr("initial_pose"),
                 arr("time"),
                 {n: arr(n) for n in REFERENCE_VARS if n in nc.variables},
                 attrs,
                 plant,
+                (xn, yn),
             )
 
     def to_netcdf(self, path: str | os.PathLike[str]) -> None:
@@ -257,27 +291,103 @@ class MapData:
             nc.setncatts(self.attrs)
 
 
-def best_cell(ds: xr.Dataset | MapData) -> dict[str, float]:
-    """The most robust cell of a map.
+def axis_names(ds: xr.Dataset | MapData) -> tuple[str, str]:
+    """The names of a map's two axes (its per-cell variables' dimensions)."""
+    if isinstance(ds, MapData):
+        return ds.names
+    dims = tuple(str(d) for d in ds["converged_fraction"].dims)
+    return (dims[0], dims[1])
 
-    Robustness score, lexicographic: the largest ``converged_fraction`` first (the gains that
-    bring the most random initial errors home), then among those the smallest ``ise_p95`` (the
-    cheapest worst case), then the smallest ``sampled_spectral_radius`` (the largest linear
-    margin). Returns the cell's gains and statistics.
-    """
-    k11, k23 = np.asarray(ds["k11"]), np.asarray(ds["k23"])
+
+def effort_weight_of(ds: xr.Dataset | MapData) -> float:
+    """The effort weight a map was made with (its ``effort_weight`` attribute; 0 without)."""
+    v = ds.attrs.get("effort_weight", 0.0)
+    return float(v)
+
+
+def scores(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> F64:
+    """The secondary score of every cell, flattened row-major: ``ise_p95 + effort_weight *
+    saturated_fraction_mean`` (just ``ise_p95`` for a weight of 0)."""
+    w = effort_weight_of(ds) if effort_weight is None else check_effort_weight(effort_weight)
+    ise = np.asarray(ds["ise_p95"], dtype=float).ravel()
+    if w == 0.0:
+        return ise
+    return ise + w * np.asarray(ds["saturated_fraction_mean"], dtype=float).ravel()
+
+
+def check_effort_weight(effort_weight: Any) -> float:
+    """A finite weight >= 0, or a ValueError/TypeError naming ``effort_weight``."""
+    if isinstance(effort_weight, bool) or not isinstance(
+        effort_weight, (int, float, np.integer, np.floating)
+    ):
+        raise TypeError(
+            f"effort_weight: expected a number, got {type(effort_weight).__name__} "
+            f"{effort_weight!r}"
+        )
+    w = float(effort_weight)
+    if not (np.isfinite(w) and w >= 0):
+        raise ValueError(f"effort_weight: must be finite and >= 0, got {effort_weight!r}")
+    return w
+
+
+def score_order(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> npt.NDArray[Any]:
+    """Flat cell indices from the best to the worst by the robustness score of
+    :func:`best_cell`."""
     conv = np.asarray(ds["converged_fraction"]).ravel()
-    ise = np.asarray(ds["ise_p95"]).ravel()
+    score = scores(ds, effort_weight)
     has_rho = "sampled_spectral_radius" in ds
     rho = np.asarray(ds["sampled_spectral_radius"]).ravel() if has_rho else None
     keys = [np.nan_to_num(rho, nan=np.inf)] if rho is not None else []
-    order = np.lexsort((*keys, ise, -conv))  # last key is the primary one
-    i, j = np.unravel_index(int(order[0]), (k11.size, k23.size))
-    out = {"k11": float(k11[i]), "k23": float(k23[j])}
+    return np.lexsort((*keys, score, -conv))  # last key is the primary one
+
+
+def score_text(effort_weight: float) -> str:
+    """The score of :func:`best_cell`, in words (what ``summary.json`` records)."""
+    if effort_weight == 0.0:
+        return (
+            "lexicographic: max converged_fraction, then min ise_p95, then min "
+            "sampled_spectral_radius"
+        )
+    return (
+        "lexicographic: max converged_fraction, then min ise_p95 + "
+        f"{effort_weight:g} * saturated_fraction_mean, then min sampled_spectral_radius"
+    )
+
+
+def best_cell(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> dict[str, float]:
+    """The most robust cell of a map.
+
+    Robustness score, lexicographic: the largest ``converged_fraction`` first (the gains that
+    bring the most random initial errors home), then among those the smallest
+    ``ise_p95 + effort_weight * saturated_fraction_mean`` (the cheapest worst case, with the
+    mean fraction of steps at a limit as the effort term; with the default weight 0, just
+    ``ise_p95``), then the smallest ``sampled_spectral_radius`` (the largest linear margin).
+    ``effort_weight`` defaults to the one the map was made with (its attribute, else 0).
+    Returns the cell's gains on the two axes (by name), its statistics and its ``score``.
+    """
+    xn, yn = axis_names(ds)
+    x, y = np.asarray(ds[xn]), np.asarray(ds[yn])
+    score = scores(ds, effort_weight)
+    flat = int(score_order(ds, effort_weight)[0])
+    i, j = np.unravel_index(flat, (x.size, y.size))
+    out = {xn: float(x[i]), yn: float(y[j])}
     for name in (*ROLLOUT_VARS, *LINEAR_VARS):
         if name in ds:
             out[name] = float(np.asarray(ds[name])[i, j])
+    out["score"] = float(score[flat])
     return out
+
+
+def best_gains(ds: xr.Dataset | MapData, best: dict[str, float]) -> list[list[float]]:
+    """The full ``K`` of a best cell: the map's ``base_gains`` with the axes' values."""
+    import json
+
+    base = ds.attrs.get("base_gains")
+    base = json.loads(base) if isinstance(base, str) else base
+    flat = [0.0] * 6 if base is None else [float(v) for row in base for v in row]
+    for name in axis_names(ds):
+        flat[GAIN_NAMES.index(name)] = float(best[name])
+    return [flat[:3], flat[3:]]
 
 
 def _wider(axis: F64, low: bool) -> str:
@@ -299,8 +409,8 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
 
     - no scenario converged in any cell (the "best" cell is only the least bad);
     - no cell converged in every scenario;
-    - the best cell lies on the grid's edge in ``k11`` or ``k23`` (the optimum may lie outside:
-      a wider range is suggested).
+    - the best cell lies on the grid's edge along either axis (the optimum may lie outside: a
+      wider range is suggested, as the CLI's ``--k11``/``--k23`` or ``--axis NAME=...``).
     """
     best = best_cell(ds) if best is None else best
     conv = np.asarray(ds["converged_fraction"])
@@ -316,7 +426,8 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
             f"no cell converged in every scenario (the best converged in {100 * top:.0f}%): "
             "these gains are not robust to the scenarios' initial errors"
         )
-    for name in ("k11", "k23"):
+    names = axis_names(ds)
+    for name in names:
         axis = np.asarray(ds[name], dtype=float)
         if axis.size < 2:
             continue
@@ -324,8 +435,9 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
         if v in (axis[0], axis[-1]):
             low = v == axis[0]
             side = "lowest" if low else "highest"
+            flag = f"--{name} " if names == DEFAULT_AXES else f"--axis {name}="
             out.append(
                 f"the best cell lies on the grid's edge ({name} = {v:.4g}, the {side} value): the "
-                f"best gains may lie outside; try a wider range, e.g. --{name} {_wider(axis, low)}"
+                f"best gains may lie outside; try a wider range, e.g. {flag}{_wider(axis, low)}"
             )
     return out

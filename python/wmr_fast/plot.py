@@ -151,10 +151,15 @@ def map_subtitle(attrs: Any) -> str:
     plant = plant_text(attrs)  # a line of its own: it can be long
     base = _attr(attrs, "base_gains")
     if isinstance(base, list) and len(base) == 2:
-        names = ("k12", "k13", "k21", "k22")
-        vals = (base[0][1], base[0][2], base[1][0], base[1][1])
+        axes = _attr(attrs, "axes")
+        swept = axes if isinstance(axes, list) else ["k11", "k23"]
+        all_names = ("k11", "k12", "k13", "k21", "k22", "k23")
+        flat = [v for row in base for v in row]
         parts.append(
-            "fixed gains " + " ".join(f"{n}={_g(v)}" for n, v in zip(names, vals, strict=True))
+            "fixed gains "
+            + " ".join(
+                f"{n}={_g(v)}" for n, v in zip(all_names, flat, strict=True) if n not in swept
+            )
         )
     law = _attr(attrs, "law")
     if isinstance(law, dict):
@@ -188,10 +193,11 @@ def plot_map(
     *,
     best: dict[str, Any] | None = None,
 ) -> None:
-    """Heatmaps of converged fraction, median ISE and the sampled spectral radius over
-    ``(k11, k23)``, with the paper's k11 rule (dashed), the sampled-loop line ``k11 Ts = 2``
-    (dotted) and the best cell (a star, :func:`wmr_fast.maps.best_cell` unless ``best`` is given)
-    on top; the subtitle says which reference, robot, fixed gains, law and scenarios."""
+    """Heatmaps of converged fraction, median ISE and the sampled spectral radius over the map's
+    two axes (``(k11, k23)`` by default), with the paper's k11 rule (dashed), the sampled-loop
+    line ``k11 Ts = 2`` (dotted; only when an axis is k11) and the best cell (a star,
+    :func:`wmr_fast.maps.best_cell` unless ``best`` is given) on top; the subtitle says which
+    reference, robot, fixed gains, law and scenarios."""
     fig = map_figure(ds, best=best)
     # zlib's fastest level: a fifth of the encoding time for a somewhat larger file.
     fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
@@ -203,12 +209,13 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FuncFormatter, PercentFormatter
 
-    from .maps import best_cell
+    from .maps import axis_names, best_cell, gain_unit
 
     best = best_cell(ds) if best is None else best
 
-    k11 = np.asarray(ds["k11"])
-    k23 = np.asarray(ds["k23"])
+    xn, yn = axis_names(ds)
+    k11 = np.asarray(ds[xn])  # the first axis (k11 on the classic map), then the second
+    k23 = np.asarray(ds[yn])
     log11, log23 = _is_log(k11), _is_log(k23)
     e11, e23 = _edges(k11, log11), _edges(k23, log23)
     ts = float(ds.attrs.get("ts", np.nan))
@@ -275,16 +282,19 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         else:
             _plain_log_ticks(bar.ax.yaxis)
         ax.set_title(title, y=1.0)  # a fixed place: no search for overlapping tick labels
-        ax.set_xlabel("k11 [1/s]")
-        ax.set_ylabel("k23 [1/s]")
+        ax.set_xlabel(f"{xn} [{gain_unit(xn)}]")
+        ax.set_ylabel(f"{yn} [{gain_unit(yn)}]")
         if log11:
             ax.set_xscale("log")
             _plain_log_ticks(ax.xaxis)
         if log23:
             ax.set_yscale("log")
             _plain_log_ticks(ax.yaxis)
-        if np.isfinite(ts) and e11[0] < bound / ts < e11[-1]:
+        # The e1 channel's bound is a line of k11 alone: drawn only on a k11 axis.
+        if xn == "k11" and np.isfinite(ts) and e11[0] < bound / ts < e11[-1]:
             ax.axvline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
+        if yn == "k11" and np.isfinite(ts) and e23[0] < bound / ts < e23[-1]:
+            ax.axhline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
         if paper is not None and k11.size > 1 and k23.size > 1 and 0 < paper.sum() < paper.size:
             ax.contour(
                 k11,
@@ -304,18 +314,21 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
                 colors="c",
                 linewidths=1.0,
             )
-        ax.plot(
-            [best["k11"]], [best["k23"]], marker="*", ms=15, mfc="w", mec="k", mew=1.2, ls="none"
-        )
-    handles = [
-        Line2D([], [], color=c, ls=s, label=lbl)
-        for c, s, lbl in (
+        ax.plot([best[xn]], [best[yn]], marker="*", ms=15, mfc="w", mec="k", mew=1.2, ls="none")
+    lines = []
+    if "k11" in (xn, yn):
+        lines.append(
             (
                 "k",
                 ":",
                 f"{bound_text} (sampled-loop bound of the e1 channel"
                 + (f", {delay} step{'s' if delay > 1 else ''} of delay)" if delay else ")"),
-            ),
+            )
+        )
+    handles = [
+        Line2D([], [], color=c, ls=s, label=lbl)
+        for c, s, lbl in (
+            *lines,
             (
                 "c",
                 "-",
@@ -324,11 +337,18 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
             ("gray", "--", paper_label),
         )
     ]
+    weight = float(ds.attrs.get("effort_weight", 0.0))
+    effort = (
+        f"; saturated {100 * best['saturated_fraction_mean']:.0f}%, effort weight {weight:g}"
+        if weight and "saturated_fraction_mean" in best
+        else ""
+    )
     handles.append(
         Line2D(
             [], [], marker="*", ms=12, mfc="w", mec="k", ls="none",
-            label=f"best cell: k11 = {best['k11']:.3g}, k23 = {best['k23']:.3g} 1/s (converged "
-            f"{100 * best['converged_fraction']:.0f}%, ISE p95 {best['ise_p95']:.3g} m² s)",
+            label=f"best cell: {xn} = {best[xn]:.3g} {gain_unit(xn)}, {yn} = {best[yn]:.3g} "
+            f"{gain_unit(yn)} (converged {100 * best['converged_fraction']:.0f}%, ISE p95 "
+            f"{best['ise_p95']:.3g} m² s{effort})",
         )
     )  # fmt: skip
     fig.legend(handles=handles, loc="lower center", ncol=2, bbox_to_anchor=(0.5, 0.005),

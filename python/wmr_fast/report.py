@@ -86,27 +86,27 @@ def _table(headers: list[str], rows: list[list[str]], cls: str = "") -> str:
     return f'<table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
 
-def _top_cells(m: Any, n: int) -> list[list[str]]:
-    conv = m.cells["converged_fraction"].ravel()
-    ise = m.cells["ise_p95"].ravel()
-    keys = []
-    if "sampled_spectral_radius" in m.cells:
-        keys.append(np.nan_to_num(m.cells["sampled_spectral_radius"].ravel(), nan=np.inf))
-    order = np.lexsort((*keys, ise, -conv))[:n]
+def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[str]]:
+    from .maps import score_order, scores
+
+    order = score_order(m, effort_weight)[:n]
+    score = scores(m, effort_weight)
     rows = []
     for rank, flat in enumerate(order, 1):
-        i, j = np.unravel_index(int(flat), (m.k11.size, m.k23.size))
+        i, j = np.unravel_index(int(flat), (m.x.size, m.y.size))
         c = {k: v[i, j] for k, v in m.cells.items()}
         rows.append(
             [
                 str(rank),
-                _num(m.k11[i]),
-                _num(m.k23[j]),
+                _num(m.x[i]),
+                _num(m.y[j]),
                 f"{100 * c['converged_fraction']:.0f}%",
                 f"{100 * c['diverged_fraction']:.0f}%",
                 _num(c["ise_median"]),
                 _num(c["ise_p95"]),
                 _num(c["settling_time_median"]),
+                f"{100 * c['saturated_fraction_mean']:.0f}%",
+                _num(score[flat]),
                 _num(c.get("sampled_spectral_radius", np.nan)),
             ]
         )
@@ -209,7 +209,7 @@ th { background: #eef1f5; } tr.best td { font-weight: bold; }
 def build_report(folder: str | os.PathLike[str]) -> str:
     """The HTML page of the sweep written to ``folder`` (``map.nc`` and ``summary.json``;
     ``map.png`` if present, else it is drawn)."""
-    from .maps import MapData
+    from .maps import MapData, best_gains, gain_unit
     from .plot import map_figure, map_subtitle, rollout_figure
     from .simulate import simulate
 
@@ -230,9 +230,9 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     inputs = _inputs(m)
     gains = best.get("gains")
     if gains is None:  # a summary from before best.gains
-        base = _attr(m.attrs, "base_gains")
-        gains = [list(base[0]), list(base[1])]
-        gains[0][0], gains[1][2] = best["k11"], best["k23"]
+        gains = best_gains(m, best)
+    xn, yn = m.names
+    weight = float(summary.get("effort_weight", m.attrs.get("effort_weight", 0.0)))
 
     # The best cell's scenarios, re-run: the worst by ISE (diverged first), then by final error.
     from .plant import Plant
@@ -278,20 +278,23 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
     timings = summary.get("timings", {})
     title = "wmr_fast stability map report"
-    top = _top_cells(m, TOP_CELLS)
+    top = _top_cells(m, TOP_CELLS, weight)
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{title}</title><style>{_CSS}</style></head><body>",
         f"<h1>{title}</h1>",
         f'<p class="sub">{html.escape(map_subtitle(m.attrs))}<br>'
-        f"{m.k11.size} × {m.k23.size} cells over k11 ∈ [{_num(m.k11[0])}, {_num(m.k11[-1])}], "
-        f"k23 ∈ [{_num(m.k23[0])}, {_num(m.k23[-1])}] 1/s · from {html.escape(str(folder))}</p>",
+        f"{m.x.size} × {m.y.size} cells over {xn} ∈ [{_num(m.x[0])}, {_num(m.x[-1])}] "
+        f"{html.escape(gain_unit(xn))}, {yn} ∈ [{_num(m.y[0])}, {_num(m.y[-1])}] "
+        f"{html.escape(gain_unit(yn))} · from {html.escape(str(folder))}</p>",
         "<h2>Best gains</h2>",
         f"<p>Lexicographic score: {html.escape(summary.get('score', ''))}. The best cell "
         f"converged in <b>{100 * best['converged_fraction']:.0f}%</b> of its scenarios "
         f"(ISE median {_num(best['ise_median'])}, p95 {_num(best['ise_p95'])} m² s; settling "
-        f"median {_num(best['settling_time_median'])} s), law "
+        f"median {_num(best['settling_time_median'])} s; saturated in "
+        f"{100 * best['saturated_fraction_mean']:.0f}% of the steps on average; effort weight "
+        f"{weight:g}), law "
         f"<b>{html.escape(inputs['law'].name)}</b>.</p>",
         f"<pre>K = {k_text}</pre>",
         warn_html,
@@ -321,13 +324,15 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         _table(
             [
                 "rank",
-                "k11 [1/s]",
-                "k23 [1/s]",
+                f"{xn} [{gain_unit(xn)}]",
+                f"{yn} [{gain_unit(yn)}]",
                 "converged",
                 "diverged",
                 "ISE median",
                 "ISE p95",
                 "settling median [s]",
+                "saturated",
+                f"score (ISE p95 + {weight:g} × saturated)" if weight else "score (ISE p95)",
                 "sampled radius",
             ],
             top,

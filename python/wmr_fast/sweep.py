@@ -1,5 +1,5 @@
-"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` (``docs/MODEL.md``, "A stability
-map").
+"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` or any two of the six gains
+(``docs/MODEL.md``, "A stability map").
 
 The grid is cut into tiles of cells; each tile runs every one of its cells against the same ``S``
 scenarios in Rust with the GIL released, and is reduced to per-cell statistics at once, so no
@@ -32,14 +32,31 @@ from ._units import check_units
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
-from .maps import LINEAR_VARS, ROLLOUT_VARS, STATISTICS, MapData
+from .maps import (
+    DEFAULT_AXES,
+    GAIN_NAMES,
+    LAW_PARAMETERS,
+    LINEAR_VARS,
+    ROLLOUT_VARS,
+    STATISTICS,
+    MapData,
+    check_effort_weight,
+)
 from .plant import Plant, PlantSpread, delay_limit, plant_table
 from .simulate import core_options
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["sweep", "run_sweep", "run_tile", "linear_cells", "TileJob", "grid_values"]
+__all__ = [
+    "sweep",
+    "run_sweep",
+    "run_tile",
+    "linear_cells",
+    "TileJob",
+    "grid_values",
+    "sweep_axes",
+]
 
 _P = ParamSpec("_P")
 
@@ -117,6 +134,58 @@ def grid_values(name: str, values: Any) -> F64:
             f"got {a[i]} then {a[i + 1]} at index {i + 1}"
         )
     return a
+
+
+def sweep_axes(k11: Any, k23: Any, axes: Any) -> tuple[tuple[str, str], F64, F64]:
+    """The two axes of a sweep, ``((name_x, name_y), x, y)``: the positional ``k11, k23`` or
+    ``axes``, a mapping (or sequence of pairs) of two gain names to their values."""
+    import difflib
+    from collections.abc import Mapping
+
+    if axes is None:
+        if k11 is None or k23 is None:
+            raise TypeError(
+                "k11, k23: give both grids, or axes={name: values, name: values} instead"
+            )
+        return DEFAULT_AXES, grid_values("k11", k11), grid_values("k23", k23)
+    if k11 is not None or k23 is not None:
+        raise TypeError("axes: give the positional k11, k23 or axes, not both")
+    if isinstance(axes, Mapping):
+        pairs = list(axes.items())
+    elif isinstance(axes, (list, tuple)) and all(
+        isinstance(p, (list, tuple)) and len(p) == 2 for p in axes
+    ):
+        pairs = [tuple(p) for p in axes]
+    else:
+        raise TypeError(
+            f"axes: expected a dict of two gain names to their values, got {type(axes).__name__}"
+        )
+    if len(pairs) != 2:
+        got = ", ".join(repr(p[0]) for p in pairs)
+        raise ValueError(f"axes: expected two axes, got {len(pairs)} ({got})")
+    names = []
+    available = ", ".join(GAIN_NAMES)
+    for name, _ in pairs:
+        if not isinstance(name, str):
+            raise TypeError(f"axes: a name must be a str, got {type(name).__name__} {name!r}")
+        if name in LAW_PARAMETERS:
+            raise ValueError(
+                f"axes: {name!r} is a law parameter, not available as an axis yet; the axes "
+                f"available now are the gains {available}"
+            )
+        if name not in GAIN_NAMES:
+            close = difflib.get_close_matches(name, GAIN_NAMES, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise ValueError(
+                f"axes: unknown name {name!r}{hint}; the axes available now are the gains "
+                f"{available}"
+            )
+        if name in names:
+            raise ValueError(f"axes: {name!r} given twice; the two axes must be different gains")
+        names.append(name)
+    x = grid_values(f"axes[{pairs[0][0]!r}]", pairs[0][1])
+    y = grid_values(f"axes[{pairs[1][0]!r}]", pairs[1][1])
+    return (names[0], names[1]), x, y
 
 
 def _int(name: str, x: Any, lo: int, hi: int) -> int:
@@ -237,9 +306,10 @@ def _progress(enabled: bool | None, total: int, done: int) -> Iterator[Any]:
 
 def run_sweep(
     reference: _core.Reference,
-    k11: Any,
-    k23: Any,
+    k11: Any = None,
+    k23: Any = None,
     *,
+    axes: Any = None,
     samples: int = 128,
     seed: int = 0,
     base_gains: Any = None,
@@ -256,8 +326,10 @@ def run_sweep(
     resume: bool = True,
     plant: Plant | None = None,
     plant_spread: PlantSpread | None = None,
+    effort_weight: float = 0.0,
 ) -> MapData:
-    """A Monte-Carlo stability map over ``(k11, k23)``, as plain arrays (:func:`sweep` labels it).
+    """A Monte-Carlo stability map over ``(k11, k23)`` or any two gains, as plain arrays
+    (:func:`sweep` labels it).
 
     Parameters
     ----------
@@ -265,13 +337,16 @@ def run_sweep(
         The reference to track.
     k11, k23
         The grid axes: 1-D, finite, strictly increasing.
+    axes
+        Instead of ``k11, k23``: two gains and their grids, ``{"k22": values, "k23": values}``
+        (names from ``k11 k12 k13 k21 k22 k23``; the first is the map's first dimension). The
+        other four gains come from ``base_gains``.
     samples
         Scenarios per cell ``S``; every cell runs the same ones (common random numbers).
     seed
         Key of the counter-based scenario streams.
     base_gains
-        ``(2, 3)`` gains for the entries not swept (default zeros); ``k11`` and ``k23``
-        overwrite theirs.
+        ``(2, 3)`` gains for the entries not swept (default zeros); the axes overwrite theirs.
     robot
         The robot's limits; ``None`` means no limits, as in :func:`wmr_fast.simulate`.
     law
@@ -302,12 +377,18 @@ def run_sweep(
         A population of robots instead (:class:`wmr_fast.PlantSpread`): each scenario draws its
         own plant from ``(seed, sample)``, the same in every cell. The linear verdicts take the
         largest delay of the plants (the worst case); they do not see the scales.
+    effort_weight
+        The weight ``w >= 0`` of the effort term in the best cell's score
+        (:func:`wmr_fast.maps.best_cell`): among the cells with the largest converged fraction,
+        the smallest ``ise_p95 + w * saturated_fraction_mean``. Recorded as the map's
+        ``effort_weight`` attribute; it changes no cell.
 
     Returns
     -------
     MapData
-        On ``(k11, k23)``: the variables of :data:`wmr_fast.maps.ROLLOUT_VARS` and
-        :data:`wmr_fast.maps.LINEAR_VARS`; ``initial_pose (sample, 3)`` (with a plant also
+        On the axes (``(k11, k23)`` by default): the variables of
+        :data:`wmr_fast.maps.ROLLOUT_VARS` and :data:`wmr_fast.maps.LINEAR_VARS`;
+        ``initial_pose (sample, 3)`` (with a plant also
         ``delay_steps (sample,)``, ``wheel_base_scale (sample,)``, ``wheel_scale (sample, 2)``:
         ``simulate(..., plant=Plant(those))`` re-runs any cell), the reference's samples, and
         attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
@@ -322,12 +403,13 @@ def run_sweep(
     t_start = time.perf_counter()
     if not isinstance(reference, _core.Reference):
         raise TypeError(f"reference: expected a wmr_fast.Reference, got {type(reference).__name__}")
-    g11 = grid_values("k11", k11)
-    g23 = grid_values("k23", k23)
+    names, g11, g23 = sweep_axes(k11, k23, axes)
+    weight = check_effort_weight(effort_weight)
+    over = f"({names[0]}, {names[1]})"
     n_samples = _int("samples", samples, 1, 10_000_000)
     law = Law.coerce(law)
     if law.name == "scheduled":
-        raise ValueError("law: 'scheduled' sets its own gains, so a (k11, k23) map means nothing")
+        raise ValueError(f"law: 'scheduled' sets its own gains, so a {over} map means nothing")
     base = np.zeros((2, 3)) if base_gains is None else as_f64("base_gains", base_gains)
     if base.shape != (2, 3):
         raise ValueError(f"base_gains: expected shape (2, 3), got {base.shape}")
@@ -357,8 +439,8 @@ def run_sweep(
     table = _sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"])
     lin_delay = 0 if table is None else int(table[:, 0].max())
     gains = np.repeat(base.reshape(1, 6), n_cells, axis=0)
-    gains[:, 0] = np.repeat(g11, g23.size)
-    gains[:, 5] = np.tile(g23, g11.size)
+    gains[:, GAIN_NAMES.index(names[0])] = np.repeat(g11, g23.size)
+    gains[:, GAIN_NAMES.index(names[1])] = np.tile(g23, g11.size)
 
     inputs = {
         "version": _core.__version__,
@@ -374,9 +456,11 @@ def run_sweep(
         "plant": _plant_state(plant, plant_spread),
         "linear_delay_steps": lin_delay,
     }
+    # The axes' names when not the classic ones (the classic map keeps its fingerprint).
+    named = {} if names == DEFAULT_AXES else {"axes": list(names)}
     fp = _fingerprint(
         # The statistics' definition too: a checkpoint of an older definition is not reused.
-        {**inputs, "tile_cells": tile_cells, "statistics": STATISTICS},
+        {**inputs, **named, "tile_cells": tile_cells, "statistics": STATISTICS},
         [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w]
         + ([] if table is None else [table]),
     )
@@ -436,8 +520,10 @@ def run_sweep(
         steps=steps,
         ts=reference.ts,
         fingerprint=fp,
-        title="wmr_fast Monte-Carlo stability map over (k11, k23)",
+        title=f"wmr_fast Monte-Carlo stability map over {over}",
         statistics=STATISTICS,
+        axes=json.dumps(list(names)),
+        effort_weight=weight,
     )
     if lin_delay:
         worst = (
@@ -470,7 +556,7 @@ def run_sweep(
     }
     scenario_plant = None if table is None else np.broadcast_to(table, (n_samples, 4)).copy()
     return MapData.from_cells(
-        g11, g23, cells, poses, reference.t, samples_of, attrs, plant=scenario_plant
+        g11, g23, cells, poses, reference.t, samples_of, attrs, plant=scenario_plant, names=names
     )
 
 
@@ -483,7 +569,8 @@ def _labelled(run: Callable[_P, MapData]) -> Callable[_P, xr.Dataset]:
     sig = inspect.signature(run).replace(return_annotation="xr.Dataset")
     sweep.__signature__ = sig  # type: ignore[attr-defined]
     sweep.__doc__ = (
-        "A Monte-Carlo stability map over ``(k11, k23)`` as an :class:`xarray.Dataset`: "
+        "A Monte-Carlo stability map over ``(k11, k23)`` (or ``axes=``) as an "
+        ":class:`xarray.Dataset`: "
         ":func:`run_sweep` with the same arguments, labelled (see there)."
     )
     return sweep
