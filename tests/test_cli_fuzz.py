@@ -27,7 +27,7 @@ SMALL = [
     "--threads",
     "1",
 ]
-KEYS = sorted(cli._SWEEP_KEYS) + ["sampels", "k-11", "", "out_dir"]
+KEYS = sorted(cli._SWEEP_KEYS) + ["sampels", "k-11", "", "out_dir", "axes"]
 SCALARS = st.one_of(
     st.integers(-(2**70), 2**70),
     st.floats(allow_nan=True, allow_infinity=True),
@@ -40,11 +40,12 @@ TOKENS = st.one_of(
         ["--k11", "--k23", "--samples", "--seed", "--base-gains", "--init-spread", "--v-max",
          "--a-max", "--wheel-base", "--law", "--reference", "--ts", "--direction", "--log",
          "--no-limits", "--pose-noise", "--slip", "--lag", "--tile-cells", "--bogus", "-x",
-         "--delay", "--wheel-base-scale", "--wheel-scale"]
+         "--delay", "--wheel-base-scale", "--wheel-scale", "--axis", "--effort-weight"]
     ),
     st.sampled_from(["0", "-1", "1e400", "nan", "inf", "2:1:3", "1:2:0", "1:2:2", "a,b,c",
                      "0.1,0,0", "1,2,3,4,5,6", "linear", "pid", "circle", "x", "0:2", "1.05:0.95",
-                     "1.02,0.98", "1.5"]),
+                     "1.02,0.98", "1.5", "k22=1:2:2", "k23=1:2:2:lin", "k32=1:2:2",
+                     "zeta=0.5:0.9:2", "k22=2:1:3", "k22=nan:1:2", "k22", "=1:2:2", "-0.5"]),
     st.text(max_size=8),
 )  # fmt: skip
 
@@ -101,3 +102,35 @@ def test_fuzz_flags(
     except SystemExit as exc:  # --help and --version exit 0 through argparse
         rc = int(exc.code or 0)
     _check(rc, capsys.readouterr().err)
+
+
+AXIS = st.one_of(
+    st.builds(
+        lambda name, rng: f"{name}={rng}",
+        st.sampled_from(["k11", "k12", "k13", "k21", "k22", "k23", "zeta", "b", "q1", "k32", ""]),
+        st.sampled_from(["1:2:2", "0:1:2:lin", "0:1:2", "2:1:2", "1:2:0", "nan:1:2", "1:inf:2",
+                         "1:2:2:cubic", "1:2", "x"]),
+    ),
+    st.text(max_size=10),
+)  # fmt: skip
+
+
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(
+    st.lists(AXIS, max_size=3),
+    st.one_of(st.none(), st.sampled_from(["0", "0.5", "-1", "nan", "inf", "x", "1e400"])),
+)
+def test_fuzz_axis_flags(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], axes: list[str], weight: str | None
+) -> None:
+    argv = ["sweep", "--out", str(tmp_path / "o"), "--samples", "2", "--duration", "0.5",
+            "--threads", "1"]  # fmt: skip
+    for a in axes:
+        argv += ["--axis", a]
+    if weight is not None:
+        argv += ["--effort-weight", weight]
+    _check(cli.main(argv), capsys.readouterr().err)
