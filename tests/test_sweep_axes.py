@@ -313,3 +313,32 @@ def test_cli_toml_axis_and_k11_do_not_mix(
     cfg.write_text('axis = ["k22=1:2:2", "k23=1:2:2"]\nk11 = "1:2:2"\n')
     rc, _, err = _run(capsys, "sweep", "--config", str(cfg), "--out", str(tmp_path / "o"))
     assert rc == 2 and "not both" in err and err.count("\n") == 1, err
+
+
+def test_cli_summary_says_plainly_when_nothing_converges_with_any_axes(tmp_path: Path) -> None:
+    # In a fresh interpreter: the --axis path imports neither xarray nor pyplot (nor pandas).
+    import subprocess
+    import sys
+
+    out = tmp_path / "o"
+    code = (
+        "import sys; from wmr_fast import cli; "
+        f"rc = cli.main(['sweep', '--out', {str(out)!r}, '--axis', 'k22=1:30:3', '--axis', "
+        "'k23=1:10:2', '--samples', '4', '--duration', '2', '--threads', '1', "
+        "'--effort-weight', '0.5']); "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('xarray', 'pandas') "
+        "or m == 'matplotlib.pyplot']; "
+        "print('IMPORTED', bad); sys.exit(rc)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "IMPORTED []" in r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    warnings = s["warnings"]
+    # 2 s of the figure-eight: no scenario can converge (1 s window, large initial errors).
+    assert s["best"]["converged_fraction"] == 0.0
+    assert any("no scenario converged in any cell" in t for t in warnings)
+    assert any("grid's edge (k23 = 10" in t and "--axis k23=" in t for t in warnings)
+    assert "least bad gains (none converged): k22=" in r.stdout
+    for t in warnings:
+        assert f"warning: {t}\n" in r.stdout
