@@ -200,15 +200,22 @@ fn run_group(
         poses: &mut r.poses[..],
         inputs: &mut r.inputs[..],
     });
-    let law = cfg.law;
+    let job = Job {
+        law: cfg.law,
+        wheels,
+        reference,
+        lim: &lim,
+        group: &mut g,
+        record: rec,
+    };
     match path {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `run_range` picks this path only where the CPU reports AVX-512F.
-        Path::Avx512 => unsafe { run_avx512(law, wheels, reference, &lim, &mut g, rec) },
+        Path::Avx512 => unsafe { run_avx512(job) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `run_range` picks this path only where the CPU reports AVX2 and FMA.
-        Path::Avx2 => unsafe { run_avx2(law, wheels, reference, &lim, &mut g, rec) },
-        _ => run_baseline(law, wheels, reference, &lim, &mut g, rec),
+        Path::Avx2 => unsafe { run_avx2(job) },
+        _ => run_baseline(job),
     }
 
     let n = reference.steps();
@@ -235,18 +242,22 @@ fn run_group(
     }
 }
 
+/// One group's run: what the lane loop of [`run_any`] needs.
+struct Job<'a, 'r> {
+    law: Law,
+    wheels: bool,
+    reference: &'a Reference,
+    lim: &'a Limits<'a>,
+    group: &'a mut Group,
+    record: Option<Record<'r>>,
+}
+
 /// The lane loop for one law and wheel path on vectors `V`, inlined into each instruction set's
 /// function.
 #[inline(always)]
-fn run_any<V: Vector>(
-    law: Law,
-    wheels: bool,
-    r: &Reference,
-    lim: &Limits,
-    g: &mut Group,
-    rec: Option<Record<'_>>,
-) {
-    match (law, wheels) {
+fn run_any<V: Vector>(j: Job<'_, '_>) {
+    let (r, lim, g, rec) = (j.reference, j.lim, j.group, j.record);
+    match (j.law, j.wheels) {
         (Law::Linear, false) => lanes::run::<V, _, false>(law::Linear, r, lim, g, rec),
         (Law::Linear, true) => lanes::run::<V, _, true>(law::Linear, r, lim, g, rec),
         (Law::Scheduled { zeta, g: gain }, false) => {
@@ -266,50 +277,22 @@ fn run_any<V: Vector>(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_avx512(
-    law: Law,
-    wheels: bool,
-    r: &Reference,
-    lim: &Limits,
-    g: &mut Group,
-    rec: Option<Record<'_>>,
-) {
-    run_any::<simd::Pair<simd::Avx512>>(law, wheels, r, lim, g, rec)
+fn run_avx512(job: Job<'_, '_>) {
+    run_any::<simd::Pair<simd::Avx512>>(job)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_avx2(
-    law: Law,
-    wheels: bool,
-    r: &Reference,
-    lim: &Limits,
-    g: &mut Group,
-    rec: Option<Record<'_>>,
-) {
-    run_any::<simd::Pair<simd::Avx2>>(law, wheels, r, lim, g, rec)
+fn run_avx2(job: Job<'_, '_>) {
+    run_any::<simd::Pair<simd::Avx2>>(job)
 }
 
 #[cfg(target_arch = "x86_64")]
-fn run_baseline(
-    law: Law,
-    wheels: bool,
-    r: &Reference,
-    lim: &Limits,
-    g: &mut Group,
-    rec: Option<Record<'_>>,
-) {
-    run_any::<simd::Pair<simd::Sse2>>(law, wheels, r, lim, g, rec)
+fn run_baseline(job: Job<'_, '_>) {
+    run_any::<simd::Pair<simd::Sse2>>(job)
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn run_baseline(
-    law: Law,
-    wheels: bool,
-    r: &Reference,
-    lim: &Limits,
-    g: &mut Group,
-    rec: Option<Record<'_>>,
-) {
-    run_any::<f64>(law, wheels, r, lim, g, rec)
+fn run_baseline(job: Job<'_, '_>) {
+    run_any::<f64>(job)
 }
