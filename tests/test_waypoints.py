@@ -235,6 +235,13 @@ BAD = [
     ("start_speed", [[0, 0], [0.5, 0.3], [1, 0]], {"start_speed": 0.4, "centripetal_max": 0.01}),
     ("wheel_speed_max", [[0, 0], [1, 0]], {"wheel_speed_max": 0.5}),  # needs robot
     ("wheel_speed_max", [[0, 0], [1, 0]], {"wheel_speed_max": 0.0, "robot": w.Robot.small()}),
+    # The fuzz's flake: with a robot, a NaN (or inf) v_max became the robot's v_max (Rust's
+    # f64::min drops a NaN), and the path was built instead of refused.
+    ("v_max", [[0.0, 0.0], [0.0, 1.0]], {"v_max": math.nan, "robot": w.Robot.small()}),
+    ("v_max", [[0.0, 0.0], [0.0, 1.0]], {"v_max": INF, "robot": w.Robot.small()}),
+    ("a_max", [[0.0, 0.0], [0.0, 1.0]], {"a_max": math.nan, "robot": w.Robot.small()}),
+    ("wheel_speed_max", [[0, 0], [1, 0]], {"wheel_speed_max": math.nan,
+                                           "robot": w.Robot.small()}),
 ]
 
 

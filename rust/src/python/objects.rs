@@ -423,7 +423,7 @@ impl PyReference {
         lim.end_speed = end_speed.0;
         lim.reversed = reversed;
         match &robot {
-            Some(r) => lim = lim.with_robot(&r.inner, wheel_speed_max.map(|x| x.0)),
+            Some(r) => lim = lim.with_robot(&r.inner, wheel_speed_max.map(|x| x.0))?,
             None if wheel_speed_max.is_some() => return Err(InputError::new_err(
                 "wheel_speed_max: needs robot= (its wheel base turns wheel speeds into v and w)",
             )),

@@ -56,30 +56,27 @@ impl PathLimits {
 
     /// Adds a robot's limits: its `v_max` caps the path's, its `w_max` the turn rate, its
     /// `a_max` the wheels' acceleration; `wheel_speed_max` (if given) the wheels' speed.
-    pub fn with_robot(mut self, robot: &Robot, wheel_speed_max: Option<f64>) -> Self {
+    ///
+    /// The path's own limits and `wheel_speed_max` are checked first: merged with the robot's by
+    /// `min`, a NaN or an `inf` `v_max` would otherwise silently become the robot's limit
+    /// (`f64::min` drops a NaN operand).
+    pub fn with_robot(mut self, robot: &Robot, wheel_speed_max: Option<f64>) -> Result<Self> {
+        self.check()?;
+        robot.validate()?;
+        if let Some(x) = wheel_speed_max {
+            pos_or_inf("wheel_speed_max", x)?;
+        }
         self.v_max = self.v_max.min(robot.v_max);
-        self.w_max = robot.w_max;
-        self.wheel_accel_max = robot.a_max;
+        self.w_max = self.w_max.min(robot.w_max);
+        self.wheel_accel_max = self.wheel_accel_max.min(robot.a_max);
         self.wheel_base = robot.wheel_base;
-        // TODO(Robot.wheel_speed_max): once Robot has its per-wheel limit, read it on this line:
-        // `let wheel = wheel_speed_max.or(Some(robot.wheel_speed_max));`
-        let wheel = wheel_speed_max;
-        self.wheel_speed_max = wheel.unwrap_or(f64::INFINITY);
-        self
+        // TODO(Robot.wheel_speed_max): read robot.wheel_speed_max here too.
+        self.wheel_speed_max = wheel_speed_max.unwrap_or(f64::INFINITY);
+        Ok(self)
     }
 
     fn check(&self) -> Result<()> {
         positive("v_max", self.v_max)?;
-        let pos_or_inf = |name: &'static str, x: f64| {
-            if x.is_nan() || x <= 0.0 {
-                Err(invalid(
-                    name,
-                    format!("must be > 0 (inf for no limit), got {x}"),
-                ))
-            } else {
-                Ok(())
-            }
-        };
         pos_or_inf("a_max", self.a_max)?;
         pos_or_inf("centripetal_max", self.centripetal_max)?;
         pos_or_inf("w_max", self.w_max)?;
@@ -116,6 +113,18 @@ impl PathLimits {
             v,
             a: self.a_max.min(self.wheel_accel_max / wheel),
         }
+    }
+}
+
+/// A limit: > 0, `inf` for none.
+fn pos_or_inf(name: &'static str, x: f64) -> Result<()> {
+    if x.is_nan() || x <= 0.0 {
+        Err(invalid(
+            name,
+            format!("must be > 0 (inf for no limit), got {x}"),
+        ))
+    } else {
+        Ok(())
     }
 }
 
@@ -311,7 +320,9 @@ mod tests {
     #[test]
     fn turn_rate_and_wheel_limits_hold() {
         let robot = Robot::new(0.16, 0.495, 6.19, 1.0).unwrap();
-        let lim = PathLimits::new(2.0, 1.0).with_robot(&robot, Some(0.495));
+        let lim = PathLimits::new(2.0, 1.0)
+            .with_robot(&robot, Some(0.495))
+            .unwrap();
         let r = Reference::from_waypoints(&[0.0, 0.0, 1.0, 0.5, 1.0, 0.0, 0.0, 0.5], 2, 0.01, &lim)
             .unwrap();
         for k in 0..r.t.len() {
@@ -319,6 +330,31 @@ mod tests {
             assert!(r.w[k].abs() <= 6.19 + 1e-6);
             assert!(r.v[k].abs() + r.w[k].abs() * 0.08 <= 0.495 + 1e-3, "{k}");
         }
+    }
+
+    #[test]
+    fn a_robot_does_not_hide_a_bad_v_max() {
+        // The fuzz once drew v_max = NaN with robot = Robot.small(): `NaN.min(0.495)` is 0.495, so
+        // the path was built at the robot's speed instead of refusing the NaN.
+        let robot = Robot::small();
+        for bad in [f64::NAN, f64::INFINITY, 0.0, -1.0] {
+            let err = PathLimits::new(bad, 1.0)
+                .with_robot(&robot, None)
+                .unwrap_err();
+            assert!(err.to_string().starts_with("v_max"), "{err}");
+        }
+        for bad in [f64::NAN, 0.0, -0.5] {
+            let err = PathLimits::new(1.0, 1.0)
+                .with_robot(&robot, Some(bad))
+                .unwrap_err();
+            assert!(err.to_string().starts_with("wheel_speed_max"), "{err}");
+        }
+        let err = PathLimits::new(1.0, f64::NAN)
+            .with_robot(&robot, None)
+            .unwrap_err();
+        assert!(err.to_string().starts_with("a_max"), "{err}");
+        let lim = PathLimits::new(2.0, 1.0).with_robot(&robot, None).unwrap();
+        assert_eq!(lim.v_max, robot.v_max);
     }
 
     #[test]
