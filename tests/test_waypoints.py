@@ -59,6 +59,9 @@ def _loop(n: int) -> list[list[float]]:
 
 
 SMALL = w.Robot(wheel_base=0.16, v_max=0.495, w_max=6.19)  # a_max inf: WPILib has no wheel accel
+# A robot with its own wheel limit (and none on v, w, a, which WPILib would not model).
+WHEELED = w.Robot(wheel_base=0.3, wheel_speed_max=0.4)
+S_POINTS = [[0, 0], [0.5, 0.3], [1.0, 0.0], [1.5, 0.3], [2.0, 0.0]]
 
 CASES = [
     Case("straight", [[0, 0, 0], [4, 0, 0]], 2.0, 1.5),
@@ -75,16 +78,29 @@ CASES = [
     Case("many_points_cubic", [[math.cos(a) * (1 + a), math.sin(a) * (1 + a)]
                                for a in np.linspace(0, 3 * math.pi, 12)], 1.2, 0.8),
     Case("moving_ends", [[0, 0, 0], [4, 1, 0.3]], 2.0, 1.0, start_speed=0.5, end_speed=1.0),
+    # robot.wheel_speed_max alone: Robot.small()'s 0.495 m/s wheels (its w_max = 2 v_w/L and v_max
+    # never bind before the wheel does; its a_max = 1 on a wheel stays above the path's 0.4).
+    Case("robot_wheel_speed_max", S_POINTS, 1.0, 0.4, robot=w.Robot.small()),
+    # Both limits given: the smaller wins, whichever side it comes from.
+    Case("explicit_wheel_limit_smaller", S_POINTS, 1.0, 0.5, robot=WHEELED, wheel_speed_max=0.3),
+    Case("robot_wheel_limit_smaller", [[0, 0, 0], [1, 1, math.pi / 2], [0, 2, math.pi]], 1.0,
+         0.5, robot=WHEELED, wheel_speed_max=0.6),
 ]  # fmt: skip
+
+
+def wheel_limit(c: Case) -> float:
+    """The wheel-speed limit the path must honour: the smaller of the argument and the robot's."""
+    lim = INF if c.wheel_speed_max is None else c.wheel_speed_max
+    return lim if c.robot is None else min(lim, c.robot.wheel_speed_max)
 
 
 def wpilib_trajectory(c: Case) -> Any:
     cfg = TrajectoryConfig(c.v_max, c.a_max)
     if math.isfinite(c.centripetal_max):
         cfg.addConstraint(CentripetalAccelerationConstraint(c.centripetal_max))
-    if c.wheel_speed_max is not None:
+    if math.isfinite(wheel_limit(c)):
         kin = DifferentialDriveKinematics(c.robot.wheel_base)
-        cfg.addConstraint(DifferentialDriveKinematicsConstraint(kin, c.wheel_speed_max))
+        cfg.addConstraint(DifferentialDriveKinematicsConstraint(kin, wheel_limit(c)))
     cfg.setStartVelocity(c.start_speed)
     cfg.setEndVelocity(c.end_speed)
     cfg.setReversed(c.reversed)
@@ -144,7 +160,10 @@ def test_agrees_with_wpimath(case: Case) -> None:
         assert np.all(np.abs(ref.w) <= case.robot.w_max + 1e-9)
         wheel = np.abs(ref.v) + np.abs(ref.w) * case.robot.wheel_base / 2
         # Enforced at the knots; between them the curvature moves on (0.1 % here).
-        assert np.all(wheel <= case.wheel_speed_max * 1.005)
+        assert np.all(wheel <= wheel_limit(case) * 1.005)
+        # The binding limit is reached: the path is as fast as the wheels allow.
+        if math.isfinite(wheel_limit(case)) and case.robot.a_max == INF:
+            assert wheel.max() >= wheel_limit(case) * 0.99
     assert ref.v[0] == pytest.approx(-case.start_speed if case.reversed else case.start_speed)
     assert ref.v[-1] == pytest.approx(-case.end_speed if case.reversed else case.end_speed)
 

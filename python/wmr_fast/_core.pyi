@@ -206,12 +206,14 @@ class Reference:
         centripetal_max
             Largest centripetal acceleration ``v^2 |kappa|`` [m/s^2] (default: none).
         robot
-            Adds the robot's limits: ``|v| <= robot.v_max``, ``|v kappa| <= robot.w_max``, and
-            wheel acceleration ``|a| (1 + |kappa| L/2) <= robot.a_max`` (the ``v^2 dkappa/ds``
-            part of a wheel's acceleration is not counted).
+            Adds the robot's limits: ``|v| <= robot.v_max``, ``|v kappa| <= robot.w_max``, wheel
+            speed ``|v| (1 + |kappa| L/2) <= robot.wheel_speed_max`` and wheel acceleration
+            ``|a| (1 + |kappa| L/2) <= robot.a_max`` (the ``v^2 dkappa/ds`` part of a wheel's
+            acceleration is not counted).
         wheel_speed_max
             Largest wheel speed [m/s]: ``|v| (1 + |kappa| L/2) <= wheel_speed_max`` (needs
-            ``robot`` for ``L``), as WPILib's ``DifferentialDriveKinematicsConstraint``.
+            ``robot`` for ``L``), as WPILib's ``DifferentialDriveKinematicsConstraint``; with
+            ``robot.wheel_speed_max`` too, the smaller wins.
         start_speed, end_speed
             Speeds at the ends [m/s], ``>= 0`` and within the limits there.
         reversed

@@ -388,7 +388,8 @@ impl PyReference {
     /// robot : Robot, optional
     ///     Adds the robot's speed, turn-rate, wheel-speed and wheel-acceleration limits.
     /// wheel_speed_max : float, optional
-    ///     Largest wheel speed [m/s] (needs ``robot`` for the wheel base).
+    ///     Largest wheel speed [m/s] (needs ``robot`` for the wheel base); the smaller of this
+    ///     and ``robot.wheel_speed_max`` applies.
     /// start_speed, end_speed : float
     ///     Speeds at the ends [m/s].
     /// reversed : bool

@@ -55,7 +55,8 @@ impl PathLimits {
     }
 
     /// Adds a robot's limits: its `v_max` caps the path's, its `w_max` the turn rate, its
-    /// `a_max` the wheels' acceleration; `wheel_speed_max` (if given) the wheels' speed.
+    /// `a_max` the wheels' acceleration, and the smaller of its `wheel_speed_max` and the one given
+    /// here (if any) the wheels' speed, `|v|(1 + |κ| L/2)`.
     ///
     /// The path's own limits and `wheel_speed_max` are checked first: merged with the robot's by
     /// `min`, a NaN or an `inf` `v_max` would otherwise silently become the robot's limit
@@ -70,8 +71,10 @@ impl PathLimits {
         self.w_max = self.w_max.min(robot.w_max);
         self.wheel_accel_max = self.wheel_accel_max.min(robot.a_max);
         self.wheel_base = robot.wheel_base;
-        // TODO(Robot.wheel_speed_max): read robot.wheel_speed_max here too.
-        self.wheel_speed_max = wheel_speed_max.unwrap_or(f64::INFINITY);
+        self.wheel_speed_max = self
+            .wheel_speed_max
+            .min(wheel_speed_max.unwrap_or(f64::INFINITY))
+            .min(robot.wheel_speed_max);
         Ok(self)
     }
 
@@ -330,6 +333,31 @@ mod tests {
             assert!(r.w[k].abs() <= 6.19 + 1e-6);
             assert!(r.v[k].abs() + r.w[k].abs() * 0.08 <= 0.495 + 1e-3, "{k}");
         }
+    }
+
+    #[test]
+    fn the_smaller_wheel_limit_wins() {
+        let robot = Robot::new(0.3, 2.0, f64::INFINITY, f64::INFINITY)
+            .unwrap()
+            .with_wheel_speed_max(0.4)
+            .unwrap();
+        let lim = |arg| {
+            PathLimits::new(1.0, 1.0)
+                .with_robot(&robot, arg)
+                .unwrap()
+                .wheel_speed_max
+        };
+        assert_eq!(lim(None), 0.4);
+        assert_eq!(lim(Some(0.3)), 0.3);
+        assert_eq!(lim(Some(0.6)), 0.4);
+        assert_eq!(lim(Some(f64::INFINITY)), 0.4);
+        assert_eq!(
+            PathLimits::new(1.0, 1.0)
+                .with_robot(&Robot::unlimited(), None)
+                .unwrap()
+                .wheel_speed_max,
+            f64::INFINITY
+        );
     }
 
     #[test]
