@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,6 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import wmr_fast as w
+from wmr_fast.feasibility import WARN_TOLERANCE
 
 wpimath = pytest.importorskip("wpimath")
 from wpimath.geometry import Pose2d, Rotation2d, Translation2d  # noqa: E402
@@ -316,3 +318,96 @@ def test_fuzz_from_waypoints(
         assert np.all(np.isfinite(a))
     cap = min(v_max, robot.v_max if robot else INF)
     assert np.all(np.abs(r.v) <= cap * (1 + 1e-9))
+
+
+# ---------------------------------------------------------------------------------------------
+# Feasibility of waypoint and log references (issue 12 item 5, issue 11 item 6).
+
+BURGER = w.Robot(wheel_base=0.160, v_max=0.22, w_max=2.84, wheel_speed_max=0.22)
+ROBOTS = {
+    "small": w.Robot.small(),
+    "burger": BURGER,
+    "wide": w.Robot(wheel_base=0.3, v_max=1.0, w_max=2.0, a_max=0.5, wheel_speed_max=0.8),
+}
+# C2 paths: cubics through points, and a single quintic (no interior knot, so no curvature step).
+SMOOTH = {
+    "s_points": S_POINTS,
+    "zigzag": [[0, 0], [0.3, 0.3], [0.6, 0], [0.9, 0.3], [1.2, 0]],
+    "one_quintic": [[0, 0, 0], [2, 1, math.pi / 2]],
+}
+
+
+def _ratios(f: w.Feasibility) -> dict[str, float]:
+    return {k: getattr(f, k).ratio for k in ("speed", "turn_rate", "wheel_speed",
+                                             "wheel_acceleration")}  # fmt: skip
+
+
+@pytest.mark.parametrize("robot", ROBOTS, ids=list(ROBOTS))
+@pytest.mark.parametrize("path", SMOOTH, ids=list(SMOOTH))
+@pytest.mark.parametrize("reversed_", [False, True])
+def test_a_path_made_for_a_robot_is_feasible_for_it(robot: str, path: str, reversed_: bool) -> None:
+    r = ROBOTS[robot]
+    ref = w.Reference.from_waypoints(SMOOTH[path], ts=0.02, v_max=2.0, a_max=3.0, robot=r,
+                                     reversed=reversed_)  # fmt: skip
+    ratios = _ratios(ref.feasibility(r))
+    # Speed and the wheel acceleration (|a|(1 + |k|L/2) + v^2 |dk/ds| L/2) hold everywhere.
+    assert ratios["speed"] <= 1 + 1e-6 and ratios["wheel_acceleration"] <= 1 + 1e-6, ratios
+    # Turn rate and wheel speed hold at the knots; between them the documented overshoot.
+    assert max(ratios.values()) <= 1 + WARN_TOLERANCE / 4, ratios
+    # The path uses the robot: some limit is reached (within the overshoot).
+    assert max(ratios.values()) >= 0.99, ratios
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.FeasibilityWarning)
+        w.simulate(ref, [[2, 0, 0], [0, 5, 5]], [ref.x[0], ref.y[0], ref.theta[0]], robot=r)
+
+
+def test_an_interior_pose_steps_the_curvature() -> None:
+    """Documented: across an interior waypoint of (M, 3) poses the curvature steps (WPILib's
+    curvature pass), so the sampled wheel acceleration there grows as 1/Ts; the other limits
+    keep the between-knot overshoot only."""
+    wp = [[0, 0, 0], [3, 1, math.radians(45)], [5, 3, math.radians(90)]]
+    r = ROBOTS["wide"]
+    worst = {}
+    for ts in (0.01, 0.1):
+        ref = w.Reference.from_waypoints(wp, ts=ts, v_max=2.0, a_max=3.0, robot=r, reversed=True)
+        f = ref.feasibility(r)
+        worst[ts] = f.wheel_acceleration.ratio
+        for k in ("speed", "turn_rate", "wheel_speed"):
+            assert getattr(f, k).ratio <= 1 + WARN_TOLERANCE, (k, f)
+    assert worst[0.01] > worst[0.1]
+    # Where it peaks: next to the interior waypoint (3, 1).
+    ref = w.Reference.from_waypoints(wp, ts=0.01, v_max=2.0, a_max=3.0, robot=r, reversed=True)
+    k = int(np.argmin(np.abs(ref.t - ref.feasibility(r).wheel_acceleration.time)))
+    assert math.hypot(ref.x[k] - 3, ref.y[k] - 1) < 0.05
+
+
+def test_a_fast_robots_path_warns_on_a_turtlebot() -> None:
+    fast = w.Robot(wheel_base=0.3, v_max=1.5, w_max=6.0, wheel_speed_max=1.5)
+    ref = w.Reference.from_waypoints(S_POINTS, ts=0.033, v_max=1.5, a_max=1.0, robot=fast)
+    assert ref.feasibility(fast).feasible or max(_ratios(ref.feasibility(fast)).values()) < 1.02
+    f = ref.feasibility(BURGER)
+    assert not f.feasible and {"speed", "wheel_speed"} <= set(f.exceeded), f
+    assert f.speed.ratio > 4 and f.speed.limit == 0.22
+    with pytest.warns(w.FeasibilityWarning, match=r"speed .*v_max=0\.22"):
+        w.simulate(ref, [[2, 0, 0], [0, 5, 5]], [ref.x[0], ref.y[0], ref.theta[0]],
+                   robot=BURGER)  # fmt: skip
+    # The same path made for the TurtleBot fits it.
+    slow = w.Reference.from_waypoints(S_POINTS, ts=0.033, v_max=1.5, a_max=1.0, robot=BURGER)
+    assert max(_ratios(slow.feasibility(BURGER)).values()) <= 1.005
+
+
+def test_feasibility_of_a_log_reference(tmp_path: Any) -> None:
+    """A CSV log of a path reads back into a reference whose needs match the path's. The path
+    stops at both ends, so the log carries its heading (without it, w_r = (x'y'' - y'x'')/v^2
+    is ill-conditioned next to a stop)."""
+    ref = w.Reference.from_waypoints(S_POINTS, ts=0.02, v_max=1.0, a_max=1.0, robot=BURGER)
+    path = tmp_path / "log.csv"
+    with open(path, "w") as f:
+        f.write("t,x,y,theta\n")
+        for t, x, y, th in zip(ref.t, ref.x, ref.y, ref.theta, strict=True):
+            f.write(f"{t + 1.7e9},{x},{y},{th}\n")
+    log = w.Reference.from_csv(path, theta="theta")
+    mine, theirs = _ratios(ref.feasibility(BURGER)), _ratios(log.feasibility(BURGER))
+    for k in ("speed", "turn_rate", "wheel_speed"):
+        assert theirs[k] == pytest.approx(mine[k], abs=0.03), (k, mine, theirs)
+    assert w.feasibility(log, None).feasible

@@ -208,8 +208,13 @@ class Reference:
         robot
             Adds the robot's limits: ``|v| <= robot.v_max``, ``|v kappa| <= robot.w_max``, wheel
             speed ``|v| (1 + |kappa| L/2) <= robot.wheel_speed_max`` and wheel acceleration
-            ``|a| (1 + |kappa| L/2) <= robot.a_max`` (the ``v^2 dkappa/ds`` part of a wheel's
-            acceleration is not counted).
+            ``|a| (1 + |kappa| L/2) + v^2 |dkappa/ds| L/2 <= robot.a_max``. As in WPILib, the
+            speed limits hold at the knots (at most 5 in and 0.0872 rad apart); between them the
+            curvature moves on and ``feasibility(robot)`` may see ratios a little above 1 (about
+            1.002 on smooth paths, 1.012 on the tests' worst, more on hairpins; see
+            ``wmr_fast.feasibility.WARN_TOLERANCE``). The wheel acceleration holds between knots
+            too, except across an interior waypoint of ``(M, 3)`` poses, where WPILib's curvature
+            pass leaves the curvature (so ``w_r``) a step.
         wheel_speed_max
             Largest wheel speed [m/s]: ``|v| (1 + |kappa| L/2) <= wheel_speed_max`` (needs
             ``robot`` for ``L``), as WPILib's ``DifferentialDriveKinematicsConstraint``; with

@@ -2,7 +2,15 @@
 feedforward needs to what the robot has (SPEC §1, §9.2), computed by the Rust core.
 
 A ratio above 1 means the loop saturates on the reference itself, whatever the gains:
-:func:`wmr_fast.simulate` and :func:`wmr_fast.sweep` then warn (:class:`FeasibilityWarning`).
+:func:`wmr_fast.simulate` and :func:`wmr_fast.sweep` then warn (:class:`FeasibilityWarning`) when
+a ratio exceeds ``1 + WARN_TOLERANCE``.
+
+``WARN_TOLERANCE`` (2 %) is the between-knot overshoot of a path from
+``Reference.from_waypoints(..., robot=R)``: as WPILib's generator, it holds the speed, turn-rate
+and wheel-speed limits at its knots (at most 5 in and 0.0872 rad apart), and between them the
+curvature moves on, so ``R`` sees ratios up to ~1.002 on smooth paths and ~1.012 on the tests'
+three-pose path driven backwards (hairpins of a few cm radius go further, and warn). The
+ratios themselves, :attr:`Feasibility.feasible` and :attr:`Feasibility.exceeded` are exact.
 """
 
 from __future__ import annotations
@@ -12,7 +20,11 @@ from dataclasses import dataclass
 
 from . import _core
 
-__all__ = ["Feasibility", "FeasibilityWarning", "Peak", "feasibility"]
+__all__ = ["WARN_TOLERANCE", "Feasibility", "FeasibilityWarning", "Peak", "feasibility"]
+
+#: Ratios up to ``1 + WARN_TOLERANCE`` are not warned about (a waypoint path's between-knot
+#: overshoot; see the module's documentation).
+WARN_TOLERANCE = 0.02
 
 
 class FeasibilityWarning(UserWarning):
@@ -108,13 +120,13 @@ _feasible: tuple[object, object] = (None, None)
 def warn_if_infeasible(
     reference: _core.Reference, robot: _core.Robot | None, stacklevel: int = 3
 ) -> None:
-    """A :class:`FeasibilityWarning` (one line) when some ratio exceeds 1."""
+    """A :class:`FeasibilityWarning` (one line) when some ratio exceeds ``1 + WARN_TOLERANCE``."""
     global _feasible
     last = _feasible
     if robot is None or (last[0] is reference and last[1] is robot):
         return
     peaks = _core.feasibility(reference, robot)
-    if any(ratio > 1.0 for _, ratio, *_ in peaks):
+    if any(ratio > 1.0 + WARN_TOLERANCE for _, ratio, *_ in peaks):
         f = Feasibility(**{name: Peak(*rest) for name, *rest in peaks})
         warnings.warn(f.message(), FeasibilityWarning, stacklevel=stacklevel)
     else:

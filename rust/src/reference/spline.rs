@@ -84,7 +84,24 @@ fn poly(c: &[f64; 6], u: f64) -> (f64, f64, f64) {
     (p, d, dd)
 }
 
+/// Third derivative of the polynomial.
+fn poly3(c: &[f64; 6], u: f64) -> f64 {
+    6.0 * c[3] + u * (24.0 * c[4] + u * 60.0 * c[5])
+}
+
 impl Segment {
+    /// `dκ/ds` at `u`: the rate of change of the curvature along the arc [1/m²].
+    pub fn curvature_rate(&self, u: f64) -> f64 {
+        let p = self.eval(u);
+        let (dddx, dddy) = (poly3(&self.cx, u), poly3(&self.cy, u));
+        let sp = p.speed();
+        let cross = p.dx * p.ddy - p.dy * p.ddx;
+        let dot = p.dx * p.ddx + p.dy * p.ddy;
+        let dk_du = (p.dx * dddy - p.dy * dddx) / (sp * sp * sp)
+            - 3.0 * cross * dot / (sp * sp * sp * sp * sp);
+        dk_du / sp
+    }
+
     pub fn eval(&self, u: f64) -> Point {
         let (x, dx, ddx) = poly(&self.cx, u);
         let (y, dy, ddy) = poly(&self.cy, u);
@@ -242,7 +259,6 @@ pub(crate) struct Knot {
     pub seg: usize,
     pub u: f64,
     pub s: f64,
-    pub curvature: f64,
 }
 
 const MAX_DX: f64 = 5.0 * 0.0254;
@@ -296,19 +312,18 @@ pub(crate) fn knots(segments: &[Segment]) -> Result<Vec<Knot>> {
         Ok(([p.x, p.y, p.heading()], p))
     };
     let mut out = Vec::new();
-    let (_, p0) = pose(&segments[0], 0.0, 0)?;
+    pose(&segments[0], 0.0, 0)?;
     out.push(Knot {
         seg: 0,
         u: 0.0,
         s: 0.0,
-        curvature: p0.curvature(),
     });
     for (i, seg) in segments.iter().enumerate() {
         let mut stack = vec![(0.0f64, 1.0f64)];
         let mut iterations = 0;
         while let Some((u0, u1)) = stack.pop() {
             let (a, _) = pose(seg, u0, i)?;
-            let (b, pb) = pose(seg, u1, i)?;
+            let (b, _) = pose(seg, u1, i)?;
             let (dx, dy, dth) = twist(a, b);
             if dy.abs() > MAX_DY || dx.abs() > MAX_DX || dth.abs() > MAX_DTHETA {
                 let um = 0.5 * (u0 + u1);
@@ -317,12 +332,7 @@ pub(crate) fn knots(segments: &[Segment]) -> Result<Vec<Knot>> {
             } else {
                 let prev = out.last().expect("the first knot");
                 let s = prev.s + seg.arc_length(u0, u1);
-                out.push(Knot {
-                    seg: i,
-                    u: u1,
-                    s,
-                    curvature: pb.curvature(),
-                });
+                out.push(Knot { seg: i, u: u1, s });
             }
             iterations += 1;
             if iterations >= MAX_ITERATIONS {
@@ -409,6 +419,21 @@ mod tests {
         assert!((k.last().unwrap().s - 2.0).abs() < 1e-12);
         let u = invert_arc_length(&segs[0], 0.0, 1.0, 0.5);
         assert!((segs[0].eval(u).x - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn curvature_rate_matches_finite_differences() {
+        let segs = quintic_through_poses(&[[0.0, 0.0, 0.0], [3.0, 1.0, 0.7], [5.0, 3.0, 1.5]]);
+        for seg in &segs {
+            for &u in &[0.1, 0.37, 0.5, 0.81] {
+                let h = 1e-5;
+                let (a, b) = (seg.eval(u - h), seg.eval(u + h));
+                let ds = seg.arc_length(u - h, u + h);
+                let fd = (b.curvature() - a.curvature()) / ds;
+                let k = seg.curvature_rate(u);
+                assert!((fd - k).abs() < 1e-6 * k.abs().max(1.0), "{u}: {fd} vs {k}");
+            }
+        }
     }
 
     #[test]

@@ -2,9 +2,13 @@
 //! geometry of [`super::spline`], knots by its bisection rule, the time profile of
 //! [`super::timing`], then samples at `Ts` with constant acceleration between knots. Heading,
 //! curvature and so `w_r = v·κ` come from the spline itself at each sample (no finite differences).
+//!
+//! As in WPILib, the speed limits hold at the knots, and the profile may overshoot them between
+//! knots where the curvature moves on (~0.1 % on ordinary paths, a few % on hairpins). The wheel
+//! acceleration is bounded over each interval with its largest `|κ|` and `|dκ/ds|`.
 
 use super::spline::{self, Knot, Segment};
-use super::timing::{self, Caps};
+use super::timing::{self, Interval};
 use super::{Reference, Shape, MAX_STEPS};
 use crate::error::{all_finite, invalid, positive, Result};
 use crate::math::wrap_angle;
@@ -25,8 +29,9 @@ pub struct PathLimits {
     pub w_max: f64,
     /// Largest wheel speed `|v|(1 + |κ| L/2)` [m/s].
     pub wheel_speed_max: f64,
-    /// Largest wheel acceleration [m/s²], applied as `|a|(1 + |κ| L/2)` (the `v² dκ/ds` part of a
-    /// wheel's acceleration is not counted).
+    /// Largest wheel acceleration [m/s²], applied as `|a|(1 + |κ| L/2) + v² |dκ/ds| L/2`. Not
+    /// bounded: a jump of the curvature at an interior knot of a quintic path (WPILib's curvature
+    /// pass leaves one), which a sampled reference sees as a step of `w_r`.
     pub wheel_accel_max: f64,
     /// Wheel base `L` [m] for the wheel limits.
     pub wheel_base: f64,
@@ -103,20 +108,53 @@ impl PathLimits {
         Ok(())
     }
 
-    /// The caps at a point of curvature `k`.
-    fn caps(&self, k: f64) -> Caps {
-        let k = k.abs();
+    /// The speed cap where the largest `|κ|` is `k` and the largest `|dκ/ds|` is `dk`.
+    fn speed_cap(&self, k: f64, dk: f64) -> f64 {
         let wheel = 1.0 + k * 0.5 * self.wheel_base;
         let mut v = self.v_max;
         if k > 0.0 {
             v = v.min((self.centripetal_max / k).sqrt()).min(self.w_max / k);
         }
-        v = v.min(self.wheel_speed_max / wheel);
-        Caps {
-            v,
-            a: self.a_max.min(self.wheel_accel_max / wheel),
+        if dk > 0.0 {
+            // A wheel's acceleration at constant speed is v² |dκ/ds| L/2.
+            v = v.min((self.wheel_accel_max / (dk * 0.5 * self.wheel_base)).sqrt());
+        }
+        v.min(self.wheel_speed_max / wheel)
+    }
+
+    /// The acceleration limits over an interval whose largest `|κ|` is `k`, `|dκ/ds|` is `dk`.
+    fn interval(&self, k: f64, dk: f64) -> Interval {
+        Interval {
+            a: self.a_max,
+            wheel: self.wheel_accel_max,
+            b: 1.0 + k * 0.5 * self.wheel_base,
+            c: dk * 0.5 * self.wheel_base,
         }
     }
+}
+
+/// Points inside each knot interval where the curvature is evaluated for the wheel acceleration,
+/// besides its ends.
+const INTERIOR: usize = 8;
+
+/// The largest `|κ|` (with a bound on its rise between the points evaluated) and `|dκ/ds|` over
+/// the interval from knot `a` to knot `b`.
+fn interval_curvature(segments: &[Segment], a: Knot, b: Knot) -> (f64, f64) {
+    let (seg, u0) = if b.seg != a.seg {
+        (b.seg, 0.0)
+    } else {
+        (a.seg, a.u)
+    };
+    let seg = &segments[seg];
+    let n = INTERIOR + 1;
+    let (mut k, mut dk) = (0.0f64, 0.0f64);
+    for j in 0..=n {
+        let u = u0 + (b.u - u0) * j as f64 / n as f64;
+        k = k.max(seg.eval(u).curvature().abs());
+        dk = dk.max(seg.curvature_rate(u).abs());
+    }
+    // Between two points |κ| rises by at most |dκ/ds| times half their distance.
+    (k + 0.5 * dk * (b.s - a.s) / n as f64, dk)
 }
 
 /// A limit: > 0, `inf` for none.
@@ -190,8 +228,24 @@ impl Reference {
         };
         let knots = spline::knots(&segments)?;
         let s: Vec<f64> = knots.iter().map(|k| k.s).collect();
-        let caps: Vec<Caps> = knots.iter().map(|k| limits.caps(k.curvature)).collect();
-        let (first, last) = (caps[0].v, caps[caps.len() - 1].v);
+        let curv: Vec<(f64, f64)> = knots
+            .windows(2)
+            .map(|p| interval_curvature(&segments, p[0], p[1]))
+            .collect();
+        let intervals: Vec<Interval> = curv.iter().map(|&(k, dk)| limits.interval(k, dk)).collect();
+        // The speed limits at the knots, as WPILib holds them (between knots the profile may
+        // overshoot them, by ~0.1 % on ordinary paths: see `from_waypoints`'s documentation),
+        // and the cruise cap of the wheel acceleration over the intervals beside each knot.
+        let mut cap: Vec<f64> = knots
+            .iter()
+            .map(|k| limits.speed_cap(segments[k.seg].eval(k.u).curvature().abs(), 0.0))
+            .collect();
+        for (j, &(_, dk)) in curv.iter().enumerate() {
+            let c = limits.speed_cap(0.0, dk);
+            cap[j] = cap[j].min(c);
+            cap[j + 1] = cap[j + 1].min(c);
+        }
+        let (first, last) = (cap[0], cap[cap.len() - 1]);
         if limits.start_speed > first * (1.0 + 1e-12) {
             return Err(invalid(
                 "start_speed",
@@ -210,7 +264,7 @@ impl Reference {
                 ),
             ));
         }
-        let v = timing::speeds(&s, &caps, limits.start_speed, limits.end_speed);
+        let v = timing::speeds(&s, &cap, &intervals, limits.start_speed, limits.end_speed);
         let tol = |x: f64| 1e-9 * x.max(1.0);
         if v[0] < limits.start_speed - tol(limits.start_speed) {
             return Err(invalid(
