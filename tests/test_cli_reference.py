@@ -68,6 +68,37 @@ def test_sweep_on_a_waypoint_path(tmp_path: Path, capsys: pytest.CaptureFixture[
                        "--no-progress")  # fmt: skip
     assert rc == 0, err
     assert (tmp_path / "o" / "map.nc").exists()
+    # Provenance: the map and the summary say which waypoints and limits made the reference.
+    from wmr_fast.maps import MapData
+
+    ref = json.loads(MapData.from_netcdf(tmp_path / "o" / "map.nc").attrs["reference"])
+    assert ref["kind"] == "samples"
+    o = ref["origin"]
+    assert o["from"] == "waypoints" and o["waypoints"][1] == [1.5, 0.8, 0.8]
+    assert (o["v_max"], o["a_max"], o["centripetal_max"]) == (0.4, 0.5, 0.5)
+    assert o["robot"]["wheel_speed_max"] == w.Robot.small().wheel_speed_max
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["inputs"]["reference"]["origin"]["from"] == "waypoints"
+
+
+def test_origin_of_csv_and_pickled_references(tmp_path: Path) -> None:
+    import pickle
+
+    fig = w.Reference.figure_eight(ts=0.02)
+    log = tmp_path / "log.csv"
+    cols = np.column_stack([fig.t, fig.x, fig.y])
+    np.savetxt(log, cols, delimiter=",", header="t,x,y", comments="", fmt="%.17g")
+    r = w.Reference.from_csv(log, smooth=0.1)
+    o = r.origin
+    assert o is not None and o["from"] == "csv" and o["path"] == str(log.resolve())
+    assert o["columns"] == {"t": "t", "x": "x", "y": "y", "theta": None} and o["smooth"] == 0.1
+    assert o["rows"] == len(fig)
+    back = pickle.loads(pickle.dumps(r))
+    assert back == r and back.origin == o
+    assert fig.origin is None
+    assert w.Reference.from_arrays(r.t, r.x, r.y, r.theta, r.v, r.w).origin is None
+    m = w.run_sweep(r, [1.0, 2.0], [1.0, 2.0], samples=2)
+    assert json.loads(m.attrs["reference"])["origin"] == o
 
 
 @pytest.mark.parametrize(

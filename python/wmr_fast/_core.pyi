@@ -258,8 +258,16 @@ class Reference:
         ts: float,
         direction: float,
         arrays: tuple[Any, Any, Any, Any, Any, Any],
+        origin: str | None = None,
     ) -> Reference: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
+    @property
+    def origin(self) -> dict[str, Any] | None:
+        """Where the reference came from, or None: for ``from_waypoints`` the waypoints and every
+        limit (``{"from": "waypoints", ...}``), for ``from_csv`` the file and its columns
+        (``{"from": "csv", ...}``), for ``from_wpilib`` ``{"from": "wpilib", ...}``. Kept by
+        pickles and recorded by ``sweep`` in ``map.nc``; not part of the reference's value."""
+    def _with_origin(self, origin: str) -> Reference: ...
     @property
     def ts(self) -> float:
         """Sampling step ``Ts`` [s]."""

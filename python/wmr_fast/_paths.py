@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import re
@@ -77,7 +78,7 @@ def from_csv(
             if np.any(np.abs(steps - med) > 1e-6 * med):
                 ts = med  # a jittered log: resample at its median step
     try:
-        return Reference.from_samples(
+        ref = Reference.from_samples(
             tt,
             np.asarray(cols[x]),
             np.asarray(cols[y]),
@@ -98,6 +99,16 @@ def from_csv(
             str(exc),
         )
         raise type(exc)(msg) from None
+    origin = {
+        "from": "csv",
+        "path": os.path.abspath(name),
+        "columns": {"t": t, "x": x, "y": y, "theta": theta},
+        "rows": len(lines),
+        "ts": ts,
+        "smooth": smooth,
+        "direction": direction,
+    }
+    return ref._with_origin(json.dumps(origin))
 
 
 def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
@@ -131,4 +142,5 @@ def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
             s.velocity,
             s.velocity * s.curvature,
         )
-    return Reference.from_arrays(t, *out)
+    origin = {"from": "wpilib", "ts": ts, "total_time": total, "states": len(trajectory.states())}
+    return Reference.from_arrays(t, *out)._with_origin(json.dumps(origin))

@@ -52,6 +52,7 @@ def _inputs(m: Any) -> dict[str, Any]:
     reference = _core.Reference._from_state(
         ref["kind"], [float(v) for v in ref["params"].values()], float(ref["ts"]),
         float(ref["direction"]), arrays,  # type: ignore[arg-type]
+        None if ref.get("origin") is None else json.dumps(ref["origin"]),
     )  # fmt: skip
     robot = _attr(a, "robot")
     noise = _attr(a, "noise")

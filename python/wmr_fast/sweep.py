@@ -135,6 +135,8 @@ def _reference_state(ref: _core.Reference) -> dict[str, Any]:
         "steps": ref.steps,
         "direction": ref.direction,
         "period": ref.period,
+        # Where the samples came from (waypoints and their limits, a CSV file), if known.
+        "origin": ref.origin,
     }
 
 

@@ -110,12 +110,20 @@ fn real_rows(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize)> {
 #[pyclass(frozen, name = "Reference", module = "wmr_fast._core")]
 pub struct PyReference {
     pub(crate) inner: Arc<Reference>,
+    /// Where the reference came from, as JSON (see the `origin` getter); not part of its value.
+    pub(crate) origin: Option<String>,
 }
 
 fn wrap(r: crate::Result<Reference>) -> PyResult<PyReference> {
     Ok(PyReference {
         inner: Arc::new(r?),
+        origin: None,
     })
+}
+
+/// `json.dumps(obj)`.
+fn to_json(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    py.import("json")?.call_method1("dumps", (obj,))?.extract()
 }
 
 #[pymethods]
@@ -317,7 +325,10 @@ impl PyReference {
             let msg = std::ffi::CString::new(msg).expect("no NUL in the message");
             PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)?;
         }
-        Ok(Self { inner: Arc::new(r) })
+        Ok(Self {
+            inner: Arc::new(r),
+            origin: None,
+        })
     }
 
     /// A reference from a CSV log with a header line, read by :meth:`from_samples`.
@@ -431,7 +442,34 @@ impl PyReference {
             None => {}
         }
         let r = py.detach(|| Reference::from_waypoints(&flat, cols, ts.0, &lim));
-        wrap(r)
+        let mut r = wrap(r)?;
+        let o = PyDict::new(py);
+        o.set_item("from", "waypoints")?;
+        let rows: Vec<&[f64]> = flat.chunks(cols).collect();
+        o.set_item("waypoints", rows)?;
+        o.set_item("ts", ts.0)?;
+        o.set_item("v_max", v_max.0)?;
+        o.set_item("a_max", a_max.0)?;
+        o.set_item("centripetal_max", centripetal_max.0)?;
+        match &robot {
+            Some(rb) => {
+                let d = PyDict::new(py);
+                let b = &rb.inner;
+                d.set_item("wheel_base", b.wheel_base)?;
+                d.set_item("v_max", b.v_max)?;
+                d.set_item("w_max", b.w_max)?;
+                d.set_item("a_max", b.a_max)?;
+                d.set_item("wheel_speed_max", b.wheel_speed_max)?;
+                o.set_item("robot", d)?;
+            }
+            None => o.set_item("robot", py.None())?,
+        }
+        o.set_item("wheel_speed_max", wheel_speed_max.map(|x| x.0))?;
+        o.set_item("start_speed", start_speed.0)?;
+        o.set_item("end_speed", end_speed.0)?;
+        o.set_item("reversed", reversed)?;
+        r.origin = Some(to_json(py, o.as_any())?);
+        Ok(r)
     }
 
     /// A reference from explicit poses and feedforward, as a planner gives them.
@@ -469,12 +507,14 @@ impl PyReference {
 
     /// Rebuilds a pickled reference bit for bit.
     #[staticmethod]
+    #[pyo3(signature = (kind, params, ts, direction, arrays, origin=None))]
     fn _from_state(
         kind: &str,
         params: Vec<f64>,
         ts: f64,
         direction: f64,
         arrays: [Bound<'_, PyAny>; 6],
+        origin: Option<String>,
     ) -> PyResult<Self> {
         let p = |i: usize| params.get(i).copied().unwrap_or(f64::NAN);
         let shape = match kind {
@@ -516,7 +556,10 @@ impl PyReference {
         };
         // A pickle may come from anywhere: the state must be a valid reference.
         r.validate()?;
-        Ok(Self { inner: Arc::new(r) })
+        Ok(Self {
+            inner: Arc::new(r),
+            origin,
+        })
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
@@ -542,8 +585,29 @@ impl PyReference {
         };
         let arrays = [&r.t, &r.x, &r.y, &r.theta, &r.v, &r.w].map(|a| PyArray1::from_slice(py, a));
         let ctor = slf.get_type().getattr("_from_state")?;
-        let args = (r.kind(), params, r.ts, r.direction, arrays).into_pyobject(py)?;
+        let origin = slf.get().origin.clone();
+        let args = (r.kind(), params, r.ts, r.direction, arrays, origin).into_pyobject(py)?;
         PyTuple::new(py, [ctor, args.into_any()])
+    }
+
+    /// Where the reference came from, or None: for ``from_waypoints`` the waypoints and every
+    /// limit (``{"from": "waypoints", ...}``), for ``from_csv`` the file and its columns
+    /// (``{"from": "csv", ...}``), for ``from_wpilib`` ``{"from": "wpilib", ...}``. Kept by pickles
+    /// and recorded by ``sweep`` in ``map.nc``; not part of the reference's value (``==``).
+    #[getter]
+    fn origin<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        match &self.origin {
+            None => Ok(None),
+            Some(text) => Ok(Some(py.import("json")?.call_method1("loads", (text,))?)),
+        }
+    }
+
+    /// This reference with ``origin`` set to the JSON text ``origin`` (for the Python readers).
+    fn _with_origin(&self, origin: String) -> Self {
+        Self {
+            inner: Arc::clone(&self.inner),
+            origin: Some(origin),
+        }
     }
 
     /// Sampling step `Ts` [s].
