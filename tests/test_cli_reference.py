@@ -140,3 +140,23 @@ def test_shape_flags_are_refused_on_files(
     for flag in (["--duration", "3"], ["--speed", "1"], ["--center", "0,0"]):
         rc, _, err = run(capsys, "simulate", "--reference", str(path), *flag)
         assert rc == 2 and flag[0][2:] in err and "built-in shapes" in err
+
+
+def test_analyze_a_path_with_stops(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A waypoint path stops at both ends (v_r = w_r = 0): the loop is uncontrollable there, and
+    the verdicts say so without a NaN."""
+    path = tmp_path / "path.toml"
+    path.write_text(TOML)
+    rc, text, _ = run(capsys, "analyze", "--reference", str(path))
+    assert rc == 0 and "nan" not in text.lower() and "not periodic" in text
+    rc, out, _ = run(capsys, "analyze", "--reference", str(path), "--json")
+    r = json.loads(out)
+    assert "nan" not in out.lower()
+    n = r["samples"]
+    # Rank 2 of 3 at the stops only; elsewhere the loop is controllable.
+    assert r["controllability_rank"] == {"min": 2, "max": 3}
+    # Frozen poles: marginal (real part 0) at the two stops, stable at every moving sample.
+    assert r["frozen"]["stable_samples"] == n - 2 and r["frozen"]["worst_real"] == 0.0
+    assert 0.0 <= r["sampled_spectral_radius"] < 1.0
+    assert r["floquet_multipliers"] is None
+    assert np.isfinite(r["paper_rule"]["max_bound"])
