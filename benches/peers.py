@@ -426,8 +426,9 @@ def time_rounds(fs: dict[str, Callable[[], object]], repeat: int) -> dict[str, f
     for _ in range(repeat):
         for name, f in fs.items():
             t = time.perf_counter()
-            f()
+            out = f()
             best[name] = min(best[name], time.perf_counter() - t)
+            del out  # freeing a record (2.6 GB at B = 65536) is not part of the call
     return best
 
 
