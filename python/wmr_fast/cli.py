@@ -87,6 +87,90 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--a-max", type=float, help="largest wheel acceleration [m/s^2] (default 1)")
     g.add_argument("--wheel-speed-max", type=float, help="largest wheel speed [m/s] (default inf)")
     g.add_argument("--law", choices=("linear", "nonlinear", "scheduled"), help="control law")
+    g = p.add_argument_group(
+        "the real robot against the controller's model (docs/MODEL.md; a range LO:HI draws one "
+        "robot per scenario or rollout from --seed)"
+    )
+    g.add_argument("--delay", metavar="N|LO:HI", help="actuation delay in whole steps (default 0)")
+    g.add_argument(
+        "--wheel-base-scale", metavar="S|LO:HI",
+        help="real wheel base / the controller's (default 1)",
+    )  # fmt: skip
+    g.add_argument(
+        "--wheel-scale", metavar="S|R,L|LO:HI",
+        help="each wheel's ground speed / its command, both wheels or right,left (default 1)",
+    )  # fmt: skip
+
+
+def _plant_value(key: str, value: Any, whole: bool) -> Any:
+    """A plant option: a number (fixed), ``"LO:HI"`` (a range, as a tuple) or, for
+    ``wheel_scale``, ``"R,L"`` / ``[R, L]`` (a fixed pair, as a list)."""
+    flag = key.replace("_", "-")
+    kind = "a whole number of steps N or LO:HI" if whole else "a number S or LO:HI"
+    if key == "wheel_scale":
+        kind = "a number S, R,L or LO:HI"
+
+    def num(text: Any) -> Any:
+        if isinstance(text, bool):
+            raise UsageError(f"{flag}: expected {kind}, got {text!r}")
+        if whole:
+            if isinstance(text, int):
+                return text
+            try:
+                return int(str(text).strip())
+            except ValueError:
+                raise UsageError(f"{flag}: expected {kind}, got {text!r}") from None
+        if isinstance(text, (int, float)):
+            return float(text)
+        try:
+            return float(str(text).strip())
+        except ValueError:
+            raise UsageError(f"{flag}: expected {kind}, got {text!r}") from None
+
+    if isinstance(value, list):
+        if key == "wheel_scale" and len(value) == 2:
+            return [num(x) for x in value]
+        raise UsageError(f"{flag}: expected {kind}, got {value!r}")
+    if isinstance(value, str) and ":" in value:
+        parts = value.split(":")
+        if len(parts) != 2:
+            raise UsageError(f"{flag}: expected {kind}, got {value!r}")
+        lo, hi = num(parts[0]), num(parts[1])
+        if lo > hi:
+            raise UsageError(f"{flag}: the range is reversed (LO {lo} > HI {hi}), got {value!r}")
+        return (lo, hi)
+    if key == "wheel_scale" and isinstance(value, str) and "," in value:
+        return [num(x) for x in _floats(value, 2, flag)]
+    return num(value)
+
+
+def _plant(opts: dict[str, Any]) -> tuple[Any, Any]:
+    """``(Plant or None, PlantSpread or None)`` from the delay and scale options: a spread when
+    any of them is a range, else a fixed plant (None when every one is left out)."""
+    from .plant import Plant, PlantSpread
+
+    vals = {
+        key: None if opts.get(key) is None else _plant_value(key, opts[key], key == "delay")
+        for key in ("delay", "wheel_base_scale", "wheel_scale")
+    }
+    if all(v is None for v in vals.values()):
+        return None, None
+    d = 0 if vals["delay"] is None else vals["delay"]
+    b = 1.0 if vals["wheel_base_scale"] is None else vals["wheel_base_scale"]
+    ws = 1.0 if vals["wheel_scale"] is None else vals["wheel_scale"]
+    if not any(isinstance(v, tuple) for v in (d, b, ws)):
+        return Plant(delay_steps=d, wheel_base_scale=b, wheel_scale=ws), None
+    if isinstance(ws, list):
+        raise UsageError(
+            "wheel-scale: a fixed R,L pair cannot go with a range of another plant option; give "
+            "LO:HI (each wheel drawn in it) or one number"
+        )
+
+    def pair(x: Any) -> tuple[Any, Any]:
+        return x if isinstance(x, tuple) else (x, x)
+
+    spread = PlantSpread(delay_steps=pair(d), wheel_base_scale=pair(b), wheel_scale=pair(ws))
+    return None, spread
 
 
 def _add_reference_options(g: Any) -> None:
@@ -211,7 +295,8 @@ _SWEEP_KEYS = {
     "k11", "k23", "log", "samples", "seed", "base_gains", "reference", "ts", "duration",
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
-    "progress", "radius", "center", "speed", "wheel_speed_max",
+    "progress", "radius", "center", "speed", "wheel_speed_max", "delay", "wheel_base_scale",
+    "wheel_scale", "axis", "effort_weight",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
 _RANGE_HELP = (
@@ -223,7 +308,8 @@ _RANGE_HELP = (
 def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "sweep",
-        help="Monte-Carlo stability map over (k11, k23): map.nc, map.png, summary.json",
+        help="Monte-Carlo stability map over (k11, k23) or any two gains: map.nc, map.png, "
+        "summary.json",
         description="With no flags: figure-eight, the small robot's limits, a 48x48 log-spaced "
         "grid from 0.5 to 80 1/s, 128 scenarios per cell. Every flag may also come from "
         "--config FILE.toml (keys named like the flags, with underscores); flags win.",
@@ -231,6 +317,17 @@ def _add_sweep(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--config", help="a TOML file of options")
     p.add_argument("--k11", help=_RANGE_HELP.format(default=_DEFAULT_RANGE))
     p.add_argument("--k23", help=_RANGE_HELP.format(default=_DEFAULT_RANGE))
+    p.add_argument(
+        "--axis", action="append", metavar="NAME=START:STOP:COUNT[:lin|:log]",
+        help="instead of --k11/--k23: an axis over any gain k11 k12 k13 k21 k22 k23, given "
+        "twice (the first is the map's x); log-spaced unless :lin, the other gains from "
+        '--base-gains; in a TOML config axis = ["k22=1:40:24", "k23=0.5:80:24"]',
+    )  # fmt: skip
+    p.add_argument(
+        "--effort-weight", type=float, metavar="W",
+        help="weight of the effort term in the best cell's score: most converged first, then "
+        "the smallest ise_p95 + W * saturated_fraction_mean (default 0)",
+    )  # fmt: skip
     p.add_argument(
         "--log", action="store_true", default=None,
         help="log spacing of ranges without a :lin/:log suffix (the default already)",
@@ -309,6 +406,25 @@ def _grid(text: Any, log: bool, name: str) -> Any:
     return np.linspace(a, b, n)
 
 
+def _axes(value: Any, log: bool) -> dict[str, Any]:
+    """``--axis NAME=START:STOP:COUNT[:lin|:log]`` twice (a list of two strings in TOML) as the
+    ``axes`` of :func:`wmr_fast.sweep`; the names are checked there."""
+    items = value if isinstance(value, list) else [value]
+    if len(items) != 2:
+        raise UsageError(
+            f"axis: give two --axis NAME=START:STOP:COUNT (one per map axis), got {len(items)}"
+        )
+    out: dict[str, Any] = {}
+    for item in items:
+        if not isinstance(item, str) or "=" not in item:
+            raise UsageError(f"axis: expected NAME=START:STOP:COUNT[:lin|:log], got {item!r}")
+        name, rng = (t.strip() for t in item.split("=", 1))
+        if name in out:
+            raise UsageError(f"axis: {name!r} given twice; the two axes must be different gains")
+        out[name] = _grid(rng, log, f"axis {name}")
+    return out
+
+
 def _json_safe(x: Any) -> Any:
     if isinstance(x, float) and not math.isfinite(x):
         return str(x)
@@ -350,7 +466,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
     from .checkpoint import atomic_write_bytes
     from .config import Law
-    from .maps import best_cell, best_cell_warnings
+    from .maps import best_cell, best_cell_warnings, best_gains, score_text
     from .plot import plot_map
     from .sweep import run_sweep
 
@@ -359,8 +475,20 @@ def _run_sweep(args: argparse.Namespace) -> int:
     opts = {k: getattr(args, k, None) for k in _SWEEP_KEYS}
     opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
     # Log spacing is the default, as the default grid's; ":lin" asks for linear.
-    k11 = _grid(opts["k11"] or _DEFAULT_RANGE, True, "k11")
-    k23 = _grid(opts["k23"] or _DEFAULT_RANGE, True, "k23")
+    axes = None
+    if opts["axis"] is not None:
+        given = [f"--{k}" for k in ("k11", "k23") if opts[k] is not None]
+        if given:
+            raise UsageError(f"axis: give --axis twice or {'/'.join(given)}, not both")
+        axes = _axes(opts["axis"], True)
+        k11 = k23 = None
+    else:
+        k11 = _grid(opts["k11"] or _DEFAULT_RANGE, True, "k11")
+        k23 = _grid(opts["k23"] or _DEFAULT_RANGE, True, "k23")
+    weight = opts["effort_weight"]
+    if weight is not None and (isinstance(weight, bool) or not isinstance(weight, (int, float))):
+        raise UsageError(f"effort-weight: expected a number, got {weight!r}")
+    weight = 0.0 if weight is None else float(weight)
     base = opts["base_gains"]
     base = [0, 0, 0, 0, 5, 0] if base is None else base
     base = base if isinstance(base, list) else _floats(base, 6, "base-gains")
@@ -379,6 +507,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     noise = _noise(opts)
     ref = _reference(opts)
     robot = _robot(opts)
+    plant, spread = _plant(opts)
     out = Path(opts["out"] or "out")
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -404,6 +533,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
             ref,
             k11,
             k23,
+            axes=axes,
+            effort_weight=weight,
             samples=opts["samples"] if opts["samples"] is not None else 128,
             seed=opts["seed"] if opts["seed"] is not None else 0,
             base_gains=[base[:3], base[3:]],
@@ -417,6 +548,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
             progress=opts["progress"],
             tile_cells=opts["tile_cells"],
             resume=bool(opts["resume"]),
+            plant=plant,
+            plant_spread=spread,
         )
     finally:
         if client is not None:
@@ -440,31 +573,40 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if "rollouts_s" in timings:  # tiles run here (not on a cluster)
         timings["non_rollout_share_of_sweep"] = 1.0 - timings["rollouts_s"] / timings["sweep_s"]
         timings["non_rollout_share_of_total"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
-    gains = [list(map(float, base[:3])), list(map(float, base[3:]))]
-    gains[0][0], gains[1][2] = best["k11"], best["k23"]
+    gains = best_gains(ds, best)
+    xn, yn = ds.names
     best_out: dict[str, Any] = {**best, "gains": gains, "law": _attr(ds, "law")}
     cautions = best_cell_warnings(ds, best)
     summary = {
         "best": best_out,
         "warnings": cautions,
-        "score": "lexicographic: max converged_fraction, then min ise_p95, then min "
-        "sampled_spectral_radius",
+        "score": score_text(weight),
+        "effort_weight": weight,
+        "axes": [xn, yn],
         "timings": timings,
         "inputs": {k: _attr(ds, k) for k in ("reference", "robot", "law", "criteria", "noise",
-                   "seed", "samples", "init_spread", "base_gains", "version")},
-        "grid": {"k11": k11.tolist(), "k23": k23.tolist()},
+                   "seed", "samples", "init_spread", "base_gains", "plant", "linear_delay_steps",
+                   "version")},
+        "grid": {xn: ds.x.tolist(), yn: ds.y.tolist()},
         "files": {"map": "map.nc", "picture": "map.png"},
     }  # fmt: skip
     atomic_write_bytes(out / "summary.json", json.dumps(_json_safe(summary), indent=2).encode())
     b = best_out
     print(
-        f"map of {k11.size}x{k23.size} cells x {ds.initial_pose.shape[0]} scenarios in "
+        f"map of {ds.x.size}x{ds.y.size} cells over ({xn}, {yn}) x {ds.initial_pose.shape[0]} "
+        f"scenarios in "
         f"{timings['tiles_s']:.2f} s ({timings['robot_steps_per_s'] / 1e6:.0f} M robot-steps/s)"
     )
     what = "best gains" if b["converged_fraction"] > 0 else "least bad gains (none converged)"
     print(
-        f"{what}: k11={b['k11']:.4g} k23={b['k23']:.4g} "
-        f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g}); "
+        f"{what}: {xn}={b[xn]:.4g} {yn}={b[yn]:.4g} "
+        f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g}"
+        + (
+            f", saturated {100 * b['saturated_fraction_mean']:.0f}%, score {b['score']:.3g}"
+            if weight
+            else ""
+        )
+        + "); "
         f"K = {_format_gains(gains)}, law {b['law']['name']}"
     )
     for text in cautions:
@@ -577,10 +719,24 @@ def _run_simulate(args: argparse.Namespace) -> int:
     poses = _poses(opts["pose"])
     law = Law(opts["law"] or "linear")
     seed = opts["seed"]
+    plant, spread = _plant(opts)
+    if spread is not None:  # one robot per rollout, drawn as a sweep draws its scenarios'
+        from .plant import Plant
+
+        plant = Plant.from_table(spread.draw(seed, poses.shape[0]))
     r = simulate(
-        ref, gains, poses, robot=robot, law=law, record=True, noise=_noise(opts), seed=seed
-    )
+        ref, gains, poses, robot=robot, law=law, record=True, noise=_noise(opts), seed=seed,
+        plant=plant,
+    )  # fmt: skip
     print(f"reference  {ref.kind}, Ts={ref.ts} s, N={ref.steps}; robot {robot}")
+    if plant is not None:
+        for b, row in enumerate(plant.table):
+            which = f"rollout {b}" if len(plant) > 1 else "every rollout"
+            print(
+                f"plant      {which}: delay {int(row[0])} step{'' if row[0] == 1 else 's'}, "
+                f"wheel base x{row[1]:.6g}, "
+                f"wheels x{row[2]:.6g} (R) x{row[3]:.6g} (L)"
+            )
     for b in range(len(r)):
         e = r.final_error[b]
         print(
@@ -589,7 +745,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
             f"  settling={r.settling_time[b]:.3f} s  saturated={100 * r.saturated_fraction[b]:.1f}%"
         )
     if opts["out"]:
-        _write_rollouts(opts["out"], ref, robot, r)
+        _write_rollouts(opts["out"], ref, robot, r, plant)
     return 0
 
 
@@ -599,7 +755,7 @@ def _default_wheel_base() -> float:
     return float(Robot().wheel_base)
 
 
-def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any) -> None:
+def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any, plant: Any = None) -> None:
     import os
     from pathlib import Path
 
@@ -616,9 +772,11 @@ def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any) -> None:
         raise UsageError(f"out: cannot create {folder!r}: {exc.strerror}") from None
     e = tracking_errors(ref, r.poses)
     n = ref.steps
-    half = (robot.wheel_base if robot is not None else _default_wheel_base()) / 2
+    half0 = (robot.wheel_base if robot is not None else _default_wheel_base()) / 2
     rows = []
     for b in range(len(r)):
+        # The wheels' ground speeds: on the real wheel base s_B L with a plant.
+        half = half0 if plant is None else half0 * plant.table[min(b, len(plant) - 1), 1]
         u = np.vstack([r.inputs[b], np.full((1, 2), np.nan)])  # no input after the last sample
         wheels = np.column_stack([u[:, 0] + u[:, 1] * half, u[:, 0] - u[:, 1] * half])
         rows.append(

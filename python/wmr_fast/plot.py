@@ -14,7 +14,14 @@ if TYPE_CHECKING:
 
     from .maps import MapData
 
-__all__ = ["map_figure", "map_subtitle", "plot_map", "plot_rollout", "rollout_figure"]
+__all__ = [
+    "map_figure",
+    "map_subtitle",
+    "plant_text",
+    "plot_map",
+    "plot_rollout",
+    "rollout_figure",
+]
 
 
 def _figure(nrows: int, ncols: int, **kwargs: Any) -> tuple[Any, Any]:
@@ -71,6 +78,48 @@ def _g(x: Any) -> str:
     return f"{float(x):.3g}"
 
 
+def _range(x: Any, unit: str = "") -> str:
+    if isinstance(x, list) and len(x) == 2 and x[0] != x[1]:
+        return f"{_g(x[0])}–{_g(x[1])}{unit}"
+    return f"{_g(x[0] if isinstance(x, list) else x)}{unit}"
+
+
+def plant_text(attrs: Any) -> str:
+    """The plant of a map in a few words (``""`` for the ideal robot), with the delay the linear
+    panel was computed with."""
+    plant = _attr(attrs, "plant")
+    if not isinstance(plant, dict):
+        return ""
+    kind = plant.get("kind")
+    if kind not in ("fixed", "spread"):
+        text = "plant per scenario"
+    else:
+        bits = []
+        d = plant.get("delay_steps", 0)
+        if d not in (0, [0, 0]):
+            one = d in (1, [1, 1])
+            bits.append(f"delay {_range(d)} step{'' if one else 's'}")
+        b = plant.get("wheel_base_scale", 1.0)
+        if b not in (1.0, [1.0, 1.0]):
+            bits.append(f"wheel base ×{_range(b)}")
+        ws = plant.get("wheel_scale", [1.0, 1.0])
+        if ws != [1.0, 1.0]:
+            if kind == "spread":
+                bits.append(f"each wheel ×{_range(ws)}")
+            else:
+                bits.append(f"wheels ×{_g(ws[0])} (R), ×{_g(ws[1])} (L)")
+        text = ("robots drawn per scenario: " if kind == "spread" else "plant ") + (
+            ", ".join(bits) or "ideal"
+        )
+    lin = _attr(attrs, "linear_delay_steps")
+    if isinstance(lin, int) and lin > 0:
+        d = plant.get("delay_steps")
+        varies = kind not in ("fixed", "spread") or (isinstance(d, list) and d[0] != d[1])
+        worst = " (the largest of the scenarios': the worst case)" if varies else ""
+        text += f"; linear panel with {lin} step{'' if lin == 1 else 's'} of delay{worst}"
+    return text
+
+
 def map_subtitle(attrs: Any) -> str:
     """What a map shows, in one or two lines: the reference, the robot's limits, the fixed gains,
     the law and the scenarios (from the map's attributes; missing ones are left out)."""
@@ -92,18 +141,25 @@ def map_subtitle(attrs: Any) -> str:
                     ("v_max", "v_max", "m/s"),
                     ("w_max", "w_max", "rad/s"),
                     ("a_max", "a_max", "m/s²"),
+                    ("wheel_speed_max", "wheel ≤", "m/s"),
                 )
                 if key in robot and np.isfinite(robot[key])
             ]
             parts.append("robot " + ", ".join(lim) if lim else "robot without limits")
         else:
             parts.append("robot without limits")
+    plant = plant_text(attrs)  # a line of its own: it can be long
     base = _attr(attrs, "base_gains")
     if isinstance(base, list) and len(base) == 2:
-        names = ("k12", "k13", "k21", "k22")
-        vals = (base[0][1], base[0][2], base[1][0], base[1][1])
+        axes = _attr(attrs, "axes")
+        swept = axes if isinstance(axes, list) else ["k11", "k23"]
+        all_names = ("k11", "k12", "k13", "k21", "k22", "k23")
+        flat = [v for row in base for v in row]
         parts.append(
-            "fixed gains " + " ".join(f"{n}={_g(v)}" for n, v in zip(names, vals, strict=True))
+            "fixed gains "
+            + " ".join(
+                f"{n}={_g(v)}" for n, v in zip(all_names, flat, strict=True) if n not in swept
+            )
         )
     law = _attr(attrs, "law")
     if isinstance(law, dict):
@@ -127,7 +183,7 @@ def map_subtitle(attrs: Any) -> str:
             scen.append("noise " + ", ".join(on))
     if "seed" in attrs:
         scen.append(f"seed {attrs['seed']}")
-    lines = [" · ".join(parts), ", ".join(scen)]
+    lines = [" · ".join(parts), plant, ", ".join(scen)]
     return "\n".join(line for line in lines if line)
 
 
@@ -137,10 +193,11 @@ def plot_map(
     *,
     best: dict[str, Any] | None = None,
 ) -> None:
-    """Heatmaps of converged fraction, median ISE and the sampled spectral radius over
-    ``(k11, k23)``, with the paper's k11 rule (dashed), the sampled-loop line ``k11 Ts = 2``
-    (dotted) and the best cell (a star, :func:`wmr_fast.maps.best_cell` unless ``best`` is given)
-    on top; the subtitle says which reference, robot, fixed gains, law and scenarios."""
+    """Heatmaps of converged fraction, median ISE and the sampled spectral radius over the map's
+    two axes (``(k11, k23)`` by default), with the paper's k11 rule (dashed), the sampled-loop
+    line ``k11 Ts = 2`` (dotted; only when an axis is k11) and the best cell (a star,
+    :func:`wmr_fast.maps.best_cell` unless ``best`` is given) on top; the subtitle says which
+    reference, robot, fixed gains, law and scenarios."""
     fig = map_figure(ds, best=best)
     # zlib's fastest level: a fifth of the encoding time for a somewhat larger file.
     fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
@@ -152,15 +209,22 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FuncFormatter, PercentFormatter
 
-    from .maps import best_cell
+    from .maps import axis_names, best_cell, gain_unit
 
     best = best_cell(ds) if best is None else best
 
-    k11 = np.asarray(ds["k11"])
-    k23 = np.asarray(ds["k23"])
+    xn, yn = axis_names(ds)
+    k11 = np.asarray(ds[xn])  # the first axis (k11 on the classic map), then the second
+    k23 = np.asarray(ds[yn])
     log11, log23 = _is_log(k11), _is_log(k23)
     e11, e23 = _edges(k11, log11), _edges(k23, log23)
     ts = float(ds.attrs.get("ts", np.nan))
+    # The e1 channel's sampled bound k11 Ts < 2 sin(pi / (2 (2d + 1))) under d steps of delay
+    # (SPEC §9): 2 for d = 0, 1 for d = 1, 0.618, 0.445, ...
+    delay = _attr(ds.attrs, "linear_delay_steps")
+    delay = delay if isinstance(delay, int) and delay > 0 else 0
+    bound = 2.0 * np.sin(np.pi / (2 * (2 * delay + 1)))
+    bound_text = f"k11·Ts = {bound:.3g}"
     # A fixed layout: constrained layout and tight bounding boxes cost most of the drawing time.
     fig, axes = _figure(1, 3, figsize=(17, 6.4))
     fig.subplots_adjust(left=0.045, right=0.975, bottom=0.2, top=0.8, wspace=0.28)
@@ -218,16 +282,19 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         else:
             _plain_log_ticks(bar.ax.yaxis)
         ax.set_title(title, y=1.0)  # a fixed place: no search for overlapping tick labels
-        ax.set_xlabel("k11 [1/s]")
-        ax.set_ylabel("k23 [1/s]")
+        ax.set_xlabel(f"{xn} [{gain_unit(xn)}]")
+        ax.set_ylabel(f"{yn} [{gain_unit(yn)}]")
         if log11:
             ax.set_xscale("log")
             _plain_log_ticks(ax.xaxis)
         if log23:
             ax.set_yscale("log")
             _plain_log_ticks(ax.yaxis)
-        if np.isfinite(ts) and e11[0] < 2 / ts < e11[-1]:
-            ax.axvline(2 / ts, color="k", ls=":", lw=1.5, label="k11·Ts = 2")
+        # The e1 channel's bound is a line of k11 alone: drawn only on a k11 axis.
+        if xn == "k11" and np.isfinite(ts) and e11[0] < bound / ts < e11[-1]:
+            ax.axvline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
+        if yn == "k11" and np.isfinite(ts) and e23[0] < bound / ts < e23[-1]:
+            ax.axhline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
         if paper is not None and k11.size > 1 and k23.size > 1 and 0 < paper.sum() < paper.size:
             ax.contour(
                 k11,
@@ -247,13 +314,21 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
                 colors="c",
                 linewidths=1.0,
             )
-        ax.plot(
-            [best["k11"]], [best["k23"]], marker="*", ms=15, mfc="w", mec="k", mew=1.2, ls="none"
+        ax.plot([best[xn]], [best[yn]], marker="*", ms=15, mfc="w", mec="k", mew=1.2, ls="none")
+    lines = []
+    if "k11" in (xn, yn):
+        lines.append(
+            (
+                "k",
+                ":",
+                f"{bound_text} (sampled-loop bound of the e1 channel"
+                + (f", {delay} step{'s' if delay > 1 else ''} of delay)" if delay else ")"),
+            )
         )
     handles = [
         Line2D([], [], color=c, ls=s, label=lbl)
         for c, s, lbl in (
-            ("k", ":", "k11·Ts = 2 (sampled-loop bound of the e1 channel)"),
+            *lines,
             (
                 "c",
                 "-",
@@ -262,11 +337,18 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
             ("gray", "--", paper_label),
         )
     ]
+    weight = float(ds.attrs.get("effort_weight", 0.0))
+    effort = (
+        f"; saturated {100 * best['saturated_fraction_mean']:.0f}%, effort weight {weight:g}"
+        if weight and "saturated_fraction_mean" in best
+        else ""
+    )
     handles.append(
         Line2D(
             [], [], marker="*", ms=12, mfc="w", mec="k", ls="none",
-            label=f"best cell: k11 = {best['k11']:.3g}, k23 = {best['k23']:.3g} 1/s (converged "
-            f"{100 * best['converged_fraction']:.0f}%, ISE p95 {best['ise_p95']:.3g} m² s)",
+            label=f"best cell: {xn} = {best[xn]:.3g} {gain_unit(xn)}, {yn} = {best[yn]:.3g} "
+            f"{gain_unit(yn)} (converged {100 * best['converged_fraction']:.0f}%, ISE p95 "
+            f"{best['ise_p95']:.3g} m² s{effort})",
         )
     )  # fmt: skip
     fig.legend(handles=handles, loc="lower center", ncol=2, bbox_to_anchor=(0.5, 0.005),

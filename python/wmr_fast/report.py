@@ -86,34 +86,36 @@ def _table(headers: list[str], rows: list[list[str]], cls: str = "") -> str:
     return f'<table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
 
-def _top_cells(m: Any, n: int) -> list[list[str]]:
-    conv = m.cells["converged_fraction"].ravel()
-    ise = m.cells["ise_p95"].ravel()
-    keys = []
-    if "sampled_spectral_radius" in m.cells:
-        keys.append(np.nan_to_num(m.cells["sampled_spectral_radius"].ravel(), nan=np.inf))
-    order = np.lexsort((*keys, ise, -conv))[:n]
+def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[str]]:
+    from .maps import score_order, scores
+
+    order = score_order(m, effort_weight)[:n]
+    score = scores(m, effort_weight)
     rows = []
     for rank, flat in enumerate(order, 1):
-        i, j = np.unravel_index(int(flat), (m.k11.size, m.k23.size))
+        i, j = np.unravel_index(int(flat), (m.x.size, m.y.size))
         c = {k: v[i, j] for k, v in m.cells.items()}
         rows.append(
             [
                 str(rank),
-                _num(m.k11[i]),
-                _num(m.k23[j]),
+                _num(m.x[i]),
+                _num(m.y[j]),
                 f"{100 * c['converged_fraction']:.0f}%",
                 f"{100 * c['diverged_fraction']:.0f}%",
                 _num(c["ise_median"]),
                 _num(c["ise_p95"]),
                 _num(c["settling_time_median"]),
+                f"{100 * c['saturated_fraction_mean']:.0f}%",
+                _num(score[flat]),
                 _num(c.get("sampled_spectral_radius", np.nan)),
             ]
         )
     return rows
 
 
-def _python_snippet(inputs: dict[str, Any], gains: list[list[float]], pose: Any) -> str:
+def _python_snippet(
+    inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any = None
+) -> str:
     ref = inputs["reference"]
     params = dict(ref.params)
     kw: dict[str, Any] = {"ts": ref.ts, "duration": round(ref.steps * ref.ts, 9)}
@@ -139,14 +141,44 @@ def _python_snippet(inputs: dict[str, Any], gains: list[list[float]], pose: Any)
         "",
         f"K = {k}",
         f"ref = {make}",
-        f"robot = {robot!r}" if robot is not None else "robot = None  # no limits",
+        f"robot = w.{robot!r}" if robot is not None else "robot = None  # no limits",
         f"r = w.simulate(ref, K, [{', '.join(f'{x:.6g}' for x in pose)}], robot=robot, "
-        f"law={law.name!r}, record=True)",
+        f"law={law.name!r}, record=True{'' if plant is None else ', plant=plant'})",
     ]
+    if plant is not None:  # the scenario's robot (delay, wheel-base and wheel scales)
+        lines.insert(
+            -1,
+            f"plant = w.Plant(delay_steps={int(plant[0])}, wheel_base_scale={float(plant[1])!r}, "
+            f"wheel_scale=({float(plant[2])!r}, {float(plant[3])!r}))",
+        )
     return "\n".join(lines).replace("math.inf", "float('inf')")
 
 
-def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]]) -> str:
+def _plant_flags(plant: Any) -> list[str]:
+    """The simulate flags of a map's ``plant`` attribute (fixed values or spreads)."""
+    if not isinstance(plant, dict) or plant.get("kind") not in ("fixed", "spread"):
+        return []
+
+    def text(x: Any) -> str:
+        return (
+            f"{x[0]:.6g}:{x[1]:.6g}"
+            if isinstance(x, list) and x[0] != x[1]
+            else (f"{(x[0] if isinstance(x, list) else x):.6g}")
+        )
+
+    out = []
+    if plant["delay_steps"] not in (0, [0, 0]):
+        out.append(f"--delay {text(plant['delay_steps'])}")
+    if plant["wheel_base_scale"] not in (1.0, [1.0, 1.0]):
+        out.append(f"--wheel-base-scale {text(plant['wheel_base_scale'])}")
+    ws = plant["wheel_scale"]
+    if ws != [1.0, 1.0]:
+        fixed = plant["kind"] == "fixed"
+        out.append(f"--wheel-scale {f'{ws[0]:.6g},{ws[1]:.6g}' if fixed else text(ws)}")
+    return out
+
+
+def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]], plant: Any = None) -> str:
     names = ("k11", "k12", "k13", "k21", "k22", "k23")
     flat = [x for row in gains for x in row]
     parts = ["wmr-fast simulate", *(f"--{n} {x:.6g}" for n, x in zip(names, flat, strict=True))]
@@ -155,6 +187,7 @@ def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]]) -> str:
         parts.append(f"--law {law}")
     if inputs["robot"] is None:
         parts.append("--no-limits")
+    parts += _plant_flags(plant)
     return " ".join(parts) + " --out run"
 
 
@@ -176,7 +209,7 @@ th { background: #eef1f5; } tr.best td { font-weight: bold; }
 def build_report(folder: str | os.PathLike[str]) -> str:
     """The HTML page of the sweep written to ``folder`` (``map.nc`` and ``summary.json``;
     ``map.png`` if present, else it is drawn)."""
-    from .maps import MapData
+    from .maps import MapData, best_gains, gain_unit
     from .plot import map_figure, map_subtitle, rollout_figure
     from .simulate import simulate
 
@@ -197,15 +230,19 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     inputs = _inputs(m)
     gains = best.get("gains")
     if gains is None:  # a summary from before best.gains
-        base = _attr(m.attrs, "base_gains")
-        gains = [list(base[0]), list(base[1])]
-        gains[0][0], gains[1][2] = best["k11"], best["k23"]
+        gains = best_gains(m, best)
+    xn, yn = m.names
+    weight = float(summary.get("effort_weight", m.attrs.get("effort_weight", 0.0)))
 
     # The best cell's scenarios, re-run: the worst by ISE (diverged first), then by final error.
+    from .plant import Plant
+
     poses = m.initial_pose
+    plant = None if m.plant is None else Plant.from_table(m.plant)
     r = simulate(
         inputs["reference"], gains, poses, robot=inputs["robot"], law=inputs["law"],
         record=True, criteria=inputs["criteria"], noise=inputs["noise"], seed=inputs["seed"],
+        plant=plant,
     )  # fmt: skip
     final = np.hypot(r.final_error[:, 0], r.final_error[:, 1])
     worst = np.lexsort((-final, -np.nan_to_num(r.ise, posinf=np.finfo(float).max)))
@@ -236,30 +273,35 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         "grid.</div>"
     )
     pose0 = poses[int(worst[0])] if len(worst) else poses[0]
+    # That scenario's robot, when the map has a plant.
+    plant0 = None if m.plant is None else m.plant[int(worst[0]) if len(worst) else 0]
     k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
     timings = summary.get("timings", {})
     title = "wmr_fast stability map report"
-    top = _top_cells(m, TOP_CELLS)
+    top = _top_cells(m, TOP_CELLS, weight)
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{title}</title><style>{_CSS}</style></head><body>",
         f"<h1>{title}</h1>",
         f'<p class="sub">{html.escape(map_subtitle(m.attrs))}<br>'
-        f"{m.k11.size} × {m.k23.size} cells over k11 ∈ [{_num(m.k11[0])}, {_num(m.k11[-1])}], "
-        f"k23 ∈ [{_num(m.k23[0])}, {_num(m.k23[-1])}] 1/s · from {html.escape(str(folder))}</p>",
+        f"{m.x.size} × {m.y.size} cells over {xn} ∈ [{_num(m.x[0])}, {_num(m.x[-1])}] "
+        f"{html.escape(gain_unit(xn))}, {yn} ∈ [{_num(m.y[0])}, {_num(m.y[-1])}] "
+        f"{html.escape(gain_unit(yn))} · from {html.escape(str(folder))}</p>",
         "<h2>Best gains</h2>",
         f"<p>Lexicographic score: {html.escape(summary.get('score', ''))}. The best cell "
         f"converged in <b>{100 * best['converged_fraction']:.0f}%</b> of its scenarios "
         f"(ISE median {_num(best['ise_median'])}, p95 {_num(best['ise_p95'])} m² s; settling "
-        f"median {_num(best['settling_time_median'])} s), law "
+        f"median {_num(best['settling_time_median'])} s; saturated in "
+        f"{100 * best['saturated_fraction_mean']:.0f}% of the steps on average; effort weight "
+        f"{weight:g}), law "
         f"<b>{html.escape(inputs['law'].name)}</b>.</p>",
         f"<pre>K = {k_text}</pre>",
         warn_html,
         "<p>Ready to paste (Python, one of the worst scenarios):</p>",
-        f"<pre>{html.escape(_python_snippet(inputs, gains, pose0))}</pre>",
+        f"<pre>{html.escape(_python_snippet(inputs, gains, pose0, plant0))}</pre>",
         "<p>or the command line:</p>",
-        f"<pre>{html.escape(_cli_snippet(inputs, gains))}</pre>",
+        f"<pre>{html.escape(_cli_snippet(inputs, gains, _attr(m.attrs, 'plant')))}</pre>",
         "<h2>The map</h2>",
         f'<img alt="stability map" src="data:image/png;base64,{map_png}">',
         "<h2>The best cell's worst scenarios</h2>",
@@ -282,13 +324,15 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         _table(
             [
                 "rank",
-                "k11 [1/s]",
-                "k23 [1/s]",
+                f"{xn} [{gain_unit(xn)}]",
+                f"{yn} [{gain_unit(yn)}]",
                 "converged",
                 "diverged",
                 "ISE median",
                 "ISE p95",
                 "settling median [s]",
+                "saturated",
+                f"score (ISE p95 + {weight:g} × saturated)" if weight else "score (ISE p95)",
                 "sampled radius",
             ],
             top,

@@ -1,5 +1,5 @@
-"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` (``docs/MODEL.md``, "A stability
-map").
+"""Gain sweeps: Monte-Carlo stability maps over ``(k11, k23)`` or any two of the six gains
+(``docs/MODEL.md``, "A stability map").
 
 The grid is cut into tiles of cells; each tile runs every one of its cells against the same ``S``
 scenarios in Rust with the GIL released, and is reduced to per-cell statistics at once, so no
@@ -32,13 +32,31 @@ from ._units import check_units
 from .checkpoint import Checkpoint
 from .config import Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
-from .maps import LINEAR_VARS, ROLLOUT_VARS, STATISTICS, MapData
+from .maps import (
+    DEFAULT_AXES,
+    GAIN_NAMES,
+    LAW_PARAMETERS,
+    LINEAR_VARS,
+    ROLLOUT_VARS,
+    STATISTICS,
+    MapData,
+    check_effort_weight,
+)
+from .plant import Plant, PlantSpread, delay_limit, plant_table
 from .simulate import core_options
 
 if TYPE_CHECKING:
     import xarray as xr
 
-__all__ = ["sweep", "run_sweep", "run_tile", "linear_cells", "TileJob", "grid_values"]
+__all__ = [
+    "sweep",
+    "run_sweep",
+    "run_tile",
+    "linear_cells",
+    "TileJob",
+    "grid_values",
+    "sweep_axes",
+]
 
 _P = ParamSpec("_P")
 
@@ -55,19 +73,26 @@ LINEAR_ROWS = 1 << 15
 
 @dataclass(frozen=True)
 class TileJob:
-    """What every tile of one sweep shares (pickled once per Dask worker)."""
+    """What every tile of one sweep shares (pickled with each Dask task).
+
+    ``plant`` is the core's ``(P, 4)`` plant table (P 1 or the scenarios; None: the ideal
+    robot), ``delay_steps`` the delay of the linear verdicts."""
 
     reference: _core.Reference
     poses: F64
     options: dict[str, Any]
     threads: int | None
+    plant: F64 | None = None
+    delay_steps: int = 0
 
 
 def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) -> dict[str, F64]:
     """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell (the
     variables of :data:`wmr_fast.maps.ROLLOUT_VARS`); adds its seconds to ``timings`` if given."""
     t0 = time.perf_counter()
-    cells = _core.grid_stats(job.reference, gains, job.poses, threads=job.threads, **job.options)
+    cells = _core.grid_stats(
+        job.reference, gains, job.poses, threads=job.threads, plant=job.plant, **job.options
+    )
     if timings is not None:
         timings["rollouts_s"] = timings.get("rollouts_s", 0.0) + (time.perf_counter() - t0)
     return cells
@@ -85,6 +110,7 @@ def linear_cells(job: TileJob, gains: F64) -> dict[str, F64]:
             zeta=opts["zeta"],
             g=opts["g"],
             threads=job.threads,
+            delay_steps=job.delay_steps,
         )
         for a in range(0, gains.shape[0], LINEAR_ROWS)
     ]
@@ -108,6 +134,58 @@ def grid_values(name: str, values: Any) -> F64:
             f"got {a[i]} then {a[i + 1]} at index {i + 1}"
         )
     return a
+
+
+def sweep_axes(k11: Any, k23: Any, axes: Any) -> tuple[tuple[str, str], F64, F64]:
+    """The two axes of a sweep, ``((name_x, name_y), x, y)``: the positional ``k11, k23`` or
+    ``axes``, a mapping (or sequence of pairs) of two gain names to their values."""
+    import difflib
+    from collections.abc import Mapping
+
+    if axes is None:
+        if k11 is None or k23 is None:
+            raise TypeError(
+                "k11, k23: give both grids, or axes={name: values, name: values} instead"
+            )
+        return DEFAULT_AXES, grid_values("k11", k11), grid_values("k23", k23)
+    if k11 is not None or k23 is not None:
+        raise TypeError("axes: give the positional k11, k23 or axes, not both")
+    if isinstance(axes, Mapping):
+        pairs = list(axes.items())
+    elif isinstance(axes, (list, tuple)) and all(
+        isinstance(p, (list, tuple)) and len(p) == 2 for p in axes
+    ):
+        pairs = [tuple(p) for p in axes]
+    else:
+        raise TypeError(
+            f"axes: expected a dict of two gain names to their values, got {type(axes).__name__}"
+        )
+    if len(pairs) != 2:
+        got = ", ".join(repr(p[0]) for p in pairs)
+        raise ValueError(f"axes: expected two axes, got {len(pairs)} ({got})")
+    names = []
+    available = ", ".join(GAIN_NAMES)
+    for name, _ in pairs:
+        if not isinstance(name, str):
+            raise TypeError(f"axes: a name must be a str, got {type(name).__name__} {name!r}")
+        if name in LAW_PARAMETERS:
+            raise ValueError(
+                f"axes: {name!r} is a law parameter, not available as an axis yet; the axes "
+                f"available now are the gains {available}"
+            )
+        if name not in GAIN_NAMES:
+            close = difflib.get_close_matches(name, GAIN_NAMES, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise ValueError(
+                f"axes: unknown name {name!r}{hint}; the axes available now are the gains "
+                f"{available}"
+            )
+        if name in names:
+            raise ValueError(f"axes: {name!r} given twice; the two axes must be different gains")
+        names.append(name)
+    x = grid_values(f"axes[{pairs[0][0]!r}]", pairs[0][1])
+    y = grid_values(f"axes[{pairs[1][0]!r}]", pairs[1][1])
+    return (names[0], names[1]), x, y
 
 
 def _int(name: str, x: Any, lo: int, hi: int) -> int:
@@ -150,6 +228,44 @@ def _robot_state(robot: _core.Robot | None) -> dict[str, float] | None:
     }
 
 
+def _plant_state(plant: Plant | None, spread: PlantSpread | None) -> dict[str, Any] | None:
+    if spread is not None:
+        return {
+            "kind": "spread",
+            "delay_steps": list(spread.delay_steps),
+            "wheel_base_scale": list(spread.wheel_base_scale),
+            "wheel_scale": list(spread.wheel_scale),
+        }
+    if plant is None:
+        return None
+    if len(plant) == 1:
+        row = plant.table[0]
+        return {
+            "kind": "fixed",
+            "delay_steps": int(row[0]),
+            "wheel_base_scale": float(row[1]),
+            "wheel_scale": [float(row[2]), float(row[3])],
+        }
+    return {"kind": "per scenario (the variables delay_steps, wheel_base_scale, wheel_scale)"}
+
+
+def _sweep_plant(
+    plant: Any, spread: Any, reference: _core.Reference, samples: int, seed: int
+) -> F64 | None:
+    """The core's plant table of a sweep: a fixed Plant (shared or one per scenario) or a
+    spread drawn per scenario from ``(seed, sample)``; None for the ideal robot."""
+    if spread is None:
+        return plant_table(plant, reference, samples)
+    if plant is not None:
+        raise ValueError("plant_spread: give a plant or a plant_spread, not both")
+    if not isinstance(spread, PlantSpread):
+        raise TypeError(
+            f"plant_spread: expected a wmr_fast.PlantSpread or None, got {type(spread).__name__}"
+        )
+    delay_limit(np.array([[spread.delay_steps[1], 1.0, 1.0, 1.0]]), reference)
+    return spread.draw(seed, samples)
+
+
 def _fingerprint(inputs: dict[str, Any], arrays: list[F64]) -> str:
     h = hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode())
     for a in arrays:
@@ -190,9 +306,10 @@ def _progress(enabled: bool | None, total: int, done: int) -> Iterator[Any]:
 
 def run_sweep(
     reference: _core.Reference,
-    k11: Any,
-    k23: Any,
+    k11: Any = None,
+    k23: Any = None,
     *,
+    axes: Any = None,
     samples: int = 128,
     seed: int = 0,
     base_gains: Any = None,
@@ -207,8 +324,12 @@ def run_sweep(
     criteria: Criteria | None = None,
     tile_cells: int | None = None,
     resume: bool = True,
+    plant: Plant | None = None,
+    plant_spread: PlantSpread | None = None,
+    effort_weight: float = 0.0,
 ) -> MapData:
-    """A Monte-Carlo stability map over ``(k11, k23)``, as plain arrays (:func:`sweep` labels it).
+    """A Monte-Carlo stability map over ``(k11, k23)`` or any two gains, as plain arrays
+    (:func:`sweep` labels it).
 
     Parameters
     ----------
@@ -216,13 +337,16 @@ def run_sweep(
         The reference to track.
     k11, k23
         The grid axes: 1-D, finite, strictly increasing.
+    axes
+        Instead of ``k11, k23``: two gains and their grids, ``{"k22": values, "k23": values}``
+        (names from ``k11 k12 k13 k21 k22 k23``; the first is the map's first dimension). The
+        other four gains come from ``base_gains``.
     samples
         Scenarios per cell ``S``; every cell runs the same ones (common random numbers).
     seed
         Key of the counter-based scenario streams.
     base_gains
-        ``(2, 3)`` gains for the entries not swept (default zeros); ``k11`` and ``k23``
-        overwrite theirs.
+        ``(2, 3)`` gains for the entries not swept (default zeros); the axes overwrite theirs.
     robot
         The robot's limits; ``None`` means no limits, as in :func:`wmr_fast.simulate`.
     law
@@ -246,13 +370,28 @@ def run_sweep(
         Cells per tile (default: about ``2**24`` robot-steps per tile).
     resume
         With a checkpoint: keep its finished tiles (``False`` starts afresh).
+    plant
+        A fixed real robot (:class:`wmr_fast.Plant`: delay, wheel-base and wheel-radius
+        mismatch), shared by every scenario or one per scenario (``S`` values).
+    plant_spread
+        A population of robots instead (:class:`wmr_fast.PlantSpread`): each scenario draws its
+        own plant from ``(seed, sample)``, the same in every cell. The linear verdicts take the
+        largest delay of the plants (the worst case); they do not see the scales.
+    effort_weight
+        The weight ``w >= 0`` of the effort term in the best cell's score
+        (:func:`wmr_fast.maps.best_cell`): among the cells with the largest converged fraction,
+        the smallest ``ise_p95 + w * saturated_fraction_mean``. Recorded as the map's
+        ``effort_weight`` attribute; it changes no cell.
 
     Returns
     -------
     MapData
-        On ``(k11, k23)``: the variables of :data:`wmr_fast.maps.ROLLOUT_VARS` and
-        :data:`wmr_fast.maps.LINEAR_VARS`; ``initial_pose (sample, 3)``, the reference's samples,
-        and attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
+        On the axes (``(k11, k23)`` by default): the variables of
+        :data:`wmr_fast.maps.ROLLOUT_VARS` and :data:`wmr_fast.maps.LINEAR_VARS`;
+        ``initial_pose (sample, 3)`` (with a plant also
+        ``delay_steps (sample,)``, ``wheel_base_scale (sample,)``, ``wheel_scale (sample, 2)``:
+        ``simulate(..., plant=Plant(those))`` re-runs any cell), the reference's samples, and
+        attributes recording every input. ``.to_dataset()`` labels it, ``.to_netcdf(path)``
         writes it.
 
     Warns
@@ -264,12 +403,13 @@ def run_sweep(
     t_start = time.perf_counter()
     if not isinstance(reference, _core.Reference):
         raise TypeError(f"reference: expected a wmr_fast.Reference, got {type(reference).__name__}")
-    g11 = grid_values("k11", k11)
-    g23 = grid_values("k23", k23)
+    names, g11, g23 = sweep_axes(k11, k23, axes)
+    weight = check_effort_weight(effort_weight)
+    over = f"({names[0]}, {names[1]})"
     n_samples = _int("samples", samples, 1, 10_000_000)
     law = Law.coerce(law)
     if law.name == "scheduled":
-        raise ValueError("law: 'scheduled' sets its own gains, so a (k11, k23) map means nothing")
+        raise ValueError(f"law: 'scheduled' sets its own gains, so a {over} map means nothing")
     base = np.zeros((2, 3)) if base_gains is None else as_f64("base_gains", base_gains)
     if base.shape != (2, 3):
         raise ValueError(f"base_gains: expected shape (2, 3), got {base.shape}")
@@ -296,9 +436,11 @@ def run_sweep(
         )
 
     poses = _core.initial_poses(reference, spread, opts["seed"], n_samples)
+    table = _sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"])
+    lin_delay = 0 if table is None else int(table[:, 0].max())
     gains = np.repeat(base.reshape(1, 6), n_cells, axis=0)
-    gains[:, 0] = np.repeat(g11, g23.size)
-    gains[:, 5] = np.tile(g23, g11.size)
+    gains[:, GAIN_NAMES.index(names[0])] = np.repeat(g11, g23.size)
+    gains[:, GAIN_NAMES.index(names[1])] = np.tile(g23, g11.size)
 
     inputs = {
         "version": _core.__version__,
@@ -311,11 +453,16 @@ def run_sweep(
         "samples": n_samples,
         "init_spread": list(spread),
         "base_gains": base.tolist(),
+        "plant": _plant_state(plant, plant_spread),
+        "linear_delay_steps": lin_delay,
     }
+    # The axes' names when not the classic ones (the classic map keeps its fingerprint).
+    named = {} if names == DEFAULT_AXES else {"axes": list(names)}
     fp = _fingerprint(
         # The statistics' definition too: a checkpoint of an older definition is not reused.
-        {**inputs, "tile_cells": tile_cells, "statistics": STATISTICS},
-        [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w],
+        {**inputs, **named, "tile_cells": tile_cells, "statistics": STATISTICS},
+        [g11, g23, reference.x, reference.y, reference.theta, reference.v, reference.w]
+        + ([] if table is None else [table]),
     )
     store = None if checkpoint is None else Checkpoint(checkpoint, fp, resume=resume)
 
@@ -330,7 +477,14 @@ def run_sweep(
             if got is not None and all(k in got and got[k].shape == (b - a,) for k in ROLLOUT_VARS):
                 results[t] = {k: got[k] for k in ROLLOUT_VARS}
     pending = [tile for tile in tiles if tile[0] not in results]
-    job = TileJob(reference=reference, poses=poses, options=opts, threads=threads)
+    job = TileJob(
+        reference=reference,
+        poses=poses,
+        options=opts,
+        threads=threads,
+        plant=table,
+        delay_steps=lin_delay,
+    )
 
     def finish(t: int, cells: dict[str, F64]) -> None:
         results[t] = cells
@@ -366,9 +520,21 @@ def run_sweep(
         steps=steps,
         ts=reference.ts,
         fingerprint=fp,
-        title="wmr_fast Monte-Carlo stability map over (k11, k23)",
+        title=f"wmr_fast Monte-Carlo stability map over {over}",
         statistics=STATISTICS,
+        axes=json.dumps(list(names)),
+        effort_weight=weight,
     )
+    if lin_delay:
+        worst = (
+            " (the largest of the scenarios' delays: the worst case)"
+            if (table is not None and table.shape[0] > 1 and (table[:, 0] != lin_delay).any())
+            else ""
+        )
+        attrs["linear_delay_comment"] = (
+            f"the linear verdicts are computed with {lin_delay} step(s) of actuation delay{worst};"
+            " they do not see the wheel-base or wheel-radius scales"
+        )
     attrs["timings"] = json.dumps(
         {
             "setup_s": t_roll - t_start,
@@ -388,7 +554,10 @@ def run_sweep(
         "reference_v": reference.v,
         "reference_w": reference.w,
     }
-    return MapData.from_cells(g11, g23, cells, poses, reference.t, samples_of, attrs)
+    scenario_plant = None if table is None else np.broadcast_to(table, (n_samples, 4)).copy()
+    return MapData.from_cells(
+        g11, g23, cells, poses, reference.t, samples_of, attrs, plant=scenario_plant, names=names
+    )
 
 
 def _labelled(run: Callable[_P, MapData]) -> Callable[_P, xr.Dataset]:
@@ -400,7 +569,8 @@ def _labelled(run: Callable[_P, MapData]) -> Callable[_P, xr.Dataset]:
     sig = inspect.signature(run).replace(return_annotation="xr.Dataset")
     sweep.__signature__ = sig  # type: ignore[attr-defined]
     sweep.__doc__ = (
-        "A Monte-Carlo stability map over ``(k11, k23)`` as an :class:`xarray.Dataset`: "
+        "A Monte-Carlo stability map over ``(k11, k23)`` (or ``axes=``) as an "
+        ":class:`xarray.Dataset`: "
         ":func:`run_sweep` with the same arguments, labelled (see there)."
     )
     return sweep

@@ -4,22 +4,26 @@
 //! ([`Path`]), so that a wheel built for baseline x86-64 is fast too. Pose noise, slip, lag, a
 //! per-step record and angles of any size are all handled in the lanes: there is no second
 //! kernel. A plain scalar loop of the same model exists only as the tests' reference
-//! ([`reference_loop`], compiled for tests alone).
+//! (`reference_loop`, compiled for tests alone).
 //!
 //! **Layers.** [`crate::rollout`] holds the types every part shares (configuration, batch,
 //! outcome and its metrics); this module imports it and [`crate::control`], never the reverse;
 //! [`crate::engine`] on top validates, picks the threads and calls [`run_range`].
 //!
 //! **What is compiled per case.** The lane loop is compiled per CPU path (3), per law (3) and per
-//! `WHEELS` (2: whether any wheel stage — acceleration limit, lag, slip — runs): 18 copies.
-//! Everything else — pose noise, slip, lag, the record — is a run-time branch on a value that is
-//! the same for every lane and every step: a compare and a jump per vector of lanes, predicted
-//! perfectly. Measured with callgrind on the AVX2 path (`examples/steps.rs`, B = 4096, N = 1000,
-//! `Robot::small()`): the noise-free loop takes the same instructions per robot-step with these
-//! branches as without them (see `benches/README.md`), so compiling them as const generics
-//! would multiply the copies (and the build time) for nothing. Plant features and laws added
-//! later follow the same rule: a const generic only where a measured count shows the branch
-//! costs, a uniform run-time branch everywhere else, so the matrix grows additively.
+//! `WHEELS` (2: whether any wheel stage — acceleration limit, lag, slip, delay, mismatch — runs):
+//! 18 copies. Everything else — pose noise, slip, lag, delay, mismatch, the record — is a run-time
+//! branch on a value that is the same for every lane and every step: a compare and a jump per
+//! vector of lanes, predicted perfectly. Instructions per robot-step, callgrind on the AVX2 path
+//! (`examples/steps.rs avx2 2048 500 1 0 CASE`, `Robot::small()`): the noise-free loop of the
+//! previous kernel, which had none of these branches, 74.8; this one 80.9, with the six branches
+//! and the wheel-speed term of σ that `Robot::small()` now has (~1 of the 6) — so a branch costs
+//! well under an instruction per robot-step, and compiling them as const generics would multiply
+//! the copies (and the build time) for nothing. The cases themselves: lag 83.5, delay and
+//! mismatch 100.8, record 112.0, slip 154.6, pose noise 237.2, all three 313.2 — the normals'
+//! ChaCha8 and Box–Muller, not the switches, are what a noisy step costs. Laws and plant
+//! features added later follow the same rule: a const generic only where a measured count shows
+//! the branch costs, a uniform run-time branch everywhere else, so the matrix grows additively.
 //!
 //! **Determinism.** Every lane of every group on every path goes through the same IEEE-rounded
 //! operations in the same order: no fused multiply-add (none is written, and Rust never contracts
@@ -168,8 +172,9 @@ fn run_group(
     let mut g = Group::new(count);
     for l in 0..lanes {
         // Padding lanes repeat the last rollout: ordinary work, thrown away.
-        let (k, pose, sample) = batch.rollout(first + l.min(count - 1));
-        g.set(l, k, pose, sample);
+        let b = first + l.min(count - 1);
+        let (k, pose, sample) = batch.rollout(b);
+        g.set(l, k, pose, sample, batch.plant(b), cfg.robot.wheel_base);
     }
     let ts = reference.ts;
     let (robot, crit, noise) = (&cfg.robot, &cfg.criteria, &cfg.noise);
@@ -189,7 +194,8 @@ fn run_group(
         slip: (noise.slip_std > 0.0).then(|| (noise.slip_std, rng::key(cfg.seed, Purpose::Slip))),
         lag: (noise.lag_tau > 0.0).then(|| 1.0 - (-ts / noise.lag_tau).exp()),
     };
-    let wheels = robot.a_max.is_finite() || lim.lag.is_some() || lim.slip.is_some();
+    let wheels =
+        robot.a_max.is_finite() || lim.lag.is_some() || lim.slip.is_some() || g.has_plant();
     let rec = record.as_mut().map(|r| Record {
         poses: &mut r.poses[..],
         inputs: &mut r.inputs[..],
