@@ -1,4 +1,4 @@
-"""``simulate`` (the lane kernel when noise is off) against a NumPy loop of SPEC §6–§7."""
+"""``simulate`` (the lane kernel, which runs every rollout) against a NumPy loop of SPEC §6–§7."""
 
 import numpy as np
 import pytest
