@@ -295,7 +295,7 @@ def test_a_stop_without_heading_is_a_reference_stop_error() -> None:
 def test_unpickling_a_corrupt_reference_is_an_error() -> None:
     """A pickle from a colleague goes through Reference._from_state: bad state must not panic."""
     good = w.Reference.from_samples([0, 0.1, 0.2, 0.3], [0, 1, 2, 3.5], [0, 0, 0.1, 0.2])
-    ctor, (kind, params, ts, direction, arrays) = good.__reduce__()
+    ctor, (kind, params, ts, direction, arrays, *_origin) = good.__reduce__()
     z = np.zeros(0)
     bad_states = [
         (kind, params, ts, direction, (z,) * 6),  # no samples
@@ -306,6 +306,7 @@ def test_unpickling_a_corrupt_reference_is_an_error() -> None:
         (kind, params, ts, 0.5, arrays),
         (kind, params, ts, direction, (*arrays[:4], np.full(4, NAN), arrays[5])),
         ("circle", [0.0], ts, direction, arrays),
+        (kind, params, ts, direction, arrays, "{not json"),  # a corrupt origin
     ]
     for state in bad_states:
         try:
