@@ -342,11 +342,6 @@ impl Batch<'_> {
             _ => self.plants[b],
         }
     }
-
-    /// The largest delay of any rollout.
-    pub fn max_delay(&self) -> usize {
-        self.plants.iter().map(|p| p.delay_steps).max().unwrap_or(0)
-    }
 }
 
 /// The metrics of one rollout.

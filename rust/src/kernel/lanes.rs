@@ -17,7 +17,7 @@
 use super::law::LaneLaw;
 use super::rng::{self, FILL};
 use super::simd::Vector;
-use super::trig::{kernels, sin_cos, sin_cos_sinc, wrap_near};
+use super::trig::{sin_cos, sin_cos_sinc, wrap_near};
 use crate::control::Gains;
 use crate::reference::Reference;
 use crate::rollout::Plant;
@@ -319,7 +319,7 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
                 (c(std[0]) * ld(0)).store(&mut d[0][j..]);
                 (c(std[1]) * ld(1)).store(&mut d[1][j..]);
                 th.store(&mut d[2][j..]);
-                let (s, co) = small_sin_cos(th);
+                let (s, co) = sin_cos(th);
                 s.store(&mut d[3][j..]);
                 co.store(&mut d[4][j..]);
             }
@@ -342,17 +342,6 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
             }
         }
     }
-}
-
-/// [`sin_cos`] of a heading offset, nearly always within `[−0.78, 0.78]`, where the kernels
-/// alone are its bits.
-#[inline(always)]
-fn small_sin_cos<V: Vector>(x: V) -> (V, V) {
-    if V::any(!x.abs().le(V::splat(0.78))) {
-        return sin_cos(x);
-    }
-    let (s, c, _) = kernels(x);
-    (s, c)
 }
 
 /// Runs every lane of `g` through all steps, `V::WIDTH` lanes at a time, writing each step to
