@@ -15,21 +15,9 @@ import math
 
 import numpy as np
 import pytest
+from spec import BOOK_K, REVERSE_K, sinc, wrap
 
 import wmr_fast as w
-
-BOOK_K = [[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
-REVERSE_K = [[2.0, 0.0, 0.0], [0.0, -5.0, 5.0]]
-
-
-def wrap(a: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(a), np.cos(a))
-
-
-def sinc(z: np.ndarray) -> np.ndarray:
-    small = np.abs(z) < 1e-4
-    safe = np.where(small, 1.0, z)
-    return np.where(small, 1.0 - z * z / 6.0, np.sin(safe) / safe)
 
 
 def start_poses(ref: w.Reference, errors: np.ndarray) -> np.ndarray:
