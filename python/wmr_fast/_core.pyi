@@ -380,6 +380,9 @@ def simulate(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
     record: bool = False,
     threads: int | None = None,
     grid: bool = False,
@@ -409,6 +412,9 @@ def grid_stats(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
     threads: int | None = None,
     position_tol: float = 0.02,
     heading_tol: float = 0.05,
@@ -480,6 +486,9 @@ def frozen_poles(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
 ) -> tuple[npt.NDArray[np.complex128], float, int]:
     """Poles ``(N+1, 3)``, the worst real part and the first sample where it occurs."""
 
@@ -490,8 +499,24 @@ def paper_criterion(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
 ) -> dict[str, Any]:
     """``holds`` and per-sample ``t``, ``bound``, ``ok``, ``frozen_ok``."""
+
+def law_gains(
+    reference: Reference,
+    gains: npt.NDArray[np.float64],
+    *,
+    law: str = "linear",
+    zeta: float = ...,
+    g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
+) -> npt.NDArray[np.float64]:
+    """The law's gain at zero error ``du/de`` at each step, ``(N, 2, 3)``."""
 
 def step_jacobians(
     reference: Reference,
@@ -500,6 +525,9 @@ def step_jacobians(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
     delay_steps: int = 0,
 ) -> npt.NDArray[np.float64]:
     """Per-step Jacobians ``(N, 3 + 2d, 3 + 2d)`` of the sampled loop at zero error, the state
@@ -512,6 +540,9 @@ def sampled_spectral_radius(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
     delay_steps: int = 0,
 ) -> float:
     """Spectral radius of the product of the per-step Jacobians."""
@@ -523,6 +554,9 @@ def floquet_multipliers(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
     steps: int = ...,
 ) -> npt.NDArray[np.complex128]:
     """Floquet multipliers ``(3,)`` over one period, by decreasing modulus (``steps`` Magnus
@@ -535,6 +569,9 @@ def linear_map(
     law: str = "linear",
     zeta: float = ...,
     g: float = ...,
+    b: float = ...,
+    q: tuple[float, float, float] = ...,
+    r: tuple[float, float] = ...,
     threads: int | None = None,
     delay_steps: int = 0,
 ) -> dict[str, npt.NDArray[Any]]:

@@ -33,6 +33,7 @@ __all__ = [
     "controllability_rank",
     "floquet_multipliers",
     "frozen_poles",
+    "law_gains",
     "linear_map",
     "linearize",
     "paper_criterion",
@@ -69,8 +70,7 @@ def _gain_row(gains: Any) -> F64:
 
 
 def _law(law: str | Law) -> dict[str, Any]:
-    law = Law.coerce(law)
-    return {"law": law.name, "zeta": law.zeta, "g": law.g}
+    return Law.coerce(law).core_kwargs()
 
 
 def linearize(v_r: Any, w_r: Any) -> tuple[F64, F64]:
@@ -239,6 +239,30 @@ def _delay(delay_steps: Any, ref: _core.Reference) -> int:
     if d >= ref.steps:
         raise ValueError(f"delay_steps: must be < {ref.steps} (the reference's steps), got {d}")
     return d
+
+
+def law_gains(
+    reference: _core.Reference, *, law: str | Law = "linear", gains: Any = None
+) -> F64:
+    """The law's feedback gain at each step, ``(N, 2, 3)``: ``du/de`` at zero error.
+
+    For the linear law it is ``gains`` at every step; for the scheduled law and RAMSETE the
+    closed forms at each sample's ``(v_r, w_r)``; for the LTV and LQR laws the gains they act
+    with (the exact discrete LQR of the unicycle at ``v_r``, and the backward Riccati recursion
+    of the sampled loop). These are the gains to put on a robot that schedules its own.
+
+    Parameters
+    ----------
+    reference
+        The reference the gains are computed along.
+    law
+        A :class:`wmr_fast.Law` or its name.
+    gains
+        The given gains ``(2, 3)`` for the laws that read them (default zero).
+    """
+    ref = _check_reference(reference)
+    k = np.zeros(6) if gains is None else _gain_row(gains)
+    return _core.law_gains(ref, k, **_law(law))
 
 
 def step_jacobians(

@@ -11,7 +11,7 @@ import numpy.typing as npt
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from ._units import check_units
-from .config import Criteria, Law, Noise
+from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
 from .plant import Plant, plant_table
 
@@ -91,7 +91,7 @@ def _check_robot(robot: object) -> _core.Robot | None:
 
 
 # Built once: constructing and checking them cost more than a small simulation.
-_BY_NAME = {name: Law(name) for name in ("linear", "scheduled", "nonlinear")}
+_BY_NAME = {name: Law(name) for name in LAW_PARAMETERS}
 _DEFAULT_CRITERIA = Criteria()
 _DEFAULT_NOISE = Noise()
 
@@ -118,9 +118,7 @@ def core_options(
         raise ValueError(f"seed: must be in [0, 2**64), got {seed}")
     return {
         "robot": _check_robot(robot),
-        "law": law.name,
-        "zeta": law.zeta,
-        "g": law.g,
+        **law.core_kwargs(),
         "position_tol": criteria.position_tol,
         "heading_tol": criteria.heading_tol,
         "window": criteria.window,

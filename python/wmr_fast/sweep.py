@@ -106,9 +106,7 @@ def linear_cells(job: TileJob, gains: F64) -> dict[str, F64]:
         _core.linear_map(
             job.reference,
             np.ascontiguousarray(gains[a : a + LINEAR_ROWS]),
-            law=opts["law"],
-            zeta=opts["zeta"],
-            g=opts["g"],
+            **{k: opts[k] for k in ("law", "zeta", "g", "b", "q", "r")},
             threads=job.threads,
             delay_steps=job.delay_steps,
         )
@@ -410,8 +408,8 @@ def run_sweep(
     over = f"({names[0]}, {names[1]})"
     n_samples = _int("samples", samples, 1, 10_000_000)
     law = Law.coerce(law)
-    if law.name == "scheduled":
-        raise ValueError(f"law: 'scheduled' sets its own gains, so a {over} map means nothing")
+    if not law.uses_gains:
+        raise ValueError(f"law: {law.name!r} sets its own gains, so a {over} map means nothing")
     base = np.zeros((2, 3)) if base_gains is None else as_f64("base_gains", base_gains)
     if base.shape != (2, 3):
         raise ValueError(f"base_gains: expected shape (2, 3), got {base.shape}")

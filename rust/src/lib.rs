@@ -14,10 +14,12 @@ pub mod feasibility;
 pub mod kernel;
 pub mod math;
 pub mod reference;
+pub mod riccati;
 pub mod robot;
 pub mod rollout;
 pub mod scenario;
 pub mod stats;
+pub mod threads;
 pub mod tracking;
 
 #[cfg(feature = "python")]

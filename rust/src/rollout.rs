@@ -135,6 +135,29 @@ impl Config {
                     return Err(invalid("g", format!("must be finite and >= 0, got {g}")));
                 }
             }
+            // WPILib's own domain for RAMSETE.
+            Law::Ramsete { b, zeta } => {
+                if !(b.is_finite() && b > 0.0) {
+                    return Err(invalid("b", format!("must be finite and > 0, got {b}")));
+                }
+                if !(zeta > 0.0 && zeta < 1.0) {
+                    return Err(invalid("zeta", format!("must be in (0, 1), got {zeta}")));
+                }
+            }
+            // Bryson's tolerances: an infinite `q` weighs an error not at all; `r` must be
+            // finite for `R` to be invertible.
+            Law::Ltv { q, r } | Law::Lqr { q, r } => {
+                for (name, x) in [("q1", q[0]), ("q2", q[1]), ("q3", q[2])] {
+                    if !(x > 0.0) {
+                        return Err(invalid(name, format!("must be > 0, got {x}")));
+                    }
+                }
+                for (name, x) in [("r1", r[0]), ("r2", r[1])] {
+                    if !(x.is_finite() && x > 0.0) {
+                        return Err(invalid(name, format!("must be finite and > 0, got {x}")));
+                    }
+                }
+            }
         }
         self.noise.validate()
     }

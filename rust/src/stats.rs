@@ -3,10 +3,11 @@
 //! Python one row per cell instead of one per rollout.
 
 use crate::control::Gains;
-use crate::engine::{run_range, validate, with_threads};
+use crate::engine::{run_range, validate};
 use crate::error::Result;
 use crate::reference::Reference;
 use crate::rollout::{Batch, Config, Outcome, Plant};
+use crate::threads::with_threads;
 use rayon::prelude::*;
 
 /// The statistics of one cell. Medians are NumPy's `median` and percentiles its default

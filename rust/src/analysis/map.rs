@@ -6,10 +6,10 @@ use super::frozen::frozen_kernel;
 use super::lanes::{LANES, ROWS};
 use super::sampled::{all_step_terms, check_delay, delayed_radius, sampled_kernel};
 use crate::control::{Gains, Law};
-use crate::engine::with_threads;
 use crate::error::{all_finite, Result};
 use crate::reference::Reference;
 use crate::rollout::Config;
+use crate::threads::with_threads;
 use rayon::prelude::*;
 
 /// One cell of a gain map.

@@ -52,6 +52,7 @@ macro_rules! dispatch {
 mod eigen;
 mod floquet;
 mod frozen;
+mod gains;
 mod lanes;
 mod linearize;
 mod map;
@@ -62,11 +63,14 @@ mod tests;
 pub use eigen::{cubic_roots, eigenvalues3};
 pub use floquet::{floquet_multipliers, monodromy, FLOQUET_STEPS};
 pub use frozen::{frozen_poles, paper_criterion, paper_rule, paper_t, FrozenPoles, PaperCriterion};
+pub use gains::{law_gains, step_gains};
 pub use linearize::{
     closed_loop, controllability_matrix, controllability_rank, linearize, paper_matrix, RANK_RTOL,
 };
 pub use map::{linear_map, MapCell};
-pub use sampled::{augmented_dim, delayed_step_jacobian, sampled_spectral_radius, step_jacobian};
+pub use sampled::{
+    augmented_dim, delayed_step_jacobian, open_loop_step, sampled_spectral_radius, step_jacobian,
+};
 
 pub type C64 = Complex<f64>;
 

@@ -8,7 +8,7 @@ use crate::control::{Gains, Law};
 use crate::error::{invalid, Result};
 use crate::math::{sinc, sinc_prime};
 use crate::reference::Reference;
-use nalgebra::{DMatrix, Matrix2, Matrix3, Vector2, Vector3};
+use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix3x2, Vector2, Vector3};
 use std::collections::VecDeque;
 
 /// `R(θ)` of SPEC §3 restricted to the plane, and its derivative.
@@ -67,6 +67,14 @@ impl StepTerms {
         }
     }
 
+    /// The open loop `e_{k+1} ≈ A e_k + B u_B` (feedforward on, `u_B` the feedback).
+    fn open_loop(&self) -> (Matrix3<f64>, Matrix3x2<f64>) {
+        let mut b = Matrix3x2::zeros();
+        b.set_column(0, &self.a);
+        b.set_column(1, &self.b);
+        (self.base, b)
+    }
+
     #[inline]
     fn jacobian(&self, g: &Gains) -> Matrix3<f64> {
         let gv = nalgebra::RowVector3::new(g[0], g[1], g[2]);
@@ -94,6 +102,14 @@ pub fn step_jacobian(
     }
     let t = StepTerms::new(reference, step);
     Ok(t.jacobian(&law.gain_at_zero(k, t.v_r, t.w_r)))
+}
+
+/// The open-loop step `k → k+1` at zero error (limits off): `(A_k, B_k)` with
+/// `e_{k+1} ≈ A_k e_k + B_k u_B` for the feedback `u_B` added to the feedforward
+/// `(v_r cos e3, w_r)`; the closed loop of a gain `G` is [`step_jacobian`]'s `A_k + B_k G`.
+/// `step` must be below the reference's steps.
+pub fn open_loop_step(reference: &Reference, step: usize) -> (Matrix3<f64>, Matrix3x2<f64>) {
+    StepTerms::new(reference, step).open_loop()
 }
 
 pub(super) fn all_step_terms(reference: &Reference) -> Vec<StepTerms> {

@@ -379,7 +379,7 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
         let target = [r.x[kk], r.y[kk], r.theta[kk]].map(c);
         let target_sc = lim.target_sc[kk];
         let target_sc = (c(target_sc.0), c(target_sc.1));
-        let feed = law.feed(r.v[kk], r.w[kk]);
+        let feed = law.feed(kk, r.v[kk], r.w[kk]);
         let kf = c(kk as f64);
         let anchor = kk % ANCHOR == 0;
         let slot = kk % FILL;

@@ -54,11 +54,12 @@ mod trig;
 #[cfg(test)]
 mod tests;
 
-use crate::control::Law;
+use crate::control::{Gains, Law};
 use crate::reference::Reference;
 use crate::rollout::{Batch, Config, Outcome};
 use crate::scenario::Purpose;
 use lanes::{Group, Limits, Record, GROUP, PAD};
+use law::LaneLaw;
 use rayon::prelude::*;
 use simd::Vector;
 use trig::sin_cos;
@@ -126,10 +127,17 @@ pub fn run_range(
         Path::Baseline
     };
     let target_sc: Vec<(f64, f64)> = reference.theta.iter().map(|&t| sin_cos(t)).collect();
+    // A validated batch's stepwise law has its gains (`engine::validate` computed them once).
+    let steps = crate::analysis::step_gains(&cfg.law, reference)
+        .expect("a stepwise law's gains exist once the batch is validated");
+    let pre = Precomputed {
+        target_sc: &target_sc,
+        steps: steps.as_deref(),
+    };
     let n = reference.steps();
     let one = |i: usize, chunk: &mut [Outcome], rec: Option<Record<'_>>| {
         let first = start + i * GROUP;
-        run_group(path, reference, &target_sc, cfg, batch, first, chunk, rec)
+        run_group(path, reference, &pre, cfg, batch, first, chunk, rec)
     };
     match (record, parallel) {
         (None, false) => out
@@ -155,12 +163,19 @@ pub fn run_range(
     }
 }
 
+/// What every group of a call shares: the reference's `(sin θ_r, cos θ_r)` and a stepwise
+/// law's gains.
+struct Precomputed<'a> {
+    target_sc: &'a [(f64, f64)],
+    steps: Option<&'a [Gains]>,
+}
+
 /// Rollouts `first..first + out.len()` (at most [`GROUP`]) as one group.
 #[allow(clippy::too_many_arguments)]
 fn run_group(
     path: Path,
     reference: &Reference,
-    target_sc: &[(f64, f64)],
+    pre: &Precomputed<'_>,
     cfg: &Config,
     batch: &Batch<'_>,
     first: usize,
@@ -179,7 +194,7 @@ fn run_group(
     let ts = reference.ts;
     let (robot, crit, noise) = (&cfg.robot, &cfg.criteria, &cfg.noise);
     let lim = Limits {
-        target_sc,
+        target_sc: pre.target_sc,
         ts,
         bound2: (crit.divergence_bound * crit.divergence_bound).min(f64::MAX),
         position_tol2: crit.position_tol * crit.position_tol,
@@ -202,6 +217,7 @@ fn run_group(
     });
     let job = Job {
         law: cfg.law,
+        steps: pre.steps,
         wheels,
         reference,
         lim: &lim,
@@ -245,6 +261,8 @@ fn run_group(
 /// One group's run: what the lane loop of [`run_any`] needs.
 struct Job<'a, 'r> {
     law: Law,
+    /// The per-step gains of a stepwise law.
+    steps: Option<&'a [Gains]>,
     wheels: bool,
     reference: &'a Reference,
     lim: &'a Limits<'a>,
@@ -257,21 +275,44 @@ struct Job<'a, 'r> {
 #[inline(always)]
 fn run_any<V: Vector>(j: Job<'_, '_>) {
     let (r, lim, g, rec) = (j.reference, j.lim, j.group, j.record);
-    match (j.law, j.wheels) {
-        (Law::Linear, false) => lanes::run::<V, _, false>(law::Linear, r, lim, g, rec),
-        (Law::Linear, true) => lanes::run::<V, _, true>(law::Linear, r, lim, g, rec),
-        (Law::Scheduled { zeta, g: gain }, false) => {
-            lanes::run::<V, _, false>(law::Scheduled { zeta, g: gain }, r, lim, g, rec)
+    fn go<V: Vector, L: LaneLaw>(
+        law: L,
+        wheels: bool,
+        r: &Reference,
+        lim: &Limits,
+        g: &mut Group,
+        rec: Option<Record<'_>>,
+    ) {
+        if wheels {
+            lanes::run::<V, _, true>(law, r, lim, g, rec)
+        } else {
+            lanes::run::<V, _, false>(law, r, lim, g, rec)
         }
-        (Law::Scheduled { zeta, g: gain }, true) => {
-            lanes::run::<V, _, true>(law::Scheduled { zeta, g: gain }, r, lim, g, rec)
+    }
+    let w = j.wheels;
+    match (j.law, j.steps) {
+        (Law::Scheduled { zeta, g: gain }, _) => {
+            go::<V, _>(law::Scheduled { zeta, g: gain }, w, r, lim, g, rec)
         }
-        (Law::Nonlinear { g: gain }, false) => {
-            lanes::run::<V, _, false>(law::Nonlinear { g: gain }, r, lim, g, rec)
+        (Law::Nonlinear { g: gain }, _) => {
+            let law = law::Nonlinear {
+                g: gain,
+                ramsete_zeta: None,
+            };
+            go::<V, _>(law, w, r, lim, g, rec)
         }
-        (Law::Nonlinear { g: gain }, true) => {
-            lanes::run::<V, _, true>(law::Nonlinear { g: gain }, r, lim, g, rec)
+        (Law::Ramsete { b, zeta }, _) => {
+            let law = law::Nonlinear {
+                g: b,
+                ramsete_zeta: Some(zeta),
+            };
+            go::<V, _>(law, w, r, lim, g, rec)
         }
+        (Law::Ltv { .. } | Law::Lqr { .. }, Some(gains)) => {
+            let cos_ff = matches!(j.law, Law::Lqr { .. });
+            go::<V, _>(law::Stepwise { gains, cos_ff }, w, r, lim, g, rec)
+        }
+        _ => go::<V, _>(law::Linear, w, r, lim, g, rec),
     }
 }
 

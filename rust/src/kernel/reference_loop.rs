@@ -76,6 +76,7 @@ pub(crate) fn rollout(
         (noise.slip_std > 0.0).then(|| Normals::new(cfg.seed, Purpose::Slip, sample));
     let window_steps = crit.window_steps(ts, n);
     let bound2 = crit.divergence_bound * crit.divergence_bound;
+    let steps = crate::analysis::step_gains(&cfg.law, reference).expect("a validated law");
 
     let mut q = pose0;
     let mut cmd_prev = (0.0, 0.0); // wheel commands start at rest (SPEC §6.3)
@@ -116,6 +117,7 @@ pub(crate) fn rollout(
                 tracking_error(qm, reference.pose(kk))
             }
         };
+        let k = steps.as_ref().map_or(k, |s| &s[kk]);
         let (v, w) = cfg.law.command(k, e_seen, reference.v[kk], reference.w[kk]);
         let (mut v, mut w, mut limited) = saturate(v, w, robot);
         if wheel_path {

@@ -16,7 +16,7 @@ fn fig8() -> Reference {
     Reference::figure_eight(0.033, 30.0, [1.1, 0.9], [0.7, 0.7], 30.0, 1).unwrap()
 }
 
-fn laws() -> [Law; 3] {
+fn laws() -> [Law; 6] {
     [
         Law::Linear,
         Law::Scheduled {
@@ -24,6 +24,18 @@ fn laws() -> [Law; 3] {
             g: Law::BOOK_G,
         },
         Law::Nonlinear { g: Law::BOOK_G },
+        Law::Ramsete {
+            b: Law::RAMSETE_B,
+            zeta: Law::RAMSETE_ZETA,
+        },
+        Law::Ltv {
+            q: Law::LTV_Q,
+            r: Law::LTV_R,
+        },
+        Law::Lqr {
+            q: Law::LTV_Q,
+            r: Law::LTV_R,
+        },
     ]
 }
 
@@ -369,7 +381,11 @@ fn noisy_rollouts_agree_with_the_reference_loop() {
             let want = scalar(&r, &cfg, &batch, 96);
             let got = fast(Path::detect(), &r, &cfg, &batch, 96);
             let worst = compare(&got, &want);
-            assert!(worst <= 1e-9, "{noise:?} {law:?}: {worst:e}");
+            // The LTV and LQR gains are stiff (k11 ≈ 14 and up): noise kicks the loop into its
+            // limits, where the rounding of a sine an ulp away grows by orders of magnitude
+            // more (a wrong normal would be off by O(1)).
+            let tol = if law.is_stepwise() { 1e-6 } else { 1e-9 };
+            assert!(worst <= tol, "{noise:?} {law:?}: {worst:e}");
             // The noise acts.
             let clean = fast(
                 Path::detect(),

@@ -2,7 +2,7 @@
 //! matrices returned row-major with the batch first.
 
 use super::objects::PyReference;
-use super::simulate::{gains_rows, parse_law};
+use super::simulate::{gains_rows, parse_law, LawParams};
 use super::{slice1, slice2, InputError};
 use crate::analysis;
 use crate::control::{Gains, Law};
@@ -159,12 +159,11 @@ fn setup(
     reference: &PyReference,
     gains: &PyReadonlyArray1<'_, f64>,
     law: &str,
-    zeta: f64,
-    g: f64,
+    params: LawParams,
 ) -> PyResult<(std::sync::Arc<crate::Reference>, Law, Gains)> {
     Ok((
         reference.inner.clone(),
-        parse_law(law, zeta, g)?,
+        parse_law(law, params)?,
         gain_row(gains)?,
     ))
 }
@@ -175,7 +174,8 @@ fn complex_rows<'py>(py: Python<'py>, rows: &[[Complex64; 3]]) -> PyResult<Arr<'
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R))]
 fn frozen_poles<'py>(
     py: Python<'py>,
     reference: &PyReference,
@@ -183,14 +183,18 @@ fn frozen_poles<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
 ) -> PyResult<(Arr<'py, Complex64>, f64, usize)> {
-    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let (r, law, k) = setup(reference, &gains, law, LawParams { zeta, g, b, q, r })?;
     let f = py.detach(|| analysis::frozen_poles(&r, &law, &k))?;
     Ok((complex_rows(py, &f.poles)?, f.worst_real, f.worst_index))
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R))]
 fn paper_criterion<'py>(
     py: Python<'py>,
     reference: &PyReference,
@@ -198,8 +202,11 @@ fn paper_criterion<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let (r, law, k) = setup(reference, &gains, law, LawParams { zeta, g, b, q, r })?;
     let p = py.detach(|| analysis::paper_criterion(&r, &law, &k))?;
     let d = PyDict::new(py);
     d.set_item("holds", p.holds())?;
@@ -217,7 +224,32 @@ fn delay(delay_steps: i64) -> PyResult<usize> {
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, delay_steps=0))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R))]
+#[allow(clippy::too_many_arguments)]
+fn law_gains<'py>(
+    py: Python<'py>,
+    reference: &PyReference,
+    gains: PyReadonlyArray1<'py, f64>,
+    law: &str,
+    zeta: f64,
+    g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
+) -> PyResult<Arr<'py, f64>> {
+    let (r, law, k) = setup(reference, &gains, law, LawParams { zeta, g, b, q, r })?;
+    let rows = py.detach(|| analysis::law_gains(&r, &law, &k))?;
+    let m: Vec<nalgebra::Matrix2x3<f64>> = rows
+        .iter()
+        .map(|k| nalgebra::Matrix2x3::from_row_slice(k))
+        .collect();
+    stack(py, &m, 2, 3)
+}
+
+#[pyfunction]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R, delay_steps=0))]
 fn step_jacobians<'py>(
     py: Python<'py>,
     reference: &PyReference,
@@ -225,9 +257,12 @@ fn step_jacobians<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
     delay_steps: i64,
 ) -> PyResult<Arr<'py, f64>> {
-    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let (r, law, k) = setup(reference, &gains, law, LawParams { zeta, g, b, q, r })?;
     let d = delay(delay_steps)?;
     let j = py.detach(|| {
         (0..r.steps())
@@ -239,7 +274,8 @@ fn step_jacobians<'py>(
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, delay_steps=0))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R, delay_steps=0))]
 fn sampled_spectral_radius(
     py: Python<'_>,
     reference: &PyReference,
@@ -247,15 +283,19 @@ fn sampled_spectral_radius(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
     delay_steps: i64,
 ) -> PyResult<f64> {
-    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let (r, law, k) = setup(reference, &gains, law, LawParams { zeta, g, b, q, r })?;
     let d = delay(delay_steps)?;
     Ok(py.detach(|| analysis::sampled_spectral_radius(&r, &law, &k, d))?)
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, steps=analysis::FLOQUET_STEPS))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R, steps=analysis::FLOQUET_STEPS))]
 fn floquet_multipliers<'py>(
     py: Python<'py>,
     reference: &PyReference,
@@ -263,15 +303,19 @@ fn floquet_multipliers<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
     steps: usize,
 ) -> PyResult<Bound<'py, PyArray1<Complex64>>> {
-    let (r, law, k) = setup(reference, &gains, law, zeta, g)?;
+    let (r, law, k) = setup(reference, &gains, law, LawParams { zeta, g, b, q, r })?;
     let z = py.detach(|| analysis::floquet_multipliers(&r, &law, &k, steps))?;
     Ok(PyArray1::from_vec(py, z.to_vec()))
 }
 
 #[pyfunction]
-#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, threads=None, delay_steps=0))]
+#[pyo3(signature = (reference, gains, *, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R, threads=None, delay_steps=0))]
 #[allow(clippy::too_many_arguments)]
 fn linear_map<'py>(
     py: Python<'py>,
@@ -280,11 +324,14 @@ fn linear_map<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
     threads: Option<i64>,
     delay_steps: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let law = parse_law(law, LawParams { zeta, g, b, q, r })?;
     let r = reference.inner.clone();
-    let law = parse_law(law, zeta, g)?;
     let d = delay(delay_steps)?;
     let threads = match threads {
         Some(n) if n < 1 => {
@@ -321,6 +368,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(closed_loop_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(frozen_poles, m)?)?;
     m.add_function(wrap_pyfunction!(paper_criterion, m)?)?;
+    m.add_function(wrap_pyfunction!(law_gains, m)?)?;
     m.add_function(wrap_pyfunction!(step_jacobians, m)?)?;
     m.add_function(wrap_pyfunction!(sampled_spectral_radius, m)?)?;
     m.add_function(wrap_pyfunction!(floquet_multipliers, m)?)?;

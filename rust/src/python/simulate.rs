@@ -15,13 +15,27 @@ use pyo3::types::PyDict;
 /// Robot-steps per block between two looks at pending signals (about 0.1–1 s of work).
 const BLOCK_STEPS: usize = 1 << 24;
 
-pub(crate) fn parse_law(law: &str, zeta: f64, g: f64) -> PyResult<Law> {
+/// The constants of every law, as the keyword arguments give them.
+pub(crate) struct LawParams {
+    pub zeta: f64,
+    pub g: f64,
+    pub b: f64,
+    pub q: [f64; 3],
+    pub r: [f64; 2],
+}
+
+pub(crate) fn parse_law(law: &str, p: LawParams) -> PyResult<Law> {
+    let LawParams { zeta, g, b, q, r } = p;
     match law {
         "linear" => Ok(Law::Linear),
         "scheduled" => Ok(Law::Scheduled { zeta, g }),
         "nonlinear" => Ok(Law::Nonlinear { g }),
+        "ramsete" => Ok(Law::Ramsete { b, zeta }),
+        "ltv" => Ok(Law::Ltv { q, r }),
+        "lqr" => Ok(Law::Lqr { q, r }),
         other => Err(InputError::new_err(format!(
-            "law: unknown law {other:?}; expected 'linear', 'scheduled' or 'nonlinear'"
+            "law: unknown law {other:?}; expected 'linear', 'scheduled', 'nonlinear', 'ramsete', \
+             'ltv' or 'lqr'"
         ))),
     }
 }
@@ -86,7 +100,8 @@ fn config(
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
 #[pyo3(signature = (
-    reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G,
+    reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R,
     record=false, threads=None, grid=false, position_tol=0.02, heading_tol=0.05, window=1.0,
     divergence_bound=10.0, pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0,
     record_limit=None, plant=None,
@@ -100,6 +115,9 @@ pub fn simulate<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
     record: bool,
     threads: Option<usize>,
     grid: bool,
@@ -117,7 +135,7 @@ pub fn simulate<'py>(
     let reference = reference.inner.clone();
     let cfg = config(
         robot,
-        parse_law(law, zeta, g)?,
+        parse_law(law, LawParams { zeta, g, b, q, r })?,
         (position_tol, heading_tol, window, divergence_bound),
         (pose_std, slip_std, lag_tau),
         seed,
@@ -162,7 +180,7 @@ pub fn simulate<'py>(
         });
         let (reference, cfg, batch) = (&*reference, &cfg, &batch);
         py.detach(|| {
-            engine::with_threads(threads, |par| {
+            crate::threads::with_threads(threads, |par| {
                 engine::run_range(reference, cfg, batch, start, out, rec, par)
             })
         })?;
@@ -197,7 +215,8 @@ pub fn simulate<'py>(
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
 #[pyo3(signature = (
-    reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G,
+    reference, gains, initial_poses, *, robot=None, law="linear", zeta=Law::BOOK_ZETA, g=Law::BOOK_G, b=Law::RAMSETE_B,
+    q=Law::LTV_Q, r=Law::LTV_R,
     threads=None, position_tol=0.02, heading_tol=0.05, window=1.0, divergence_bound=10.0,
     pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0, plant=None,
 ))]
@@ -210,6 +229,9 @@ pub fn grid_stats<'py>(
     law: &str,
     zeta: f64,
     g: f64,
+    b: f64,
+    q: [f64; 3],
+    r: [f64; 2],
     threads: Option<usize>,
     position_tol: f64,
     heading_tol: f64,
@@ -224,7 +246,7 @@ pub fn grid_stats<'py>(
     let reference = reference.inner.clone();
     let cfg = config(
         robot,
-        parse_law(law, zeta, g)?,
+        parse_law(law, LawParams { zeta, g, b, q, r })?,
         (position_tol, heading_tol, window, divergence_bound),
         (pose_std, slip_std, lag_tau),
         seed,
