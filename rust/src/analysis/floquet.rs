@@ -156,7 +156,7 @@ pub(super) fn closed_loop_lanes<const L: usize>(
     rows: &(GainLanes<L>, bool),
     (v, w): (f64, f64),
 ) -> Lanes<L> {
-    let g = gain_at_zero_lanes(law, k, rows, v, w);
+    let g = gain_at_zero_lanes(law, k, rows, None, v, w);
     let mut a = [[0.0; L]; 9];
     // closed_loop's entries.
     for l in 0..L {
@@ -249,6 +249,18 @@ dispatch!(pub(super) monodromy_kernel, avx512: false, (
     k: &[Gains; LANES]
 ) -> [Matrix3<f64>; LANES] = monodromy_lanes(nodes, period, law, k));
 
+/// A stepwise law has gains at the samples only, and the continuous loop needs them between.
+pub(super) fn stepwise_floquet(law: &Law) -> crate::error::WmrError {
+    invalid(
+        "law",
+        format!(
+            "{}: its gains are given per sample, so the continuous-time Floquet multipliers are \
+             not defined (the sampled loop's spectral radius is)",
+            law.name()
+        ),
+    )
+}
+
 /// The monodromy matrix over one period with `steps` Magnus steps.
 pub fn monodromy(
     reference: &Reference,
@@ -257,6 +269,9 @@ pub fn monodromy(
     steps: usize,
 ) -> Result<Matrix3<f64>> {
     check(law, k)?;
+    if law.is_stepwise() {
+        return Err(stepwise_floquet(law));
+    }
     let period = period_of(reference)?;
     if steps == 0 {
         return Err(invalid("steps", "must be >= 1, got 0"));

@@ -2,6 +2,7 @@
 //! (eqs. 15–17), for one gain row or for lanes of rows.
 
 use super::eigen::{charpoly9, depressed, sorted, trig_root, Roots, Tracker};
+use super::gains::step_gains;
 use super::lanes::{gain_at_zero_lanes, gain_lanes, GainLanes, ROWS};
 use super::{check, C64};
 use crate::control::{Gains, Law};
@@ -57,16 +58,13 @@ pub struct FrozenPoles {
 /// Eigenvalues of `A_cl(t_k)` with the law's gain at zero error (`K` itself for the linear law).
 pub fn frozen_poles(reference: &Reference, law: &Law, k: &Gains) -> Result<FrozenPoles> {
     check(law, k)?;
+    let steps = step_gains(law, reference)?;
     let mut tracker = Tracker::default();
     let poles: Vec<[C64; 3]> = (0..reference.t.len())
         .map(|i| {
             let (v, w) = (reference.v[i], reference.w[i]);
-            sorted(tracked_poles(
-                &mut tracker,
-                &law.gain_at_zero(k, v, w),
-                v,
-                w,
-            ))
+            let g = law.gain_at_zero(sample_gain(steps.as_deref(), i).unwrap_or(k), v, w);
+            sorted(tracked_poles(&mut tracker, &g, v, w))
         })
         .collect();
     let (worst_index, worst_real) =
@@ -192,14 +190,15 @@ pub(super) fn paper_bound(t: f64) -> f64 {
 pub(super) fn frozen_lanes<const L: usize>(
     reference: &Reference,
     law: &Law,
+    steps: Option<&[Gains]>,
     k: &[Gains; L],
 ) -> ([f64; L], [bool; L]) {
     let mut frozen = [f64::NEG_INFINITY; L];
     let mut paper_ok = [true; L];
     let (mut exact, mut paper) = (Tracker::<L>::default(), Tracker::<L>::default());
     let rows = gain_lanes(law, k);
-    for (&v, &w) in reference.v.iter().zip(&reference.w) {
-        let g = gain_at_zero_lanes(law, k, &rows, v, w);
+    for (i, (&v, &w)) in reference.v.iter().zip(&reference.w).enumerate() {
+        let g = gain_at_zero_lanes(law, k, &rows, sample_gain(steps, i), v, w);
         let z = tracked_poles_lanes(&mut exact, &g, v, w);
         for (l, f) in frozen.iter_mut().enumerate() {
             *f = f.max(z.max_re(l));
@@ -244,10 +243,11 @@ pub fn paper_criterion(reference: &Reference, law: &Law, k: &Gains) -> Result<Pa
         ok: Vec::with_capacity(n),
         frozen_ok: Vec::with_capacity(n),
     };
+    let steps = step_gains(law, reference)?;
     let (mut exact, mut paper) = (Tracker::default(), Tracker::default());
     for i in 0..n {
         let (v, w) = (reference.v[i], reference.w[i]);
-        let g = law.gain_at_zero(k, v, w);
+        let g = law.gain_at_zero(sample_gain(steps.as_deref(), i).unwrap_or(k), v, w);
         let (t, bound, ok) = paper_rule_with(&mut paper, &g, v, w);
         out.t.push(t);
         out.bound.push(bound);
@@ -261,5 +261,11 @@ pub fn paper_criterion(reference: &Reference, law: &Law, k: &Gains) -> Result<Pa
 dispatch!(pub(super) frozen_kernel, avx512: true, (
     reference: &Reference,
     law: &Law,
+    steps: Option<&[Gains]>,
     k: &[Gains; ROWS]
-) -> ([f64; ROWS], [bool; ROWS]) = frozen_lanes(reference, law, k));
+) -> ([f64; ROWS], [bool; ROWS]) = frozen_lanes(reference, law, steps, k));
+
+/// A stepwise law's gain at sample `i` (`0..=N`; the final sample keeps the last step's).
+fn sample_gain(steps: Option<&[Gains]>, i: usize) -> Option<&Gains> {
+    steps.map(|s| &s[i.min(s.len() - 1)])
+}

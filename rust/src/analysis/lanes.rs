@@ -20,12 +20,14 @@ pub(super) fn gain_lanes<const L: usize>(law: &Law, k: &[Gains; L]) -> (GainLane
 }
 
 /// The law's gain at zero error of each lane at the feedforward `(v, w)`, by entry: the rows
-/// themselves when `constant` (see [`gain_lanes`]), else [`Law::gain_at_zero`] lane by lane.
+/// themselves when `constant` (see [`gain_lanes`]), a stepwise law's gain `step` in every lane,
+/// else [`Law::gain_at_zero`] lane by lane.
 #[inline(always)]
 pub(super) fn gain_at_zero_lanes<const L: usize>(
     law: &Law,
     k: &[Gains; L],
     (rows, constant): &(GainLanes<L>, bool),
+    step: Option<&Gains>,
     v: f64,
     w: f64,
 ) -> GainLanes<L> {
@@ -34,7 +36,7 @@ pub(super) fn gain_at_zero_lanes<const L: usize>(
     }
     let mut g = [[0.0; L]; 6];
     for (l, k) in k.iter().enumerate() {
-        let gl = law.gain_at_zero(k, v, w);
+        let gl = law.gain_at_zero(step.unwrap_or(k), v, w);
         for c in 0..6 {
             g[c][l] = gl[c];
         }

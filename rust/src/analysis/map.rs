@@ -44,15 +44,17 @@ pub fn linear_map(
     .validate()?;
     all_finite("gains", gains.as_flattened())?;
     check_delay(reference, delay_steps)?;
-    let terms = all_step_terms(reference);
-    let period = reference.period();
+    let terms = all_step_terms(reference, law)?;
+    let steps = super::step_gains(law, reference)?;
+    // The continuous loop needs gains between the samples, which a stepwise law lacks.
+    let period = reference.period().filter(|_| !law.is_stepwise());
     let nodes = period.map(|p| gauss_nodes(reference, p, FLOQUET_STEPS));
     let floquet = nodes.as_deref().zip(period);
     // Each pass in items of up to its width of rows, the last padded by repeating its final row.
     fn padded<const W: usize>(ks: &[Gains]) -> [Gains; W] {
         std::array::from_fn(|l| ks[l.min(ks.len() - 1)])
     }
-    let frozen = |ks: &[Gains]| frozen_kernel(reference, law, &padded(ks));
+    let frozen = |ks: &[Gains]| frozen_kernel(reference, law, steps.as_deref(), &padded(ks));
     let products = |ks: &[Gains]| {
         let k = padded(ks);
         let floquet = floquet.map_or([f64::NAN; LANES], |(nodes, period)| {

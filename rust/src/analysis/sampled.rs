@@ -3,6 +3,7 @@
 
 use super::check;
 use super::eigen::{dense_spectral_radius, spectral_radius};
+use super::gains::step_gains;
 use super::lanes::{gain_at_zero_lanes, gain_lanes, identity, mul, LANES};
 use crate::control::{Gains, Law};
 use crate::error::{invalid, Result};
@@ -26,6 +27,8 @@ pub(super) struct StepTerms {
     b: Vector3<f64>,
     v_r: f64,
     w_r: f64,
+    /// A stepwise law's gain at this step.
+    step: Option<Gains>,
 }
 
 impl StepTerms {
@@ -64,7 +67,13 @@ impl StepTerms {
             b: Vector3::new(b2[0], b2[1], -ts),
             v_r: v,
             w_r: w,
+            step: None,
         }
+    }
+
+    /// The law's gain at zero error at this step.
+    fn gain(&self, law: &Law, k: &Gains) -> Gains {
+        law.gain_at_zero(self.step.as_ref().unwrap_or(k), self.v_r, self.w_r)
     }
 
     /// The open loop `e_{k+1} ≈ A e_k + B u_B` (feedforward on, `u_B` the feedback).
@@ -100,8 +109,8 @@ pub fn step_jacobian(
             ),
         ));
     }
-    let t = StepTerms::new(reference, step);
-    Ok(t.jacobian(&law.gain_at_zero(k, t.v_r, t.w_r)))
+    let t = step_terms(reference, law, step)?;
+    Ok(t.jacobian(&t.gain(law, k)))
 }
 
 /// The open-loop step `k → k+1` at zero error (limits off): `(A_k, B_k)` with
@@ -112,10 +121,24 @@ pub fn open_loop_step(reference: &Reference, step: usize) -> (Matrix3<f64>, Matr
     StepTerms::new(reference, step).open_loop()
 }
 
-pub(super) fn all_step_terms(reference: &Reference) -> Vec<StepTerms> {
-    (0..reference.steps())
-        .map(|k| StepTerms::new(reference, k))
-        .collect()
+/// Every step's terms, with a stepwise law's gains.
+pub(super) fn all_step_terms(reference: &Reference, law: &Law) -> Result<Vec<StepTerms>> {
+    let steps = step_gains(law, reference)?;
+    Ok((0..reference.steps())
+        .map(|k| StepTerms {
+            step: steps.as_ref().map(|s| s[k]),
+            ..StepTerms::new(reference, k)
+        })
+        .collect())
+}
+
+/// One step's terms, with a stepwise law's gain.
+fn step_terms(reference: &Reference, law: &Law, step: usize) -> Result<StepTerms> {
+    let steps = step_gains(law, reference)?;
+    Ok(StepTerms {
+        step: steps.map(|s| s[step]),
+        ..StepTerms::new(reference, step)
+    })
 }
 
 /// Spectral radii of `J_{N−1}···J_0` for `L` gain rows. The running product is rescaled by
@@ -133,7 +156,7 @@ pub(super) fn sampled_lanes<const L: usize>(
     let mut exp2 = [0i32; L];
     let rows = gain_lanes(law, k);
     for t in terms {
-        let g = gain_at_zero_lanes(law, k, &rows, t.v_r, t.w_r);
+        let g = gain_at_zero_lanes(law, k, &rows, t.step.as_ref(), t.v_r, t.w_r);
         let mut j = [[0.0; L]; 9];
         for (i, row) in j.iter_mut().enumerate() {
             let (r, c) = (i / 3, i % 3);
@@ -192,7 +215,7 @@ pub fn sampled_spectral_radius(
 ) -> Result<f64> {
     check(law, k)?;
     check_delay(reference, delay_steps)?;
-    let terms = all_step_terms(reference);
+    let terms = all_step_terms(reference, law)?;
     if delay_steps > 0 {
         return Ok(delayed_radius(&terms, law, k, delay_steps));
     }
@@ -249,8 +272,8 @@ pub fn delayed_step_jacobian(
     if d == 0 {
         return Ok(DMatrix::from_fn(3, 3, |r, c| j[(r, c)]));
     }
-    let t = StepTerms::new(reference, step);
-    let g = law.gain_at_zero(k, t.v_r, t.w_r);
+    let t = step_terms(reference, law, step)?;
+    let g = t.gain(law, k);
     let n = augmented_dim(d);
     let mut m = DMatrix::zeros(n, n);
     let old = 3 + 2 * (d - 1);
@@ -311,7 +334,7 @@ pub(super) fn delayed_radius(terms: &[StepTerms], law: &Law, k: &Gains, d: usize
     });
     let mut exp2 = 0i32;
     for t in terms {
-        let g = law.gain_at_zero(k, t.v_r, t.w_r);
+        let g = t.gain(law, k);
         let Some(mut oldest) = fifo.pop_back() else {
             return f64::NAN; // d = 0 is sampled_lanes' case
         };

@@ -10,10 +10,19 @@ use crate::tracking::{pose_from_error, tracking_error};
 use nalgebra::Matrix3;
 use proptest::prelude::*;
 
-const LAWS: [Law; 3] = [
+const LAWS: [Law; 6] = [
     Law::Linear,
     Law::Scheduled { zeta: 0.9, g: 85.0 },
     Law::Nonlinear { g: 85.0 },
+    Law::Ramsete { b: 2.0, zeta: 0.7 },
+    Law::Ltv {
+        q: Law::LTV_Q,
+        r: Law::LTV_R,
+    },
+    Law::Lqr {
+        q: Law::LTV_Q,
+        r: Law::LTV_R,
+    },
 ];
 const BOOK: Gains = [2.0, 0.0, 0.0, 0.0, 5.0, 5.0];
 
@@ -161,6 +170,8 @@ fn paper_t_is_the_papers_real_eigenvalue() {
 
 /// `e_{k+1}` of the SPEC §7 step with limits off, from `e_k`, by the actual step functions.
 fn step(r: &Reference, law: &Law, k: &Gains, i: usize, e: [f64; 3]) -> [f64; 3] {
+    let steps = crate::analysis::step_gains(law, r).unwrap();
+    let k = steps.as_ref().map_or(k, |s| &s[i]);
     let q = pose_from_error(r.pose(i), e);
     let (v, w) = law.command(k, e, r.v[i], r.w[i]);
     tracking_error(arc_step(q, v, w, r.ts), r.pose(i + 1))
@@ -264,7 +275,26 @@ fn map_agrees_with_the_functions_for_every_law_and_thread_count() {
     ];
     for law in &LAWS {
         let one = linear_map(&r, law, &gains, 0, Some(1)).unwrap();
-        assert_eq!(one, linear_map(&r, law, &gains, 0, Some(2)).unwrap());
+        let two = linear_map(&r, law, &gains, 0, Some(2)).unwrap();
+        if law.is_stepwise() {
+            // No Floquet figure (NaN, so the cells are not `==`): the rest as for the others.
+            for (c, (d, k)) in one.iter().zip(two.iter().zip(&gains)) {
+                assert!(c.floquet_radius.is_nan() && d.floquet_radius.is_nan());
+                assert!(monodromy(&r, law, k, FLOQUET_STEPS).is_err());
+                assert_eq!(c.sampled_spectral_radius, d.sampled_spectral_radius);
+                assert_eq!(
+                    c.sampled_spectral_radius,
+                    sampled_spectral_radius(&r, law, k, 0).unwrap()
+                );
+                assert_eq!(
+                    c.frozen_max_real,
+                    frozen_poles(&r, law, k).unwrap().worst_real
+                );
+                assert_eq!(c.paper_ok, paper_criterion(&r, law, k).unwrap().holds());
+            }
+            continue;
+        }
+        assert_eq!(one, two);
         for (c, k) in one.iter().zip(&gains) {
             let f = frozen_poles(&r, law, k).unwrap();
             assert_eq!(c.frozen_max_real, f.worst_real);
