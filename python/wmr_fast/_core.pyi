@@ -27,6 +27,7 @@ __all__ = [
     "closed_loop_matrix",
     "frozen_poles",
     "paper_criterion",
+    "law_gains",
     "step_jacobians",
     "sampled_spectral_radius",
     "floquet_multipliers",
