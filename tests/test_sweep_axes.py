@@ -164,8 +164,12 @@ def test_the_picture_follows_the_axes() -> None:
     ("axes", "match"),
     [
         ({"k32": K22, "k23": K23}, r"unknown name 'k32' \(did you mean k23\?\).*k11, k12"),
-        ({"zeta": K22, "k23": K23}, r"'zeta' is a law parameter.*available now.*k11, k12, k13"),
-        ({"q1": K22, "k23": K23}, "law parameter"),
+        (
+            {"zeta": K22, "k23": K23},
+            r"'zeta' is a parameter of the 'scheduled' and 'ramsete' law.*not of 'linear'.*"
+            r"available are k11, k12, k13",
+        ),
+        ({"q1": K22, "k23": K23}, r"'q1' is a parameter of the 'ltv' and 'lqr' law"),
         ([("k22", K22), ("k22", K23)], "'k22' given twice"),
         ({"k22": K22}, "expected two axes, got 1"),
         ({"k22": K22, "k23": K23, "k11": K23}, "expected two axes, got 3"),
@@ -287,7 +291,7 @@ def test_cli_axis_from_toml(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
         (["--axis", "k22=1:2:2"], "give two --axis"),
         (["--axis", "k22=1:2:2", "--axis", "k22=3:4:2"], "'k22' given twice"),
         (["--axis", "k32=1:2:2", "--axis", "k23=1:2:2"], "did you mean k23"),
-        (["--axis", "zeta=0.5:0.9:2", "--axis", "k23=1:2:2"], "law parameter"),
+        (["--axis", "zeta=0.5:0.9:2", "--axis", "k23=1:2:2"], "'zeta' is a parameter of"),
         (["--axis", "k22=5:1:3", "--axis", "k23=1:2:2"], "axis k22: need finite START < STOP"),
         (["--axis", "k22=nan:1:3", "--axis", "k23=1:2:2"], "axis k22"),
         (["--axis", "k22=1:2:0", "--axis", "k23=1:2:2"], "COUNT must be >= 1"),

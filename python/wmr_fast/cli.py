@@ -86,7 +86,18 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--w-max", type=float, help="largest turn rate [rad/s] (default 6.19)")
     g.add_argument("--a-max", type=float, help="largest wheel acceleration [m/s^2] (default 1)")
     g.add_argument("--wheel-speed-max", type=float, help="largest wheel speed [m/s] (default inf)")
-    g.add_argument("--law", choices=("linear", "nonlinear", "scheduled"), help="control law")
+    g.add_argument(
+        "--law",
+        choices=("linear", "nonlinear", "scheduled", "ramsete", "ltv", "lqr"),
+        help="control law (ramsete, ltv: WPILib's; lqr: the sampled loop's time-varying LQR)",
+    )
+    g.add_argument(
+        "--law-param",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a constant of the law (b, zeta for ramsete; q1..q3, r1, r2 for ltv and lqr; "
+        "zeta, g for scheduled; g for nonlinear); repeat for more",
+    )
     g = p.add_argument_group(
         "the real robot against the controller's model (docs/MODEL.md; a range LO:HI draws one "
         "robot per scenario or rollout from --seed)"
@@ -296,7 +307,7 @@ _SWEEP_KEYS = {
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
     "progress", "radius", "center", "speed", "wheel_speed_max", "delay", "wheel_base_scale",
-    "wheel_scale", "axis", "effort_weight",
+    "wheel_scale", "axis", "effort_weight", "law_param",
 }  # fmt: skip
 _DEFAULT_RANGE = "0.5:80:48"
 _RANGE_HELP = (
@@ -404,6 +415,24 @@ def _grid(text: Any, log: bool, name: str) -> Any:
             )
         return np.geomspace(a, b, n)
     return np.linspace(a, b, n)
+
+
+def _law(opts: dict[str, Any]) -> Any:
+    """The law of ``--law`` with its ``--law-param NAME=VALUE`` constants."""
+    from . import Law
+
+    law = Law(opts["law"] or "linear")
+    items = opts.get("law_param") or []
+    for item in items if isinstance(items, list) else [items]:
+        if not isinstance(item, str) or "=" not in item:
+            raise UsageError(f"law-param: expected NAME=VALUE, got {item!r}")
+        name, value = (t.strip() for t in item.split("=", 1))
+        try:
+            x = float(value)
+        except ValueError:
+            raise UsageError(f"law-param: {name}: expected a number, got {value!r}") from None
+        law = law.with_param(name, x)
+    return law
 
 
 def _axes(value: Any, log: bool) -> dict[str, Any]:
@@ -539,7 +568,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
             seed=opts["seed"] if opts["seed"] is not None else 0,
             base_gains=[base[:3], base[3:]],
             robot=robot,
-            law=Law(opts["law"] or "linear"),
+            law=_law(opts),
             init_spread=triple("init_spread", (0.2, 0.2, 0.5)),
             noise=noise,
             threads=opts["threads"],
@@ -575,7 +604,17 @@ def _run_sweep(args: argparse.Namespace) -> int:
         timings["non_rollout_share_of_total"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
     gains = best_gains(ds, best)
     xn, yn = ds.names
-    best_out: dict[str, Any] = {**best, "gains": gains, "law": _attr(ds, "law")}
+    # The best cell's law: the map's, with the best values of any of its own parameters.
+    law = Law(**_attr(ds, "law"))
+    for name in (xn, yn):
+        if name in law.params():
+            law = law.with_param(name, float(best[name]))
+    law_out = {"name": law.name, **law.params()}
+    best_out: dict[str, Any] = {
+        **best,
+        "gains": gains if law.uses_gains else None,
+        "law": law_out,
+    }
     cautions = best_cell_warnings(ds, best)
     summary = {
         "best": best_out,
@@ -607,7 +646,13 @@ def _run_sweep(args: argparse.Namespace) -> int:
             else ""
         )
         + "); "
-        f"K = {_format_gains(gains)}, law {b['law']['name']}"
+        + (
+            f"K = {_format_gains(gains)}, law {law.name}"
+            if law.uses_gains
+            else f"law {law.name}("
+            + ", ".join(f"{k}={v:.4g}" for k, v in law.params().items())
+            + ")"
+        )
     )
     for text in cautions:
         print(f"warning: {text}")
@@ -704,7 +749,7 @@ def _poses(value: Any) -> Any:
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
-    from . import Law, simulate
+    from . import simulate
 
     cfg = _load_config(args.config, args.config_keys)
     opts: dict[str, Any] = {k: getattr(args, k, None) for k in args.config_keys}
@@ -717,7 +762,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     except (TypeError, ValueError):
         raise UsageError("gains: k11..k23 must be numbers") from None
     poses = _poses(opts["pose"])
-    law = Law(opts["law"] or "linear")
+    law = _law(opts)
     seed = opts["seed"]
     plant, spread = _plant(opts)
     if spread is not None:  # one robot per rollout, drawn as a sweep draws its scenarios'

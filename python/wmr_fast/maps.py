@@ -34,8 +34,8 @@ __all__ = [
 #: The gains a map's axes may name, in the order of a flattened ``K``
 #: (``[[k11, k12, k13], [k21, k22, k23]]``).
 GAIN_NAMES = ("k11", "k12", "k13", "k21", "k22", "k23")
-#: Parameters of laws still to come (issue 13): refused as axes until then.
-LAW_PARAMETERS = ("b", "zeta", "q1", "q2", "q3", "r1", "r2")
+#: The laws' own parameters a map's axes may name (each law's: ``config.LAW_PARAMETERS``).
+LAW_PARAMETERS = ("b", "zeta", "g", "q1", "q2", "q3", "r1", "r2")
 #: The classic map's axes (the positional ``sweep(reference, k11, k23)``).
 DEFAULT_AXES = ("k11", "k23")
 
@@ -97,12 +97,23 @@ _GAIN_ATTRS = {
     "k21": {"units": "1/(m s)", "long_name": "gain k21 (e1 -> w)"},
     "k22": {"units": "1/(m s)", "long_name": "gain k22 (e2 -> w)"},
     "k23": {"units": "1/s", "long_name": "gain k23 (e3 -> w)"},
+    # The laws' own parameters (docs/MODEL.md, "The control laws").
+    "b": {"units": "rad^2/m^2", "long_name": "RAMSETE's b"},
+    "zeta": {"units": "1", "long_name": "damping zeta"},
+    "g": {"units": "1/m^2", "long_name": "the scheduled law's g"},
+    "q1": {"units": "m", "long_name": "tolerated along-track error q1"},
+    "q2": {"units": "m", "long_name": "tolerated cross-track error q2"},
+    "q3": {"units": "rad", "long_name": "tolerated heading error q3"},
+    "r1": {"units": "m/s", "long_name": "tolerated speed effort r1"},
+    "r2": {"units": "rad/s", "long_name": "tolerated turn-rate effort r2"},
 }
 
 
 def gain_unit(name: str) -> str:
-    """The unit of gain ``name`` (``"1/s"`` for k11)."""
-    return _GAIN_ATTRS.get(name, {}).get("units", "")
+    """The unit of gain or law parameter ``name`` (``"1/s"`` for k11; ``""`` for a pure
+    number, whose CF unit is ``"1"``)."""
+    unit = _GAIN_ATTRS.get(name, {}).get("units", "")
+    return "" if unit == "1" else unit
 
 
 #: The reference's samples kept with a map, and their units.
@@ -379,14 +390,16 @@ def best_cell(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> d
 
 
 def best_gains(ds: xr.Dataset | MapData, best: dict[str, float]) -> list[list[float]]:
-    """The full ``K`` of a best cell: the map's ``base_gains`` with the axes' values."""
+    """The full ``K`` of a best cell: the map's ``base_gains`` with the gain axes' values (an
+    axis over a law's own parameter is in ``best`` alone)."""
     import json
 
     base = ds.attrs.get("base_gains")
     base = json.loads(base) if isinstance(base, str) else base
     flat = [0.0] * 6 if base is None else [float(v) for row in base for v in row]
     for name in axis_names(ds):
-        flat[GAIN_NAMES.index(name)] = float(best[name])
+        if name in GAIN_NAMES:
+            flat[GAIN_NAMES.index(name)] = float(best[name])
     return [flat[:3], flat[3:]]
 
 

@@ -150,7 +150,9 @@ def map_subtitle(attrs: Any) -> str:
             parts.append("robot without limits")
     plant = plant_text(attrs)  # a line of its own: it can be long
     base = _attr(attrs, "base_gains")
-    if isinstance(base, list) and len(base) == 2:
+    law = _attr(attrs, "law")
+    reads_gains = not isinstance(law, dict) or law.get("name") in (None, "linear", "nonlinear")
+    if isinstance(base, list) and len(base) == 2 and reads_gains:
         axes = _attr(attrs, "axes")
         swept = axes if isinstance(axes, list) else ["k11", "k23"]
         all_names = ("k11", "k12", "k13", "k21", "k22", "k23")
@@ -161,9 +163,17 @@ def map_subtitle(attrs: Any) -> str:
                 f"{n}={_g(v)}" for n, v in zip(all_names, flat, strict=True) if n not in swept
             )
         )
-    law = _attr(attrs, "law")
     if isinstance(law, dict):
-        extra = f" (g={_g(law['g'])})" if law.get("name") == "nonlinear" else ""
+        # The law's own constants, but those on an axis.
+        try:
+            from .config import Law
+
+            own = Law(**law).params()
+        except (TypeError, ValueError):
+            own = {}
+        axes = _attr(attrs, "axes")
+        fixed = {k: v for k, v in own.items() if not (isinstance(axes, list) and k in axes)}
+        extra = f" ({', '.join(f'{k}={_g(v)}' for k, v in fixed.items())})" if fixed else ""
         parts.append(f"law {law.get('name')}{extra}")
     scen = []
     if "samples" in attrs:
@@ -282,8 +292,8 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         else:
             _plain_log_ticks(bar.ax.yaxis)
         ax.set_title(title, y=1.0)  # a fixed place: no search for overlapping tick labels
-        ax.set_xlabel(f"{xn} [{gain_unit(xn)}]")
-        ax.set_ylabel(f"{yn} [{gain_unit(yn)}]")
+        ax.set_xlabel(f"{xn} [{gain_unit(xn)}]" if gain_unit(xn) else xn)
+        ax.set_ylabel(f"{yn} [{gain_unit(yn)}]" if gain_unit(yn) else yn)
         if log11:
             ax.set_xscale("log")
             _plain_log_ticks(ax.xaxis)

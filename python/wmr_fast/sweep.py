@@ -30,18 +30,18 @@ from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from ._units import check_units
 from .checkpoint import Checkpoint
-from .config import Criteria, Law, Noise
+from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
 from .maps import (
     DEFAULT_AXES,
     GAIN_NAMES,
-    LAW_PARAMETERS,
     LINEAR_VARS,
     ROLLOUT_VARS,
     STATISTICS,
     MapData,
     check_effort_weight,
 )
+from .maps import LAW_PARAMETERS as ALL_LAW_PARAMETERS
 from .plant import Plant, PlantSpread, delay_limit, plant_table
 from .simulate import core_options
 
@@ -76,7 +76,8 @@ class TileJob:
     """What every tile of one sweep shares (pickled with each Dask task).
 
     ``plant`` is the core's ``(P, 4)`` plant table (P 1 or the scenarios; None: the ideal
-    robot), ``delay_steps`` the delay of the linear verdicts."""
+    robot), ``delay_steps`` the delay of the linear verdicts. With ``law_axes`` (names of the
+    law's own parameters) a cell's row holds their values after its six gains."""
 
     reference: _core.Reference
     poses: F64
@@ -84,15 +85,41 @@ class TileJob:
     threads: int | None
     plant: F64 | None = None
     delay_steps: int = 0
+    law: Law | None = None
+    law_axes: tuple[str, ...] = ()
+
+    def groups(self, rows: F64) -> list[tuple[dict[str, Any], np.ndarray]]:
+        """The cells of ``rows`` by law: ``(options, indices)`` per distinct law, in order."""
+        if not self.law_axes:
+            return [(self.options, np.arange(rows.shape[0]))]
+        assert self.law is not None
+        params = rows[:, 6:]
+        keys, inverse = np.unique(params, axis=0, return_inverse=True)
+        out = []
+        for g, key in enumerate(keys):
+            law = self.law
+            for name, value in zip(self.law_axes, key, strict=True):
+                law = law.with_param(name, float(value))
+            out.append(({**self.options, **law.core_kwargs()}, np.flatnonzero(inverse == g)))
+        return out
 
 
 def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) -> dict[str, F64]:
     """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell (the
     variables of :data:`wmr_fast.maps.ROLLOUT_VARS`); adds its seconds to ``timings`` if given."""
     t0 = time.perf_counter()
-    cells = _core.grid_stats(
-        job.reference, gains, job.poses, threads=job.threads, plant=job.plant, **job.options
-    )
+    cells: dict[str, F64] = {}
+    for opts, idx in job.groups(gains):
+        part = _core.grid_stats(
+            job.reference,
+            np.ascontiguousarray(gains[idx, :6]),
+            job.poses,
+            threads=job.threads,
+            plant=job.plant,
+            **opts,
+        )
+        for k, v in part.items():
+            cells.setdefault(k, np.empty(gains.shape[0], np.asarray(v).dtype))[idx] = v
     if timings is not None:
         timings["rollouts_s"] = timings.get("rollouts_s", 0.0) + (time.perf_counter() - t0)
     return cells
@@ -101,18 +128,23 @@ def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) 
 def linear_cells(job: TileJob, gains: F64) -> dict[str, F64]:
     """The linear verdicts (:data:`wmr_fast.maps.LINEAR_VARS`) for gain rows ``(C, 6)``, in calls
     of at most :data:`LINEAR_ROWS` rows (Ctrl-C is seen between them)."""
-    opts = job.options
-    parts = [
-        _core.linear_map(
-            job.reference,
-            np.ascontiguousarray(gains[a : a + LINEAR_ROWS]),
-            **{k: opts[k] for k in ("law", "zeta", "g", "b", "q", "r")},
-            threads=job.threads,
-            delay_steps=job.delay_steps,
-        )
-        for a in range(0, gains.shape[0], LINEAR_ROWS)
-    ]
-    return {k: np.concatenate([np.asarray(p[k]) for p in parts]) for k in LINEAR_VARS}
+    out: dict[str, F64] = {}
+    for opts, idx in job.groups(gains):
+        rows = gains[idx, :6]
+        parts = [
+            _core.linear_map(
+                job.reference,
+                np.ascontiguousarray(rows[a : a + LINEAR_ROWS]),
+                **{k: opts[k] for k in ("law", "zeta", "g", "b", "q", "r")},
+                threads=job.threads,
+                delay_steps=job.delay_steps,
+            )
+            for a in range(0, rows.shape[0], LINEAR_ROWS)
+        ]
+        for k in LINEAR_VARS:
+            v = np.concatenate([np.asarray(p[k]) for p in parts])
+            out.setdefault(k, np.empty(gains.shape[0], v.dtype))[idx] = v
+    return out
 
 
 def grid_values(name: str, values: Any) -> F64:
@@ -134,7 +166,9 @@ def grid_values(name: str, values: Any) -> F64:
     return a
 
 
-def sweep_axes(k11: Any, k23: Any, axes: Any) -> tuple[tuple[str, str], F64, F64]:
+def sweep_axes(
+    k11: Any, k23: Any, axes: Any, law: Law | None = None
+) -> tuple[tuple[str, str], F64, F64]:
     """The two axes of a sweep, ``((name_x, name_y), x, y)``: the positional ``k11, k23`` or
     ``axes``, a mapping (or sequence of pairs) of two gain names to their values."""
     import difflib
@@ -162,24 +196,31 @@ def sweep_axes(k11: Any, k23: Any, axes: Any) -> tuple[tuple[str, str], F64, F64
         got = ", ".join(repr(p[0]) for p in pairs)
         raise ValueError(f"axes: expected two axes, got {len(pairs)} ({got})")
     names = []
-    available = ", ".join(GAIN_NAMES)
+    law = Law() if law is None else law
+    own = LAW_PARAMETERS[law.name]
+    every = GAIN_NAMES + own
+    available = ", ".join(GAIN_NAMES) + (
+        f" and the {law.name!r} law's {', '.join(own)}" if own else ""
+    )
     for name, _ in pairs:
         if not isinstance(name, str):
             raise TypeError(f"axes: a name must be a str, got {type(name).__name__} {name!r}")
-        if name in LAW_PARAMETERS:
+        if name in ALL_LAW_PARAMETERS and name not in own:
+            owners = [n for n, ps in LAW_PARAMETERS.items() if name in ps]
+            example = f"Law.{owners[0]}()" if hasattr(Law, owners[0]) else f"Law({owners[0]!r})"
             raise ValueError(
-                f"axes: {name!r} is a law parameter, not available as an axis yet; the axes "
-                f"available now are the gains {available}"
+                f"axes: {name!r} is a parameter of the {' and '.join(map(repr, owners))} "
+                f"law(s), not of {law.name!r}; pass law=... "
+                f"(e.g. {example}); the axes available are {available}"
             )
-        if name not in GAIN_NAMES:
-            close = difflib.get_close_matches(name, GAIN_NAMES, n=1, cutoff=0.6)
+        if name not in every:
+            close = difflib.get_close_matches(name, every, n=1, cutoff=0.6)
             hint = f" (did you mean {close[0]}?)" if close else ""
             raise ValueError(
-                f"axes: unknown name {name!r}{hint}; the axes available now are the gains "
-                f"{available}"
+                f"axes: unknown name {name!r}{hint}; the axes available are {available}"
             )
         if name in names:
-            raise ValueError(f"axes: {name!r} given twice; the two axes must be different gains")
+            raise ValueError(f"axes: {name!r} given twice; the two axes must be different")
         names.append(name)
     x = grid_values(f"axes[{pairs[0][0]!r}]", pairs[0][1])
     y = grid_values(f"axes[{pairs[1][0]!r}]", pairs[1][1])
@@ -403,13 +444,17 @@ def run_sweep(
     t_start = time.perf_counter()
     if not isinstance(reference, _core.Reference):
         raise TypeError(f"reference: expected a wmr_fast.Reference, got {type(reference).__name__}")
-    names, g11, g23 = sweep_axes(k11, k23, axes)
+    law = Law.coerce(law)
+    names, g11, g23 = sweep_axes(k11, k23, axes, law)
     weight = check_effort_weight(effort_weight)
     over = f"({names[0]}, {names[1]})"
     n_samples = _int("samples", samples, 1, 10_000_000)
-    law = Law.coerce(law)
-    if not law.uses_gains:
-        raise ValueError(f"law: {law.name!r} sets its own gains, so a {over} map means nothing")
+    law_axes = tuple(n for n in names if n not in GAIN_NAMES)
+    if not law.uses_gains and len(law_axes) < 2:
+        raise ValueError(
+            f"law: {law.name!r} sets its own gains, so a {over} map means nothing; map its own "
+            f"parameters {LAW_PARAMETERS[law.name]} instead (axes=...)"
+        )
     base = np.zeros((2, 3)) if base_gains is None else as_f64("base_gains", base_gains)
     if base.shape != (2, 3):
         raise ValueError(f"base_gains: expected shape (2, 3), got {base.shape}")
@@ -438,9 +483,11 @@ def run_sweep(
     poses = _core.initial_poses(reference, spread, opts["seed"], n_samples)
     table = _sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"])
     lin_delay = 0 if table is None else int(table[:, 0].max())
-    gains = np.repeat(base.reshape(1, 6), n_cells, axis=0)
-    gains[:, GAIN_NAMES.index(names[0])] = np.repeat(g11, g23.size)
-    gains[:, GAIN_NAMES.index(names[1])] = np.tile(g23, g11.size)
+    # A cell's six gains, then the values of the law's parameters on the axes.
+    gains = np.tile(np.append(base.reshape(6), np.zeros(len(law_axes))), (n_cells, 1))
+    column = {n: GAIN_NAMES.index(n) if n in GAIN_NAMES else 6 + law_axes.index(n) for n in names}
+    gains[:, column[names[0]]] = np.repeat(g11, g23.size)
+    gains[:, column[names[1]]] = np.tile(g23, g11.size)
 
     inputs = {
         "version": _core.__version__,
@@ -484,6 +531,8 @@ def run_sweep(
         threads=threads,
         plant=table,
         delay_steps=lin_delay,
+        law=law,
+        law_axes=law_axes,
     )
 
     def finish(t: int, cells: dict[str, F64]) -> None:

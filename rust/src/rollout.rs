@@ -148,7 +148,7 @@ impl Config {
             // finite for `R` to be invertible.
             Law::Ltv { q, r } | Law::Lqr { q, r } => {
                 for (name, x) in [("q1", q[0]), ("q2", q[1]), ("q3", q[2])] {
-                    if !(x > 0.0) {
+                    if x.is_nan() || x <= 0.0 {
                         return Err(invalid(name, format!("must be > 0, got {x}")));
                     }
                 }

@@ -295,7 +295,7 @@ proptest! {
             (Ok(_), Err(e)) => {
                 // Only the thread count is checked after validation.
                 prop_assert!(e.to_string().starts_with("threads"), "{}", e);
-                prop_assert!(matches!(threads, Some(0)) || threads.unwrap_or(0) > engine::MAX_THREADS);
+                prop_assert!(matches!(threads, Some(0)) || threads.unwrap_or(0) > wmr_fast::threads::MAX_THREADS);
             }
             (Err(e), Ok(_)) => prop_assert!(false, "validate refused ({e}) but simulate ran"),
         }

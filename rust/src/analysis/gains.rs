@@ -7,16 +7,66 @@ use crate::error::{invalid, Result};
 use crate::reference::Reference;
 use crate::riccati;
 use nalgebra::Matrix2x3;
-use std::collections::HashMap;
+use std::collections::hash_map::DefaultHasher;
+use std::collections::{HashMap, VecDeque};
+use std::hash::{Hash, Hasher};
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// A stepwise law's gains, one row per step, shared.
+pub type Steps = Arc<[Gains]>;
+
+/// Tables kept (the last ones computed): a sweep's tiles, a batch's validation and run, and the
+/// blocks of one call all ask for the same table.
+const KEPT: usize = 64;
 
 /// The gain of each step `0..N` for a stepwise law (`None` for the others, whose gains are the
-/// rollout's own or a closed form).
-pub fn step_gains(law: &Law, reference: &Reference) -> Result<Option<Vec<Gains>>> {
-    match *law {
-        Law::Ltv { q, r } => ltv_schedule(reference, &q, &r).map(Some),
-        Law::Lqr { q, r } => lqr_schedule(reference, &q, &r).map(Some),
-        _ => Ok(None),
+/// rollout's own or a closed form). Memoised per process, keyed by the law and a 64-bit hash of
+/// every sample of the reference (a collision among the few tables kept is as likely as
+/// ~2⁻⁵⁸).
+pub fn step_gains(law: &Law, reference: &Reference) -> Result<Option<Steps>> {
+    type Cache = Mutex<VecDeque<((u64, Law), Steps)>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let (q, r, lqr) = match *law {
+        Law::Ltv { q, r } => (q, r, false),
+        Law::Lqr { q, r } => (q, r, true),
+        _ => return Ok(None),
+    };
+    let key = (samples_hash(reference), *law);
+    let cache = CACHE.get_or_init(Default::default);
+    let lock = || cache.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some((_, s)) = lock().iter().find(|(k, _)| *k == key) {
+        return Ok(Some(s.clone()));
     }
+    let table: Steps = if lqr {
+        lqr_schedule(reference, &q, &r)?
+    } else {
+        ltv_schedule(reference, &q, &r)?
+    }
+    .into();
+    let mut kept = lock();
+    if kept.len() == KEPT {
+        kept.pop_front();
+    }
+    kept.push_back((key, table.clone()));
+    Ok(Some(table))
+}
+
+fn samples_hash(reference: &Reference) -> u64 {
+    let mut h = DefaultHasher::new();
+    reference.ts.to_bits().hash(&mut h);
+    for a in [
+        &reference.x,
+        &reference.y,
+        &reference.theta,
+        &reference.v,
+        &reference.w,
+    ] {
+        a.len().hash(&mut h);
+        for x in a.iter() {
+            x.to_bits().hash(&mut h);
+        }
+    }
+    h.finish()
 }
 
 /// The law's gain at zero error, `∂u/∂e` at `e = 0` ([`Law::gain_at_zero`]), at each step
@@ -108,6 +158,8 @@ mod tests {
         };
         let k = step_gains(&law, &r).unwrap().unwrap();
         assert_eq!(k.len(), r.steps());
+        // Memoised: the same table again.
+        assert!(Arc::ptr_eq(&k, &step_gains(&law, &r).unwrap().unwrap()));
         for (i, g) in k.iter().enumerate() {
             assert_eq!(
                 *g,

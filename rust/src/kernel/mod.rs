@@ -275,6 +275,8 @@ struct Job<'a, 'r> {
 #[inline(always)]
 fn run_any<V: Vector>(j: Job<'_, '_>) {
     let (r, lim, g, rec) = (j.reference, j.lim, j.group, j.record);
+    // Inlined too, so that the lanes are compiled inside the instruction set's function.
+    #[inline(always)]
     fn go<V: Vector, L: LaneLaw>(
         law: L,
         wheels: bool,

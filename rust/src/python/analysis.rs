@@ -1,6 +1,9 @@
 //! The linear analysis of `crate::analysis`: shape checks, GIL released around the kernels,
 //! matrices returned row-major with the batch first.
 
+// A pyfunction's keyword arguments are its parameters: every law's constants among them.
+#![allow(clippy::too_many_arguments)]
+
 use super::objects::PyReference;
 use super::simulate::{gains_rows, parse_law, LawParams};
 use super::{slice1, slice2, InputError};
