@@ -6,7 +6,7 @@
 
 use wmr_fast::rollout::{Config, Noise, Plant};
 use wmr_fast::tracking::pose_from_error;
-use wmr_fast::{Gains, Reference, Robot};
+use wmr_fast::{Gains, Law, Reference, Robot};
 
 pub fn setup(b: usize, n: usize) -> (Reference, Config, Vec<Gains>, Vec<[f64; 3]>) {
     let ts = 0.033;
@@ -66,5 +66,36 @@ pub fn cases() -> Vec<(&'static str, Config)> {
         ("all-three", with(all)),
         ("record", plain),
         ("plant", plain),
+        // The peer laws (SPEC §10) with WPILib's defaults, noise-free.
+        (
+            "ramsete",
+            Config {
+                law: Law::Ramsete {
+                    b: Law::RAMSETE_B,
+                    zeta: Law::RAMSETE_ZETA,
+                },
+                ..plain
+            },
+        ),
+        (
+            "ltv",
+            Config {
+                law: Law::Ltv {
+                    q: Law::LTV_Q,
+                    r: Law::LTV_R,
+                },
+                ..plain
+            },
+        ),
+        (
+            "lqr",
+            Config {
+                law: Law::Lqr {
+                    q: Law::LTV_Q,
+                    r: Law::LTV_R,
+                },
+                ..plain
+            },
+        ),
     ]
 }

@@ -418,7 +418,16 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 };
 
                 // Command and limits (SPEC §4, §6); multiplying by 1/σ = 1 is exact: no select.
-                let k = [0, 1, 2, 3, 4, 5].map(|i| ld(&ch.k[i]));
+                // Written out, as every array here: `array::map` is not inlined into the
+                // instruction set's function.
+                let k = [
+                    ld(&ch.k[0]),
+                    ld(&ch.k[1]),
+                    ld(&ch.k[2]),
+                    ld(&ch.k[3]),
+                    ld(&ch.k[4]),
+                    ld(&ch.k[5]),
+                ];
                 let (mut v, mut w) = law.command(&k, e_seen, cos_seen, &feed);
                 // One curvature-preserving σ over every speed limit (SPEC §9.2): the box and the
                 // faster wheel, `max(|v_R|, |v_L|) = |v| + |w|·L/2`.
@@ -507,7 +516,8 @@ pub(super) fn run<V: Vector, L: LaneLaw, const WHEELS: bool>(
                 let held = [target[0], target[1], target[2], target_sc.0, target_sc.1];
                 // Selects only when some lane does not move on (the same bits).
                 let new = if V::any(!live) {
-                    [0, 1, 2, 3, 4].map(|i| V::select(live, new[i], held[i]))
+                    let sel = |i: usize| V::select(live, new[i], held[i]);
+                    [sel(0), sel(1), sel(2), sel(3), sel(4)]
                 } else {
                     new
                 };

@@ -144,7 +144,17 @@ impl LaneLaw for Stepwise<'_> {
 
     #[inline(always)]
     fn command<V: Vector>(&self, _: &[V; 6], e: [V; 3], cos_e3: V, f: &Feed) -> (V, V) {
-        let k = f.k.map(V::splat);
+        // Written out: `array::map` is not inlined into the instruction set's function, and its
+        // splats then run as calls (measured: half the throughput).
+        let s = V::splat;
+        let k = [
+            s(f.k[0]),
+            s(f.k[1]),
+            s(f.k[2]),
+            s(f.k[3]),
+            s(f.k[4]),
+            s(f.k[5]),
+        ];
         if self.cos_ff {
             // The linear law's sum, in its order.
             Linear.command(&k, e, cos_e3, f)
