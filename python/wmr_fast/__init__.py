@@ -28,6 +28,7 @@ from .maps import MapData
 from .plant import Plant, PlantSpread
 from .simulate import SimulationResult, simulate
 from .sweep import run_sweep, sweep  # the function; the module stays importable as wmr_fast.sweep
+from .tune import TuneResult, tune  # likewise
 
 __all__ = [
     "Criteria",
@@ -47,6 +48,7 @@ __all__ = [
     "Robot",
     "SimulationResult",
     "TooLargeError",
+    "TuneResult",
     "UnitWarning",
     "closed_loop_matrix",
     "controllability_matrix",
@@ -62,4 +64,5 @@ __all__ = [
     "simulate",
     "sweep",
     "step_jacobians",
+    "tune",
 ]

@@ -1,4 +1,4 @@
-"""The ``wmr-fast`` command line: ``sweep``, ``simulate``, ``analyze`` and ``report``.
+"""The ``wmr-fast`` command line: ``sweep``, ``tune``, ``simulate``, ``analyze`` and ``report``.
 
 Errors in the user's input print one line on stderr and exit with status 2; Ctrl-C exits 130.
 """
@@ -458,11 +458,48 @@ def _format_gains(k: list[list[float]]) -> str:
     return "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in k) + "]"
 
 
+def _triple(opts: dict[str, Any], key: str, default: tuple[float, ...]) -> tuple[float, ...]:
+    """Three numbers from ``"a,b,c"`` or a TOML list, or ``default`` when not given."""
+    v = opts.get(key)
+    if v is None:
+        return default
+    vals = v if isinstance(v, list) else _floats(v, 3, key.replace("_", "-"))
+    if len(vals) != 3:
+        raise UsageError(f"{key}: expected 3 numbers, got {v!r}")
+    return tuple(float(x) for x in vals)
+
+
+def _out_dir(value: Any) -> Any:
+    """The output folder, created and writable."""
+    import os
+    from pathlib import Path
+
+    out = Path(value or "out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"out: cannot create {str(out)!r}: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"out: {str(out)!r} is not writable")
+    return out
+
+
+def _client(address: Any) -> Any:
+    """A Dask client of the scheduler at ``address``, or None without one."""
+    if not address:
+        return None
+    from dask.distributed import Client
+
+    try:
+        return Client(address, timeout="10s")
+    except OSError as exc:
+        raise UsageError(f"scheduler: cannot reach {address!r}: {exc}") from None
+
+
 def _run_sweep(args: argparse.Namespace) -> int:
     import json
     import os
     import time
-    from pathlib import Path
 
     from .checkpoint import atomic_write_bytes
     from .config import Law
@@ -495,39 +532,17 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if len(base) != 6:
         raise UsageError(f"base-gains: expected 6 numbers, got {base!r}")
 
-    def triple(key: str, default: tuple[float, float, float]) -> tuple[float, ...]:
-        v = opts[key]
-        if v is None:
-            return default
-        vals = v if isinstance(v, list) else _floats(v, 3, key.replace("_", "-"))
-        if len(vals) != 3:
-            raise UsageError(f"{key}: expected 3 numbers, got {v!r}")
-        return tuple(float(x) for x in vals)
-
     noise = _noise(opts)
     ref = _reference(opts)
     robot = _robot(opts)
     plant, spread = _plant(opts)
-    out = Path(opts["out"] or "out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"out: cannot create {str(out)!r}: {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise UsageError(f"out: {str(out)!r} is not writable")
+    out = _out_dir(opts["out"])
     # The writers' imports (matplotlib ~0.4 s, netCDF4 ~0.1 s) overlap the tiles, which run in
     # Rust without the GIL; a short switch interval hands the GIL back to the sweep between its
     # Rust calls at once rather than after up to 5 ms of importing.
     sys.setswitchinterval(0.0005)
     threading.Thread(target=_import_writers, daemon=True).start()
-    client = None
-    if opts["scheduler"]:
-        from dask.distributed import Client
-
-        try:
-            client = Client(opts["scheduler"], timeout="10s")
-        except OSError as exc:
-            raise UsageError(f"scheduler: cannot reach {opts['scheduler']!r}: {exc}") from None
+    client = _client(opts["scheduler"])
     try:
         ds = run_sweep(
             ref,
@@ -540,7 +555,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
             base_gains=[base[:3], base[3:]],
             robot=robot,
             law=Law(opts["law"] or "linear"),
-            init_spread=triple("init_spread", (0.2, 0.2, 0.5)),
+            init_spread=_triple(opts, "init_spread", (0.2, 0.2, 0.5)),
             noise=noise,
             threads=opts["threads"],
             executor=client,
@@ -621,6 +636,167 @@ def _run_sweep(args: argparse.Namespace) -> int:
         )
     print(f"wrote {out / 'map.nc'}, {out / 'map.png'}, {out / 'summary.json'}")
     return 0
+
+
+# --- tune ----------------------------------------------------------------------------------------
+
+
+def _add_tune(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "tune",
+        help="robust gains by CMA-ES over Monte-Carlo scenarios, compared on fresh ones: "
+        "tuned.json, tune.png",
+        description="With no flags: the figure-eight, the small robot's limits, all six gains "
+        "of the linear law from the default map's best cell, 128 training scenarios, then a "
+        "table against the map's best cell and the book's scheduled law on 1024 held-out "
+        "scenarios (seed + 1). Every flag may also come from --config FILE.toml (keys named "
+        "like the flags, with underscores); flags win.",
+    )
+    p.add_argument("--config", help="a TOML file of options")
+    p.add_argument(
+        "--params", metavar="NAME,NAME,...",
+        help="the gains to tune, from k11 k12 k13 k21 k22 k23 (default all six; a list in TOML)",
+    )  # fmt: skip
+    p.add_argument(
+        "--budget", type=int, metavar="N",
+        help="most candidate gains evaluated, the start included (default 3000)",
+    )  # fmt: skip
+    p.add_argument(
+        "--start", metavar="K11,K12,K13,K21,K22,K23",
+        help="gains to start from (default: the best cell of the default map)",
+    )  # fmt: skip
+    p.add_argument(
+        "--effort-weight", type=float, metavar="W",
+        help="weight of the saturated fraction in the objective (default 0)",
+    )  # fmt: skip
+    p.add_argument("--samples", type=int, help="training scenarios (default 128)")
+    p.add_argument(
+        "--validation-samples", type=int, help="held-out scenarios (default 8 x samples)"
+    )
+    p.add_argument(
+        "--seed", type=int, help="seed of the training scenarios and the search (default 0)"
+    )
+    p.add_argument("--init-spread", help="along,across,heading half-widths (default 0.2,0.2,0.5)")
+    _add_noise_options(p)
+    _add_model_options(p)
+    p.add_argument("--out", help="output folder (default ./out)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler to evaluate generations on")
+    p.add_argument("--threads", type=int, help="threads per call (default: every core)")
+    p.add_argument(
+        "--progress", action=argparse.BooleanOptionalAction, default=None,
+        help="progress bars (default: when stderr is a terminal)",
+    )  # fmt: skip
+    keys = {a.dest for a in p._actions if a.option_strings and a.dest not in ("help", "config")}
+    p.set_defaults(run=_run_tune, config_keys=frozenset(keys))
+
+
+def _names(value: Any) -> Any:
+    """``--params k11,k22`` (or a TOML list) as a list of names; checked by tune."""
+    if value is None or isinstance(value, list):
+        return value
+    return [t for t in str(value).replace(",", " ").split()]
+
+
+def _run_tune(args: argparse.Namespace) -> int:
+    import json
+
+    from .checkpoint import atomic_write_bytes
+    from .config import Law
+    from .plot import plot_tune
+    from .sweep import _plant_state, _reference_state, _robot_state
+    from .tune import tune
+
+    cfg = _load_config(args.config, args.config_keys)
+    opts: dict[str, Any] = {k: getattr(args, k, None) for k in args.config_keys}
+    opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
+    start = opts["start"]
+    if start is not None:
+        flat = start if isinstance(start, list) else _floats(start, 6, "start")
+        if len(flat) != 6:
+            raise UsageError(f"start: expected 6 numbers, got {start!r}")
+        start = [flat[:3], flat[3:]]
+    weight = opts["effort_weight"]
+    if weight is not None and (isinstance(weight, bool) or not isinstance(weight, (int, float))):
+        raise UsageError(f"effort-weight: expected a number, got {weight!r}")
+    ref = _reference(opts)
+    robot = _robot(opts)
+    plant, spread = _plant(opts)
+    noise = _noise(opts)
+    init_spread = _triple(opts, "init_spread", (0.2, 0.2, 0.5))
+    law = Law(opts["law"] or "linear")
+    out = _out_dir(opts["out"])
+    seed = opts["seed"] if opts["seed"] is not None else 0
+    client = _client(opts["scheduler"])
+    try:
+        r = tune(
+            ref,
+            law=law,
+            params=_names(opts["params"]),
+            robot=robot,
+            plant=plant,
+            plant_spread=spread,
+            noise=noise,
+            init_spread=init_spread,
+            samples=opts["samples"] if opts["samples"] is not None else 128,
+            seed=seed,
+            budget=opts["budget"],
+            executor=client,
+            progress=opts["progress"],
+            effort_weight=0.0 if weight is None else float(weight),
+            start=start,
+            threads=opts["threads"],
+            validation_samples=opts["validation_samples"],
+        )
+    finally:
+        if client is not None:
+            client.close()
+    from dataclasses import asdict
+
+    doc = {
+        **r.as_dict(),
+        "robot": _robot_state(robot),
+        "plant": _plant_state(plant, spread),
+        "reference": _reference_state(ref),
+        "noise": asdict(noise),
+        "init_spread": list(init_spread),
+        "effort_weight": 0.0 if weight is None else float(weight),
+        "version": __version__,
+        "files": {"picture": "tune.png"},
+    }
+    try:
+        atomic_write_bytes(out / "tuned.json", json.dumps(_json_safe(doc), indent=2).encode())
+        plot_tune(r, out / ".tune.tmp.png", subtitle=_tune_subtitle(ref, robot, plant, spread))
+        (out / ".tune.tmp.png").replace(out / "tune.png")
+    except OSError as exc:
+        raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
+    print(
+        f"tuned {', '.join(r.params)} in {r.evaluations} evaluations ({len(r.history)} "
+        f"generations) on {r.samples} scenarios; {r.timings['total_s']:.1f} s (map "
+        f"{r.timings['map_s']:.1f} s, search {r.timings['search_s']:.1f} s, table "
+        f"{r.timings['validation_s']:.1f} s)"
+    )
+    print(f"on {r.validation_samples} held-out scenarios (seed {r.validation_seed}):")
+    print(r.table_text())
+    print(f"K = {_format_gains(r.gains.tolist())}, law {r.law.name}")
+    print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}")
+    return 0
+
+
+def _tune_subtitle(ref: Any, robot: Any, plant: Any, spread: Any) -> str:
+    from .plot import plant_text
+    from .sweep import _plant_state
+
+    parts = [f"reference {ref.kind}, Ts={ref.ts:g} s, N={ref.steps}"]
+    parts.append(
+        "no limits"
+        if robot is None
+        else f"robot L={robot.wheel_base:g} m, v_max={robot.v_max:.3g} m/s, "
+        f"w_max={robot.w_max:.3g} rad/s, a_max={robot.a_max:.3g} m/s²"
+    )
+    state = _plant_state(plant, spread)
+    if state is not None:
+        parts.append(plant_text({"plant": state}))
+    return "; ".join(p for p in parts if p)
 
 
 # --- simulate ------------------------------------------------------------------------------------
@@ -969,6 +1145,7 @@ def _run_report(args: argparse.Namespace) -> int:
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_sweep,
+    _add_tune,
     _add_simulate,
     _add_analyze,
     _add_report,

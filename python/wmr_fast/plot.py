@@ -13,6 +13,7 @@ if TYPE_CHECKING:
     import xarray as xr
 
     from .maps import MapData
+    from .tune import TuneResult
 
 __all__ = [
     "map_figure",
@@ -20,7 +21,9 @@ __all__ = [
     "plant_text",
     "plot_map",
     "plot_rollout",
+    "plot_tune",
     "rollout_figure",
+    "tune_figure",
 ]
 
 
@@ -424,4 +427,54 @@ def rollout_figure(
     ax[1, 1].set_xlabel("t [s]")
     ax[1, 1].set_title("driven inputs after the limits")
     ax[1, 1].legend()
+    return fig
+
+
+def plot_tune(result: TuneResult, path: str | os.PathLike[str], *, subtitle: str = "") -> None:
+    """The search's progress and the held-out comparison of :func:`wmr_fast.tune`."""
+    tune_figure(result, subtitle=subtitle).savefig(path, dpi=110)
+
+
+def tune_figure(result: TuneResult, *, subtitle: str = "") -> Any:
+    """The :class:`matplotlib.figure.Figure` that :func:`plot_tune` saves: left, the best
+    training tail ISE per generation (and the scenarios not converged, if any); right, each
+    table row's held-out ISE per scenario (box: quartiles, whiskers 5-95 %, the p95 marked)."""
+    fig, (a, b) = _figure(1, 2, figsize=(13, 5.2), layout="constrained")
+    h = result.history
+    n = [g.evaluations for g in h]
+    a.plot(n, [g.tail_ise for g in h], color="C0", lw=1.5)
+    a.set_xlabel("candidate gains evaluated")
+    a.set_ylabel("best tail ISE so far [m² s] (mean of the worst 10 %)", color="C0")
+    a.set_title(
+        f"CMA-ES over {', '.join(result.params)}: {len(h)} generations, "
+        f"{result.samples} training scenarios"
+    )
+    a.grid(alpha=0.3)
+    if any(g.unconverged for g in h):
+        t = a.twinx()
+        t.step(n, [g.unconverged for g in h], where="post", color="C3", lw=1)
+        t.set_ylabel("training scenarios not converged", color="C3")
+    rows = result.table
+    data = [np.where(np.isfinite(r.ise), r.ise, np.nan) for r in rows]
+    data = [d[np.isfinite(d)] if np.isfinite(d).any() else np.array([np.nan]) for d in data]
+    b.boxplot(data, whis=(5, 95), showfliers=False)
+    for i, r in enumerate(rows, start=1):
+        if np.isfinite(r.ise_p95):
+            b.plot(i, r.ise_p95, "v", color="C3", ms=7)
+        b.annotate(
+            f"{100 * r.converged_fraction:.0f}% conv.\np95 {r.ise_p95:.3g}",
+            (i, 0.0), xycoords=("data", "axes fraction"), xytext=(0, 4),
+            textcoords="offset points", ha="center", va="bottom", fontsize=8,
+        )  # fmt: skip
+    b.set_xticks(range(1, len(rows) + 1), [r.name for r in rows], rotation=15)
+    b.set_yscale("log")
+    lo, hi = b.get_ylim()
+    b.set_ylim(lo / 2.5, hi)  # room for the labels under the boxes
+    b.set_ylabel("ISE per held-out scenario [m² s]")
+    b.set_title(
+        f"{result.validation_samples} held-out scenarios (seed {result.validation_seed}); red: p95"
+    )
+    b.grid(alpha=0.3, axis="y")
+    if subtitle:
+        fig.suptitle(subtitle, fontsize=9)
     return fig

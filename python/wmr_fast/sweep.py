@@ -276,7 +276,11 @@ def _fingerprint(inputs: dict[str, Any], arrays: list[F64]) -> str:
 
 
 @contextlib.contextmanager
-def _progress(enabled: bool | None, total: int, done: int) -> Iterator[Any]:
+def _progress(
+    enabled: bool | None, total: int, done: int, label: str = "sweep", unit: str = "tiles"
+) -> Iterator[Any]:
+    """A rich progress bar on stderr (``None``: when stderr is a terminal); yields ``advance(n=1)``
+    or None when off."""
     if enabled is None:
         enabled = sys.stderr.isatty()
     if not enabled:
@@ -293,17 +297,17 @@ def _progress(enabled: bool | None, total: int, done: int) -> Iterator[Any]:
     )
 
     with Progress(
-        TextColumn("sweep"),
+        TextColumn(label),
         BarColumn(),
         MofNCompleteColumn(),
-        TextColumn("tiles"),
+        TextColumn(unit),
         TimeElapsedColumn(),
         TextColumn("ETA"),
         TimeRemainingColumn(),
         console=Console(stderr=True),
     ) as bar:
-        task = bar.add_task("sweep", total=total, completed=done)
-        yield lambda: bar.advance(task)
+        task = bar.add_task(label, total=total, completed=done)
+        yield lambda n=1: bar.advance(task, n)
 
 
 def run_sweep(

@@ -1,0 +1,130 @@
+"""One table comparing controllers on the same scenarios: each row is a law (with its gains, for
+the linear law) run against every scenario, reduced as a map reduces a cell, plus the feedback
+effort from the recorded inputs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._arrays import F64
+from .config import Law
+
+__all__ = ["Contender", "Row", "compare", "format_table", "TABLE_COLUMNS"]
+
+#: The table's columns: name -> (header, what it is).
+TABLE_COLUMNS: dict[str, tuple[str, str]] = {
+    "converged_fraction": ("converged", "fraction of scenarios that converged"),
+    "diverged_fraction": ("diverged", "fraction of scenarios that diverged"),
+    "ise_median": ("ISE med", "median ISE [m^2 s] (a diverged scenario counts as inf)"),
+    "ise_p95": ("ISE p95", "95th percentile ISE [m^2 s] (numpy.quantile, linear)"),
+    "saturated_fraction_mean": ("saturated", "mean fraction of steps with a limit active"),
+    "effort": (
+        "effort",
+        "mean over scenarios of the feedback's wheel-speed energy Ts sum((v - v_r)^2 + "
+        "((w - w_r) L/2)^2) [m^2/s], (v, w) as the body drove (steps after a divergence skipped)",
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Contender:
+    """A controller to compare: a name, a law and, for the linear law, its ``(2, 3)`` gains
+    (``None`` for a law that sets its own)."""
+
+    name: str
+    law: Law
+    gains: list[list[float]] | None = None
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of the table: a contender's statistics over the scenarios (:data:`TABLE_COLUMNS`)
+    and each scenario's ISE (``ise``, for pictures; not part of :meth:`as_dict`)."""
+
+    name: str
+    law: str
+    gains: list[list[float]] | None
+    converged_fraction: float
+    diverged_fraction: float
+    ise_median: float
+    ise_p95: float
+    saturated_fraction_mean: float
+    effort: float
+    ise: F64 = field(repr=False, compare=False)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The row as plain JSON-ready values (without the per-scenario ISE)."""
+        out: dict[str, Any] = {"name": self.name, "law": self.law, "gains": self.gains}
+        out.update({k: getattr(self, k) for k in TABLE_COLUMNS})
+        return out
+
+
+def _effort(reference: _core.Reference, inputs: F64, half_base: float) -> float:
+    n = reference.steps
+    dv = inputs[:, :, 0] - reference.v[:n]
+    dw = (inputs[:, :, 1] - reference.w[:n]) * half_base
+    per = reference.ts * np.nansum(dv * dv + dw * dw, axis=1)
+    return float(per.mean())
+
+
+def compare(
+    reference: _core.Reference,
+    contenders: list[Contender],
+    poses: F64,
+    *,
+    plant: F64 | None,
+    options: dict[str, Any],
+    threads: int | None = None,
+) -> list[Row]:
+    """Every contender against the same scenarios: initial ``poses (S, 3)``, the core's plant
+    table (one row or one per scenario) and the core's ``options`` (robot, criteria, noise,
+    seed; the law is each contender's). Each row's statistics are ``_core.grid_stats`` of its
+    cell, as in a map; the effort comes from a recorded run of the same rollouts."""
+    robot = options["robot"]
+    half = (robot.wheel_base if robot is not None else _core.Robot().wheel_base) / 2
+    rows = []
+    for c in contenders:
+        gains = np.zeros((1, 6)) if c.gains is None else np.asarray(c.gains, float).reshape(1, 6)
+        opts = {**options, "law": c.law.name, "zeta": c.law.zeta, "g": c.law.g}
+        stats = _core.grid_stats(reference, gains, poses, threads=threads, plant=plant, **opts)
+        # simulate's rollout b is scenario b (its noise stream and plant row): the same rollouts.
+        run = _core.simulate(
+            reference, gains, poses, record=True, threads=threads, plant=plant, **opts
+        )
+        rows.append(
+            Row(
+                name=c.name,
+                law=c.law.name,
+                gains=c.gains,
+                converged_fraction=float(stats["converged_fraction"][0]),
+                diverged_fraction=float(stats["diverged_fraction"][0]),
+                ise_median=float(stats["ise_median"][0]),
+                ise_p95=float(stats["ise_p95"][0]),
+                saturated_fraction_mean=float(stats["saturated_fraction_mean"][0]),
+                effort=_effort(reference, np.asarray(run["inputs"]), half),
+                ise=np.asarray(run["ise"], dtype=np.float64),
+            )
+        )
+    return rows
+
+
+def format_table(rows: list[Row]) -> str:
+    """The table as aligned text, one line per row."""
+    width = max(len(r.name) for r in rows)
+    head = f"{'':<{width}}  " + "  ".join(f"{h:>9}" for h, _ in TABLE_COLUMNS.values())
+    lines = [head]
+    for r in rows:
+        cells = [
+            f"{100 * r.converged_fraction:8.1f}%",
+            f"{100 * r.diverged_fraction:8.1f}%",
+            f"{r.ise_median:9.4g}",
+            f"{r.ise_p95:9.4g}",
+            f"{100 * r.saturated_fraction_mean:8.1f}%",
+            f"{r.effort:9.4g}",
+        ]
+        lines.append(f"{r.name:<{width}}  " + "  ".join(cells))
+    return "\n".join(lines)

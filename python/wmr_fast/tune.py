@@ -1,0 +1,531 @@
+"""Robust tuning (``docs/MODEL.md``, "Robust tuning"): CMA-ES over the linear law's gains against
+the same Monte-Carlo scenarios a map runs, then one table against the baselines on fresh
+scenarios.
+
+Each generation's whole population runs in one Rust call (every candidate against every training
+scenario: common random numbers, so candidates differ only by their gains), or in one round of
+Dask tasks that split it; either way each rollout is the same to the bit. The search is seeded
+from ``seed``: the same inputs give the same gains.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import time
+import uuid
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._arrays import F64, as_f64, check_threads
+from .compare import Contender, Row, compare, format_table
+from .config import Criteria, Law, Noise
+from .maps import GAIN_NAMES, best_cell, best_gains, check_effort_weight
+from .plant import Plant, PlantSpread
+from .simulate import core_options
+from .sweep import TileJob, _int, _progress, _spread, _sweep_plant, run_sweep
+
+__all__ = [
+    "DEFAULT_BUDGET",
+    "DEFAULT_PARAMS",
+    "Generation",
+    "TuneResult",
+    "objective",
+    "run_population",
+    "tail_ise",
+    "tune",
+]
+
+#: The gains tuned by default: all six (the cross gains k12, k13, k21 buy a few percent of tail
+#: ISE on the figure-eight with delay; a tuner restricted to the map's axes would only redo it).
+DEFAULT_PARAMS = GAIN_NAMES
+#: Gains searched in log space (positive on every loop that converges here); the others, which
+#: may take either sign, linearly in their own units.
+LOG_GAINS = ("k11", "k22", "k23")
+#: Bounds of the search: log gains within [1e-3, 1e3], the others within ±1e3.
+LOG_BOUNDS = (1e-3, 1e3)
+LINEAR_BOUND = 1e3
+#: CMA-ES's initial step: a factor e^0.5 ≈ 1.65 on a log gain, ±0.5 on a linear one.
+SIGMA0 = 0.5
+#: Candidate gains evaluated by default (the start included): about 3 s of rollouts at 128
+#: scenarios on the figure-eight; CMA-ES usually converges before.
+DEFAULT_BUDGET = 3000
+#: The share of the training scenarios whose mean ISE is the objective's second key.
+TAIL = 0.10
+#: The held-out scenarios are drawn from ``seed + VALIDATION_SEED_OFFSET`` (mod 2**64).
+VALIDATION_SEED_OFFSET = 1
+#: Held-out scenarios per training scenario, by default.
+VALIDATION_FACTOR = 8
+#: The map of the table's "map best cell" row: ``wmr-fast sweep``'s default grid and gains.
+MAP_AXIS = np.geomspace(0.5, 80.0, 48)
+MAP_BASE = ((0.0, 0.0, 0.0), (0.0, 5.0, 0.0))
+
+
+@dataclass(frozen=True)
+class Generation:
+    """One generation of the search.
+
+    Attributes
+    ----------
+    evaluations
+        Candidate gains evaluated so far (the start included).
+    best
+        The best objective of this generation's candidates.
+    best_so_far
+        The best objective so far; ``unconverged``, ``tail_ise`` and ``saturated`` are its
+        candidate's training figures.
+    unconverged
+        Training scenarios that did not converge.
+    tail_ise
+        Mean ISE of the worst :data:`TAIL` of the training scenarios [m^2 s].
+    saturated
+        Mean fraction of steps with a limit active.
+    sigma
+        CMA-ES's step size after the generation.
+    """
+
+    evaluations: int
+    best: float
+    best_so_far: float
+    unconverged: int
+    tail_ise: float
+    saturated: float
+    sigma: float
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """What :func:`tune` found, and how it compares on fresh scenarios.
+
+    Attributes
+    ----------
+    gains : (2, 3) float64
+        ``K`` to paste (the untuned entries as in ``start``).
+    law
+        The law the gains are for (:class:`wmr_fast.Law`).
+    history
+        One :class:`Generation` per generation.
+    table
+        The comparison on the held-out scenarios (:class:`wmr_fast.compare.Row`, first the
+        tuned gains); :meth:`table_text` formats it.
+    objective
+        The tuned gains' training objective (:func:`objective`).
+    start : (2, 3) float64
+        Where the search started (the map's best cell unless given).
+    params
+        The gains tuned.
+    seed, validation_seed
+        The training and held-out scenarios' seeds.
+    samples, validation_samples
+        Training and held-out scenarios.
+    evaluations
+        Candidate gains evaluated.
+    timings
+        Seconds: ``map_s``, ``search_s``, ``validation_s``, ``total_s``.
+    """
+
+    gains: F64
+    law: Law
+    history: list[Generation]
+    table: list[Row]
+    objective: float
+    start: F64
+    params: tuple[str, ...]
+    seed: int
+    validation_seed: int
+    samples: int
+    validation_samples: int
+    evaluations: int
+    timings: dict[str, float]
+
+    def table_text(self) -> str:
+        """The comparison table as aligned text."""
+        return format_table(self.table)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready values (``table`` without the per-scenario ISE)."""
+        return {
+            "law": asdict(self.law),
+            "gains": self.gains.tolist(),
+            "params": list(self.params),
+            "start": self.start.tolist(),
+            "objective": self.objective,
+            "seed": self.seed,
+            "validation_seed": self.validation_seed,
+            "samples": self.samples,
+            "validation_samples": self.validation_samples,
+            "evaluations": self.evaluations,
+            "history": [asdict(g) for g in self.history],
+            "table": [r.as_dict() for r in self.table],
+            "timings": self.timings,
+        }
+
+
+def objective(converged: Any, ise: Any, saturated: Any, effort_weight: float = 0.0) -> F64:
+    """The tuning objective of ``C`` candidates from their rollouts' ``(C, S)`` ``converged``,
+    ``ise`` and ``saturated`` (fraction of steps at a limit); smaller is better.
+
+    Lexicographic, as one number: ``n + c / (1 + c)`` with ``n`` the scenarios not converged and
+    ``c = tail + effort_weight * mean(saturated)``, ``tail`` the mean ISE of the worst
+    :data:`TAIL` (10 %, at least one) of the scenarios (``inf`` with a diverged one; then
+    ``c / (1 + c)`` is 1). As ``c / (1 + c) < 1``, one more converged scenario always wins,
+    whatever the ISE; among equals the smaller ``c`` wins.
+
+    The tail mean stands for the 95th percentile, which the table reports: over 128 training
+    scenarios the interpolated p95 rests on about six of them, and gains tuned on it fit those
+    six (on 4096 fresh scenarios of the figure-eight with delay they were worse than the map's
+    best cell for three training seeds of four); the mean of the worst 13 is smoother in the
+    gains and generalises (better than the map's cell for all four).
+    """
+    conv = np.asarray(converged, dtype=bool)
+    sat = np.asarray(saturated, dtype=np.float64)
+    cost = tail_ise(ise) + effort_weight * sat.mean(axis=1)
+    finite = np.isfinite(cost)
+    share = np.ones_like(cost)
+    share[finite] = cost[finite] / (1.0 + cost[finite])
+    out: F64 = (conv.shape[1] - conv.sum(axis=1)).astype(np.float64) + share
+    return out
+
+
+def tail_ise(ise: Any) -> F64:
+    """Per row of ``(C, S)`` ISEs, the mean of the worst :data:`TAIL` (at least one) [m^2 s]."""
+    e = np.asarray(ise, dtype=np.float64)
+    s = e.shape[1]
+    k = max(1, math.ceil(TAIL * s))
+    out: F64 = np.sort(e, axis=1)[:, s - k :].mean(axis=1)
+    return out
+
+
+def run_population(job: TileJob, gains: F64) -> dict[str, F64]:
+    """Rollouts of candidate rows ``(C, 6)`` against the job's ``S`` scenarios in one Rust call:
+    ``converged``, ``ise`` and ``saturated_fraction``, each ``(C, S)``."""
+    out = _core.simulate(
+        job.reference, np.ascontiguousarray(gains), job.poses, grid=True, threads=job.threads,
+        plant=job.plant, **job.options,
+    )  # fmt: skip
+    shape = (gains.shape[0], job.poses.shape[0])
+    keys = ("converged", "ise", "saturated_fraction")
+    return {k: np.asarray(out[k]).reshape(shape) for k in keys}
+
+
+def _evaluate(executor: Any, job: TileJob, gains: F64, key: str) -> dict[str, F64]:
+    """:func:`run_population` here, or split over a Dask cluster's threads (the same bits: each
+    rollout depends only on its gains and scenario)."""
+    if executor is None:
+        return run_population(job, gains)
+    slots = max(1, min(gains.shape[0], sum(executor.nthreads().values())))
+    parts = np.array_split(gains, slots)
+    futures = [
+        executor.submit(run_population, job, part, key=f"{key}-{i}", retries=3)
+        for i, part in enumerate(parts)
+    ]
+    try:
+        got = executor.gather(futures)
+    except BaseException:
+        executor.cancel(futures)
+        raise
+    return {k: np.concatenate([g[k] for g in got]) for k in got[0]}
+
+
+def _params(params: Any) -> tuple[str, ...]:
+    if params is None:
+        return DEFAULT_PARAMS
+    if isinstance(params, str) or not isinstance(params, (list, tuple)):
+        raise TypeError(
+            f"params: expected a list of gain names such as ['k11', 'k22', 'k23'], "
+            f"got {type(params).__name__} {params!r}"
+        )
+    if not params:
+        raise ValueError("params: give at least one gain to tune")
+    out: list[str] = []
+    for name in params:
+        if not isinstance(name, str):
+            raise TypeError(f"params: a name must be a str, got {type(name).__name__} {name!r}")
+        if name not in GAIN_NAMES:
+            close = difflib.get_close_matches(name, GAIN_NAMES, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise ValueError(
+                f"params: unknown gain {name!r}{hint}; the linear law's gains are "
+                f"{', '.join(GAIN_NAMES)}"
+            )
+        if name in out:
+            raise ValueError(f"params: {name!r} given twice")
+        out.append(name)
+    return tuple(out)
+
+
+def _budget(budget: Any) -> int:
+    if budget is None:
+        return DEFAULT_BUDGET
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)):
+        raise TypeError(
+            f"budget: expected an int number of evaluations, got {type(budget).__name__} {budget!r}"
+        )
+    if budget < 1:
+        raise ValueError(f"budget: must be >= 1 evaluation, got {budget}")
+    return int(budget)
+
+
+class _Space:
+    """The search space: log of the positive gains, the others as they are."""
+
+    def __init__(self, params: tuple[str, ...], start: F64) -> None:
+        self.index = [GAIN_NAMES.index(p) for p in params]
+        self.log = np.array([p in LOG_GAINS for p in params])
+        self.start = start.reshape(6)
+        for p, i in zip(params, self.index, strict=True):
+            lo, hi = LOG_BOUNDS if p in LOG_GAINS else (-LINEAR_BOUND, LINEAR_BOUND)
+            if not lo <= self.start[i] <= hi:
+                within = "> 0 (searched in log space) and " if p in LOG_GAINS else ""
+                raise ValueError(
+                    f"start: {p} must be {within}within [{lo:g}, {hi:g}] to be tuned, got "
+                    f"{self.start[i]:g}"
+                )
+        low = [math.log(LOG_BOUNDS[0]) if g else -LINEAR_BOUND for g in self.log]
+        high = [math.log(LOG_BOUNDS[1]) if g else LINEAR_BOUND for g in self.log]
+        self.bounds = [low, high]
+
+    def encode(self) -> list[float]:
+        x = self.start[self.index]
+        return [math.log(v) if g else float(v) for v, g in zip(x, self.log, strict=True)]
+
+    def decode(self, xs: Any) -> F64:
+        x = np.asarray(xs, dtype=np.float64).reshape(-1, len(self.index))
+        g = np.repeat(self.start.reshape(1, 6), x.shape[0], axis=0)
+        g[:, self.index] = np.where(self.log, np.exp(x), x)
+        return g
+
+
+def _cma_seed(seed: int) -> np.random.Generator:
+    # CMA-ES's normals from its own generator: no global NumPy state is read or changed.
+    return np.random.default_rng(np.random.SeedSequence([seed, 0x7475_6E65]))
+
+
+def tune(
+    reference: _core.Reference,
+    *,
+    law: str | Law = "linear",
+    params: Any = None,
+    robot: _core.Robot | None = None,
+    plant: Plant | None = None,
+    plant_spread: PlantSpread | None = None,
+    noise: Noise | None = None,
+    init_spread: Any = (0.2, 0.2, 0.5),
+    samples: int = 128,
+    seed: int = 0,
+    budget: int | None = None,
+    executor: Any = None,
+    progress: bool | None = None,
+    effort_weight: float = 0.0,
+    start: Any = None,
+    criteria: Criteria | None = None,
+    threads: int | None = None,
+    validation_samples: int | None = None,
+) -> TuneResult:
+    """Robust gains for the linear law by CMA-ES against Monte-Carlo scenarios, and a table
+    comparing them with the baselines on fresh scenarios.
+
+    First the default ``(k11, k23)`` map of the same problem (:func:`wmr_fast.run_sweep` with
+    ``wmr-fast sweep``'s grid, 48 x 48 from 0.5 to 80, ``k22 = 5``) on the training scenarios;
+    its best cell is the start. Then CMA-ES (the ``cma`` package) over ``params``, each
+    generation's population in one Rust call against the same training scenarios, minimising
+    :func:`objective`: the fewest scenarios not converged, then the smallest tail ISE (plus
+    ``effort_weight`` times the saturated fraction). The result is the best candidate
+    evaluated (the start included). Last, every row of the table runs on the same held-out
+    scenarios: the tuned gains, the map's best cell and the book's scheduled law.
+
+    Parameters
+    ----------
+    reference
+        The reference to track.
+    law
+        ``"linear"`` (or ``Law("linear")``): the law whose gains are tuned; no other is tunable.
+    params
+        The gains to tune, names from ``k11 k12 k13 k21 k22 k23`` (default all six);
+        ``k11, k22, k23`` are searched in log space (so must be > 0 in ``start``), the others
+        linearly. The rest keep ``start``'s values.
+    robot
+        The robot's limits (``None``: no limits), as in :func:`wmr_fast.sweep`.
+    plant, plant_spread
+        The real robot (:class:`wmr_fast.Plant`) or a population of robots drawn per scenario
+        (:class:`wmr_fast.PlantSpread`), as in :func:`wmr_fast.sweep`.
+    noise
+        Disturbances per scenario (:class:`wmr_fast.Noise`).
+    init_spread
+        Half-widths of the uniform initial error (along [m], across [m], heading [rad]).
+    samples
+        Training scenarios (also the map's).
+    seed
+        Key of the training scenarios and of the search; the held-out scenarios use
+        ``seed + 1`` (mod 2**64).
+    budget
+        The most candidate gains evaluated, the start included (default
+        :data:`DEFAULT_BUDGET`); the search stops before a generation that would pass it, or
+        when CMA-ES converges. Evaluations, not seconds, so that a seed gives the same gains on
+        any machine.
+    executor
+        A ``dask.distributed.Client``: the map's tiles and each generation's population (split
+        over the cluster's threads) run on its cluster; the result is the same to the bit.
+    progress
+        Progress bars on stderr: ``None`` when stderr is a terminal.
+    effort_weight
+        Weight ``w >= 0`` of the saturated fraction in the objective (and in the map's score).
+    start
+        ``(2, 3)`` gains to start from instead of the map's best cell (the map still runs, for
+        the table).
+    criteria
+        Convergence and divergence criteria (:class:`wmr_fast.Criteria`).
+    threads
+        Threads per Rust call (``None``: every core); the result does not depend on it.
+    validation_samples
+        Held-out scenarios (default 8 x ``samples``): enough that the table's differences are
+        the gains', not the draw's.
+
+    Returns
+    -------
+    TuneResult
+
+    Raises
+    ------
+    ValueError, TypeError
+        Naming the argument and the value: an unknown or repeated gain in ``params``, a law
+        other than linear, ``budget < 1``, ``samples < 1``, a bad spread, ...
+    """
+    t0 = time.perf_counter()
+    law = Law.coerce(law)
+    if law.name != "linear":
+        raise ValueError(f"law: only the 'linear' law's gains can be tuned, got {law.name!r}")
+    names = _params(params)
+    evals_max = _budget(budget)
+    n_samples = _int("samples", samples, 1, 10_000_000)
+    n_valid = (
+        VALIDATION_FACTOR * n_samples
+        if validation_samples is None
+        else _int("validation_samples", validation_samples, 1, 10_000_000)
+    )
+    weight = check_effort_weight(effort_weight)
+    first = None if start is None else as_f64("start", start)
+    if first is not None and first.shape != (2, 3):
+        raise ValueError(f"start: expected shape (2, 3), got {first.shape}")
+    if first is not None:
+        _Space(names, first)  # its range is checked before the map runs
+    threads = check_threads(threads)
+    spread = _spread(init_spread)
+    opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    vseed = (opts["seed"] + VALIDATION_SEED_OFFSET) % 2**64
+
+    ds = run_sweep(
+        reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed, base_gains=MAP_BASE,
+        robot=robot, law=law, init_spread=spread, noise=noise, threads=threads,
+        executor=executor, progress=progress, criteria=criteria, plant=plant,
+        plant_spread=plant_spread, effort_weight=weight,
+    )  # fmt: skip
+    map_gains = best_gains(ds, best_cell(ds))
+    t_map = time.perf_counter()
+
+    space = _Space(names, np.asarray(map_gains if first is None else first, dtype=np.float64))
+    job = TileJob(
+        reference=reference,
+        poses=_core.initial_poses(reference, spread, opts["seed"], n_samples),
+        options=opts,
+        threads=threads,
+        plant=_sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"]),
+    )
+    gains, score, history, evals = _search(job, space, evals_max, weight, executor, progress)
+    t_search = time.perf_counter()
+
+    tuned = gains.reshape(2, 3)
+    contenders = [
+        Contender("tuned", law, tuned.tolist()),
+        Contender("map best cell", Law("linear"), map_gains),
+        Contender("book scheduled", Law("scheduled")),
+    ]
+    table = compare(
+        reference,
+        contenders,
+        _core.initial_poses(reference, spread, vseed, n_valid),
+        plant=_sweep_plant(plant, plant_spread, reference, n_valid, vseed),
+        options={**opts, "seed": vseed},
+        threads=threads,
+    )
+    t_end = time.perf_counter()
+    return TuneResult(
+        gains=tuned,
+        law=law,
+        history=history,
+        table=table,
+        objective=score,
+        start=space.start.reshape(2, 3).copy(),
+        params=names,
+        seed=int(opts["seed"]),
+        validation_seed=vseed,
+        samples=n_samples,
+        validation_samples=n_valid,
+        evaluations=evals,
+        timings={
+            "map_s": t_map - t0,
+            "search_s": t_search - t_map,
+            "validation_s": t_end - t_search,
+            "total_s": t_end - t0,
+        },
+    )
+
+
+def _search(
+    job: TileJob, space: _Space, budget: int, weight: float, executor: Any, progress: bool | None
+) -> tuple[F64, float, list[Generation], int]:
+    """CMA-ES from ``space.start``: the best gains row evaluated, its objective, the history
+    and the evaluations spent."""
+    import cma
+
+    rng = _cma_seed(int(job.options["seed"]))
+    es = cma.CMAEvolutionStrategy(
+        space.encode(),
+        SIGMA0,
+        {
+            "bounds": space.bounds,
+            "randn": lambda *shape: rng.standard_normal(shape),
+            "seed": math.nan,  # cma would otherwise seed (and use) NumPy's global generator
+            "verbose": -9,
+            "verb_log": 0,
+            "verb_disp": 0,
+        },
+    )
+    key = f"wmr-fast-tune-{uuid.uuid4().hex}"
+    history: list[Generation] = []
+    best_row, best_f, best_stats = space.start.copy(), math.inf, (0, math.inf, 0.0)
+    evals = 0
+    with _progress(progress, budget, 0, "tune", "evaluations") as advance:
+        while True:
+            first = not evals  # the start rides along in the first call
+            room = evals + first + es.popsize <= budget
+            if not first and (not room or es.stop()):
+                break
+            xs = es.ask() if room else []
+            rows = space.decode(xs)
+            if first:
+                rows = np.vstack([space.start.reshape(1, 6), rows])
+            out = _evaluate(executor, job, rows, f"{key}-{len(history)}")
+            f = objective(out["converged"], out["ise"], out["saturated_fraction"], weight)
+            i = int(np.argmin(f))
+            if f[i] < best_f:
+                best_row, best_f = rows[i], float(f[i])
+                best_stats = (
+                    int((~out["converged"][i]).sum()),
+                    float(tail_ise(out["ise"][i : i + 1])[0]),
+                    float(out["saturated_fraction"][i].mean()),
+                )
+            if xs:
+                es.tell(xs, f[-len(xs) :].tolist())
+            evals += rows.shape[0]
+            if advance:
+                advance(rows.shape[0])
+            history.append(
+                Generation(evals, float(f.min()), best_f, *best_stats, sigma=float(es.sigma))
+            )
+            if not xs:
+                break
+    return best_row, best_f, history, evals
