@@ -1,0 +1,279 @@
+"""Robust tuning: deterministic for a seed, the objective's order, one Rust call per generation,
+the same result on a Dask cluster, a table on the held-out scenarios, clear errors, the CLI."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import wmr_fast as w
+from wmr_fast import _core
+from wmr_fast.maps import GAIN_NAMES
+from wmr_fast.tune import TAIL, objective, tail_ise, tune
+
+REF = w.Reference.figure_eight(duration=8.0)
+ROBOT = w.Robot.small()
+SPREAD = w.PlantSpread(delay_steps=(0, 1), wheel_base_scale=(0.95, 1.05))
+SMALL: dict[str, Any] = dict(
+    robot=ROBOT, plant_spread=SPREAD, samples=8, budget=40, validation_samples=12, progress=False
+)
+
+
+def small_tune(**kw: Any) -> w.TuneResult:
+    return tune(REF, **{**SMALL, **kw})
+
+
+@pytest.fixture(scope="module")
+def result() -> w.TuneResult:
+    return small_tune()
+
+
+def assert_same_result(a: w.TuneResult, b: w.TuneResult) -> None:
+    np.testing.assert_array_equal(a.gains, b.gains)
+    assert a.history == b.history
+    assert [r.as_dict() for r in a.table] == [r.as_dict() for r in b.table]
+    assert a.objective == b.objective
+
+
+def test_same_seed_same_gains_and_no_global_random_state(result: w.TuneResult) -> None:
+    # cma by default seeds and draws from NumPy's global generator: tune must neither read it
+    # (another global state, the same gains) nor move it.
+    np.random.seed(12345)  # noqa: NPY002
+    before = np.random.get_state()  # noqa: NPY002
+    again = small_tune()
+    after = np.random.get_state()  # noqa: NPY002
+    assert_same_result(result, again)
+    np.testing.assert_array_equal(before[1], after[1])
+    assert before[2] == after[2]
+    other = small_tune(seed=3)
+    assert not np.array_equal(other.gains, result.gains)
+    assert other.validation_seed == 4
+
+
+def test_result_shape_and_history(result: w.TuneResult) -> None:
+    assert result.gains.shape == (2, 3) and result.law == w.Law("linear")
+    assert result.params == GAIN_NAMES
+    assert result.evaluations <= 40 and result.evaluations == result.history[-1].evaluations
+    best = [g.best_so_far for g in result.history]
+    assert best == sorted(best, reverse=True)  # never worse
+    assert best[-1] == result.objective
+    first, second = (g.evaluations for g in result.history[:2])
+    assert second - first == first - 1  # the start rides along in the first generation
+    assert [r.name for r in result.table][:3] == ["tuned", "map best cell", "book scheduled"]
+    assert result.table[0].gains == result.gains.tolist()
+    assert result.timings["total_s"] >= result.timings["search_s"] > 0
+    json.dumps(result.as_dict())
+
+
+def test_objective_puts_convergence_first_then_tail_ise_then_effort() -> None:
+    s = 20
+    k = int(np.ceil(TAIL * s))
+    conv = np.ones((4, s), bool)
+    conv[0, 0] = False  # one unconverged, the best ISE ...
+    ise = np.full((4, s), 0.1)
+    ise[0] = 1e-6
+    ise[1] = 1e3  # ... loses to all converged with a huge ISE
+    ise[2, :k] = 0.2  # a worse tail than row 3
+    sat = np.zeros((4, s))
+    f = objective(conv, ise, sat)
+    assert f[0] > f[1] > f[2] > f[3]
+    assert 1 < f[0] < 2 and 0 < f[3] < 1
+    # the tail is the mean of the worst 10 %
+    np.testing.assert_allclose(tail_ise(ise[2:3]), [0.2])
+    # the effort breaks a tie only with a weight, and never beats convergence
+    sat[3] = 1.0
+    assert objective(conv, ise, sat)[3] == f[3]
+    g = objective(conv, ise, sat, effort_weight=1.0)
+    assert g[3] > g[2] and g[0] > g[3]
+    # a diverged scenario: its ISE is inf, the share is 1 (below the next count)
+    ise[3, 0] = np.inf
+    conv[3, 0] = False
+    h = objective(conv, ise, np.zeros((4, s)))
+    assert h[3] == 2.0 and h[0] < h[3]
+
+
+def test_one_rust_call_per_generation(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[int] = []
+    real = _core.simulate
+
+    def counting(*args: Any, **kw: Any) -> Any:
+        if kw.get("grid"):
+            calls.append(args[1].shape[0])
+        return real(*args, **kw)
+
+    monkeypatch.setattr(_core, "simulate", counting)
+    r = small_tune()
+    assert len(calls) == len(r.history)
+    assert sum(calls) == r.evaluations
+    assert len(set(calls[1:])) == 1 and calls[0] == calls[1] + 1  # the start rides the first
+
+
+def test_budget_caps_the_evaluations() -> None:
+    r = small_tune(budget=1)
+    assert r.evaluations == 1 and len(r.history) == 1
+    np.testing.assert_array_equal(r.gains, r.start)
+    r = small_tune(budget=25)
+    assert r.evaluations <= 25
+
+
+def test_params_and_start_choose_what_moves() -> None:
+    start = [[1.0, 0.0, 0.0], [0.0, 5.0, 4.0]]
+    r = small_tune(params=["k23", "k11"], start=start)
+    np.testing.assert_array_equal(r.start, start)
+    moved = r.gains != np.asarray(start)
+    assert not moved[0, 1:].any() and not moved[1, :2].any()
+    assert r.params == ("k23", "k11")
+
+
+def test_dask_local_cluster_gives_the_same_result(result: w.TuneResult) -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        got = small_tune(executor=client)
+    assert_same_result(result, got)
+
+
+def test_table_rows_are_the_held_out_scenarios(result: w.TuneResult) -> None:
+    poses = _core.initial_poses(REF, (0.2, 0.2, 0.5), result.validation_seed, 12)
+    plant = w.Plant.from_table(SPREAD.draw(result.validation_seed, 12))
+    for row in result.table[:2]:
+        direct = w.simulate(REF, row.gains, poses, robot=ROBOT, plant=plant)
+        np.testing.assert_array_equal(direct.ise, row.ise)
+        assert row.converged_fraction == direct.converged.mean()
+        assert row.ise_p95 == np.quantile(direct.ise, 0.95)
+        assert row.ise_median == np.median(direct.ise)
+    sched = w.simulate(REF, np.zeros((2, 3)), poses, robot=ROBOT, plant=plant, law="scheduled")
+    np.testing.assert_array_equal(sched.ise, result.table[2].ise)
+    # not the training scenarios
+    train = _core.initial_poses(REF, (0.2, 0.2, 0.5), 0, 12)
+    assert not np.array_equal(train, poses)
+
+
+def test_tuned_is_no_worse_than_its_start_on_training() -> None:
+    r = small_tune(budget=60)
+    job_start = objective_of(r.start, r)
+    assert r.objective <= job_start
+    assert objective_of(r.gains, r) == r.objective
+
+
+def objective_of(gains: Any, r: w.TuneResult) -> float:
+    poses = _core.initial_poses(REF, (0.2, 0.2, 0.5), r.seed, r.samples)
+    plant = w.Plant.from_table(SPREAD.draw(r.seed, r.samples))
+    out = w.simulate(REF, gains, poses, robot=ROBOT, plant=plant, seed=r.seed)
+    return float(objective(out.converged[None], out.ise[None], out.saturated_fraction[None])[0])
+
+
+@pytest.mark.parametrize(
+    ("kw", "err", "match"),
+    [
+        (dict(params=["k11", "k32"]), ValueError, r"params: unknown gain 'k32' \(did you mean"),
+        (dict(params=["k11", "k11"]), ValueError, "params: 'k11' given twice"),
+        (dict(params=[]), ValueError, "params: give at least one"),
+        (dict(params="k11"), TypeError, "params: expected a list"),
+        (dict(params=[11]), TypeError, "params: a name must be a str"),
+        (dict(budget=0), ValueError, r"budget: must be >= 1 evaluation, got 0"),
+        (dict(budget=-5), ValueError, "budget"),
+        (dict(budget=2.5), TypeError, "budget: expected an int"),
+        (dict(budget=True), TypeError, "budget"),
+        (dict(samples=0), ValueError, "samples"),
+        (dict(validation_samples=0), ValueError, "validation_samples"),
+        (dict(law="scheduled"), ValueError, "law: only the 'linear'"),
+        (dict(law="pid"), ValueError, "law"),
+        (dict(init_spread=(0.1, -1.0, 0.0)), ValueError, "init_spread"),
+        (dict(init_spread=(0.1, 0.1)), ValueError, "init_spread"),
+        (dict(start=np.zeros(6)), ValueError, r"start: expected shape \(2, 3\)"),
+        (dict(start=[[1, 0, 0], [0, 0, 5]]), ValueError, "start: k22 must be > 0"),
+        (dict(start=[[1, 0, np.nan], [0, 5, 5]]), ValueError, "start: must be finite"),
+        (dict(effort_weight=-1.0), ValueError, "effort_weight"),
+        (dict(threads=0), ValueError, "threads"),
+        (dict(seed=-1), ValueError, "seed"),
+        (dict(executor=object()), TypeError, "executor"),
+        (dict(plant=w.Plant(delay_steps=1), plant_spread=SPREAD), ValueError, "plant_spread"),
+    ],
+)
+def test_bad_input_names_the_argument(kw: dict[str, Any], err: type, match: str) -> None:
+    with pytest.raises(err, match=match):
+        small_tune(**kw)
+
+
+def test_bad_reference_is_refused() -> None:
+    with pytest.raises(TypeError, match="reference"):
+        tune("figure-eight", samples=2, budget=1)  # type: ignore[arg-type]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    params=st.lists(st.text(min_size=0, max_size=5), min_size=1, max_size=3),
+    budget=st.one_of(st.integers(max_value=0), st.floats(allow_nan=True), st.none()),
+)
+def test_fuzzed_bad_arguments_raise_before_any_work(params: list[str], budget: Any) -> None:
+    # Bad params or budget: a ValueError or TypeError naming one of them, before the map runs
+    # (a map of this reference would take far longer than hypothesis' patience).
+    if all(p in GAIN_NAMES for p in params) and len(set(params)) == len(params) and budget is None:
+        return
+    long = w.Reference.figure_eight()
+    with pytest.raises((ValueError, TypeError), match="params|budget"):
+        tune(long, params=params, budget=budget, samples=10**6)
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "wmr_fast", "tune", *args], capture_output=True, text=True
+    )
+
+
+def test_cli_writes_tuned_json_and_png(tmp_path: Path) -> None:
+    cfg = tmp_path / "tune.toml"
+    cfg.write_text('params = ["k11", "k22", "k23"]\nbudget = 30\nsamples = 8\n')
+    r = run_cli("--config", str(cfg), "--duration", "8", "--delay", "1",
+                "--wheel-base-scale", "0.95:1.05", "--validation-samples", "12",
+                "--out", str(tmp_path / "o"))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "o" / "tuned.json").read_text())
+    assert doc["law"]["name"] == "linear" and np.asarray(doc["gains"]).shape == (2, 3)
+    assert doc["params"] == ["k11", "k22", "k23"] and doc["evaluations"] <= 30
+    assert doc["robot"]["wheel_base"] == 0.16
+    assert doc["plant"] == {
+        "kind": "spread", "delay_steps": [1, 1], "wheel_base_scale": [0.95, 1.05],
+        "wheel_scale": [1.0, 1.0],
+    }  # fmt: skip
+    assert [row["name"] for row in doc["table"]][:3] == ["tuned", "map best cell", "book scheduled"]
+    assert doc["history"] and doc["seed"] == 0 and doc["validation_seed"] == 1
+    assert (tmp_path / "o" / "tune.png").stat().st_size > 10_000
+    assert "K = [[" in r.stdout and "held-out" in r.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--budget", "0"], "budget: must be >= 1"),
+        (["--params", "k11,k33"], "did you mean"),
+        (["--budjet", "5"], "did you mean --budget"),
+        (["--start", "1,2,3"], "start: expected 6 numbers"),
+        (["--law", "scheduled"], "law: only the 'linear'"),
+        (["--samples", "0"], "samples"),
+    ],
+)
+def test_cli_bad_input_one_line_exit_2(tmp_path: Path, args: list[str], match: str) -> None:
+    r = run_cli(*args, "--out", str(tmp_path))
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and match in r.stderr, r.stderr
+
+
+def test_cli_config_typo_did_you_mean(tmp_path: Path) -> None:
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("budjet = 5\n")
+    r = run_cli("--config", str(cfg), "--out", str(tmp_path))
+    assert r.returncode == 2 and "did you mean budget" in r.stderr, r.stderr
