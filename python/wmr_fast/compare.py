@@ -4,7 +4,7 @@ effort from the recorded inputs."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -46,7 +46,7 @@ class Row:
     and each scenario's ISE (``ise``, for pictures; not part of :meth:`as_dict`)."""
 
     name: str
-    law: str
+    law: Law
     gains: list[list[float]] | None
     converged_fraction: float
     diverged_fraction: float
@@ -58,7 +58,7 @@ class Row:
 
     def as_dict(self) -> dict[str, Any]:
         """The row as plain JSON-ready values (without the per-scenario ISE)."""
-        out: dict[str, Any] = {"name": self.name, "law": self.law, "gains": self.gains}
+        out: dict[str, Any] = {"name": self.name, "law": asdict(self.law), "gains": self.gains}
         out.update({k: getattr(self, k) for k in TABLE_COLUMNS})
         return out
 
@@ -98,7 +98,7 @@ def compare(
         rows.append(
             Row(
                 name=c.name,
-                law=c.law.name,
+                law=c.law,
                 gains=c.gains,
                 converged_fraction=float(stats["converged_fraction"][0]),
                 diverged_fraction=float(stats["diverged_fraction"][0]),
