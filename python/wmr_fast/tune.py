@@ -50,6 +50,9 @@ LOG_BOUNDS = (1e-3, 1e3)
 LINEAR_BOUND = 1e3
 #: CMA-ES's initial step: a factor e^0.5 ≈ 1.65 on a log gain, ±0.5 on a linear one.
 SIGMA0 = 0.5
+#: The search has converged when its steps are below this (0.1 % of a log gain, 0.001 of a
+#: linear one): finer digits of a gain change no figure the table prints.
+TOLX = 1e-3
 #: Candidate gains evaluated by default (the start included): about 3 s of rollouts at 128
 #: scenarios on the figure-eight; CMA-ES usually converges before.
 DEFAULT_BUDGET = 3000
@@ -364,7 +367,7 @@ def tune(
     budget
         The most candidate gains evaluated, the start included (default
         :data:`DEFAULT_BUDGET`); the search stops before a generation that would pass it, or
-        when CMA-ES converges. Evaluations, not seconds, so that a seed gives the same gains on
+        when CMA-ES converges (its steps below :data:`TOLX`, or its own criteria). Evaluations, not seconds, so that a seed gives the same gains on
         any machine.
     executor
         A ``dask.distributed.Client``: the map's tiles and each generation's population (split
@@ -487,6 +490,7 @@ def _search(
         SIGMA0,
         {
             "bounds": space.bounds,
+            "tolx": TOLX,
             "randn": lambda *shape: rng.standard_normal(shape),
             "seed": math.nan,  # cma would otherwise seed (and use) NumPy's global generator
             "verbose": -9,
