@@ -277,3 +277,12 @@ def test_cli_config_typo_did_you_mean(tmp_path: Path) -> None:
     cfg.write_text("budjet = 5\n")
     r = run_cli("--config", str(cfg), "--out", str(tmp_path))
     assert r.returncode == 2 and "did you mean budget" in r.stderr, r.stderr
+
+
+def test_warns_when_the_tuned_gains_do_not_bring_every_scenario_home() -> None:
+    slow = w.Robot(0.16, v_max=0.05, w_max=1.0, a_max=1.0)
+    with pytest.warns(w.FeasibilityWarning):
+        r = small_tune(robot=slow, budget=10)
+    assert r.table[0].converged_fraction == 0.0
+    assert r.warnings[0].startswith("no held-out scenario converged")
+    assert any(t.startswith("the map: no scenario converged") for t in r.warnings)

@@ -778,6 +778,8 @@ def _run_tune(args: argparse.Namespace) -> int:
     print(f"on {r.validation_samples} held-out scenarios (seed {r.validation_seed}):")
     print(r.table_text())
     print(f"K = {_format_gains(r.gains.tolist())}, law {r.law.name}")
+    for text in r.warnings:
+        print(f"warning: {text}")
     print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}")
     return 0
 

@@ -23,7 +23,7 @@ from . import _core
 from ._arrays import F64, as_f64, check_threads
 from .compare import Contender, Row, compare, format_table
 from .config import Criteria, Law, Noise
-from .maps import GAIN_NAMES, best_cell, best_gains, check_effort_weight
+from .maps import GAIN_NAMES, best_cell, best_cell_warnings, best_gains, check_effort_weight
 from .plant import Plant, PlantSpread
 from .simulate import core_options
 from .sweep import TileJob, _int, _progress, _spread, _sweep_plant, run_sweep
@@ -128,6 +128,9 @@ class TuneResult:
         Candidate gains evaluated.
     timings
         Seconds: ``map_s``, ``search_s``, ``validation_s``, ``total_s``.
+    warnings
+        What to know before pasting the gains, one sentence each: the tuned gains did not
+        bring every held-out scenario home (or none), and the map's own cautions.
     """
 
     gains: F64
@@ -143,6 +146,7 @@ class TuneResult:
     validation_samples: int
     evaluations: int
     timings: dict[str, float]
+    warnings: list[str]
 
     def table_text(self) -> str:
         """The comparison table as aligned text."""
@@ -164,6 +168,7 @@ class TuneResult:
             "history": [asdict(g) for g in self.history],
             "table": [r.as_dict() for r in self.table],
             "timings": self.timings,
+            "warnings": self.warnings,
         }
 
 
@@ -367,8 +372,8 @@ def tune(
     budget
         The most candidate gains evaluated, the start included (default
         :data:`DEFAULT_BUDGET`); the search stops before a generation that would pass it, or
-        when CMA-ES converges (its steps below :data:`TOLX`, or its own criteria). Evaluations, not seconds, so that a seed gives the same gains on
-        any machine.
+        when CMA-ES converges (its steps below :data:`TOLX`, or its own criteria). Evaluations,
+        not seconds, so that a seed gives the same gains on any machine.
     executor
         A ``dask.distributed.Client``: the map's tiles and each generation's population (split
         over the cluster's threads) run on its cluster; the result is the same to the bit.
@@ -426,7 +431,9 @@ def tune(
         executor=executor, progress=progress, criteria=criteria, plant=plant,
         plant_spread=plant_spread, effort_weight=weight,
     )  # fmt: skip
-    map_gains = best_gains(ds, best_cell(ds))
+    best = best_cell(ds)
+    map_gains = best_gains(ds, best)
+    cautions = [f"the map: {text}" for text in best_cell_warnings(ds, best)]
     t_map = time.perf_counter()
 
     space = _Space(names, np.asarray(map_gains if first is None else first, dtype=np.float64))
@@ -455,6 +462,16 @@ def tune(
         threads=threads,
     )
     t_end = time.perf_counter()
+    held = table[0].converged_fraction
+    if held < 1.0:
+        cautions.insert(
+            0,
+            "no held-out scenario converged with the tuned gains: they are only the least bad; "
+            "slow the reference, or change the robot's limits or the spread"
+            if held == 0.0
+            else f"the tuned gains converged in {100 * held:.1f}% of the held-out scenarios, "
+            "not in all",
+        )
     return TuneResult(
         gains=tuned,
         law=law,
@@ -474,6 +491,7 @@ def tune(
             "validation_s": t_end - t_search,
             "total_s": t_end - t0,
         },
+        warnings=cautions,
     )
 
 
