@@ -67,7 +67,14 @@ def test_result_shape_and_history(result: w.TuneResult) -> None:
     assert best[-1] == result.objective
     first, second = (g.evaluations for g in result.history[:2])
     assert second - first == first - 1  # the start rides along in the first generation
-    assert [r.name for r in result.table][:3] == ["tuned", "map best cell", "book scheduled"]
+    assert [r.name for r in result.table] == [
+        "tuned",
+        "map best cell",
+        "book scheduled",
+        "LTV defaults",
+        "RAMSETE defaults",
+        "LQR",
+    ]
     assert result.table[0].gains == result.gains.tolist()
     assert result.timings["total_s"] >= result.timings["search_s"] > 0
     json.dumps(result.as_dict())
@@ -154,8 +161,9 @@ def test_table_rows_are_the_held_out_scenarios(result: w.TuneResult) -> None:
         assert row.converged_fraction == direct.converged.mean()
         assert row.ise_p95 == np.quantile(direct.ise, 0.95)
         assert row.ise_median == np.median(direct.ise)
-    sched = w.simulate(REF, np.zeros((2, 3)), poses, robot=ROBOT, plant=plant, law="scheduled")
-    np.testing.assert_array_equal(sched.ise, result.table[2].ise)
+    for row in result.table[2:]:  # the laws that set their own gains
+        direct = w.simulate(REF, np.zeros((2, 3)), poses, robot=ROBOT, plant=plant, law=row.law)
+        np.testing.assert_array_equal(direct.ise, row.ise)
     # not the training scenarios
     train = _core.initial_poses(REF, (0.2, 0.2, 0.5), 0, 12)
     assert not np.array_equal(train, poses)

@@ -648,9 +648,9 @@ def _add_tune(sub: argparse._SubParsersAction[_Parser]) -> None:
         "tuned.json, tune.png",
         description="With no flags: the figure-eight, the small robot's limits, all six gains "
         "of the linear law from the default map's best cell, 128 training scenarios, then a "
-        "table against the map's best cell and the book's scheduled law on 1024 held-out "
-        "scenarios (seed + 1). Every flag may also come from --config FILE.toml (keys named "
-        "like the flags, with underscores); flags win.",
+        "table against the map's best cell, the book's scheduled law, LTV, RAMSETE and LQR on "
+        "1024 held-out scenarios (seed + 1). Every flag may also come from --config FILE.toml "
+        "(keys named like the flags, with underscores); flags win.",
     )
     p.add_argument("--config", help="a TOML file of options")
     p.add_argument(

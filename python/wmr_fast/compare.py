@@ -89,7 +89,7 @@ def compare(
     rows = []
     for c in contenders:
         gains = np.zeros((1, 6)) if c.gains is None else np.asarray(c.gains, float).reshape(1, 6)
-        opts = {**options, "law": c.law.name, "zeta": c.law.zeta, "g": c.law.g}
+        opts = {**options, **c.law.core_kwargs()}
         stats = _core.grid_stats(reference, gains, poses, threads=threads, plant=plant, **opts)
         # simulate's rollout b is scenario b (its noise stream and plant row): the same rollouts.
         run = _core.simulate(

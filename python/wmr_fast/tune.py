@@ -343,7 +343,9 @@ def tune(
     :func:`objective`: the fewest scenarios not converged, then the smallest tail ISE (plus
     ``effort_weight`` times the saturated fraction). The result is the best candidate
     evaluated (the start included). Last, every row of the table runs on the same held-out
-    scenarios: the tuned gains, the map's best cell and the book's scheduled law.
+    scenarios: the tuned gains, the map's best cell, the book's scheduled law, WPILib's LTV
+    and RAMSETE controllers with their defaults and the time-varying LQR (WPILib's LTV
+    weights).
 
     Parameters
     ----------
@@ -452,6 +454,9 @@ def tune(
         Contender("tuned", law, tuned.tolist()),
         Contender("map best cell", Law("linear"), map_gains),
         Contender("book scheduled", Law("scheduled")),
+        Contender("LTV defaults", Law.ltv()),
+        Contender("RAMSETE defaults", Law.ramsete()),
+        Contender("LQR", Law.lqr()),
     ]
     table = compare(
         reference,
