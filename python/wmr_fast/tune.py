@@ -186,7 +186,8 @@ def objective(converged: Any, ise: Any, saturated: Any, effort_weight: float = 0
     scenarios the interpolated p95 rests on about six of them, and gains tuned on it fit those
     six (on 4096 fresh scenarios of the figure-eight with delay they were worse than the map's
     best cell for three training seeds of four); the mean of the worst 13 is smoother in the
-    gains and generalises (better than the map's cell for all four).
+    gains and generalises (better than the map's cell for three seeds, by 2-3.5 %, and
+    0.2 % worse for the fourth; ``benches/README.md``).
     """
     conv = np.asarray(converged, dtype=bool)
     sat = np.asarray(saturated, dtype=np.float64)
