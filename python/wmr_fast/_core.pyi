@@ -31,6 +31,7 @@ __all__ = [
     "sampled_spectral_radius",
     "floquet_multipliers",
     "linear_map",
+    "law_gains",
     "feasibility",
 ]
 
