@@ -197,7 +197,11 @@ def objective_of(gains: Any, r: w.TuneResult) -> float:
         (dict(budget=True), TypeError, "budget"),
         (dict(samples=0), ValueError, "samples"),
         (dict(validation_samples=0), ValueError, "validation_samples"),
-        (dict(law="scheduled"), ValueError, "law: only the 'linear'"),
+        (dict(law="nonlinear"), ValueError, "law: the 'nonlinear' law is not tunable"),
+        (dict(law=w.Law.ramsete(), params=["b", "zta"]), ValueError, r"\(did you mean zeta\?\)"),
+        (dict(law=w.Law.ramsete(), params=["k11"]), ValueError, "not a gain the 'ramsete'"),
+        (dict(law=w.Law.ltv(q=(0.1, 0.1, np.inf))), ValueError, "law: q3 = inf must be within"),
+        (dict(law=w.Law.ramsete(), start=np.ones((2, 3))), ValueError, "start: only for"),
         (dict(law="pid"), ValueError, "law"),
         (dict(init_spread=(0.1, -1.0, 0.0)), ValueError, "init_spread"),
         (dict(init_spread=(0.1, 0.1)), ValueError, "init_spread"),
@@ -270,7 +274,7 @@ def test_cli_writes_tuned_json_and_png(tmp_path: Path) -> None:
         (["--params", "k11,k33"], "did you mean"),
         (["--budjet", "5"], "did you mean --budget"),
         (["--start", "1,2,3"], "start: expected 6 numbers"),
-        (["--law", "scheduled"], "law: only the 'linear'"),
+        (["--law", "nonlinear"], "not tunable"),
         (["--samples", "0"], "samples"),
     ],
 )
@@ -294,3 +298,29 @@ def test_warns_when_the_tuned_gains_do_not_bring_every_scenario_home() -> None:
     assert r.table[0].converged_fraction == 0.0
     assert r.warnings[0].startswith("no held-out scenario converged")
     assert any(t.startswith("the map: no scenario converged") for t in r.warnings)
+
+
+def test_a_peer_law_s_constants_are_tuned_one_call_per_candidate(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    calls: list[tuple[str, float, float]] = []
+    real = _core.simulate
+
+    def counting(*args: Any, **kw: Any) -> Any:
+        if kw.get("grid"):
+            calls.append((kw["law"], kw["b"], kw["zeta"]))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(_core, "simulate", counting)
+    r = small_tune(law=w.Law.ramsete(), budget=20)
+    assert len(calls) == r.evaluations  # the constants are per call
+    assert calls[0] == ("ramsete", 2.0, 0.7)  # the start: the law as given
+    assert r.params == ("b", "zeta") and r.law.name == "ramsete"
+    assert r.table[0].law == r.law and r.table[0].gains is None
+    np.testing.assert_array_equal(r.gains, np.zeros((2, 3)))
+    assert (r.law.b, r.law.zeta) in [(b, z) for _, b, z in calls]
+    monkeypatch.undo()
+    again = small_tune(law=w.Law.ramsete(), budget=20)
+    assert again.law == r.law and again.history == r.history
+    only = small_tune(law=w.Law.ltv(), params=["q2"], budget=12)
+    assert only.law.q[0] == 0.0625 and only.law.q[2] == 2.0 and only.law.r == (1.0, 2.0)

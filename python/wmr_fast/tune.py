@@ -14,7 +14,7 @@ import difflib
 import math
 import time
 import uuid
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,7 @@ import numpy as np
 from . import _core
 from ._arrays import F64, as_f64, check_threads
 from .compare import Contender, Row, compare, format_table
-from .config import Criteria, Law, Noise
+from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import GAIN_NAMES, best_cell, best_cell_warnings, best_gains, check_effort_weight
 from .plant import Plant, PlantSpread
 from .simulate import core_options
@@ -266,6 +266,36 @@ def _params(params: Any) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _law_params(law: Law, params: Any) -> tuple[str, ...]:
+    """The constants of ``law`` to tune (default all of them)."""
+    own = LAW_PARAMETERS[law.name]
+    if params is None:
+        return own
+    if isinstance(params, str) or not isinstance(params, (list, tuple)):
+        raise TypeError(
+            f"params: expected a list of the {law.name!r} law's constants such as "
+            f"{list(own)}, got {type(params).__name__} {params!r}"
+        )
+    if not params:
+        raise ValueError("params: give at least one constant to tune")
+    out: list[str] = []
+    for name in params:
+        if not isinstance(name, str):
+            raise TypeError(f"params: a name must be a str, got {type(name).__name__} {name!r}")
+        if name not in own:
+            close = difflib.get_close_matches(name, own, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            what = "gain" if name in GAIN_NAMES else "constant"
+            raise ValueError(
+                f"params: {name!r} is not a {what} the {law.name!r} law tunes{hint}; its "
+                f"constants are {', '.join(own)}"
+            )
+        if name in out:
+            raise ValueError(f"params: {name!r} given twice")
+        out.append(name)
+    return tuple(out)
+
+
 def _budget(budget: Any) -> int:
     if budget is None:
         return DEFAULT_BUDGET
@@ -306,6 +336,68 @@ class _Space:
         g = np.repeat(self.start.reshape(1, 6), x.shape[0], axis=0)
         g[:, self.index] = np.where(self.log, np.exp(x), x)
         return g
+
+    def candidates(self, xs: Any, with_start: bool) -> list[Any]:
+        rows = list(self.decode(xs))
+        return [self.start.copy(), *rows] if with_start else rows
+
+    def run(self, executor: Any, job: TileJob, cands: list[Any], key: str) -> dict[str, F64]:
+        """Every candidate row in one Rust call (or one round of Dask tasks)."""
+        return _evaluate(executor, job, np.vstack(cands), key)
+
+
+#: Bounds of a law constant's search (log space); RAMSETE's zeta must stay below 1.
+LAW_BOUNDS = {("ramsete", "zeta"): (1e-3, 0.999)}
+
+
+class _LawSpace:
+    """The search space of a law's own constants (all positive): their logs. The constants are
+    per Rust call, not per gain row, so each candidate is its own call (a generation's calls go
+    to a Dask cluster at once)."""
+
+    def __init__(self, law: Law, params: tuple[str, ...]) -> None:
+        self.law, self.names = law, params
+        value = law.params()
+        low, high = [], []
+        for p in params:
+            lo, hi = LAW_BOUNDS.get((law.name, p), LOG_BOUNDS)
+            if not lo <= value[p] <= hi:
+                raise ValueError(
+                    f"law: {p} = {value[p]:g} must be within [{lo:g}, {hi:g}] to be tuned"
+                )
+            low.append(math.log(lo))
+            high.append(math.log(hi))
+        self.bounds = [low, high]
+
+    def encode(self) -> list[float]:
+        value = self.law.params()
+        return [math.log(value[p]) for p in self.names]
+
+    def candidates(self, xs: Any, with_start: bool) -> list[Any]:
+        laws = []
+        for x in xs:
+            law = self.law
+            for p, v in zip(self.names, x, strict=True):
+                law = law.with_param(p, math.exp(v))
+            laws.append(law)
+        return [self.law, *laws] if with_start else laws
+
+    def run(self, executor: Any, job: TileJob, cands: list[Any], key: str) -> dict[str, F64]:
+        jobs = [replace(job, options={**job.options, **law.core_kwargs()}) for law in cands]
+        row = np.zeros((1, 6))  # not read by these laws
+        if executor is None:
+            got = [run_population(j, row) for j in jobs]
+        else:
+            futures = [
+                executor.submit(run_population, j, row, key=f"{key}-{i}", retries=3)
+                for i, j in enumerate(jobs)
+            ]
+            try:
+                got = executor.gather(futures)
+            except BaseException:
+                executor.cancel(futures)
+                raise
+        return {k: np.concatenate([g[k] for g in got]) for k in got[0]}
 
 
 def _cma_seed(seed: int) -> np.random.Generator:
@@ -353,11 +445,17 @@ def tune(
     reference
         The reference to track.
     law
-        ``"linear"`` (or ``Law("linear")``): the law whose gains are tuned; no other is tunable.
+        ``"linear"`` (or ``Law("linear")``): its gains are tuned. A law that sets its own gains
+        (``Law("scheduled")``, :meth:`Law.ramsete <wmr_fast.Law.ramsete>`, ``Law.ltv()``,
+        ``Law.lqr()``): its constants are tuned instead (``zeta, g``; ``b, zeta``;
+        ``q1 q2 q3 r1 r2``), in log space from the values it is given. Their constants are per
+        Rust call, so each candidate is a call of its own (a generation's calls go to a Dask
+        cluster at once). ``"nonlinear"`` is not tunable.
     params
-        The gains to tune, names from ``k11 k12 k13 k21 k22 k23`` (default all six);
-        ``k11, k22, k23`` are searched in log space (so must be > 0 in ``start``), the others
-        linearly. The rest keep ``start``'s values.
+        The linear law's gains to tune, names from ``k11 k12 k13 k21 k22 k23`` (default all
+        six); ``k11, k22, k23`` are searched in log space (so must be > 0 in ``start``), the
+        others linearly. The rest keep ``start``'s values. For another law: a subset of its
+        constants (default all).
     robot
         The robot's limits (``None``: no limits), as in :func:`wmr_fast.sweep`.
     plant, plant_spread
@@ -386,7 +484,7 @@ def tune(
         Weight ``w >= 0`` of the saturated fraction in the objective (and in the map's score).
     start
         ``(2, 3)`` gains to start from instead of the map's best cell (the map still runs, for
-        the table).
+        the table); the linear law only.
     criteria
         Convergence and divergence criteria (:class:`wmr_fast.Criteria`).
     threads
@@ -398,18 +496,23 @@ def tune(
     Returns
     -------
     TuneResult
+        For a law that sets its own gains, ``law`` carries the tuned constants and ``gains``
+        (and ``start``) are zeros.
 
     Raises
     ------
     ValueError, TypeError
-        Naming the argument and the value: an unknown or repeated gain in ``params``, a law
-        other than linear, ``budget < 1``, ``samples < 1``, a bad spread, ...
+        Naming the argument and the value: an unknown or repeated name in ``params``, the
+        nonlinear law, ``budget < 1``, ``samples < 1``, a bad spread, ...
     """
     t0 = time.perf_counter()
     law = Law.coerce(law)
-    if law.name != "linear":
-        raise ValueError(f"law: only the 'linear' law's gains can be tuned, got {law.name!r}")
-    names = _params(params)
+    if law.name == "nonlinear":
+        raise ValueError(
+            "law: the 'nonlinear' law is not tunable; tune the 'linear' law's gains or the "
+            "constants of 'scheduled', 'ramsete', 'ltv' or 'lqr'"
+        )
+    names = _params(params) if law.uses_gains else _law_params(law, params)
     evals_max = _budget(budget)
     n_samples = _int("samples", samples, 1, 10_000_000)
     n_valid = (
@@ -421,8 +524,14 @@ def tune(
     first = None if start is None else as_f64("start", start)
     if first is not None and first.shape != (2, 3):
         raise ValueError(f"start: expected shape (2, 3), got {first.shape}")
+    if first is not None and not law.uses_gains:
+        raise ValueError(
+            f"start: only for the linear law's gains; the {law.name!r} law's constants start "
+            "from the law given"
+        )
     if first is not None:
         _Space(names, first)  # its range is checked before the map runs
+    law_space = None if law.uses_gains else _LawSpace(law, names)
     threads = check_threads(threads)
     spread = _spread(init_spread)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
@@ -430,7 +539,7 @@ def tune(
 
     ds = run_sweep(
         reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed, base_gains=MAP_BASE,
-        robot=robot, law=law, init_spread=spread, noise=noise, threads=threads,
+        robot=robot, law=Law("linear"), init_spread=spread, noise=noise, threads=threads,
         executor=executor, progress=progress, criteria=criteria, plant=plant,
         plant_spread=plant_spread, effort_weight=weight,
     )  # fmt: skip
@@ -439,7 +548,9 @@ def tune(
     cautions = [f"the map: {text}" for text in best_cell_warnings(ds, best)]
     t_map = time.perf_counter()
 
-    space = _Space(names, np.asarray(map_gains if first is None else first, dtype=np.float64))
+    space = law_space or _Space(
+        names, np.asarray(map_gains if first is None else first, dtype=np.float64)
+    )
     job = TileJob(
         reference=reference,
         poses=_core.initial_poses(reference, spread, opts["seed"], n_samples),
@@ -447,12 +558,16 @@ def tune(
         threads=threads,
         plant=_sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"]),
     )
-    gains, score, history, evals = _search(job, space, evals_max, weight, executor, progress)
+    found, score, history, evals = _search(job, space, evals_max, weight, executor, progress)
     t_search = time.perf_counter()
 
-    tuned = gains.reshape(2, 3)
+    if isinstance(found, Law):  # a law's constants: no gains of its own to paste
+        tuned_law, tuned, start_gains = found, np.zeros((2, 3)), np.zeros((2, 3))
+    else:
+        tuned_law, tuned = law, found.reshape(2, 3)
+        start_gains = space.start.reshape(2, 3).copy()  # type: ignore[union-attr]
     contenders = [
-        Contender("tuned", law, tuned.tolist()),
+        Contender("tuned", tuned_law, tuned.tolist() if law.uses_gains else None),
         Contender("map best cell", Law("linear"), map_gains),
         Contender("book scheduled", Law("scheduled")),
         Contender("LTV defaults", Law.ltv()),
@@ -480,11 +595,11 @@ def tune(
         )
     return TuneResult(
         gains=tuned,
-        law=law,
+        law=tuned_law,
         history=history,
         table=table,
         objective=score,
-        start=space.start.reshape(2, 3).copy(),
+        start=start_gains,
         params=names,
         seed=int(opts["seed"]),
         validation_seed=vseed,
@@ -502,10 +617,15 @@ def tune(
 
 
 def _search(
-    job: TileJob, space: _Space, budget: int, weight: float, executor: Any, progress: bool | None
-) -> tuple[F64, float, list[Generation], int]:
-    """CMA-ES from ``space.start``: the best gains row evaluated, its objective, the history
-    and the evaluations spent."""
+    job: TileJob,
+    space: _Space | _LawSpace,
+    budget: int,
+    weight: float,
+    executor: Any,
+    progress: bool | None,
+) -> tuple[Any, float, list[Generation], int]:
+    """CMA-ES from the space's start: the best candidate evaluated (a gains row, or a law),
+    its objective, the history and the evaluations spent."""
     import cma
 
     rng = _cma_seed(int(job.options["seed"]))
@@ -524,7 +644,8 @@ def _search(
     )
     key = f"wmr-fast-tune-{uuid.uuid4().hex}"
     history: list[Generation] = []
-    best_row, best_f, best_stats = space.start.copy(), math.inf, (0, math.inf, 0.0)
+    best: Any = None
+    best_f, best_stats = math.inf, (0, math.inf, 0.0)
     evals = 0
     with _progress(progress, budget, 0, "tune", "evaluations") as advance:
         while True:
@@ -533,14 +654,12 @@ def _search(
             if not first and (not room or es.stop()):
                 break
             xs = es.ask() if room else []
-            rows = space.decode(xs)
-            if first:
-                rows = np.vstack([space.start.reshape(1, 6), rows])
-            out = _evaluate(executor, job, rows, f"{key}-{len(history)}")
+            cands = space.candidates(xs, first)
+            out = space.run(executor, job, cands, f"{key}-{len(history)}")
             f = objective(out["converged"], out["ise"], out["saturated_fraction"], weight)
             i = int(np.argmin(f))
             if f[i] < best_f:
-                best_row, best_f = rows[i], float(f[i])
+                best, best_f = cands[i], float(f[i])
                 best_stats = (
                     int((~out["converged"][i]).sum()),
                     float(tail_ise(out["ise"][i : i + 1])[0]),
@@ -548,12 +667,12 @@ def _search(
                 )
             if xs:
                 es.tell(xs, f[-len(xs) :].tolist())
-            evals += rows.shape[0]
+            evals += len(cands)
             if advance:
-                advance(rows.shape[0])
+                advance(len(cands))
             history.append(
                 Generation(evals, float(f.min()), best_f, *best_stats, sigma=float(es.sigma))
             )
             if not xs:
                 break
-    return best_row, best_f, history, evals
+    return best, best_f, history, evals
