@@ -324,3 +324,14 @@ def test_a_peer_law_s_constants_are_tuned_one_call_per_candidate(
     assert again.law == r.law and again.history == r.history
     only = small_tune(law=w.Law.ltv(), params=["q2"], budget=12)
     assert only.law.q[0] == 0.0625 and only.law.q[2] == 2.0 and only.law.r == (1.0, 2.0)
+
+
+def test_a_result_on_the_search_s_bounds_is_named() -> None:
+    from wmr_fast.tune import LINEAR_BOUND, LOG_BOUNDS, _LawSpace, _Space
+
+    law_space = _LawSpace(w.Law.ramsete(), ("b", "zeta"))
+    assert law_space.at_bounds(w.Law.ramsete(b=3.0, zeta=0.999)) == ["zeta = 0.999"]
+    assert law_space.at_bounds(w.Law.ramsete(b=3.0, zeta=0.5)) == []
+    gain_space = _Space(GAIN_NAMES, np.array([[1.0, 0, 0], [0, 5, 5]]))
+    found = np.array([LOG_BOUNDS[1], 0.0, -LINEAR_BOUND, 0.5, 5.0, 5.0])
+    assert gain_space.at_bounds(found) == ["k11 = 1000", "k13 = -1000"]

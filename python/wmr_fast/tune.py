@@ -312,6 +312,7 @@ class _Space:
     """The search space: log of the positive gains, the others as they are."""
 
     def __init__(self, params: tuple[str, ...], start: F64) -> None:
+        self.names = params
         self.index = [GAIN_NAMES.index(p) for p in params]
         self.log = np.array([p in LOG_GAINS for p in params])
         self.start = start.reshape(6)
@@ -336,6 +337,21 @@ class _Space:
         g = np.repeat(self.start.reshape(1, 6), x.shape[0], axis=0)
         g[:, self.index] = np.where(self.log, np.exp(x), x)
         return g
+
+    def at_bounds(self, found: Any) -> list[str]:
+        """The tuned gains that lie on the search's bounds."""
+        out = []
+        for p, i, g in zip(self.names, self.index, self.log, strict=True):
+            v = float(found[i])
+            lo, hi = LOG_BOUNDS
+            edge = (
+                not lo * (1 + 1e-6) < v < hi * (1 - 1e-6)
+                if g
+                else abs(v) >= LINEAR_BOUND * (1 - 1e-6)
+            )
+            if edge:
+                out.append(f"{p} = {v:.6g}")
+        return out
 
     def candidates(self, xs: Any, with_start: bool) -> list[Any]:
         rows = list(self.decode(xs))
@@ -372,6 +388,16 @@ class _LawSpace:
     def encode(self) -> list[float]:
         value = self.law.params()
         return [math.log(value[p]) for p in self.names]
+
+    def at_bounds(self, found: Any) -> list[str]:
+        """The tuned constants that lie on the search's bounds."""
+        value = found.params()
+        out = []
+        for p in self.names:
+            lo, hi = LAW_BOUNDS.get((self.law.name, p), LOG_BOUNDS)
+            if not lo * (1 + 1e-6) < value[p] < hi * (1 - 1e-6):
+                out.append(f"{p} = {value[p]:.6g}")
+        return out
 
     def candidates(self, xs: Any, with_start: bool) -> list[Any]:
         laws = []
@@ -583,6 +609,13 @@ def tune(
         threads=threads,
     )
     t_end = time.perf_counter()
+    edge = space.at_bounds(found)
+    if edge:
+        cautions.insert(
+            0,
+            f"{', '.join(edge)} lies on the search's bounds: the best may be beyond them "
+            '(docs/MODEL.md, "Robust tuning")',
+        )
     held = table[0].converged_fraction
     if held < 1.0:
         cautions.insert(
