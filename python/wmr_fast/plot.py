@@ -443,7 +443,7 @@ def tune_figure(result: TuneResult, *, subtitle: str = "") -> Any:
     h = result.history
     n = [g.evaluations for g in h]
     a.plot(n, [g.tail_ise for g in h], color="C0", lw=1.5)
-    a.set_xlabel("candidate gains evaluated")
+    a.set_xlabel("candidates evaluated")
     a.set_ylabel("best tail ISE so far [m² s] (mean of the worst 10 %)", color="C0")
     a.set_title(
         f"CMA-ES over {', '.join(result.params)}: {len(h)} generations, "

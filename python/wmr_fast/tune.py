@@ -1,11 +1,11 @@
-"""Robust tuning (``docs/MODEL.md``, "Robust tuning"): CMA-ES over the linear law's gains against
-the same Monte-Carlo scenarios a map runs, then one table against the baselines on fresh
-scenarios.
+"""Robust tuning (``docs/MODEL.md``, "Robust tuning"): CMA-ES over the linear law's gains (or a
+peer law's constants) against the same Monte-Carlo scenarios a map runs, then one table against
+the baselines on fresh scenarios.
 
-Each generation's whole population runs in one Rust call (every candidate against every training
-scenario: common random numbers, so candidates differ only by their gains), or in one round of
-Dask tasks that split it; either way each rollout is the same to the bit. The search is seeded
-from ``seed``: the same inputs give the same gains.
+Each generation's whole population of gains runs in one Rust call (every candidate against every
+training scenario: common random numbers, so candidates differ only by their gains), or in one
+round of Dask tasks that split it; either way each rollout is the same to the bit. The search is
+seeded from ``seed``: the same inputs give the same result.
 """
 
 from __future__ import annotations
@@ -53,8 +53,8 @@ SIGMA0 = 0.5
 #: The search has converged when its steps are below this (0.1 % of a log gain, 0.001 of a
 #: linear one): finer digits of a gain change no figure the table prints.
 TOLX = 1e-3
-#: Candidate gains evaluated by default (the start included): about 3 s of rollouts at 128
-#: scenarios on the figure-eight; CMA-ES usually converges before.
+#: Candidates evaluated at most by default (the start included); CMA-ES usually converges first
+#: (928 evaluations on the figure-eight with delay, 128 scenarios: under 3 s of rollouts).
 DEFAULT_BUDGET = 3000
 #: The share of the training scenarios whose mean ISE is the objective's second key.
 TAIL = 0.10
