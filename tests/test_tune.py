@@ -267,10 +267,22 @@ def test_cli_writes_tuned_json_and_png(tmp_path: Path) -> None:
     assert "K = [[" in r.stdout and "held-out" in r.stdout
 
 
+def test_cli_tunes_a_peer_law_s_constants(tmp_path: Path) -> None:
+    r = run_cli("--law", "ramsete", "--params", "b", "--budget", "8", "--samples", "4",
+                "--duration", "6", "--validation-samples", "4", "--out", str(tmp_path))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "tuned.json").read_text())
+    assert doc["law"]["name"] == "ramsete" and doc["law"]["zeta"] == 0.7
+    assert doc["params"] == ["b"] and doc["table"][0]["gains"] is None
+    assert f"law ramsete: b={doc['law']['b']:.6g}, zeta=0.7" in r.stdout
+
+
 @pytest.mark.parametrize(
     ("args", "match"),
     [
         (["--budget", "0"], "budget: must be >= 1"),
+        (["--law", "ramsete", "--params", "b,zta"], "did you mean zeta"),
+        (["--law", "ramsetee"], "did you mean ramsete"),
         (["--params", "k11,k33"], "did you mean"),
         (["--budjet", "5"], "did you mean --budget"),
         (["--start", "1,2,3"], "start: expected 6 numbers"),

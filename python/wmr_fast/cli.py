@@ -655,7 +655,8 @@ def _add_tune(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--config", help="a TOML file of options")
     p.add_argument(
         "--params", metavar="NAME,NAME,...",
-        help="the gains to tune, from k11 k12 k13 k21 k22 k23 (default all six; a list in TOML)",
+        help="the gains to tune, from k11 k12 k13 k21 k22 k23 (default all six), or a peer "
+        "law's constants (default all); a list in TOML",
     )  # fmt: skip
     p.add_argument(
         "--budget", type=int, metavar="N",
@@ -679,6 +680,14 @@ def _add_tune(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--init-spread", help="along,across,heading half-widths (default 0.2,0.2,0.5)")
     _add_noise_options(p)
     _add_model_options(p)
+    from .config import LAW_PARAMETERS
+
+    law = next(a for a in p._actions if a.dest == "law")
+    law.choices = tuple(LAW_PARAMETERS)  # a peer law: its constants are tuned (--params)
+    law.help = (
+        "the law to tune: linear (its gains, the default), or scheduled, ramsete, ltv, lqr "
+        "(their constants: zeta,g; b,zeta; q1,q2,q3,r1,r2); nonlinear is refused"
+    )
     p.add_argument("--out", help="output folder (default ./out)")
     p.add_argument("--scheduler", help="address of a Dask scheduler to evaluate generations on")
     p.add_argument("--threads", type=int, help="threads per call (default: every core)")
@@ -777,7 +786,11 @@ def _run_tune(args: argparse.Namespace) -> int:
     )
     print(f"on {r.validation_samples} held-out scenarios (seed {r.validation_seed}):")
     print(r.table_text())
-    print(f"K = {_format_gains(r.gains.tolist())}, law {r.law.name}")
+    if r.law.uses_gains:
+        print(f"K = {_format_gains(r.gains.tolist())}, law {r.law.name}")
+    else:
+        consts = ", ".join(f"{k}={v:.6g}" for k, v in r.law.params().items())
+        print(f"law {r.law.name}: {consts}")
     for text in r.warnings:
         print(f"warning: {text}")
     print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}")
