@@ -149,7 +149,10 @@ def test_dask_local_cluster_gives_the_same_result(result: w.TuneResult) -> None:
         distributed.Client(cluster) as client,
     ):
         got = small_tune(executor=client)
+        law = small_tune(executor=client, law=w.Law.ramsete(), budget=14)
     assert_same_result(result, got)
+    assert_same_result(small_tune(law=w.Law.ramsete(), budget=14), law)
+    assert law.law.name == "ramsete"
 
 
 def test_table_rows_are_the_held_out_scenarios(result: w.TuneResult) -> None:

@@ -106,9 +106,11 @@ class TuneResult:
     Attributes
     ----------
     gains : (2, 3) float64
-        ``K`` to paste (the untuned entries as in ``start``).
+        ``K`` to paste (the untuned entries as in ``start``); zeros for a law that sets its
+        own gains.
     law
-        The law the gains are for (:class:`wmr_fast.Law`).
+        The law the gains are for (:class:`wmr_fast.Law`), with the tuned constants when they
+        were tuned.
     history
         One :class:`Generation` per generation.
     table
