@@ -703,7 +703,7 @@ def _names(value: Any) -> Any:
     """``--params k11,k22`` (or a TOML list) as a list of names; checked by tune."""
     if value is None or isinstance(value, list):
         return value
-    return [t for t in str(value).replace(",", " ").split()]
+    return str(value).replace(",", " ").split()
 
 
 def _run_tune(args: argparse.Namespace) -> int:
