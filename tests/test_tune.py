@@ -4,6 +4,7 @@ the same result on a Dask cluster, a table on the held-out scenarios, clear erro
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,11 +12,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import wmr_fast as w
-from wmr_fast import _core
+from wmr_fast import _core, cli
 from wmr_fast.maps import GAIN_NAMES
 from wmr_fast.tune import TAIL, objective, tail_ise, tune
 
@@ -350,3 +351,41 @@ def test_a_result_on_the_search_s_bounds_is_named() -> None:
     gain_space = _Space(GAIN_NAMES, np.array([[1.0, 0, 0], [0, 5, 5]]))
     found = np.array([LOG_BOUNDS[1], 0.0, -LINEAR_BOUND, 0.5, 5.0, 5.0])
     assert gain_space.at_bounds(found) == ["k11 = 1000", "k13 = -1000"]
+
+
+TUNE_FLAGS = st.sampled_from(
+    ["--params", "--budget", "--start", "--effort-weight", "--samples", "--seed", "--law",
+     "--validation-samples", "--init-spread", "--delay", "--wheel-base-scale", "--budjet",
+     "--reference", "--v-max", "-x"]
+)  # fmt: skip
+TUNE_VALUES = st.sampled_from(
+    ["0", "-1", "2", "3", "nan", "inf", "1e400", "0.5", "k11", "k11,k32", "k23,k23", "b,zeta",
+     "q1,r2", "zeta,g", "linear", "ramsete", "ltv", "lqr", "scheduled", "nonlinear", "pid",
+     "1,0,0,0,5,5", "1,0,0,0,0,5", "1,2,3", "0:1", "1:0", "0.95:1.05", "circle", "a"]
+)  # fmt: skip
+# Mostly flag-value pairs (so that many runs start), sometimes a stray token.
+TUNE_ARGS = st.lists(
+    st.one_of(st.tuples(TUNE_FLAGS, TUNE_VALUES), st.tuples(TUNE_VALUES)), max_size=4
+).map(lambda pairs: [t for pair in pairs for t in pair])
+
+
+@settings(
+    max_examples=int(os.environ.get("WMR_FUZZ_EXAMPLES", "30")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(argv=TUNE_ARGS)
+def test_fuzz_tune_flags(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    # Kept small (the fuzzed flags come after and may override): exit 0, or 2 and one line.
+    small = ["--samples", "2", "--duration", "0.5", "--budget", "5", "--validation-samples", "2",
+             "--threads", "1", "--out", str(tmp_path / "o")]  # fmt: skip
+    try:
+        rc = cli.main(["tune", *small, *argv])
+    except SystemExit as exc:  # --help exits through argparse
+        rc = int(exc.code or 0)
+    err = capsys.readouterr().err
+    assert rc in (0, 2), (rc, err)
+    if rc == 2:
+        assert err.startswith("wmr-fast: error:") and err.count("\n") == 1, err
