@@ -229,7 +229,7 @@ def test_bad_reference_is_refused() -> None:
         tune("figure-eight", samples=2, budget=1)  # type: ignore[arg-type]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=int(os.environ.get("WMR_FUZZ_EXAMPLES", "60")), deadline=None)
 @given(
     params=st.lists(st.text(min_size=0, max_size=5), min_size=1, max_size=3),
     budget=st.one_of(st.integers(max_value=0), st.floats(allow_nan=True), st.none()),
