@@ -134,10 +134,15 @@ class Law:
 
     def with_param(self, name: str, value: float) -> Law:
         """This law with one constant (a name of :data:`LAW_PARAMETERS`) changed."""
-        if name not in LAW_PARAMETERS[self.name]:
+        own = LAW_PARAMETERS[self.name]
+        if name not in own:
+            import difflib
+
+            close = difflib.get_close_matches(str(name), own, n=1, cutoff=0.6)
+            hint = f"; did you mean {close[0]}?" if close else ""
             raise ValueError(
-                f"axes: {name!r} is not a parameter of the {self.name!r} law "
-                f"(its parameters: {LAW_PARAMETERS[self.name] or 'none'})"
+                f"law: {name!r} is not a parameter of the {self.name!r} law "
+                f"(its parameters: {', '.join(own) or 'none'}){hint}"
             )
         if name[0] in "qr":
             i = int(name[1:]) - 1

@@ -10,9 +10,12 @@
 //! outcome and its metrics); this module imports it and [`crate::control`], never the reverse;
 //! [`crate::engine`] on top validates, picks the threads and calls [`run_range`].
 //!
-//! **What is compiled per case.** The lane loop is compiled per CPU path (3), per law (3) and per
-//! `WHEELS` (2: whether any wheel stage — acceleration limit, lag, slip, delay, mismatch — runs):
-//! 18 copies. Everything else — pose noise, slip, lag, delay, mismatch, the record — is a run-time
+//! **What is compiled per case.** The lane loop is compiled per CPU path (3), per kind of law (4:
+//! constant gains per lane, the scheduled closed form, the `sinc` family of the nonlinear law and
+//! RAMSETE, a gain per step shared by the lanes for LTV and LQR) and per `WHEELS` (2: whether any
+//! wheel stage — acceleration limit, lag, slip, delay, mismatch — runs): 24 copies. Six laws
+//! share four kinds: RAMSETE is the nonlinear law with its `k` scheduled, LTV and LQR one table
+//! law with a uniform branch on the feedforward's `cos e3`. Everything else — pose noise, slip, lag, delay, mismatch, the record — is a run-time
 //! branch on a value that is the same for every lane and every step: a compare and a jump per
 //! vector of lanes, predicted perfectly. Instructions per robot-step, callgrind on the AVX2 path
 //! (`examples/steps.rs avx2 2048 500 1 0 CASE`, `Robot::small()`): the noise-free loop of the
@@ -24,6 +27,9 @@
 //! ChaCha8 and Box–Muller, not the switches, are what a noisy step costs. Laws and plant
 //! features added later follow the same rule: a const generic only where a measured count shows
 //! the branch costs, a uniform run-time branch everywhere else, so the matrix grows additively.
+//! Everything the lane loop calls must be inlined into the instruction set's function (a helper
+//! that is not, `array::map` included, runs its vector operations as calls: measured 2–40×
+//! slower), so hot arrays are written out.
 //!
 //! **Determinism.** Every lane of every group on every path goes through the same IEEE-rounded
 //! operations in the same order: no fused multiply-add (none is written, and Rust never contracts
