@@ -3,7 +3,7 @@
 
 use crate::math::sinc;
 use crate::riccati;
-use nalgebra::{Matrix2, Matrix3, Matrix3x2, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// Gains of the linear law, row-major `[k11, k12, k13, k21, k22, k23]`.
 pub type Gains = [f64; 6];
@@ -124,23 +124,26 @@ impl Law {
 /// discretised by a zero-order hold over `ts` (exact: `A` is nilpotent, so
 /// `A_d = I + A ts`, `B_d = B ts + A B ts²/2`), with Bryson's `Q = diag(1/q²)`,
 /// `R = diag(1/r²)` (an infinite `q` weighs nothing). `K = (B_dᵀSB_d + R)⁻¹B_dᵀSA_d`, row-major,
-/// acting as `u = u_r + K e`. `None` if the Riccati equation has no solution (not for validated
-/// `q`, `r`).
+/// acting as `u = u_r + K e`. With diagonal weights the problem splits exactly: the along-track
+/// error and the speed (`e1⁺ = e1 + ts·v`: a scalar equation, solved in closed form), and the
+/// sideways and heading errors with the turn rate (a 2-state equation); the cross gains are 0.
+/// `None` if the Riccati equation has no solution (not for validated `q`, `r`).
 pub fn ltv_gains(v_r: f64, ts: f64, q: &[f64; 3], r: &[f64; 2]) -> Option<Gains> {
     let v = if v_r.abs() < 1e-4 { 1e-4 } else { v_r };
-    let a = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, v * ts, 0.0, 0.0, 1.0);
-    let b = Matrix3x2::new(ts, 0.0, 0.0, 0.5 * v * ts * ts, 0.0, ts);
-    let (q, r) = bryson(q, r);
-    let s = riccati::dare(&a, &b, &q, &r)?;
-    let k = riccati::gain(&a, &b, &r, &s)?;
-    Some([
-        k[(0, 0)],
-        k[(0, 1)],
-        k[(0, 2)],
-        k[(1, 0)],
-        k[(1, 1)],
-        k[(1, 2)],
-    ])
+    let inv2 = |x: f64| 1.0 / (x * x);
+    // The scalar equation `b²s² = q b² s + q r` (b = ts), its positive root.
+    let (q1, r1, b2) = (inv2(q[0]), inv2(r[0]), ts * ts);
+    let s1 = (q1 * b2 + (q1 * q1 * b2 * b2 + 4.0 * b2 * q1 * r1).sqrt()) / (2.0 * b2);
+    let k11 = ts * s1 / (b2 * s1 + r1);
+    let a = Matrix2::new(1.0, v * ts, 0.0, 1.0);
+    let b = Vector2::new(0.5 * v * ts * ts, ts);
+    let q2 = Matrix2::from_diagonal(&Vector2::new(inv2(q[1]), inv2(q[2])));
+    let r2 = inv2(r[1]);
+    let s = riccati::dare2(&a, &b, &q2, r2)?;
+    let bts = b.transpose() * s;
+    let k = bts * a / ((bts * b)[0] + r2);
+    let out = [k11, 0.0, 0.0, 0.0, k[0], k[1]];
+    out.iter().all(|x| x.is_finite()).then_some(out)
 }
 
 /// Bryson's rule: `Q = diag(1/q²)`, `R = diag(1/r²)`.
@@ -189,6 +192,24 @@ mod tests {
             );
             for i in [1, 2, 3] {
                 assert!(k[i].abs() < 1e-9, "{v}: {k:?}");
+            }
+        }
+        // The split problem is the full one.
+        for v in [1e-5f64, 0.3, -2.0, 9.0] {
+            let ts = 0.033;
+            let vv = if v.abs() < 1e-4 { 1e-4 } else { v };
+            let a = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, vv * ts, 0.0, 0.0, 1.0);
+            let b = nalgebra::Matrix3x2::new(ts, 0.0, 0.0, 0.5 * vv * ts * ts, 0.0, ts);
+            let (qm, rm) = bryson(&Law::LTV_Q, &Law::LTV_R);
+            let s = riccati::dare(&a, &b, &qm, &rm).unwrap();
+            let full = riccati::gain(&a, &b, &rm, &s).unwrap();
+            let split = ltv_gains(v, ts, &Law::LTV_Q, &Law::LTV_R).unwrap();
+            for (i, x) in split.iter().enumerate() {
+                let want = full[(i / 3, i % 3)];
+                assert!(
+                    (x - want).abs() <= 1e-11 * (1.0 + want.abs()),
+                    "{v} {i}: {x} vs {want}"
+                );
             }
         }
         // Reversing flips k22 only.

@@ -5,7 +5,7 @@
 //! few more iterations after WPILib's stopping test (`‖ΔH‖ ≤ 1e-10 ‖H‖`) reach the solution to
 //! rounding, which the exact per-sample LTV gains need.
 
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2};
+use nalgebra::{Const, DimMin, Matrix2, Matrix2x3, Matrix3, Matrix3x2, SMatrix, Vector2};
 
 /// Doubling iterations at most; from the ill-conditioned `v_r = 1e-4` of the LTV law it takes
 /// about 30.
@@ -20,15 +20,30 @@ pub fn dare(
     q: &Matrix3<f64>,
     r: &Matrix2<f64>,
 ) -> Option<Matrix3<f64>> {
-    let r_inv = r.try_inverse()?;
-    let mut a_k = *a;
-    let mut g_k = b * r_inv * b.transpose();
-    let mut h_k = *q;
+    let g = b * r.try_inverse()? * b.transpose();
+    doubling(*a, g, *q)
+}
+
+/// [`dare`] of a 2-state, 1-input system (`R = r > 0`).
+pub fn dare2(a: &Matrix2<f64>, b: &Vector2<f64>, q: &Matrix2<f64>, r: f64) -> Option<Matrix2<f64>> {
+    doubling(*a, b * b.transpose() / r, *q)
+}
+
+/// The doubling iteration from `A₀ = A`, `G₀ = BR⁻¹Bᵀ`, `H₀ = Q`, for any square size.
+fn doubling<const N: usize>(
+    a: SMatrix<f64, N, N>,
+    g: SMatrix<f64, N, N>,
+    q: SMatrix<f64, N, N>,
+) -> Option<SMatrix<f64, N, N>>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let (mut a_k, mut g_k, mut h_k) = (a, g, q);
     // WPILib stops at the first relative change ≤ 1e-10; quadratic convergence makes two more
     // iterations take that to rounding.
     let mut extra = None;
     for _ in 0..MAX_ITERATIONS {
-        let w = Matrix3::identity() + g_k * h_k;
+        let w = SMatrix::<f64, N, N>::identity() + g_k * h_k;
         let lu = w.lu();
         let v1 = lu.solve(&a_k)?;
         let v2 = lu.solve(&g_k)?.transpose();
@@ -43,7 +58,7 @@ pub fn dare(
         }
         match extra {
             None if change <= 1e-10 * scale => extra = Some(2),
-            Some(0) => return Some(symmetric(&h_k)),
+            Some(0) => return Some((h_k + h_k.transpose()) * 0.5),
             Some(n) => extra = Some(n - 1),
             None => {}
         }
