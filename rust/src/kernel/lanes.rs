@@ -300,15 +300,14 @@ impl Group {
 #[inline(always)]
 fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     if let Some((std, key)) = lim.pose_noise {
-        // 3 normals a step: 24 a fill, 12 pairs, 3 blocks.
+        // 3 normals a step: 24 a fill, 3 blocks.
         let mut n = [[0.0; PAD]; 3 * FILL];
-        let mut x = [[0; PAD]; 8];
+        let mut x = [[0; PAD]; 16];
         for b in 0..3 {
-            rng::block(&key, 3 * fill + b as u64, &ch.stream, &mut x);
-            for p in 0..4 {
-                let j = 8 * b + 2 * p;
-                let (lo, hi) = n.split_at_mut(j + 1);
-                rng::box_muller::<V>(&x[2 * p], &x[2 * p + 1], &mut lo[j], &mut hi[0]);
+            let counter = 3 * fill + b as u64;
+            rng::block::<V::Words>(&key, counter, &ch.stream, &mut x);
+            for i in 0..8 {
+                rng::normals_of(&key, &ch.stream, counter, &x, i, &mut n[8 * b + i]);
             }
         }
         let c = V::splat;
@@ -326,18 +325,18 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
         }
     }
     if let Some((std, key)) = lim.slip {
-        // 2 normals a step: 16 a fill, 8 pairs, 2 blocks.
+        // 2 normals a step: 16 a fill, 2 blocks.
         let c = V::splat;
-        let mut x = [[0; PAD]; 8];
+        let mut x = [[0; PAD]; 16];
+        let mut n = [0.0; PAD];
         for b in 0..2 {
-            rng::block(&key, 2 * fill + b as u64, &ch.stream, &mut x);
-            for p in 0..4 {
-                let (mut n0, mut n1) = ([0.0; PAD], [0.0; PAD]);
-                rng::box_muller::<V>(&x[2 * p], &x[2 * p + 1], &mut n0, &mut n1);
-                let d = &mut ch.draws.slip[4 * b + p];
+            let counter = 2 * fill + b as u64;
+            rng::block::<V::Words>(&key, counter, &ch.stream, &mut x);
+            for i in 0..8 {
+                rng::normals_of(&key, &ch.stream, counter, &x, i, &mut n);
+                let d = &mut ch.draws.slip[4 * b + i / 2][i % 2];
                 for j in (0..PAD).step_by(V::WIDTH) {
-                    (c(1.0) + c(std) * V::load(&n0[j..])).store(&mut d[0][j..]);
-                    (c(1.0) + c(std) * V::load(&n1[j..])).store(&mut d[1][j..]);
+                    (c(1.0) + c(std) * V::load(&n[j..])).store(&mut d[j..]);
                 }
             }
         }

@@ -50,6 +50,8 @@ pub(crate) mod reference_loop;
 pub mod rng;
 mod simd;
 mod trig;
+mod words;
+mod ziggurat;
 
 #[cfg(test)]
 mod tests;

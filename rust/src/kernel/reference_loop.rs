@@ -1,7 +1,7 @@
 //! The tests' reference: SPEC §7 as a plain scalar loop with libm's trigonometry, one rollout at a
-//! time, and its noise drawn by `rand_chacha` and libm's Box–Muller on the stream layout of
-//! [`super::rng`]. Compiled for tests only: `simulate` and every sweep run in the lane kernel;
-//! this is the second implementation they are checked against.
+//! time, and its noise drawn by `rand_chacha` and a libm Ziggurat (its own strips) on the stream
+//! layout of [`super::rng`]. Compiled for tests only: `simulate` and every sweep run in the lane
+//! kernel; this is the second implementation they are checked against.
 
 use crate::control::Gains;
 use crate::reference::Reference;
@@ -13,11 +13,56 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 use std::collections::VecDeque;
 
+/// The Ziggurat's strips as [`super::ziggurat`] documents them, built here with libm from the
+/// formulas: `x_0 … x_1024` and `v`.
+struct Strips {
+    x: Vec<f64>,
+    v: f64,
+}
+
+/// The tail beyond the Ziggurat's `R`, its strip count, and its strips.
+const R: f64 = 4.038_849_846_1;
+const LAYERS: usize = 1024;
+/// `∫_r^∞ exp(−t²/2) dt` by Simpson's rule on `[r, r + 12]` with `h = 1e-4` (the truncation
+/// error is below 1e-15 relative at `r ≈ 4`), summed with Kahan's compensation.
+pub(crate) fn tail_mass(r: f64) -> f64 {
+    let n = 120_000;
+    let h = 12.0 / n as f64;
+    let (mut sum, mut carry) = (0.0_f64, 0.0_f64);
+    for k in 0..=n {
+        let t = r + k as f64 * h;
+        let w = if k == 0 || k == n {
+            1.0
+        } else {
+            [2.0, 4.0][k % 2]
+        };
+        let y = w * (-0.5 * t * t).exp() - carry;
+        let s = sum + y;
+        carry = (s - sum) - y;
+        sum = s;
+    }
+    h / 3.0 * sum
+}
+
+static STRIPS: std::sync::LazyLock<Strips> = std::sync::LazyLock::new(|| {
+    let f = |x: f64| (-0.5 * x * x).exp();
+    let v = R * f(R) + tail_mass(R);
+    let mut x = vec![v / f(R), R];
+    for i in 1..LAYERS - 1 {
+        x.push((-2.0 * (f(x[i]) + v / x[i]).ln()).sqrt());
+    }
+    x.push(0.0);
+    Strips { x, v }
+});
+
 /// The normals of one `(seed, purpose, sample)` stream, in order, as [`super::rng`] documents
-/// them: pair `j` is Box–Muller on the stream's 64-bit words `2j`, `2j + 1`.
+/// them: normal `j` is the Ziggurat on the stream's 64-bit word `j`, retrying with the words of
+/// its own retry streams.
 pub(crate) struct Normals {
     rng: ChaCha8Rng,
-    spare: Option<f64>,
+    key: [u8; 32],
+    sample: u64,
+    j: u64,
 }
 
 impl Normals {
@@ -27,20 +72,57 @@ impl Normals {
         key[8..16].copy_from_slice(&(purpose as u64).to_le_bytes());
         let mut rng = ChaCha8Rng::from_seed(key);
         rng.set_stream(sample);
-        Self { rng, spare: None }
+        Self {
+            rng,
+            key,
+            sample,
+            j: 0,
+        }
     }
 
     pub(crate) fn next(&mut self) -> f64 {
-        if let Some(n) = self.spare.take() {
-            return n;
+        let j = self.j;
+        self.j += 1;
+        let mut w = self.rng.next_u64();
+        // Normal j's retry words: block j of the streams keyed (seed, purpose, 1 + b).
+        let (mut b, mut used, mut retry) = (0u64, 0, None::<ChaCha8Rng>);
+        let mut more = || {
+            if used % 8 == 0 {
+                let mut key = self.key;
+                key[16..24].copy_from_slice(&(b + 1).to_le_bytes());
+                let mut g = ChaCha8Rng::from_seed(key);
+                g.set_stream(self.sample);
+                g.set_word_pos(16 * u128::from(j));
+                retry = Some(g);
+                b += 1;
+            }
+            used += 1;
+            retry.as_mut().expect("made above").next_u64()
+        };
+        let unit = |w: u64| (w >> 12) as f64 / (1u64 << 52) as f64;
+        let f = |x: f64| (-0.5 * x * x).exp();
+        let s = &*STRIPS;
+        loop {
+            let i = (w & 1023) as usize;
+            let sign = if w & 1024 != 0 { -1.0 } else { 1.0 };
+            let z = unit(w) * s.x[i];
+            if z < s.x[i + 1] {
+                return sign * z;
+            }
+            if i == 0 {
+                loop {
+                    let a = -(1.0 - unit(more())).ln() / R;
+                    let b = -(1.0 - unit(more())).ln();
+                    if 2.0 * b > a * a {
+                        return sign * (R + a);
+                    }
+                }
+            }
+            if f(s.x[i]) + unit(more()) * s.v / s.x[i] < f(z) {
+                return sign * z;
+            }
+            w = more();
         }
-        let (a, b) = (self.rng.next_u64(), self.rng.next_u64());
-        let u1 = 1.0 - (a >> 12) as f64 / (1u64 << 52) as f64;
-        let u2 = (b >> 12) as f64 / (1u64 << 52) as f64;
-        let rho = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        self.spare = Some(rho * s);
-        rho * c
     }
 }
 

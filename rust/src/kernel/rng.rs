@@ -1,5 +1,5 @@
-//! Random normals in the lanes: ChaCha8 for [`PAD`] streams at once, and Box–Muller with the
-//! kernel's own `log`, `sqrt`, `sin` and `cos`, so a noisy rollout runs at the speed of a plain one
+//! Random normals in the lanes: ChaCha8 for 16 streams at once, and the Ziggurat of
+//! [`super::ziggurat`] on its words, so that a noisy rollout costs little more than a plain one
 //! and gives the same bits on every CPU path.
 //!
 //! **Streams.** Sample `s`'s numbers for a purpose (pose noise, slip) are the 64-bit outputs
@@ -9,23 +9,27 @@
 //! at the same step, so they share the block counter and differ only in their stream: one
 //! ChaCha8 evaluation on 16-lane vectors of `u32` makes one block for each of 16 rollouts.
 //!
-//! **Normals.** Pair `j` of a stream is Box–Muller on `(x_{2j}, x_{2j+1})`: `u1 = 1 − ⌊x/2¹²⌋·2⁻⁵²`
-//! in `(0, 1]`, `u2 = ⌊x'/2¹²⌋·2⁻⁵²` in `[0, 1)`, `ρ = sqrt(−2 ln u1)`, `(n_{2j}, n_{2j+1}) =
-//! (ρ cos 2πu2, ρ sin 2πu2)` — exact standard normals up to the rounding of the functions (a few
-//! ulp; the tests compare with libm and run moment and Kolmogorov–Smirnov checks). The largest
-//! |n| is sqrt(2·52·ln 2) ≈ 8.5. Step `k` uses normals `n_{3k}, n_{3k+1}, n_{3k+2}` of the
-//! pose-noise stream (x, y, θ) and `n_{2k}, n_{2k+1}` of the slip stream (right, left wheel).
+//! **Normals.** Normal `j` of a stream is the Ziggurat on word `x_j` (see [`super::ziggurat`] for
+//! the bits). The 0.43 % of words it does not accept at once draw their further words from a
+//! stream of their own, so that no lane's normal depends on another's: normal `j`'s retry words
+//! are, in order, the words of block `j` of ChaCha8 keyed by `(seed, purpose, 1 + b)` (the 64-bit
+//! `1 + b` in the key's bytes 16–23, zero in [`key`]) on stream `s`, for `b = 0, 1, …` (8 words a
+//! block; nearly all retries need one or two). Step `k` uses normals `n_{3k}, n_{3k+1}, n_{3k+2}`
+//! of the pose-noise stream (x, y, θ) and `n_{2k}, n_{2k+1}` of the slip stream (right, left
+//! wheel).
 //!
 //! Integer work is written as loops over the lanes' arrays, which the compiler vectorises inside
-//! each instruction set's function (`u32` adds, xors and rotates; `u64` shifts and ors): exact, so
-//! vectorised or not it gives the same bits.
+//! each instruction set's function (`u32` adds, xors and rotates; `u64` shifts and ors; the
+//! table lookups): exact, so vectorised or not it gives the same bits, and so is the one multiply
+//! of an accepted normal.
 
 // Lane loops index several arrays by the same lane: written as index loops for the vectoriser.
 #![allow(clippy::needless_range_loop)]
 
+#[cfg(test)]
 use super::lanes::PAD;
-use super::simd::Vector;
-use super::trig::kernels;
+use super::words::Words;
+use super::ziggurat;
 use crate::scenario::Purpose;
 
 /// Steps of noise drawn per refill of a chunk: 3 blocks of pose noise (24 normals), 2 of slip.
@@ -50,60 +54,56 @@ pub(crate) fn key(seed: u64, purpose: Purpose) -> [u32; 8] {
     ]
 }
 
-/// A row of the ChaCha state: one word of each of [`PAD`] lanes, handled as a value so that the
-/// compiler keeps the 16 rows in vector registers.
-type Row = [u32; PAD];
-
-#[inline(always)]
-fn add(a: Row, b: Row) -> Row {
-    std::array::from_fn(|l| a[l].wrapping_add(b[l]))
-}
-
-#[inline(always)]
-fn xor_rot(a: Row, b: Row, r: u32) -> Row {
-    std::array::from_fn(|l| (a[l] ^ b[l]).rotate_left(r))
+/// The key of normal `j`'s retry block `b` (see the module doc), from `key`'s.
+fn retry_key(key: &[u32; 8], b: u64) -> [u32; 8] {
+    let mut k = *key;
+    let tag = b + 1;
+    (k[4], k[5]) = (tag as u32, (tag >> 32) as u32);
+    k
 }
 
 /// One quarter round on rows `a, b, c, d`.
 macro_rules! quarter {
     ($x:ident, $a:literal, $b:literal, $c:literal, $d:literal) => {
-        $x[$a] = add($x[$a], $x[$b]);
-        $x[$d] = xor_rot($x[$d], $x[$a], 16);
-        $x[$c] = add($x[$c], $x[$d]);
-        $x[$b] = xor_rot($x[$b], $x[$c], 12);
-        $x[$a] = add($x[$a], $x[$b]);
-        $x[$d] = xor_rot($x[$d], $x[$a], 8);
-        $x[$c] = add($x[$c], $x[$d]);
-        $x[$b] = xor_rot($x[$b], $x[$c], 7);
+        $x[$a] = $x[$a].add($x[$b]);
+        $x[$d] = $x[$d].xor_rotl($x[$a], 16);
+        $x[$c] = $x[$c].add($x[$d]);
+        $x[$b] = $x[$b].xor_rotl($x[$c], 12);
+        $x[$a] = $x[$a].add($x[$b]);
+        $x[$d] = $x[$d].xor_rotl($x[$a], 8);
+        $x[$c] = $x[$c].add($x[$d]);
+        $x[$b] = $x[$b].xor_rotl($x[$c], 7);
     };
 }
 
 /// Block `counter` of ChaCha8 under `key` on each lane's stream (`streams`: low and high words of
-/// the stream number): `out[i][lane]` is the lane's `x_{8·counter + i}`.
+/// the stream number), computed on rows `W`: `out[2i][lane]` and `out[2i + 1][lane]` are the low
+/// and high halves of the lane's `x_{8·counter + i}` (kept apart: the Ziggurat reads the halves).
 #[inline(always)]
-pub(super) fn block(
+pub(super) fn block<W: Words>(
     key: &[u32; 8],
     counter: u64,
-    streams: &[[u32; PAD]; 2],
-    out: &mut [[u64; PAD]; 8],
+    streams: &[W::Lanes; 2],
+    out: &mut [W::Lanes; 16],
 ) {
-    let init: [Row; 16] = [
-        [SIGMA[0]; PAD],
-        [SIGMA[1]; PAD],
-        [SIGMA[2]; PAD],
-        [SIGMA[3]; PAD],
-        [key[0]; PAD],
-        [key[1]; PAD],
-        [key[2]; PAD],
-        [key[3]; PAD],
-        [key[4]; PAD],
-        [key[5]; PAD],
-        [key[6]; PAD],
-        [key[7]; PAD],
-        [counter as u32; PAD],
-        [(counter >> 32) as u32; PAD],
-        streams[0],
-        streams[1],
+    let s = W::splat;
+    let init: [W; 16] = [
+        s(SIGMA[0]),
+        s(SIGMA[1]),
+        s(SIGMA[2]),
+        s(SIGMA[3]),
+        s(key[0]),
+        s(key[1]),
+        s(key[2]),
+        s(key[3]),
+        s(key[4]),
+        s(key[5]),
+        s(key[6]),
+        s(key[7]),
+        s(counter as u32),
+        s((counter >> 32) as u32),
+        W::load(&streams[0]),
+        W::load(&streams[1]),
     ];
     let mut x = init;
     // Four double rounds, written out.
@@ -117,96 +117,88 @@ pub(super) fn block(
         quarter!(x, 2, 7, 8, 13);
         quarter!(x, 3, 4, 9, 14);
     }
-    for (i, o) in out.iter_mut().enumerate() {
-        let (lo, hi) = (
-            add(x[2 * i], init[2 * i]),
-            add(x[2 * i + 1], init[2 * i + 1]),
-        );
-        for l in 0..PAD {
-            o[l] = lo[l] as u64 | ((hi[l] as u64) << 32);
+    for (o, (x, init)) in out.iter_mut().zip(x.into_iter().zip(init)) {
+        x.add(init).store(o);
+    }
+}
+
+/// Word `i` of lane `l` of a [`block`]: `x_{8·counter + i}`.
+#[inline(always)]
+fn word<const L: usize>(out: &[[u32; L]; 16], i: usize, l: usize) -> u64 {
+    u64::from(out[2 * i][l]) | (u64::from(out[2 * i + 1][l]) << 32)
+}
+
+/// Normal `j`'s retry words for one stream, block by block (see the module doc).
+struct Retry<'a> {
+    key: &'a [u32; 8],
+    stream: [[u32; 1]; 2],
+    j: u64,
+    b: u64,
+    words: [[u32; 1]; 16],
+    used: usize,
+}
+
+impl Retry<'_> {
+    fn next(&mut self) -> u64 {
+        if self.used == 8 {
+            block::<u32>(
+                &retry_key(self.key, self.b),
+                self.j,
+                &self.stream,
+                &mut self.words,
+            );
+            (self.b, self.used) = (self.b + 1, 0);
+        }
+        self.used += 1;
+        word(&self.words, self.used - 1, 0)
+    }
+}
+
+/// Normal `8·counter + i` of each lane's stream (`streams`: low and high words of the stream
+/// numbers) under `key`, from the lanes' [`block`] `counter`.
+#[inline(always)]
+pub(super) fn normals_of<const L: usize>(
+    key: &[u32; 8],
+    streams: &[[u32; L]; 2],
+    counter: u64,
+    block: &[[u32; L]; 16],
+    i: usize,
+    out: &mut [f64; L],
+) {
+    if ziggurat::fast(&block[2 * i], &block[2 * i + 1], out) {
+        return;
+    }
+    for l in 0..L {
+        let w = word(block, i, l);
+        if !ziggurat::accepted(w) {
+            let mut retry = Retry {
+                key,
+                stream: [[streams[0][l]], [streams[1][l]]],
+                j: 8 * counter + i as u64,
+                b: 0,
+                words: [[0]; 16],
+                used: 8,
+            };
+            out[l] = ziggurat::slow(w, || retry.next());
         }
     }
 }
 
-const ONE: u64 = 0x3ff0_0000_0000_0000;
-const MANTISSA: u64 = (1 << 52) - 1;
-/// `2⁵²` as bits: or-ing a small integer into its mantissa gives `2⁵² + n` exactly.
-const TWO52: u64 = 0x4330_0000_0000_0000;
-const SQRT2: f64 = std::f64::consts::SQRT_2;
-
-/// fdlibm's `log` constants: ln 2 in two parts and the minimax coefficients of `log(1+f)`.
-const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-const LG1: f64 = f64::from_bits(0x3fe5_5555_5555_5593);
-const LG2: f64 = f64::from_bits(0x3fd9_9999_9997_fa04);
-const LG3: f64 = f64::from_bits(0x3fd2_4924_9422_9359);
-const LG4: f64 = f64::from_bits(0x3fcc_71c5_1d8e_78af);
-const LG5: f64 = f64::from_bits(0x3fc7_4664_96cb_03de);
-const LG6: f64 = f64::from_bits(0x3fc3_9a09_d078_c69f);
-const LG7: f64 = f64::from_bits(0x3fc2_f112_df3e_5244);
-
-/// `1.5·2⁵²`, as in [`super::trig`].
-const ROUNDER: f64 = 6_755_399_441_055_744.0;
-
-/// Box–Muller on the lanes' `(a, b)`: `(n0, n1)`, as the module doc says.
-#[inline(always)]
-pub(super) fn box_muller<V: Vector>(
-    a: &[u64; PAD],
-    b: &[u64; PAD],
-    n0: &mut [f64; PAD],
-    n1: &mut [f64; PAD],
-) {
-    // u1 = 2^k·(1 + f) with 1 + f in [√2/2, √2): fdlibm's split, from the bits.
-    let (mut f, mut k, mut u2) = ([0.0; PAD], [0.0; PAD], [0.0; PAD]);
-    for l in 0..PAD {
-        let u1 = 2.0 - f64::from_bits(ONE | (a[l] >> 12)); // exact (Sterbenz): in (0, 1]
-        let bits = u1.to_bits();
-        let m = f64::from_bits((bits & MANTISSA) | ONE);
-        let e = f64::from_bits(TWO52 | (bits >> 52)) - (4_503_599_627_370_496.0 + 1023.0);
-        let big = m > SQRT2;
-        f[l] = if big { 0.5 * m } else { m } - 1.0; // exact
-        k[l] = if big { e + 1.0 } else { e };
-        u2[l] = f64::from_bits(ONE | (b[l] >> 12)) - 1.0; // exact: in [0, 1)
-    }
-    let c = V::splat;
-    for j in (0..PAD).step_by(V::WIDTH) {
-        let (f, k, u2) = (V::load(&f[j..]), V::load(&k[j..]), V::load(&u2[j..]));
-        // fdlibm's log: k ln 2 + log(1 + f), log(1 + f) = f − (f²/2 − s(f²/2 + R(s²))),
-        // s = f/(2 + f); within 1 ulp.
-        let s = f / (c(2.0) + f);
-        let z = s * s;
-        let w = z * z;
-        let t1 = w * (c(LG2) + w * (c(LG4) + w * c(LG6)));
-        let t2 = z * (c(LG1) + w * (c(LG3) + w * (c(LG5) + w * c(LG7))));
-        let r = t2 + t1;
-        let hfsq = c(0.5) * f * f;
-        let ln = k * c(LN2_HI) - ((hfsq - (s * (hfsq + r) + k * c(LN2_LO))) - f);
-        let rho = (c(-2.0) * ln).sqrt();
-        // 2πu2 = 2π(u2 − q/4) + qπ/2 with q the nearest quarter turn; u2 − q/4 is exact.
-        let t = c(4.0) * u2 + c(ROUNDER);
-        let q = t - c(ROUNDER);
-        let (sin_r, cos_r, _) = kernels((u2 - c(0.25) * q) * c(std::f64::consts::TAU));
-        let (sin_a, cos_a) = V::to_quadrant(t, sin_r, cos_r);
-        (rho * cos_a).store(&mut n0[j..]);
-        (rho * sin_a).store(&mut n1[j..]);
-    }
-}
-
 /// `n` consecutive normals of stream `sample` for `(seed, purpose)`, starting at normal 0: the
-/// numbers every lane draws (one lane of [`block`] and [`box_muller`]), for tests and for users
+/// numbers every lane draws (one lane of [`block`] and [`normals_of`]), for tests and for users
 /// who want to see the noise.
 pub fn normals(seed: u64, purpose: Purpose, sample: u64, n: usize) -> Vec<f64> {
     let key = key(seed, purpose);
-    let streams = [[sample as u32; PAD], [(sample >> 32) as u32; PAD]];
+    let streams = [[sample as u32], [(sample >> 32) as u32]];
     let mut out = Vec::with_capacity(n + 8);
     let mut counter = 0;
-    let mut x = [[0; PAD]; 8];
+    let mut x = [[0; 1]; 16];
     while out.len() < n {
-        block(&key, counter, &streams, &mut x);
-        for p in 0..4 {
-            let (mut n0, mut n1) = ([0.0; PAD], [0.0; PAD]);
-            box_muller::<f64>(&x[2 * p], &x[2 * p + 1], &mut n0, &mut n1);
-            out.extend([n0[0], n1[0]]);
+        block::<u32>(&key, counter, &streams, &mut x);
+        for i in 0..8 {
+            let mut z = [0.0];
+            normals_of(&key, &streams, counter, &x, i, &mut z);
+            out.push(z[0]);
         }
         counter += 1;
     }
@@ -216,6 +208,7 @@ pub fn normals(seed: u64, purpose: Purpose, sample: u64, n: usize) -> Vec<f64> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::reference_loop::Normals;
     use super::*;
     use crate::scenario::Stream;
     use rand_chacha::ChaCha8Rng;
@@ -241,12 +234,13 @@ mod tests {
                 .iter()
                 .map(|&s| rand_chacha(seed, purpose, s))
                 .collect();
-            let mut x = [[0; PAD]; 8];
+            let mut x = [[0; PAD]; 16];
             for counter in 0..5 {
-                block(&k, counter, &streams, &mut x);
+                block::<[u32; PAD]>(&k, counter, &streams, &mut x);
                 for i in 0..8 {
                     for (l, g) in want.iter_mut().enumerate() {
-                        assert_eq!(x[i][l], g.next_u64(), "block {counter} word {i} lane {l}");
+                        let w = word(&x, i, l);
+                        assert_eq!(w, g.next_u64(), "block {counter} word {i} lane {l}");
                     }
                 }
             }
@@ -262,58 +256,110 @@ mod tests {
         }
     }
 
-    /// Box–Muller with libm on the same 64-bit words.
-    fn libm_pair(a: u64, b: u64) -> (f64, f64) {
-        let u1 = 1.0 - (a >> 12) as f64 / (1u64 << 52) as f64;
-        let u2 = (b >> 12) as f64 / (1u64 << 52) as f64;
-        let rho = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        (rho * c, rho * s)
+    #[test]
+    fn one_lane_blocks_are_rand_chachas_words_too() {
+        let k = retry_key(&key(4, Purpose::Slip), 2);
+        let mut seed = [0u8; 32];
+        seed[..8].copy_from_slice(&4u64.to_le_bytes());
+        seed[8..16].copy_from_slice(&(Purpose::Slip as u64).to_le_bytes());
+        seed[16..24].copy_from_slice(&3u64.to_le_bytes());
+        let mut g = ChaCha8Rng::from_seed(seed);
+        g.set_stream(1 << 40);
+        g.set_word_pos(16 * 77);
+        let mut x = [[0; 1]; 16];
+        block::<u32>(&k, 77, &[[0], [1 << 8]], &mut x);
+        for i in 0..8 {
+            assert_eq!(word(&x, i, 0), g.next_u64());
+        }
+    }
+
+    /// Words of a stream whose normals include some from every path of the Ziggurat.
+    fn words(n: usize) -> Vec<u64> {
+        let mut g = rand_chacha(1, Purpose::Slip, 2);
+        (0..n).map(|_| g.next_u64()).collect()
     }
 
     #[test]
-    fn normals_are_box_muller_within_a_few_ulp_of_libm() {
-        let mut g = rand_chacha(3, Purpose::PoseNoise, 11);
-        let mut worst: f64 = 0.0;
-        let edge = [0, 1 << 12, u64::MAX, 1 << 63, (1 << 63) - 1, 0x5555 << 40];
-        for i in 0..200_000 {
-            let (a, b) = if i < 36 {
-                (edge[i / 6], edge[i % 6])
-            } else {
-                (g.next_u64(), g.next_u64())
-            };
-            let (mut n0, mut n1) = ([0.0; PAD], [0.0; PAD]);
-            box_muller::<f64>(&[a; PAD], &[b; PAD], &mut n0, &mut n1);
-            let (w0, w1) = libm_pair(a, b);
-            for (got, want) in [(n0[0], w0), (n1[0], w1)] {
-                // Against the scale of the radius: near a zero of sin or cos the angle's own
-                // rounding (2πu2 in libm's argument) dominates.
-                let rho = w0.hypot(w1).max(1e-3);
-                worst = worst.max((got - want).abs() / (rho * f64::EPSILON));
+    fn normals_are_the_reference_loops_ziggurat() {
+        // The reference builds its own strips with libm and draws its own retry words with
+        // rand_chacha: the same normals, up to the tables' rounding, which the recurrence of the
+        // strips amplifies toward the top ones (measured: 377 ulp at worst, 8e-14).
+        let n = 1_000_000;
+        for (seed, purpose, sample) in [(7, Purpose::PoseNoise, 3), (0, Purpose::Slip, 1 << 35)] {
+            let got = normals(seed, purpose, sample, n);
+            let mut want = Normals::new(seed, purpose, sample);
+            for (j, g) in got.iter().enumerate() {
+                let w = want.next();
+                let d = (g - w).abs() / (f64::EPSILON * w.abs().max(1.0));
+                assert!(d < 2000.0, "normal {j}: {g} against {w}");
             }
         }
-        assert!(worst <= 8.0, "worst {worst} ulp of the radius");
+        // The fallback runs as often as the strips say (0.43 % of words), tail included.
+        let w = words(n);
+        let slow = w.iter().filter(|&&w| !ziggurat::accepted(w)).count() as f64 / n as f64;
+        assert!((slow - 0.0043).abs() < 0.0005, "{slow}");
     }
 
     #[test]
-    fn vector_paths_draw_the_same_normals() {
-        let (a, b): ([u64; PAD], [u64; PAD]) = {
-            let mut g = rand_chacha(1, Purpose::Slip, 2);
-            (
-                std::array::from_fn(|_| g.next_u64()),
-                std::array::from_fn(|_| g.next_u64()),
-            )
-        };
-        let (mut s0, mut s1) = ([0.0; PAD], [0.0; PAD]);
-        box_muller::<f64>(&a, &b, &mut s0, &mut s1);
-        #[cfg(target_arch = "x86_64")]
-        {
-            use super::super::simd::{Pair, Sse2};
-            let (mut v0, mut v1) = ([0.0; PAD], [0.0; PAD]);
-            box_muller::<Pair<Sse2>>(&a, &b, &mut v0, &mut v1);
-            assert_eq!(v0.map(f64::to_bits), s0.map(f64::to_bits));
-            assert_eq!(v1.map(f64::to_bits), s1.map(f64::to_bits));
+    fn every_lane_draws_what_one_lane_draws() {
+        let w = words(4000);
+        let k = key(9, Purpose::PoseNoise);
+        let samples: [u64; PAD] = std::array::from_fn(|l| l as u64 * 0x1_0000_0001);
+        let streams = [samples.map(|s| s as u32), samples.map(|s| (s >> 32) as u32)];
+        let mut slow = 0;
+        for (r, row) in w.chunks_exact(PAD).enumerate() {
+            // The words as word 3 of a block `r` of 16 lanes, and of 16 blocks of one lane.
+            let mut block = [[0; PAD]; 16];
+            for (l, &w) in row.iter().enumerate() {
+                (block[6][l], block[7][l]) = (w as u32, (w >> 32) as u32);
+            }
+            let mut all = [0.0; PAD];
+            normals_of(&k, &streams, r as u64, &block, 3, &mut all);
+            for l in 0..PAD {
+                let mut one_block = [[0; 1]; 16];
+                (one_block[6][0], one_block[7][0]) = (block[6][l], block[7][l]);
+                let mut one = [0.0];
+                let stream = [[streams[0][l]], [streams[1][l]]];
+                normals_of(&k, &stream, r as u64, &one_block, 3, &mut one);
+                assert_eq!(all[l].to_bits(), one[0].to_bits(), "row {r} lane {l}");
+                slow += !ziggurat::accepted(row[l]) as usize;
+            }
         }
+        assert!(slow > 5, "the fallback ran {slow} times");
+    }
+
+    #[test]
+    fn the_tail_and_the_wedges_have_their_mass() {
+        // 10⁷ draws: |n| beyond R (the tail's own sampler) as often as 2·Φ(−R) says, and the
+        // histogram of |n| in bins of 0.05 (most bins hold wedges) within a χ² bound.
+        let n = 10_000_000;
+        let x = normals(11, Purpose::Slip, 5, n);
+        let cdf = |v: f64| 1.0 - erfc(v / std::f64::consts::SQRT_2); // P(|n| < v)
+        let beyond = x.iter().filter(|v| v.abs() > ziggurat::R).count() as f64;
+        let want = n as f64 * (1.0 - cdf(ziggurat::R));
+        assert!(
+            (beyond - want).abs() < 5.0 * want.sqrt(),
+            "{beyond} beyond R, want {want}"
+        );
+        let bins = 90;
+        let mut count = vec![0.0; bins];
+        for v in &x {
+            let b = (v.abs() / 0.05) as usize;
+            if b < bins {
+                count[b] += 1.0;
+            }
+        }
+        let chi2: f64 = (0..bins)
+            .map(|b| {
+                let e = n as f64 * (cdf(0.05 * (b + 1) as f64) - cdf(0.05 * b as f64));
+                (count[b] - e) * (count[b] - e) / e
+            })
+            .sum();
+        let dof = bins as f64;
+        assert!(
+            chi2 < dof + 6.0 * (2.0 * dof).sqrt(),
+            "χ² {chi2} on {bins} bins"
+        );
     }
 
     /// The Kolmogorov–Smirnov distance of `x` (sorted in place) from the standard normal CDF.

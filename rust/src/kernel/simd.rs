@@ -8,6 +8,7 @@
 //! creates them only inside functions compiled for that set and entered after the CPU reported it
 //! (see [`super::Path`]). That is the invariant every `SAFETY` comment below relies on.
 
+use super::words::Words;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// A vector of `WIDTH` doubles with a matching mask type.
@@ -24,6 +25,8 @@ pub(super) trait Vector:
         + BitOr<Output = Self::Mask>
         + Not<Output = Self::Mask>;
     const WIDTH: usize;
+    /// Sixteen lanes of `u32` on the same instruction set, for ChaCha.
+    type Words: Words<Lanes = [u32; 16]>;
     fn splat(x: f64) -> Self;
     /// The first `WIDTH` entries of `a`.
     fn load(a: &[f64]) -> Self;
@@ -36,8 +39,6 @@ pub(super) trait Vector:
         Self::select(m, self, old).store(a)
     }
     fn abs(self) -> Self;
-    /// The correctly rounded square root (IEEE), the same on every instruction set.
-    fn sqrt(self) -> Self;
     fn lt(self, o: Self) -> Self::Mask;
     fn le(self, o: Self) -> Self::Mask;
     fn eq(self, o: Self) -> Self::Mask;
@@ -72,6 +73,7 @@ pub(super) trait Vector:
 impl Vector for f64 {
     type Mask = bool;
     const WIDTH: usize = 1;
+    type Words = [u32; 16];
     #[inline(always)]
     fn splat(x: f64) -> Self {
         x
@@ -87,10 +89,6 @@ impl Vector for f64 {
     #[inline(always)]
     fn abs(self) -> Self {
         f64::abs(self)
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f64::sqrt(self)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> bool {
@@ -202,6 +200,7 @@ pub(super) use x86::{Avx2, Avx512, Sse2};
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
+    use super::super::words::{Avx2Words, Avx512Words, Sse2Words};
     use super::*;
     use std::arch::x86_64::*;
 
@@ -231,6 +230,7 @@ mod x86 {
     impl Vector for Sse2 {
         type Mask = Sse2Mask;
         const WIDTH: usize = 2;
+        type Words = Sse2Words;
         #[inline(always)]
         fn splat(x: f64) -> Self {
             // SAFETY: see the module comment.
@@ -252,11 +252,6 @@ mod x86 {
         fn abs(self) -> Self {
             // SAFETY: see the module comment.
             Self(unsafe { _mm_andnot_pd(_mm_set1_pd(-0.0), self.0) })
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            // SAFETY: see the module comment.
-            Self(unsafe { _mm_sqrt_pd(self.0) })
         }
         #[inline(always)]
         fn lt(self, o: Self) -> Sse2Mask {
@@ -316,6 +311,7 @@ mod x86 {
     impl Vector for Avx2 {
         type Mask = Avx2Mask;
         const WIDTH: usize = 4;
+        type Words = Avx2Words;
         #[inline(always)]
         fn splat(x: f64) -> Self {
             // SAFETY: see the module comment.
@@ -337,11 +333,6 @@ mod x86 {
         fn abs(self) -> Self {
             // SAFETY: see the module comment.
             Self(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            // SAFETY: see the module comment.
-            Self(unsafe { _mm256_sqrt_pd(self.0) })
         }
         #[inline(always)]
         fn lt(self, o: Self) -> Avx2Mask {
@@ -449,6 +440,7 @@ mod x86 {
     impl Vector for Avx512 {
         type Mask = Avx512Mask;
         const WIDTH: usize = 8;
+        type Words = Avx512Words;
         #[inline(always)]
         fn splat(x: f64) -> Self {
             // SAFETY: see the module comment.
@@ -477,11 +469,6 @@ mod x86 {
         fn abs(self) -> Self {
             // SAFETY: see the module comment.
             Self(unsafe { _mm512_abs_pd(self.0) })
-        }
-        #[inline(always)]
-        fn sqrt(self) -> Self {
-            // SAFETY: see the module comment.
-            Self(unsafe { _mm512_sqrt_pd(self.0) })
         }
         #[inline(always)]
         fn lt(self, o: Self) -> Avx512Mask {
@@ -594,6 +581,7 @@ impl<M: Not<Output = M>> Not for PairMask<M> {
 impl<V: Vector> Vector for Pair<V> {
     type Mask = PairMask<V::Mask>;
     const WIDTH: usize = 2 * V::WIDTH;
+    type Words = V::Words;
     #[inline(always)]
     fn splat(x: f64) -> Self {
         Pair(V::splat(x), V::splat(x))
@@ -615,10 +603,6 @@ impl<V: Vector> Vector for Pair<V> {
     #[inline(always)]
     fn abs(self) -> Self {
         Pair(self.0.abs(), self.1.abs())
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        Pair(self.0.sqrt(), self.1.sqrt())
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Self::Mask {
