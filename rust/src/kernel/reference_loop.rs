@@ -14,15 +14,15 @@ use rand_core::{Rng, SeedableRng};
 use std::collections::VecDeque;
 
 /// The Ziggurat's strips as [`super::ziggurat`] documents them, built here with libm from the
-/// formulas: `x_0 … x_1024` and `v`.
+/// formulas: `x_0 … x_2048` and `v`.
 struct Strips {
     x: Vec<f64>,
     v: f64,
 }
 
 /// The tail beyond the Ziggurat's `R`, its strip count, and its strips.
-const R: f64 = 4.038_849_846_1;
-const LAYERS: usize = 1024;
+const R: f64 = 4.216_370_409_5;
+const LAYERS: usize = 2048;
 /// `∫_r^∞ exp(−t²/2) dt` by Simpson's rule on `[r, r + 12]` with `h = 1e-4` (the truncation
 /// error is below 1e-15 relative at `r ≈ 4`), summed with Kahan's compensation.
 pub(crate) fn tail_mass(r: f64) -> f64 {
@@ -103,8 +103,8 @@ impl Normals {
         let f = |x: f64| (-0.5 * x * x).exp();
         let s = &*STRIPS;
         loop {
-            let i = (w & 1023) as usize;
-            let sign = if w & 1024 != 0 { -1.0 } else { 1.0 };
+            let i = (w & 2047) as usize;
+            let sign = if w & 2048 != 0 { -1.0 } else { 1.0 };
             let z = unit(w) * s.x[i];
             if z < s.x[i + 1] {
                 return sign * z;

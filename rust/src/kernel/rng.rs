@@ -10,7 +10,7 @@
 //! ChaCha8 evaluation on 16-lane vectors of `u32` makes one block for each of 16 rollouts.
 //!
 //! **Normals.** Normal `j` of a stream is the Ziggurat on word `x_j` (see [`super::ziggurat`] for
-//! the bits). The 0.43 % of words it does not accept at once draw their further words from a
+//! the bits). The 0.23 % of words it does not accept at once draw their further words from a
 //! stream of their own, so that no lane's normal depends on another's: normal `j`'s retry words
 //! are, in order, the words of block `j` of ChaCha8 keyed by `(seed, purpose, 1 + b)` (the 64-bit
 //! `1 + b` in the key's bytes 16–23, zero in [`key`]) on stream `s`, for `b = 0, 1, …` (8 words a
@@ -165,22 +165,19 @@ pub(super) fn normals_of<const L: usize>(
     i: usize,
     out: &mut [f64; L],
 ) {
-    if ziggurat::fast(&block[2 * i], &block[2 * i + 1], out) {
-        return;
-    }
-    for l in 0..L {
-        let w = word(block, i, l);
-        if !ziggurat::accepted(w) {
-            let mut retry = Retry {
-                key,
-                stream: [[streams[0][l]], [streams[1][l]]],
-                j: 8 * counter + i as u64,
-                b: 0,
-                words: [[0]; 16],
-                used: 8,
-            };
-            out[l] = ziggurat::slow(w, || retry.next());
-        }
+    let mut rejected = ziggurat::fast(&block[2 * i], &block[2 * i + 1], out);
+    while rejected != 0 {
+        let l = rejected.trailing_zeros() as usize;
+        rejected &= rejected - 1;
+        let mut retry = Retry {
+            key,
+            stream: [[streams[0][l]], [streams[1][l]]],
+            j: 8 * counter + i as u64,
+            b: 0,
+            words: [[0]; 16],
+            used: 8,
+        };
+        out[l] = ziggurat::slow(word(block, i, l), || retry.next());
     }
 }
 
@@ -294,10 +291,10 @@ mod tests {
                 assert!(d < 2000.0, "normal {j}: {g} against {w}");
             }
         }
-        // The fallback runs as often as the strips say (0.43 % of words), tail included.
+        // The fallback runs as often as the strips say (0.23 % of words), tail included.
         let w = words(n);
         let slow = w.iter().filter(|&&w| !ziggurat::accepted(w)).count() as f64 / n as f64;
-        assert!((slow - 0.0043).abs() < 0.0005, "{slow}");
+        assert!((slow - 0.00227).abs() < 0.0003, "{slow}");
     }
 
     #[test]

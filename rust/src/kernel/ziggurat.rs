@@ -1,15 +1,15 @@
 //! Standard normals from 64-bit words by the Ziggurat method (Marsaglia & Tsang 2000, with the
 //! independent retries of Doornik 2005): [`LAYERS`] horizontal strips of equal area `v` cover the
 //! density `f(x) = exp(−x²/2)` on `x ≥ 0`; a word picks a strip, a sign and a uniform `u`, and
-//! `z = u·x_i` is accepted at once when it lies under the strip above (`u < x_{i+1}/x_i`, 99.6 % of
+//! `z = u·x_i` is accepted at once when it lies under the strip above (`u < x_{i+1}/x_i`, 99.8 % of
 //! words): a table lookup, a multiply and a compare per lane. The rest — the wedge of a strip
 //! beside the curve, and the base strip's overhang that stands for the tail beyond [`R`] — go to
 //! [`slow`], which rejects or accepts with further words. The result is an exact standard normal
 //! up to the resolution of the 52-bit `u` (and the rounding of `x_i` and of `log` in the rare
 //! wedge test).
 //!
-//! **A word** `w`: bits 0–9 the strip `i`, bit 10 the sign, bits 12–63 `u = ⌊w/2¹²⌋·2⁻⁵²` in
-//! `[0, 1)` (bit 11 is unused).
+//! **A word** `w`: bits 0–10 the strip `i`, bit 11 the sign, bits 12–63 `u = ⌊w/2¹²⌋·2⁻⁵²` in
+//! `[0, 1)`.
 //!
 //! **The tables** are built at compile time from the formulas, in plain IEEE arithmetic (this
 //! file's own `exp`, `ln` and `sqrt`), so they are the same on every machine: `v = R f(R) + T(R)`
@@ -17,19 +17,20 @@
 //! width), `x_1 = R`, `x_{i+1} = f⁻¹(f(x_i) + v/x_i)`, `x_LAYERS = 0`. Strip `i ≥ 1` is the box
 //! `[0, x_i] × [f(x_i), f(x_i) + v/x_i]`, of area `v` exactly by construction; `R` is chosen a
 //! little below the value that closes the recurrence exactly, so that the top strip's box reaches
-//! above `f(0) = 1` (by 5e-8 of its area: those points are rejected like any outside the curve)
+//! above `f(0) = 1` (by 1e-7 of its area: those points are rejected like any outside the curve)
 //! rather than short of it.
 
 // Lane loops index several arrays by the same lane: written as index loops for the vectoriser.
 #![allow(clippy::needless_range_loop)]
 
-/// Strips: a 16 KB table for the common case, 0.43 % of words to [`slow`] (256 strips: 1.5 %).
+/// Strips: a 32 KB table for the common case, 0.23 % of words to [`slow`] (1024 strips: 0.43 %,
+/// 256: 1.5 %; the fallback's retry block costs several hundred instructions).
 const LAYERS: usize = 1 << LAYER_BITS;
-const LAYER_BITS: u32 = 10;
+const LAYER_BITS: u32 = 11;
 const LAYER_MASK: u64 = (LAYERS - 1) as u64;
-/// Where the tail begins: 1e-11 below the root of the closure for 1024 strips, 4.038849846109504
+/// Where the tail begins: 1e-11 below the root of the closure for 2048 strips, 4.216370409511896
 /// (see the module doc).
-pub(super) const R: f64 = 4.038_849_846_1;
+pub(super) const R: f64 = 4.216_370_409_5;
 
 const ONE: u64 = 0x3ff0_0000_0000_0000;
 const MANTISSA: u64 = (1 << 52) - 1;
@@ -168,23 +169,23 @@ fn signed(z: f64, w: u64) -> f64 {
 }
 
 /// The common case for each lane's word, given as its low and high halves: `out` the normal
-/// where the word is accepted at once (elsewhere a value to be replaced); whether every lane's
-/// was.
+/// where the word is accepted at once (elsewhere a value to be replaced); the lanes whose words
+/// were not, as bits (lane `l` is bit `l`; `L ≤ 32`).
 #[inline(always)]
-pub(super) fn fast<const L: usize>(lo: &[u32; L], hi: &[u32; L], out: &mut [f64; L]) -> bool {
-    let mut rejected = false;
+pub(super) fn fast<const L: usize>(lo: &[u32; L], hi: &[u32; L], out: &mut [f64; L]) -> u32 {
+    let mut rejected = 0;
     for l in 0..L {
         let w = u64::from(lo[l]) | (u64::from(hi[l]) << 32);
         let [ratio, width] = TABLES.fast[(lo[l] & LAYER_MASK as u32) as usize];
         let u = uniform(w);
         out[l] = signed(u * width, w);
-        rejected |= u >= ratio;
+        rejected |= u32::from(u >= ratio) << l;
     }
-    !rejected
+    rejected
 }
 
 /// Whether [`fast`] accepts word `w`.
-#[inline(always)]
+#[cfg(test)]
 pub(super) fn accepted(w: u64) -> bool {
     uniform(w) < TABLES.fast[(w & LAYER_MASK) as usize][0]
 }
