@@ -128,29 +128,99 @@ fn word<const L: usize>(out: &[[u32; L]; 16], i: usize, l: usize) -> u64 {
     u64::from(out[2 * i][l]) | (u64::from(out[2 * i + 1][l]) << 32)
 }
 
+/// Block `counter` of ChaCha8 under `key` on one stream: its words `x_{8·counter} …`, as
+/// [`block`] gives them for a lane. For the retries, one lane at a time: SSE2 (every x86-64)
+/// turns the whole state in four registers, the textbook single-block form, at under half the
+/// instructions of the scalar one.
+#[cfg(target_arch = "x86_64")]
+fn one_block(key: &[u32; 8], counter: u64, stream: u64) -> [u64; 8] {
+    use std::arch::x86_64::*;
+    macro_rules! rotl {
+        ($x:expr, $l:literal, $r:literal) => {
+            _mm_or_si128(_mm_slli_epi32::<$l>($x), _mm_srli_epi32::<$r>($x))
+        };
+    }
+    macro_rules! quarter_rows {
+        ($a:ident, $b:ident, $c:ident, $d:ident) => {
+            $a = _mm_add_epi32($a, $b);
+            $d = rotl!(_mm_xor_si128($d, $a), 16, 16);
+            $c = _mm_add_epi32($c, $d);
+            $b = rotl!(_mm_xor_si128($b, $c), 12, 20);
+            $a = _mm_add_epi32($a, $b);
+            $d = rotl!(_mm_xor_si128($d, $a), 8, 24);
+            $c = _mm_add_epi32($c, $d);
+            $b = rotl!(_mm_xor_si128($b, $c), 7, 25);
+        };
+    }
+    let rows: [[u32; 4]; 4] = [
+        SIGMA,
+        [key[0], key[1], key[2], key[3]],
+        [key[4], key[5], key[6], key[7]],
+        [
+            counter as u32,
+            (counter >> 32) as u32,
+            stream as u32,
+            (stream >> 32) as u32,
+        ],
+    ];
+    let mut out = [0u64; 8];
+    // SAFETY: SSE2 is part of x86-64; every load and store is of 16 bytes within its array.
+    unsafe {
+        let init = rows.map(|r| _mm_loadu_si128(r.as_ptr().cast()));
+        let [mut a, mut b, mut c, mut d] = init;
+        for _ in 0..4 {
+            quarter_rows!(a, b, c, d);
+            // The diagonals into columns and back.
+            (b, c, d) = (
+                _mm_shuffle_epi32::<0x39>(b),
+                _mm_shuffle_epi32::<0x4e>(c),
+                _mm_shuffle_epi32::<0x93>(d),
+            );
+            quarter_rows!(a, b, c, d);
+            (b, c, d) = (
+                _mm_shuffle_epi32::<0x93>(b),
+                _mm_shuffle_epi32::<0x4e>(c),
+                _mm_shuffle_epi32::<0x39>(d),
+            );
+        }
+        for (r, (x, x0)) in [a, b, c, d].into_iter().zip(init).enumerate() {
+            _mm_storeu_si128(out[2 * r..].as_mut_ptr().cast(), _mm_add_epi32(x, x0));
+        }
+    }
+    out
+}
+
+/// See the x86-64 form.
+#[cfg(not(target_arch = "x86_64"))]
+fn one_block(key: &[u32; 8], counter: u64, stream: u64) -> [u64; 8] {
+    let mut x = [[0; 1]; 16];
+    block::<u32>(
+        key,
+        counter,
+        &[[stream as u32], [(stream >> 32) as u32]],
+        &mut x,
+    );
+    std::array::from_fn(|i| word(&x, i, 0))
+}
+
 /// Normal `j`'s retry words for one stream, block by block (see the module doc).
 struct Retry<'a> {
     key: &'a [u32; 8],
-    stream: [[u32; 1]; 2],
+    stream: u64,
     j: u64,
     b: u64,
-    words: [[u32; 1]; 16],
+    words: [u64; 8],
     used: usize,
 }
 
 impl Retry<'_> {
     fn next(&mut self) -> u64 {
         if self.used == 8 {
-            block::<u32>(
-                &retry_key(self.key, self.b),
-                self.j,
-                &self.stream,
-                &mut self.words,
-            );
+            self.words = one_block(&retry_key(self.key, self.b), self.j, self.stream);
             (self.b, self.used) = (self.b + 1, 0);
         }
         self.used += 1;
-        word(&self.words, self.used - 1, 0)
+        self.words[self.used - 1]
     }
 }
 
@@ -171,10 +241,10 @@ pub(super) fn normals_of<const L: usize>(
         rejected &= rejected - 1;
         let mut retry = Retry {
             key,
-            stream: [[streams[0][l]], [streams[1][l]]],
+            stream: u64::from(streams[0][l]) | (u64::from(streams[1][l]) << 32),
             j: 8 * counter + i as u64,
             b: 0,
-            words: [[0]; 16],
+            words: [0; 8],
             used: 8,
         };
         out[l] = ziggurat::slow(word(block, i, l), || retry.next());
@@ -265,8 +335,11 @@ mod tests {
         g.set_word_pos(16 * 77);
         let mut x = [[0; 1]; 16];
         block::<u32>(&k, 77, &[[0], [1 << 8]], &mut x);
+        let one = one_block(&k, 77, 1 << 40);
         for i in 0..8 {
-            assert_eq!(word(&x, i, 0), g.next_u64());
+            let w = g.next_u64();
+            assert_eq!(word(&x, i, 0), w);
+            assert_eq!(one[i], w);
         }
     }
 
