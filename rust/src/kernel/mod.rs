@@ -19,9 +19,11 @@
 //! previous kernel, which had none of these branches, 74.8; this one 80.9, with the six branches
 //! and the wheel-speed term of σ that `Robot::small()` now has (~1 of the 6) — so a branch costs
 //! well under an instruction per robot-step, and compiling them as const generics would multiply
-//! the copies (and the build time) for nothing. The cases themselves: lag 83.5, delay and
-//! mismatch 100.8, record 112.0, slip 154.6, pose noise 237.2, all three 313.2 — the normals'
-//! ChaCha8 and Box–Muller, not the switches, are what a noisy step costs. Laws and plant
+//! the copies (and the build time) for nothing. The cases themselves (re-measured with the
+//! Ziggurat normals, plain 82.7 in that build): lag 85.3, delay and mismatch 102.9, record
+//! 114.4, slip 135.0, pose noise 209.0, all three 263.5 (with Box–Muller: slip 155.0, pose noise
+//! 237.4, all three 312.0) — the normals' ChaCha8 words and Ziggurat, not the switches, are what
+//! a noisy step costs. Laws and plant
 //! features added later follow the same rule: a const generic only where a measured count shows
 //! the branch costs, a uniform run-time branch everywhere else, so the matrix grows additively.
 //!

@@ -350,8 +350,8 @@ fn noises() -> [Noise; 4] {
     [pose, slip, lag, all]
 }
 
-/// With every disturbance, the lanes agree with the reference loop (its own ChaCha8 and libm's
-/// Box–Muller) to rounding: the same normals reach the same steps.
+/// With every disturbance, the lanes agree with the reference loop (rand_chacha's words and its
+/// own libm Ziggurat) to rounding: the same normals reach the same steps.
 #[test]
 fn noisy_rollouts_agree_with_the_reference_loop() {
     let r = fig8();
