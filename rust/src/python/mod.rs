@@ -5,6 +5,7 @@
 mod analysis;
 mod feasibility;
 mod objects;
+mod record;
 mod scenario;
 mod simulate;
 
