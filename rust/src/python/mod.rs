@@ -5,7 +5,6 @@
 mod analysis;
 mod feasibility;
 mod objects;
-mod record;
 mod scenario;
 mod simulate;
 

@@ -2,14 +2,13 @@
 //! with the GIL released, in blocks so that Ctrl-C is seen between them.
 
 use super::objects::{PyReference, PyRobot};
-use super::record::Zeroed;
 use super::{slice2, InputError};
 use crate::control::{Gains, Law};
 use crate::engine;
 use crate::robot::Robot;
 use crate::rollout::{Batch, Config, Criteria, Noise, Outcome, Plant};
 use crate::stats::{grid_stats as grid_stats_core, CellStats};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -144,15 +143,22 @@ pub fn simulate<'py>(
     }
     let n = reference.steps();
     let mut outcomes = vec![Outcome::default(); b];
-    // The record goes straight into the returned arrays (see `record`).
-    let mut rec_memory = if record {
-        Some((Zeroed::new(b * 3 * (n + 1))?, Zeroed::new(b * 2 * n)?))
-    } else {
-        None
+    // The record goes straight into the returned arrays. NumPy asks for huge pages for large
+    // arrays (madvise), so the lanes' first writes fault once per 2 MB rather than once per
+    // 4 KB, which on this project's machines took longer than the rollouts themselves.
+    let rec_arrays = record.then(|| {
+        (
+            PyArray3::<f64>::zeros(py, [b, n + 1, 3], false),
+            PyArray3::<f64>::zeros(py, [b, n, 2], false),
+        )
+    });
+    let mut rec_views = rec_arrays
+        .as_ref()
+        .map(|(p, i)| (p.readwrite(), i.readwrite()));
+    let mut rec_slices = match rec_views.as_mut() {
+        Some((p, i)) => Some((p.as_slice_mut()?, i.as_slice_mut()?)),
+        None => None,
     };
-    let mut rec_slices = rec_memory
-        .as_mut()
-        .map(|(p, i)| (p.slice_mut(), i.slice_mut()));
     let block = (BLOCK_STEPS / n).max(1);
     let mut start = 0;
     while start < b {
@@ -184,9 +190,10 @@ pub fn simulate<'py>(
     let flag = |f: fn(&Outcome) -> bool| PyArray1::from_vec(py, outcomes.iter().map(f).collect());
     d.set_item("diverged", flag(|o| o.diverged))?;
     d.set_item("converged", flag(|o| o.converged))?;
-    if let Some((poses, inputs)) = rec_memory {
-        d.set_item("poses", poses.into_array(py, [b, n + 1, 3])?)?;
-        d.set_item("inputs", inputs.into_array(py, [b, n, 2])?)?;
+    drop(rec_views);
+    if let Some((poses, inputs)) = rec_arrays {
+        d.set_item("poses", poses)?;
+        d.set_item("inputs", inputs)?;
     }
     Ok(d)
 }
