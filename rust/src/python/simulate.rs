@@ -8,7 +8,7 @@ use crate::engine;
 use crate::robot::Robot;
 use crate::rollout::{Batch, Config, Criteria, Noise, Outcome, Plant};
 use crate::stats::{grid_stats as grid_stats_core, CellStats};
-use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray2};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -143,31 +143,21 @@ pub fn simulate<'py>(
     }
     let n = reference.steps();
     let mut outcomes = vec![Outcome::default(); b];
-    // The record goes straight into the returned arrays. NumPy asks for huge pages for large
-    // arrays (madvise), so the lanes' first writes fault once per 2 MB rather than once per
-    // 4 KB, which on this project's machines took longer than the rollouts themselves.
-    let rec_arrays = record.then(|| {
-        (
-            PyArray3::<f64>::zeros(py, [b, n + 1, 3], false),
-            PyArray3::<f64>::zeros(py, [b, n, 2], false),
-        )
-    });
-    let mut rec_views = rec_arrays
-        .as_ref()
-        .map(|(p, i)| (p.readwrite(), i.readwrite()));
-    let mut rec_slices = match rec_views.as_mut() {
-        Some((p, i)) => Some((p.as_slice_mut()?, i.as_slice_mut()?)),
-        None => None,
+    let mut rec_poses = if record {
+        vec![0.0; b * 3 * (n + 1)]
+    } else {
+        vec![]
     };
+    let mut rec_inputs = if record { vec![0.0; b * 2 * n] } else { vec![] };
     let block = (BLOCK_STEPS / n).max(1);
     let mut start = 0;
     while start < b {
         let end = (start + block).min(b);
         let out = &mut outcomes[start..end];
-        let rec = rec_slices.as_mut().map(|(p, i)| {
+        let rec = record.then(|| {
             (
-                &mut p[start * 3 * (n + 1)..end * 3 * (n + 1)],
-                &mut i[start * 2 * n..end * 2 * n],
+                &mut rec_poses[start * 3 * (n + 1)..end * 3 * (n + 1)],
+                &mut rec_inputs[start * 2 * n..end * 2 * n],
             )
         });
         let (reference, cfg, batch) = (&*reference, &cfg, &batch);
@@ -190,10 +180,15 @@ pub fn simulate<'py>(
     let flag = |f: fn(&Outcome) -> bool| PyArray1::from_vec(py, outcomes.iter().map(f).collect());
     d.set_item("diverged", flag(|o| o.diverged))?;
     d.set_item("converged", flag(|o| o.converged))?;
-    drop(rec_views);
-    if let Some((poses, inputs)) = rec_arrays {
-        d.set_item("poses", poses)?;
-        d.set_item("inputs", inputs)?;
+    if record {
+        d.set_item(
+            "poses",
+            PyArray1::from_vec(py, rec_poses).reshape([b, n + 1, 3])?,
+        )?;
+        d.set_item(
+            "inputs",
+            PyArray1::from_vec(py, rec_inputs).reshape([b, n, 2])?,
+        )?;
     }
     Ok(d)
 }
