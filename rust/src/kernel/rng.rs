@@ -1,6 +1,6 @@
 //! Random normals in the lanes: ChaCha8 for 16 streams at once, and the Ziggurat of
-//! [`super::ziggurat`] on its words, so that a noisy rollout costs little more than a plain one
-//! and gives the same bits on every CPU path.
+//! [`super::ziggurat`] on its words, so that the noise is drawn in the lanes, a few cycles a
+//! normal, with the same bits on every CPU path.
 //!
 //! **Streams.** Sample `s`'s numbers for a purpose (pose noise, slip) are the 64-bit outputs
 //! `x_0, x_1, …` of ChaCha8 keyed by `(seed, purpose)` on stream `s` — exactly what
@@ -18,10 +18,10 @@
 //! of the pose-noise stream (x, y, θ) and `n_{2k}, n_{2k+1}` of the slip stream (right, left
 //! wheel).
 //!
-//! Integer work is written as loops over the lanes' arrays, which the compiler vectorises inside
-//! each instruction set's function (`u32` adds, xors and rotates; `u64` shifts and ors; the
-//! table lookups): exact, so vectorised or not it gives the same bits, and so is the one multiply
-//! of an accepted normal.
+//! ChaCha's rows are each instruction set's [`Words`] (`u32` adds, xors and rotates); the
+//! Ziggurat's integer work and table lookups are loops over the lanes' arrays, which the
+//! compiler vectorises inside each instruction set's function. All of it is exact, and so is the
+//! one multiply of an accepted normal: every path gives the same bits.
 
 // Lane loops index several arrays by the same lane: written as index loops for the vectoriser.
 #![allow(clippy::needless_range_loop)]
