@@ -313,7 +313,7 @@ def test_warns_when_the_tuned_gains_do_not_bring_every_scenario_home() -> None:
         r = small_tune(robot=slow, budget=10)
     assert r.table[0].converged_fraction == 0.0
     assert r.warnings[0].startswith("no held-out scenario converged")
-    assert any(t.startswith("the map: no scenario converged") for t in r.warnings)
+    assert any(t.startswith("the starting map: no scenario converged") for t in r.warnings)
 
 
 def test_a_peer_law_s_constants_are_tuned_one_call_per_candidate(

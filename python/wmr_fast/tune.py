@@ -573,7 +573,12 @@ def tune(
     )  # fmt: skip
     best = best_cell(ds)
     map_gains = best_gains(ds, best)
-    cautions = [f"the map: {text}" for text in best_cell_warnings(ds, best)]
+    # The map's own cautions, without its advice to widen a sweep's flags: the search below is
+    # not bounded by the map's grid.
+    cautions = [
+        f"the starting map: {text.split('; try a wider range')[0]}"
+        for text in best_cell_warnings(ds, best)
+    ]
     t_map = time.perf_counter()
 
     space = law_space or _Space(
