@@ -621,9 +621,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     xn, yn = ds.names
     # The best cell's law: the map's, with the best values of any of its own parameters.
     law = Law(**_attr(ds, "law"))
-    for name in (xn, yn):
-        if name in law.params():
-            law = law.with_param(name, float(best[name]))
+    law = law.with_params({n: float(best[n]) for n in (xn, yn) if n in law.params()})
     law_out = {"name": law.name, **law.params()}
     best_out: dict[str, Any] = {
         **best,

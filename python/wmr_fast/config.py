@@ -159,6 +159,13 @@ class Law:
             return replace(self, g=value)
         return replace(self, b=value)
 
+    def with_params(self, values: dict[str, float]) -> Law:
+        """This law with several constants changed (:meth:`with_param` for each)."""
+        law = self
+        for name, value in values.items():
+            law = law.with_param(name, value)
+        return law
+
     def core_kwargs(self) -> dict[str, object]:
         """The keyword arguments of the extension's functions for this law."""
         return {

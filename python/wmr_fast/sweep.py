@@ -94,12 +94,13 @@ class TileJob:
             return [(self.options, np.arange(rows.shape[0]))]
         assert self.law is not None
         params = rows[:, 6:]
-        keys, inverse = np.unique(params, axis=0, return_inverse=True)
+        keys, first, inverse = np.unique(
+            params, axis=0, return_index=True, return_inverse=True
+        )
         out = []
-        for g, key in enumerate(keys):
-            law = self.law
-            for name, value in zip(self.law_axes, key, strict=True):
-                law = law.with_param(name, float(value))
+        for g in np.argsort(first):  # in the order the laws first appear
+            key = keys[g]
+            law = self.law.with_params(dict(zip(self.law_axes, map(float, key), strict=True)))
             out.append(({**self.options, **law.core_kwargs()}, np.flatnonzero(inverse == g)))
         return out
 

@@ -211,15 +211,20 @@ def tail_ise(ise: Any) -> F64:
 
 
 def run_population(job: TileJob, gains: F64) -> dict[str, F64]:
-    """Rollouts of candidate rows ``(C, 6)`` against the job's ``S`` scenarios in one Rust call:
+    """Rollouts of candidate rows ``(C, 6)`` (with ``job.law_axes``, the law's constants after
+    the gains) against the job's ``S`` scenarios, one Rust call per distinct law:
     ``converged``, ``ise`` and ``saturated_fraction``, each ``(C, S)``."""
-    out = _core.simulate(
-        job.reference, np.ascontiguousarray(gains), job.poses, grid=True, threads=job.threads,
-        plant=job.plant, **job.options,
-    )  # fmt: skip
-    shape = (gains.shape[0], job.poses.shape[0])
     keys = ("converged", "ise", "saturated_fraction")
-    return {k: np.asarray(out[k]).reshape(shape) for k in keys}
+    res: dict[str, F64] = {}
+    for opts, idx in job.groups(gains):
+        out = _core.simulate(
+            job.reference, np.ascontiguousarray(gains[idx, :6]), job.poses, grid=True,
+            threads=job.threads, plant=job.plant, **opts,
+        )  # fmt: skip
+        for k in keys:
+            v = np.asarray(out[k]).reshape(idx.size, job.poses.shape[0])
+            res.setdefault(k, np.empty((gains.shape[0], v.shape[1]), v.dtype))[idx] = v
+    return res
 
 
 def _evaluate(executor: Any, job: TileJob, gains: F64, key: str) -> dict[str, F64]:
@@ -242,56 +247,58 @@ def _evaluate(executor: Any, job: TileJob, gains: F64, key: str) -> dict[str, F6
 
 
 def _params(params: Any) -> tuple[str, ...]:
-    if params is None:
-        return DEFAULT_PARAMS
-    if isinstance(params, str) or not isinstance(params, (list, tuple)):
-        raise TypeError(
-            f"params: expected a list of gain names such as ['k11', 'k22', 'k23'], "
-            f"got {type(params).__name__} {params!r}"
-        )
-    if not params:
-        raise ValueError("params: give at least one gain to tune")
-    out: list[str] = []
-    for name in params:
-        if not isinstance(name, str):
-            raise TypeError(f"params: a name must be a str, got {type(name).__name__} {name!r}")
-        if name not in GAIN_NAMES:
-            close = difflib.get_close_matches(name, GAIN_NAMES, n=1, cutoff=0.6)
-            hint = f" (did you mean {close[0]}?)" if close else ""
-            raise ValueError(
-                f"params: unknown gain {name!r}{hint}; the linear law's gains are "
-                f"{', '.join(GAIN_NAMES)}"
-            )
-        if name in out:
-            raise ValueError(f"params: {name!r} given twice")
-        out.append(name)
-    return tuple(out)
+    return _names(
+        params,
+        GAIN_NAMES,
+        DEFAULT_PARAMS,
+        example="a list of gain names such as ['k11', 'k22', 'k23']",
+        empty="give at least one gain to tune",
+        unknown=lambda name, hint: (
+            f"unknown gain {name!r}{hint}; the linear law's gains are {', '.join(GAIN_NAMES)}"
+        ),
+    )
 
 
 def _law_params(law: Law, params: Any) -> tuple[str, ...]:
     """The constants of ``law`` to tune (default all of them)."""
     own = LAW_PARAMETERS[law.name]
+    return _names(
+        params,
+        own,
+        own,
+        example=f"a list of the {law.name!r} law's constants such as {list(own)}",
+        empty="give at least one constant to tune",
+        unknown=lambda name, hint: (
+            f"{name!r} is not a {'gain' if name in GAIN_NAMES else 'constant'} the "
+            f"{law.name!r} law tunes{hint}; its constants are {', '.join(own)}"
+        ),
+    )
+
+
+def _names(
+    params: Any,
+    allowed: tuple[str, ...],
+    default: tuple[str, ...],
+    *,
+    example: str,
+    empty: str,
+    unknown: Any,
+) -> tuple[str, ...]:
+    """``params`` checked: distinct names of ``allowed`` (``default`` when None)."""
     if params is None:
-        return own
+        return default
     if isinstance(params, str) or not isinstance(params, (list, tuple)):
-        raise TypeError(
-            f"params: expected a list of the {law.name!r} law's constants such as "
-            f"{list(own)}, got {type(params).__name__} {params!r}"
-        )
+        raise TypeError(f"params: expected {example}, got {type(params).__name__} {params!r}")
     if not params:
-        raise ValueError("params: give at least one constant to tune")
+        raise ValueError(f"params: {empty}")
     out: list[str] = []
     for name in params:
         if not isinstance(name, str):
             raise TypeError(f"params: a name must be a str, got {type(name).__name__} {name!r}")
-        if name not in own:
-            close = difflib.get_close_matches(name, own, n=1, cutoff=0.6)
+        if name not in allowed:
+            close = difflib.get_close_matches(name, allowed, n=1, cutoff=0.6)
             hint = f" (did you mean {close[0]}?)" if close else ""
-            what = "gain" if name in GAIN_NAMES else "constant"
-            raise ValueError(
-                f"params: {name!r} is not a {what} the {law.name!r} law tunes{hint}; its "
-                f"constants are {', '.join(own)}"
-            )
+            raise ValueError(f"params: {unknown(name, hint)}")
         if name in out:
             raise ValueError(f"params: {name!r} given twice")
         out.append(name)
@@ -404,28 +411,14 @@ class _LawSpace:
     def candidates(self, xs: Any, with_start: bool) -> list[Any]:
         laws = []
         for x in xs:
-            law = self.law
-            for p, v in zip(self.names, x, strict=True):
-                law = law.with_param(p, math.exp(v))
-            laws.append(law)
+            laws.append(self.law.with_params(dict(zip(self.names, map(math.exp, x), strict=True))))
         return [self.law, *laws] if with_start else laws
 
     def run(self, executor: Any, job: TileJob, cands: list[Any], key: str) -> dict[str, F64]:
-        jobs = [replace(job, options={**job.options, **law.core_kwargs()}) for law in cands]
-        row = np.zeros((1, 6))  # not read by these laws
-        if executor is None:
-            got = [run_population(j, row) for j in jobs]
-        else:
-            futures = [
-                executor.submit(run_population, j, row, key=f"{key}-{i}", retries=3)
-                for i, j in enumerate(jobs)
-            ]
-            try:
-                got = executor.gather(futures)
-            except BaseException:
-                executor.cancel(futures)
-                raise
-        return {k: np.concatenate([g[k] for g in got]) for k in got[0]}
+        """Every candidate as a row of its constants (its gains are not read), one Rust call
+        per candidate (:meth:`TileJob.groups`)."""
+        rows = np.array([[0.0] * 6 + [law.params()[p] for p in self.names] for law in cands])
+        return _evaluate(executor, replace(job, law=self.law, law_axes=self.names), rows, key)
 
 
 def _cma_seed(seed: int) -> np.random.Generator:

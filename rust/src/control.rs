@@ -155,24 +155,32 @@ pub fn bryson(q: &[f64; 3], r: &[f64; 2]) -> (Matrix3<f64>, Matrix2<f64>) {
     )
 }
 
+/// One of every law, with the book's and WPILib's constants: what the tests run each law with.
+#[cfg(test)]
+pub(crate) const EVERY_LAW: [Law; 6] = [
+    Law::Linear,
+    Law::Scheduled {
+        zeta: Law::BOOK_ZETA,
+        g: Law::BOOK_G,
+    },
+    Law::Nonlinear { g: Law::BOOK_G },
+    Law::Ramsete {
+        b: Law::RAMSETE_B,
+        zeta: Law::RAMSETE_ZETA,
+    },
+    Law::Ltv {
+        q: Law::LTV_Q,
+        r: Law::LTV_R,
+    },
+    Law::Lqr {
+        q: Law::LTV_Q,
+        r: Law::LTV_R,
+    },
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    const LAWS: [Law; 6] = [
-        Law::Linear,
-        Law::Scheduled { zeta: 0.9, g: 85.0 },
-        Law::Nonlinear { g: 85.0 },
-        Law::Ramsete { b: 2.0, zeta: 0.7 },
-        Law::Ltv {
-            q: Law::LTV_Q,
-            r: Law::LTV_R,
-        },
-        Law::Lqr {
-            q: Law::LTV_Q,
-            r: Law::LTV_R,
-        },
-    ];
 
     /// WPILib's table of LTV gains (`peers-wpilib.md` §1.3, defaults, `dt = 0.02`).
     #[test]
@@ -223,7 +231,7 @@ mod tests {
     #[test]
     fn feedforward_alone_at_zero_error() {
         let k = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
-        for law in LAWS {
+        for law in EVERY_LAW {
             assert_eq!(law.command(&k, [0.0; 3], 0.3, 0.7), (0.3, 0.7));
         }
     }
@@ -232,7 +240,7 @@ mod tests {
     fn gain_at_zero_is_the_derivative() {
         let k = [1.5, -0.5, 0.25, 0.1, 4.0, 3.0];
         let (vr, wr) = (0.3, -0.8);
-        for law in LAWS {
+        for law in EVERY_LAW {
             let j = law.gain_at_zero(&k, vr, wr);
             let h = 1e-7;
             for i in 0..3 {

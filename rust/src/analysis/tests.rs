@@ -10,20 +10,7 @@ use crate::tracking::{pose_from_error, tracking_error};
 use nalgebra::Matrix3;
 use proptest::prelude::*;
 
-const LAWS: [Law; 6] = [
-    Law::Linear,
-    Law::Scheduled { zeta: 0.9, g: 85.0 },
-    Law::Nonlinear { g: 85.0 },
-    Law::Ramsete { b: 2.0, zeta: 0.7 },
-    Law::Ltv {
-        q: Law::LTV_Q,
-        r: Law::LTV_R,
-    },
-    Law::Lqr {
-        q: Law::LTV_Q,
-        r: Law::LTV_R,
-    },
-];
+use crate::control::EVERY_LAW as LAWS;
 const BOOK: Gains = [2.0, 0.0, 0.0, 0.0, 5.0, 5.0];
 
 fn fig8() -> Reference {

@@ -17,26 +17,7 @@ fn fig8() -> Reference {
 }
 
 fn laws() -> [Law; 6] {
-    [
-        Law::Linear,
-        Law::Scheduled {
-            zeta: Law::BOOK_ZETA,
-            g: Law::BOOK_G,
-        },
-        Law::Nonlinear { g: Law::BOOK_G },
-        Law::Ramsete {
-            b: Law::RAMSETE_B,
-            zeta: Law::RAMSETE_ZETA,
-        },
-        Law::Ltv {
-            q: Law::LTV_Q,
-            r: Law::LTV_R,
-        },
-        Law::Lqr {
-            q: Law::LTV_Q,
-            r: Law::LTV_R,
-        },
-    ]
+    crate::control::EVERY_LAW
 }
 
 fn robots() -> [Robot; 4] {
