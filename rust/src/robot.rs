@@ -308,7 +308,8 @@ mod tests {
         #[test]
         fn acceleration_limit_holds(cmd in -5.0..5.0f64, prev in -5.0..5.0f64, dv in 1e-4..1.0f64) {
             let (out, active) = accel_limit(cmd, prev, dv);
-            prop_assert!((out - prev).abs() <= dv * (1.0 + 1e-12));
+            // `prev ± dv` rounds to an ulp of `prev`, which a small `dv` does not absorb.
+            prop_assert!((out - prev).abs() <= dv * (1.0 + 1e-12) + 2.0 * f64::EPSILON * prev.abs());
             prop_assert_eq!(active, (cmd - prev).abs() > dv);
             if !active { prop_assert_eq!(out, cmd); }
             // It moves toward the command, never past it.
