@@ -18,6 +18,7 @@ use super::law::LaneLaw;
 use super::rng::{self, FILL};
 use super::simd::Vector;
 use super::trig::{sin_cos, sin_cos_sinc, wrap_near};
+use super::words::Words;
 use crate::control::Gains;
 use crate::reference::Reference;
 use crate::rollout::Plant;
@@ -58,8 +59,8 @@ pub(super) struct Limits<'a> {
     pub dv_max: f64,
     /// The disturbances that are on (SPEC §7, [`crate::rollout::Noise`]): per-axis standard
     /// deviations of the measured pose, and the keys of their streams.
-    pub pose_noise: Option<([f64; 3], [u32; 8])>,
-    pub slip: Option<(f64, [u32; 8])>,
+    pub pose_noise: Option<([f64; 3], rng::Key)>,
+    pub slip: Option<(f64, rng::Key)>,
     /// `1 − exp(−Ts/τ)` of the first-order wheel response.
     pub lag: Option<f64>,
 }
@@ -299,15 +300,26 @@ impl Group {
 /// Draws steps `FILL·fill .. FILL·(fill + 1)` of a chunk's disturbances (see [`super::rng`]).
 #[inline(always)]
 fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
+    const POSE_BLOCKS: usize = 3 * FILL / 16;
+    const SLIP_BLOCKS: usize = 2 * FILL / 16;
     if let Some((std, key)) = lim.pose_noise {
-        // 3 normals a step: 24 a fill, 3 blocks.
+        // 3 normals a step.
         let mut n = [[0.0; PAD]; 3 * FILL];
         let mut x = [[0; PAD]; 16];
-        for b in 0..3 {
-            let counter = 3 * fill + b as u64;
-            rng::block::<V::Words>(&key, counter, &ch.stream, &mut x);
-            for i in 0..8 {
-                rng::normals_of(&key, &ch.stream, counter, &x, i, &mut n[8 * b + i]);
+        for b in 0..POSE_BLOCKS {
+            let counter = (POSE_BLOCKS as u64) * fill + b as u64;
+            rng::block::<V::Words>(&key.words, counter, &ch.stream, &mut x);
+            for i in 0..16 {
+                let rejected = V::Words::ziggurat(&x[i], &mut n[16 * b + i]);
+                rng::complete(
+                    &key,
+                    &ch.stream,
+                    counter,
+                    &x,
+                    i,
+                    rejected,
+                    &mut n[16 * b + i],
+                );
             }
         }
         let c = V::splat;
@@ -325,16 +337,17 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
         }
     }
     if let Some((std, key)) = lim.slip {
-        // 2 normals a step: 16 a fill, 2 blocks.
+        // 2 normals a step.
         let c = V::splat;
         let mut x = [[0; PAD]; 16];
         let mut n = [0.0; PAD];
-        for b in 0..2 {
-            let counter = 2 * fill + b as u64;
-            rng::block::<V::Words>(&key, counter, &ch.stream, &mut x);
-            for i in 0..8 {
-                rng::normals_of(&key, &ch.stream, counter, &x, i, &mut n);
-                let d = &mut ch.draws.slip[4 * b + i / 2][i % 2];
+        for b in 0..SLIP_BLOCKS {
+            let counter = (SLIP_BLOCKS as u64) * fill + b as u64;
+            rng::block::<V::Words>(&key.words, counter, &ch.stream, &mut x);
+            for i in 0..16 {
+                let rejected = V::Words::ziggurat(&x[i], &mut n);
+                rng::complete(&key, &ch.stream, counter, &x, i, rejected, &mut n);
+                let d = &mut ch.draws.slip[8 * b + i / 2][i % 2];
                 for j in (0..PAD).step_by(V::WIDTH) {
                     (c(1.0) + c(std) * V::load(&n[j..])).store(&mut d[j..]);
                 }

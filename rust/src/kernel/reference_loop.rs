@@ -13,14 +13,17 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 use std::collections::VecDeque;
 
-/// The Ziggurat's strips as [`super::ziggurat`] documents them, built here with libm from the
-/// formulas: `x_0 … x_2048` and `v`.
-struct Strips {
+/// The Ziggurat's boxes as [`super::ziggurat`] documents them, built here with libm from the
+/// formulas: per box its width `x_i` (rounded up to 40 bits), bottom, height, and `c_i`, the
+/// curve's `x` at its top.
+struct Boxes {
     x: Vec<f64>,
-    v: f64,
+    bottom: Vec<f64>,
+    height: Vec<f64>,
+    c: Vec<f64>,
 }
 
-/// The tail beyond the Ziggurat's `R`, its strip count, and its strips.
+/// The tail beyond the Ziggurat's `R`, and its box count.
 const R: f64 = 4.216_370_409_5;
 const LAYERS: usize = 2048;
 /// `∫_r^∞ exp(−t²/2) dt` by Simpson's rule on `[r, r + 12]` with `h = 1e-4` (the truncation
@@ -44,23 +47,56 @@ pub(crate) fn tail_mass(r: f64) -> f64 {
     h / 3.0 * sum
 }
 
-static STRIPS: std::sync::LazyLock<Strips> = std::sync::LazyLock::new(|| {
+static BOXES: std::sync::LazyLock<Boxes> = std::sync::LazyLock::new(|| {
     let f = |x: f64| (-0.5 * x * x).exp();
+    let inverse = |y: f64| (-2.0 * y.ln()).sqrt();
+    let up = |x: f64| f64::from_bits((x.to_bits() + 0xfff) & !0xfff);
     let v = R * f(R) + tail_mass(R);
-    let mut x = vec![v / f(R), R];
-    for i in 1..LAYERS - 1 {
-        x.push((-2.0 * (f(x[i]) + v / x[i]).ln()).sqrt());
+    let mut b = Boxes {
+        x: vec![],
+        bottom: vec![],
+        height: vec![],
+        c: vec![],
+    };
+    let mut bottom = 0.0;
+    for i in 0..LAYERS {
+        let x = up(if i == 0 { v / f(R) } else { inverse(bottom) });
+        let top = bottom + v / x;
+        b.c.push(match i {
+            0 => R,
+            i if i == LAYERS - 1 => 0.0,
+            _ => inverse(top),
+        });
+        b.x.push(x);
+        b.bottom.push(bottom);
+        b.height.push(v / x);
+        bottom = top;
     }
-    x.push(0.0);
-    Strips { x, v }
+    b
 });
 
+/// SplitMix64 from `state`, as Steele, Lea & Flood give it.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn mix(mut z: u64) -> u64 {
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        Self::mix(self.0)
+    }
+}
+
 /// The normals of one `(seed, purpose, sample)` stream, in order, as [`super::rng`] documents
-/// them: normal `j` is the Ziggurat on the stream's 64-bit word `j`, retrying with the words of
-/// its own retry streams.
+/// them: normal `j` is the Ziggurat on the stream's 32-bit word `j`, retrying with the words of
+/// its own SplitMix64 stream.
 pub(crate) struct Normals {
     rng: ChaCha8Rng,
-    key: [u8; 32],
+    retry: u64,
     sample: u64,
     j: u64,
 }
@@ -72,56 +108,44 @@ impl Normals {
         key[8..16].copy_from_slice(&(purpose as u64).to_le_bytes());
         let mut rng = ChaCha8Rng::from_seed(key);
         rng.set_stream(sample);
+        let mix = SplitMix64::mix;
         Self {
             rng,
-            key,
+            retry: mix(mix(seed) ^ purpose as u64),
             sample,
             j: 0,
         }
     }
 
     pub(crate) fn next(&mut self) -> f64 {
-        let j = self.j;
+        let mix = SplitMix64::mix;
+        let mut more = SplitMix64(mix(mix(self.retry ^ self.sample) ^ self.j));
         self.j += 1;
-        let mut w = self.rng.next_u64();
-        // Normal j's retry words: block j of the streams keyed (seed, purpose, 1 + b).
-        let (mut b, mut used, mut retry) = (0u64, 0, None::<ChaCha8Rng>);
-        let mut more = || {
-            if used % 8 == 0 {
-                let mut key = self.key;
-                key[16..24].copy_from_slice(&(b + 1).to_le_bytes());
-                let mut g = ChaCha8Rng::from_seed(key);
-                g.set_stream(self.sample);
-                g.set_word_pos(16 * u128::from(j));
-                retry = Some(g);
-                b += 1;
-            }
-            used += 1;
-            retry.as_mut().expect("made above").next_u64()
-        };
+        let mut w = self.rng.next_u32();
         let unit = |w: u64| (w >> 12) as f64 / (1u64 << 52) as f64;
         let f = |x: f64| (-0.5 * x * x).exp();
-        let s = &*STRIPS;
+        let b = &*BOXES;
         loop {
             let i = (w & 2047) as usize;
             let sign = if w & 2048 != 0 { -1.0 } else { 1.0 };
-            let z = unit(w) * s.x[i];
-            if z < s.x[i + 1] {
+            let u = ((w >> 12) as f64 + 0.5) / (1u64 << 20) as f64;
+            let z = u * b.x[i];
+            if z < b.c[i] {
                 return sign * z;
             }
             if i == 0 {
                 loop {
-                    let a = -(1.0 - unit(more())).ln() / R;
-                    let b = -(1.0 - unit(more())).ln();
-                    if 2.0 * b > a * a {
+                    let a = -(1.0 - unit(more.next_u64())).ln() / R;
+                    let t = -(1.0 - unit(more.next_u64())).ln();
+                    if 2.0 * t > a * a {
                         return sign * (R + a);
                     }
                 }
             }
-            if f(s.x[i]) + unit(more()) * s.v / s.x[i] < f(z) {
+            if b.bottom[i] + unit(more.next_u64()) * b.height[i] < f(z) {
                 return sign * z;
             }
-            w = more();
+            w = more.next_u64() as u32;
         }
     }
 }

@@ -2,21 +2,23 @@
 //! [`super::ziggurat`] on its words, so that the noise is drawn in the lanes, a few cycles a
 //! normal, with the same bits on every CPU path.
 //!
-//! **Streams.** Sample `s`'s numbers for a purpose (pose noise, slip) are the 64-bit outputs
-//! `x_0, x_1, …` of ChaCha8 keyed by `(seed, purpose)` on stream `s` — exactly what
-//! `rand_chacha::ChaCha8Rng` gives for the key [`crate::scenario::Stream`] builds (the tests check
-//! it word for word): block `c` of the stream holds `x_{8c} … x_{8c+7}`. All lanes of a group are
-//! at the same step, so they share the block counter and differ only in their stream: one
-//! ChaCha8 evaluation on 16-lane vectors of `u32` makes one block for each of 16 rollouts.
+//! **Streams.** Sample `s`'s numbers for a purpose (pose noise, slip) are the 32-bit outputs
+//! `y_0, y_1, …` of ChaCha8 keyed by `(seed, purpose)` on stream `s` — exactly what
+//! `rand_chacha::ChaCha8Rng::next_u32` gives for the key [`crate::scenario::Stream`] builds (the
+//! tests check it word for word): block `c` of the stream holds `y_{16c} … y_{16c+15}`. All lanes
+//! of a group are at the same step, so they share the block counter and differ only in their
+//! stream: one ChaCha8 evaluation on 16-lane vectors of `u32` makes one block for each of 16
+//! rollouts.
 //!
-//! **Normals.** Normal `j` of a stream is the Ziggurat on word `x_j` (see [`super::ziggurat`] for
-//! the bits). The 0.23 % of words it does not accept at once draw their further words from a
+//! **Normals.** Normal `j` of a stream is the Ziggurat on word `y_j` (see [`super::ziggurat`] for
+//! the bits). The 0.24 % of words it does not accept at once draw their further words from a
 //! stream of their own, so that no lane's normal depends on another's: normal `j`'s retry words
-//! are, in order, the words of block `j` of ChaCha8 keyed by `(seed, purpose, 1 + b)` (the 64-bit
-//! `1 + b` in the key's bytes 16–23, zero in [`key`]) on stream `s`, for `b = 0, 1, …` (8 words a
-//! block; nearly all retries need one or two). Step `k` uses normals `n_{3k}, n_{3k+1}, n_{3k+2}`
-//! of the pose-noise stream (x, y, θ) and `n_{2k}, n_{2k+1}` of the slip stream (right, left
-//! wheel).
+//! are SplitMix64 (Steele, Lea & Flood 2014) from the state `σ = mix(mix(h ^ s) ^ j)`, with
+//! `h = mix(mix(seed) ^ purpose)` and `mix` SplitMix64's finaliser: word `b` (from 0) is
+//! `mix(σ + (b + 1)·γ)`, `γ = 0x9e3779b97f4a7c15` — a few multiplies, where a ChaCha8 block of
+//! its own cost two hundred cycles a retry. Nearly all retries need one or two words. Step `k`
+//! uses normals `n_{3k}, n_{3k+1}, n_{3k+2}` of the pose-noise stream (x, y, θ) and `n_{2k},
+//! n_{2k+1}` of the slip stream (right, left wheel).
 //!
 //! ChaCha's rows are each instruction set's [`Words`] (`u32` adds, xors and rotates); the
 //! Ziggurat's integer work and table lookups are loops over the lanes' arrays, which the
@@ -32,34 +34,47 @@ use super::words::Words;
 use super::ziggurat;
 use crate::scenario::Purpose;
 
-/// Steps of noise drawn per refill of a chunk: 3 blocks of pose noise (24 normals), 2 of slip.
-pub(super) const FILL: usize = 8;
+/// Steps of noise drawn per refill of a chunk: 3 blocks of pose noise (48 normals), 2 of slip.
+pub(super) const FILL: usize = 16;
 
 /// ChaCha's constant words, "expand 32-byte k".
 const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
 
-/// The key of `(seed, purpose)`: the little-endian words of the 32-byte seed of
-/// [`crate::scenario::Stream`].
-pub(crate) fn key(seed: u64, purpose: Purpose) -> [u32; 8] {
-    let p = purpose as u64;
-    [
-        seed as u32,
-        (seed >> 32) as u32,
-        p as u32,
-        (p >> 32) as u32,
-        0,
-        0,
-        0,
-        0,
-    ]
+/// SplitMix64's increment.
+const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// SplitMix64's finaliser (Stafford's mix 13): a bijection of `u64`.
+#[inline(always)]
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }
 
-/// The key of normal `j`'s retry block `b` (see the module doc), from `key`'s.
-fn retry_key(key: &[u32; 8], b: u64) -> [u32; 8] {
-    let mut k = *key;
-    let tag = b + 1;
-    (k[4], k[5]) = (tag as u32, (tag >> 32) as u32);
-    k
+/// The keys of `(seed, purpose)`'s streams: ChaCha8's (the little-endian words of the 32-byte
+/// seed of [`crate::scenario::Stream`]) and the retries' `h` (see the module doc).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Key {
+    pub words: [u32; 8],
+    retry: u64,
+}
+
+/// The keys of `(seed, purpose)`.
+pub(crate) fn key(seed: u64, purpose: Purpose) -> Key {
+    let p = purpose as u64;
+    Key {
+        words: [
+            seed as u32,
+            (seed >> 32) as u32,
+            p as u32,
+            (p >> 32) as u32,
+            0,
+            0,
+            0,
+            0,
+        ],
+        retry: mix(mix(seed) ^ p),
+    }
 }
 
 /// One quarter round on rows `a, b, c, d`.
@@ -77,8 +92,7 @@ macro_rules! quarter {
 }
 
 /// Block `counter` of ChaCha8 under `key` on each lane's stream (`streams`: low and high words of
-/// the stream number), computed on rows `W`: `out[2i][lane]` and `out[2i + 1][lane]` are the low
-/// and high halves of the lane's `x_{8·counter + i}` (kept apart: the Ziggurat reads the halves).
+/// the stream number), computed on rows `W`: `out[i][lane]` is the lane's `y_{16·counter + i}`.
 #[inline(always)]
 pub(super) fn block<W: Words>(
     key: &[u32; 8],
@@ -122,149 +136,58 @@ pub(super) fn block<W: Words>(
     }
 }
 
-/// Word `i` of lane `l` of a [`block`]: `x_{8·counter + i}`.
-#[inline(always)]
-fn word<const L: usize>(out: &[[u32; L]; 16], i: usize, l: usize) -> u64 {
-    u64::from(out[2 * i][l]) | (u64::from(out[2 * i + 1][l]) << 32)
-}
+/// Normal `j`'s retry words for stream `stream` (see the module doc).
+struct Retry(u64);
 
-/// Block `counter` of ChaCha8 under `key` on one stream: its words `x_{8·counter} …`, as
-/// [`block`] gives them for a lane. For the retries, one lane at a time: SSE2 (every x86-64)
-/// turns the whole state in four registers, the textbook single-block form, at under half the
-/// instructions of the scalar one.
-#[cfg(target_arch = "x86_64")]
-fn one_block(key: &[u32; 8], counter: u64, stream: u64) -> [u64; 8] {
-    use std::arch::x86_64::*;
-    macro_rules! rotl {
-        ($x:expr, $l:literal, $r:literal) => {
-            _mm_or_si128(_mm_slli_epi32::<$l>($x), _mm_srli_epi32::<$r>($x))
-        };
+impl Retry {
+    fn new(key: &Key, stream: u64, j: u64) -> Self {
+        Self(mix(mix(key.retry ^ stream) ^ j))
     }
-    macro_rules! quarter_rows {
-        ($a:ident, $b:ident, $c:ident, $d:ident) => {
-            $a = _mm_add_epi32($a, $b);
-            $d = rotl!(_mm_xor_si128($d, $a), 16, 16);
-            $c = _mm_add_epi32($c, $d);
-            $b = rotl!(_mm_xor_si128($b, $c), 12, 20);
-            $a = _mm_add_epi32($a, $b);
-            $d = rotl!(_mm_xor_si128($d, $a), 8, 24);
-            $c = _mm_add_epi32($c, $d);
-            $b = rotl!(_mm_xor_si128($b, $c), 7, 25);
-        };
-    }
-    let rows: [[u32; 4]; 4] = [
-        SIGMA,
-        [key[0], key[1], key[2], key[3]],
-        [key[4], key[5], key[6], key[7]],
-        [
-            counter as u32,
-            (counter >> 32) as u32,
-            stream as u32,
-            (stream >> 32) as u32,
-        ],
-    ];
-    let mut out = [0u64; 8];
-    // SAFETY: SSE2 is part of x86-64; every load and store is of 16 bytes within its array.
-    unsafe {
-        let init = rows.map(|r| _mm_loadu_si128(r.as_ptr().cast()));
-        let [mut a, mut b, mut c, mut d] = init;
-        for _ in 0..4 {
-            quarter_rows!(a, b, c, d);
-            // The diagonals into columns and back.
-            (b, c, d) = (
-                _mm_shuffle_epi32::<0x39>(b),
-                _mm_shuffle_epi32::<0x4e>(c),
-                _mm_shuffle_epi32::<0x93>(d),
-            );
-            quarter_rows!(a, b, c, d);
-            (b, c, d) = (
-                _mm_shuffle_epi32::<0x93>(b),
-                _mm_shuffle_epi32::<0x4e>(c),
-                _mm_shuffle_epi32::<0x39>(d),
-            );
-        }
-        for (r, (x, x0)) in [a, b, c, d].into_iter().zip(init).enumerate() {
-            _mm_storeu_si128(out[2 * r..].as_mut_ptr().cast(), _mm_add_epi32(x, x0));
-        }
-    }
-    out
-}
 
-/// See the x86-64 form.
-#[cfg(not(target_arch = "x86_64"))]
-fn one_block(key: &[u32; 8], counter: u64, stream: u64) -> [u64; 8] {
-    let mut x = [[0; 1]; 16];
-    block::<u32>(
-        key,
-        counter,
-        &[[stream as u32], [(stream >> 32) as u32]],
-        &mut x,
-    );
-    std::array::from_fn(|i| word(&x, i, 0))
-}
-
-/// Normal `j`'s retry words for one stream, block by block (see the module doc).
-struct Retry<'a> {
-    key: &'a [u32; 8],
-    stream: u64,
-    j: u64,
-    b: u64,
-    words: [u64; 8],
-    used: usize,
-}
-
-impl Retry<'_> {
     fn next(&mut self) -> u64 {
-        if self.used == 8 {
-            self.words = one_block(&retry_key(self.key, self.b), self.j, self.stream);
-            (self.b, self.used) = (self.b + 1, 0);
-        }
-        self.used += 1;
-        self.words[self.used - 1]
+        self.0 = self.0.wrapping_add(GAMMA);
+        mix(self.0)
     }
 }
 
-/// Normal `8·counter + i` of each lane's stream (`streams`: low and high words of the stream
-/// numbers) under `key`, from the lanes' [`block`] `counter`.
+/// Normal `16·counter + i` of each lane's stream (`streams`: low and high words of the stream
+/// numbers) under `key`, from the lanes' [`block`] `counter`: `out` as [`ziggurat::fast`] (or an
+/// instruction set's form of it) left it, with the lanes it `rejected` (bit `l` for lane `l`)
+/// completed.
 #[inline(always)]
-pub(super) fn normals_of<const L: usize>(
-    key: &[u32; 8],
+pub(super) fn complete<const L: usize>(
+    key: &Key,
     streams: &[[u32; L]; 2],
     counter: u64,
     block: &[[u32; L]; 16],
     i: usize,
+    mut rejected: u32,
     out: &mut [f64; L],
 ) {
-    let mut rejected = ziggurat::fast(&block[2 * i], &block[2 * i + 1], out);
     while rejected != 0 {
         let l = rejected.trailing_zeros() as usize;
         rejected &= rejected - 1;
-        let mut retry = Retry {
-            key,
-            stream: u64::from(streams[0][l]) | (u64::from(streams[1][l]) << 32),
-            j: 8 * counter + i as u64,
-            b: 0,
-            words: [0; 8],
-            used: 8,
-        };
-        out[l] = ziggurat::slow(word(block, i, l), || retry.next());
+        let stream = u64::from(streams[0][l]) | (u64::from(streams[1][l]) << 32);
+        let mut retry = Retry::new(key, stream, 16 * counter + i as u64);
+        out[l] = ziggurat::slow(block[i][l], || retry.next());
     }
 }
 
 /// `n` consecutive normals of stream `sample` for `(seed, purpose)`, starting at normal 0: the
-/// numbers every lane draws (one lane of [`block`] and [`normals_of`]), for tests and for users
+/// numbers every lane draws (one lane of [`block`] and [`complete`]), for tests and for users
 /// who want to see the noise.
 pub fn normals(seed: u64, purpose: Purpose, sample: u64, n: usize) -> Vec<f64> {
     let key = key(seed, purpose);
     let streams = [[sample as u32], [(sample >> 32) as u32]];
-    let mut out = Vec::with_capacity(n + 8);
+    let mut out = Vec::with_capacity(n + 16);
     let mut counter = 0;
     let mut x = [[0; 1]; 16];
     while out.len() < n {
-        block::<u32>(&key, counter, &streams, &mut x);
-        for i in 0..8 {
+        block::<u32>(&key.words, counter, &streams, &mut x);
+        for i in 0..16 {
             let mut z = [0.0];
-            normals_of(&key, &streams, counter, &x, i, &mut z);
+            let rejected = ziggurat::fast(&x[i], &mut z);
+            complete(&key, &streams, counter, &x, i, rejected, &mut z);
             out.push(z[0]);
         }
         counter += 1;
@@ -303,11 +226,10 @@ mod tests {
                 .collect();
             let mut x = [[0; PAD]; 16];
             for counter in 0..5 {
-                block::<[u32; PAD]>(&k, counter, &streams, &mut x);
-                for i in 0..8 {
+                block::<[u32; PAD]>(&k.words, counter, &streams, &mut x);
+                for i in 0..16 {
                     for (l, g) in want.iter_mut().enumerate() {
-                        let w = word(&x, i, l);
-                        assert_eq!(w, g.next_u64(), "block {counter} word {i} lane {l}");
+                        assert_eq!(x[i][l], g.next_u32(), "block {counter} word {i} lane {l}");
                     }
                 }
             }
@@ -324,36 +246,38 @@ mod tests {
     }
 
     #[test]
-    fn one_lane_blocks_are_rand_chachas_words_too() {
-        let k = retry_key(&key(4, Purpose::Slip), 2);
-        let mut seed = [0u8; 32];
-        seed[..8].copy_from_slice(&4u64.to_le_bytes());
-        seed[8..16].copy_from_slice(&(Purpose::Slip as u64).to_le_bytes());
-        seed[16..24].copy_from_slice(&3u64.to_le_bytes());
-        let mut g = ChaCha8Rng::from_seed(seed);
-        g.set_stream(1 << 40);
-        g.set_word_pos(16 * 77);
-        let mut x = [[0; 1]; 16];
-        block::<u32>(&k, 77, &[[0], [1 << 8]], &mut x);
-        let one = one_block(&k, 77, 1 << 40);
-        for i in 0..8 {
-            let w = g.next_u64();
-            assert_eq!(word(&x, i, 0), w);
-            assert_eq!(one[i], w);
+    fn retry_words_are_splitmix64() {
+        // SplitMix64's published outputs for the state 1234567 (Vigna's splitmix64.c).
+        let mut r = Retry(1_234_567);
+        let want: [u64; 5] = [
+            6_457_827_717_110_365_317,
+            3_203_168_211_198_807_973,
+            9_817_491_932_198_370_423,
+            4_593_380_528_125_082_431,
+            16_408_922_859_458_223_821,
+        ];
+        for w in want {
+            assert_eq!(r.next(), w);
         }
+        // Each (stream, normal) has its own state.
+        let k = key(3, Purpose::Slip);
+        let firsts: std::collections::HashSet<u64> = (0..64)
+            .flat_map(|s| (0..64).map(move |j| Retry::new(&k, s, j).next()))
+            .collect();
+        assert_eq!(firsts.len(), 64 * 64);
     }
 
     /// Words of a stream whose normals include some from every path of the Ziggurat.
-    fn words(n: usize) -> Vec<u64> {
+    fn words(n: usize) -> Vec<u32> {
         let mut g = rand_chacha(1, Purpose::Slip, 2);
-        (0..n).map(|_| g.next_u64()).collect()
+        (0..n).map(|_| g.next_u32()).collect()
     }
 
     #[test]
     fn normals_are_the_reference_loops_ziggurat() {
-        // The reference builds its own strips with libm and draws its own retry words with
-        // rand_chacha: the same normals, up to the tables' rounding, which the recurrence of the
-        // strips amplifies toward the top ones (measured: 377 ulp at worst, 8e-14).
+        // The reference builds its own boxes with libm and draws its own retry words: the same
+        // normals, up to the tables' rounding, which the stack of boxes amplifies toward the top
+        // ones.
         let n = 1_000_000;
         for (seed, purpose, sample) in [(7, Purpose::PoseNoise, 3), (0, Purpose::Slip, 1 << 35)] {
             let got = normals(seed, purpose, sample, n);
@@ -364,10 +288,15 @@ mod tests {
                 assert!(d < 2000.0, "normal {j}: {g} against {w}");
             }
         }
-        // The fallback runs as often as the strips say (0.23 % of words), tail included.
+        // The fallback runs as often as the boxes say (within 5σ), tail included: 0.24 %.
         let w = words(n);
         let slow = w.iter().filter(|&&w| !ziggurat::accepted(w)).count() as f64 / n as f64;
-        assert!((slow - 0.00227).abs() < 0.0003, "{slow}");
+        let p = ziggurat::rejected_fraction();
+        assert!((0.002..0.003).contains(&p), "{p}");
+        assert!(
+            (slow - p).abs() < 5.0 * (p / n as f64).sqrt(),
+            "{slow} against {p}"
+        );
     }
 
     #[test]
@@ -380,17 +309,17 @@ mod tests {
         for (r, row) in w.chunks_exact(PAD).enumerate() {
             // The words as word 3 of a block `r` of 16 lanes, and of 16 blocks of one lane.
             let mut block = [[0; PAD]; 16];
-            for (l, &w) in row.iter().enumerate() {
-                (block[6][l], block[7][l]) = (w as u32, (w >> 32) as u32);
-            }
+            block[3] = row.try_into().expect("PAD words");
             let mut all = [0.0; PAD];
-            normals_of(&k, &streams, r as u64, &block, 3, &mut all);
+            let rejected = ziggurat::fast(&block[3], &mut all);
+            complete(&k, &streams, r as u64, &block, 3, rejected, &mut all);
             for l in 0..PAD {
                 let mut one_block = [[0; 1]; 16];
-                (one_block[6][0], one_block[7][0]) = (block[6][l], block[7][l]);
+                one_block[3][0] = block[3][l];
                 let mut one = [0.0];
                 let stream = [[streams[0][l]], [streams[1][l]]];
-                normals_of(&k, &stream, r as u64, &one_block, 3, &mut one);
+                let rejected = ziggurat::fast(&one_block[3], &mut one);
+                complete(&k, &stream, r as u64, &one_block, 3, rejected, &mut one);
                 assert_eq!(all[l].to_bits(), one[0].to_bits(), "row {r} lane {l}");
                 slow += !ziggurat::accepted(row[l]) as usize;
             }

@@ -364,9 +364,9 @@ fn noisy_rollouts_agree_with_the_reference_loop() {
             let worst = compare(&got, &want);
             // The LTV and LQR gains are stiff (k11 ≈ 14 and up): noise kicks the loop into its
             // limits, where a normal a few hundred ulp from the reference's (its own Ziggurat
-            // tables) and the rounding of a sine grow by orders of magnitude more (a wrong
-            // normal would be off by O(1)).
-            let tol = if law.is_stepwise() { 1e-5 } else { 1e-9 };
+            // tables) and the rounding of a sine grow by orders of magnitude more (measured:
+            // 2.4e-5 at worst, LQR with pose noise; a wrong normal would be off by O(1)).
+            let tol = if law.is_stepwise() { 1e-4 } else { 1e-9 };
             assert!(worst <= tol, "{noise:?} {law:?}: {worst:e}");
             // The noise acts.
             let clean = fast(

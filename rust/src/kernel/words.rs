@@ -17,6 +17,12 @@ pub(super) trait Words: Copy {
     fn add(self, o: Self) -> Self;
     /// `(self ^ o)` rotated left by `r` bits, lane by lane.
     fn xor_rotl(self, o: Self, r: u32) -> Self;
+    /// [`super::ziggurat::fast`] on 16 lanes, with the same bits; an instruction set may write it
+    /// out.
+    #[inline(always)]
+    fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+        super::ziggurat::fast(words, out)
+    }
 }
 
 /// One lane.
@@ -199,6 +205,11 @@ mod x86 {
             Self(unsafe {
                 _mm512_rolv_epi32(_mm512_xor_si512(self.0, o.0), _mm512_set1_epi32(r as i32))
             })
+        }
+        #[inline(always)]
+        fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+            // SAFETY: see the module comment.
+            unsafe { super::super::ziggurat::fast_avx512(words, out) }
         }
     }
 }

@@ -1,40 +1,48 @@
-//! Standard normals from 64-bit words by the Ziggurat method (Marsaglia & Tsang 2000, with the
-//! independent retries of Doornik 2005): [`LAYERS`] horizontal strips of equal area `v` cover the
-//! density `f(x) = exp(−x²/2)` on `x ≥ 0`; a word picks a strip, a sign and a uniform `u`, and
-//! `z = u·x_i` is accepted at once when it lies under the strip above (`u < x_{i+1}/x_i`, 99.8 % of
-//! words): a table lookup, a multiply and a compare per lane. The rest — the wedge of a strip
-//! beside the curve, and the base strip's overhang that stands for the tail beyond [`R`] — go to
+//! Standard normals from 32-bit words by the Ziggurat method (Marsaglia & Tsang 2000, with the
+//! independent retries of Doornik 2005): [`LAYERS`] boxes of equal area `v`, stacked, cover the
+//! density `f(x) = exp(−x²/2)` on `x ≥ 0`; a word picks a box, a sign and a uniform `u`, and
+//! `z = u·x_i` is accepted at once when it lies left of the curve at the box's top (99.8 % of
+//! words): one table lookup, a multiply and an integer compare per lane. The rest — the wedge of a
+//! box beside the curve, and the base box's overhang that stands for the tail beyond [`R`] — go to
 //! [`slow`], which rejects or accepts with further words. The result is an exact standard normal
-//! up to the resolution of the 52-bit `u` (and the rounding of `x_i` and of `log` in the rare
-//! wedge test).
+//! up to the resolution of the 20-bit `u` (a normal is a multiple of `x_i·2⁻²¹`, at most 4e-6,
+//! with no bias: `u` is the centre of its cell) and the rounding of the tables and of `log` in the
+//! rare wedge test.
 //!
-//! **A word** `w`: bits 0–10 the strip `i`, bit 11 the sign, bits 12–63 `u = ⌊w/2¹²⌋·2⁻⁵²` in
-//! `[0, 1)`.
+//! **A word** `w`: bits 0–10 the box `i`, bit 11 the sign, bits 12–31 `m`, and `u = (m + ½)·2⁻²⁰`
+//! in `(0, 1)`. One 32-bit word a normal, not 64: half the ChaCha8 work of a noisy step.
 //!
 //! **The tables** are built at compile time from the formulas, in plain IEEE arithmetic (this
 //! file's own `exp`, `ln` and `sqrt`), so they are the same on every machine: `v = R f(R) + T(R)`
-//! with the tail mass `T` by its continued fraction, `x_0 = v/f(R)` (the base strip's virtual
-//! width), `x_1 = R`, `x_{i+1} = f⁻¹(f(x_i) + v/x_i)`, `x_LAYERS = 0`. Strip `i ≥ 1` is the box
-//! `[0, x_i] × [f(x_i), f(x_i) + v/x_i]`, of area `v` exactly by construction; `R` is chosen a
-//! little below the value that closes the recurrence exactly, so that the top strip's box reaches
-//! above `f(0) = 1` (by 1e-7 of its area: those points are rejected like any outside the curve)
-//! rather than short of it.
+//! with the tail mass `T` by its continued fraction. Box `i` is `[0, x_i] × [b_i, b_i + v/x_i]`,
+//! area `v`; box 0 (the base) starts at `b_0 = 0` with `x_0 = v/f(R)`, the virtual width whose
+//! part beyond `R` stands for the tail; box `i + 1` starts at box `i`'s top, and its width is the
+//! curve's `x` at its bottom, `f⁻¹(b_{i+1})`, **rounded up to 40 bits** of mantissa, so that the
+//! boxes cover the curve and each width leaves 12 low bits free: one 64-bit entry holds the width
+//! and the fast test's threshold `K_i = ⌊4096·c_i/x_i⌋` (`c_i = f⁻¹(top)`, the curve's `x` at the
+//! box's top), and `u < K_i/4096` (as `m >> 8 < K_i`) is the conservative form of `z < c_i` that
+//! [`slow`] re-tests exactly. `R` is chosen a little below the value that closes the stack
+//! exactly, so that the top box reaches above `f(0) = 1` (by 1e-7 of its area: those points are
+//! rejected like any outside the curve) rather than short of it.
 
 // Lane loops index several arrays by the same lane: written as index loops for the vectoriser.
 #![allow(clippy::needless_range_loop)]
 
-/// Strips: a 32 KB table for the common case, 0.23 % of words to [`slow`] (1024 strips: 0.43 %,
-/// 256: 1.5 %; the fallback's retry block costs several hundred instructions).
+/// Boxes: a 16 KB table for the common case, 0.24 % of words to [`slow`] (1024 boxes: 0.43 %,
+/// 256: 1.5 %; the fallback costs a mispredicted branch and a hundred or so instructions).
 const LAYERS: usize = 1 << LAYER_BITS;
 const LAYER_BITS: u32 = 11;
-const LAYER_MASK: u64 = (LAYERS - 1) as u64;
-/// Where the tail begins: 1e-11 below the root of the closure for 2048 strips, 4.216370409511896
-/// (see the module doc).
+const LAYER_MASK: u32 = (LAYERS - 1) as u32;
+/// Where the tail begins: a little below the root of the closure for 2048 boxes (see the module
+/// doc).
 pub(super) const R: f64 = 4.216_370_409_5;
 
 const ONE: u64 = 0x3ff0_0000_0000_0000;
 const MANTISSA: u64 = (1 << 52) - 1;
-const SIGN: u64 = 1 << 63;
+/// The low mantissa bits a width leaves for its threshold.
+const LOW: u64 = (1 << 12) - 1;
+/// `½·2⁻²⁰` in `1 + u`'s mantissa: `u` at its cell's centre.
+const HALF_CELL: u64 = 1 << 31;
 
 /// `exp(−x²/2)`.
 const fn density(x: f64) -> f64 {
@@ -112,43 +120,56 @@ const fn tail_mass(r: f64) -> f64 {
     density(r) / (r + cf)
 }
 
-/// The strips, as the module doc builds them.
+/// The boxes, as the module doc builds them.
 struct Tables {
-    /// Per strip: `x_{i+1}/x_i` (accept below) and `x_i` (the width `u` scales).
-    fast: [[f64; 2]; LAYERS],
-    /// Per strip: `f(x_i)` and `v/x_i`, the bottom and the height of its box (strip 0: unused).
+    /// Per box: the width `x_i`'s bits with the threshold `K_i` in the low 12.
+    fast: [u64; LAYERS],
+    /// Per box: `c_i/x_i`, the exact form of the fast test (`u` below it: under the curve).
+    ratio: [f64; LAYERS],
+    /// Per box: its bottom `b_i` and its height `v/x_i`.
     bottom: [f64; LAYERS],
     height: [f64; LAYERS],
 }
 
+/// `x > 0` rounded up to a multiple of its 12 low mantissa bits' weight.
+const fn round_up(x: f64) -> f64 {
+    f64::from_bits((x.to_bits() + LOW) & !LOW)
+}
+
 const fn tables() -> Tables {
     let v = R * density(R) + tail_mass(R);
-    let mut x = [0.0; LAYERS + 1];
-    x[0] = v / density(R);
-    x[1] = R;
-    let mut i = 1;
-    while i < LAYERS - 1 {
-        let top = density(x[i]) + v / x[i];
-        assert!(top < 1.0, "R too small: the strips reach f(0) early");
-        x[i + 1] = sqrt(-2.0 * ln(top));
-        i += 1;
-    }
-    assert!(
-        density(x[LAYERS - 1]) + v / x[LAYERS - 1] > 1.0,
-        "R too large: the top strip falls short of f(0)"
-    );
     let mut t = Tables {
-        fast: [[0.0; 2]; LAYERS],
+        fast: [0; LAYERS],
+        ratio: [0.0; LAYERS],
         bottom: [0.0; LAYERS],
         height: [0.0; LAYERS],
     };
+    let mut bottom = 0.0;
     let mut i = 0;
     while i < LAYERS {
-        t.fast[i] = [x[i + 1] / x[i], x[i]];
-        if i > 0 {
-            t.bottom[i] = density(x[i]);
-            t.height[i] = v / x[i];
-        }
+        let width = round_up(if i == 0 {
+            v / density(R)
+        } else {
+            sqrt(-2.0 * ln(bottom))
+        });
+        let height = v / width;
+        let top = bottom + height;
+        // The curve's x at the box's top: R for the base (beyond it, the tail); none above f(0).
+        let c = if i == 0 {
+            R
+        } else if i == LAYERS - 1 {
+            assert!(top > 1.0, "R too large: the top box falls short of f(0)");
+            0.0
+        } else {
+            assert!(top < 1.0, "R too small: the boxes reach f(0) early");
+            sqrt(-2.0 * ln(top))
+        };
+        let ratio = c / width;
+        t.ratio[i] = ratio;
+        t.fast[i] = width.to_bits() | (ratio * 4096.0) as u64;
+        t.bottom[i] = bottom;
+        t.height[i] = height;
+        bottom = top;
         i += 1;
     }
     t
@@ -156,71 +177,141 @@ const fn tables() -> Tables {
 
 static TABLES: Tables = tables();
 
-/// `u` of a word, exactly: in `[0, 1)`.
+/// `u` of a word, exactly: `(m + ½)·2⁻²⁰` in `(0, 1)`.
 #[inline(always)]
-fn uniform(w: u64) -> f64 {
+fn uniform(w: u32) -> f64 {
+    f64::from_bits(ONE | (u64::from(w >> 12) << 32) | HALF_CELL) - 1.0
+}
+
+/// A 64-bit word as a uniform in `[0, 1)` (the fallback's further words).
+#[inline(always)]
+fn uniform64(w: u64) -> f64 {
     f64::from_bits(ONE | (w >> 12)) - 1.0
 }
 
 /// `±z` with the word's sign bit (`z ≥ 0`).
 #[inline(always)]
-fn signed(z: f64, w: u64) -> f64 {
-    f64::from_bits(z.to_bits() | ((w << (63 - LAYER_BITS)) & SIGN))
+fn signed(z: f64, w: u32) -> f64 {
+    f64::from_bits(z.to_bits() | (u64::from(w & (1 << LAYER_BITS)) << (63 - LAYER_BITS)))
 }
 
-/// The common case for each lane's word, given as its low and high halves: `out` the normal
-/// where the word is accepted at once (elsewhere a value to be replaced); the lanes whose words
-/// were not, as bits (lane `l` is bit `l`; `L ≤ 32`).
+/// A box's width, from its entry.
 #[inline(always)]
-pub(super) fn fast<const L: usize>(lo: &[u32; L], hi: &[u32; L], out: &mut [f64; L]) -> u32 {
+fn width(entry: u64) -> f64 {
+    f64::from_bits(entry & !LOW)
+}
+
+/// The common case for each lane's word: `out` the normal where the word is accepted at once
+/// (elsewhere a value to be replaced); the lanes whose words were not, as bits (lane `l` is bit
+/// `l`; `L ≤ 32`).
+#[inline(always)]
+pub(super) fn fast<const L: usize>(words: &[u32; L], out: &mut [f64; L]) -> u32 {
     let mut rejected = 0;
     for l in 0..L {
-        let w = u64::from(lo[l]) | (u64::from(hi[l]) << 32);
-        let [ratio, width] = TABLES.fast[(lo[l] & LAYER_MASK as u32) as usize];
-        let u = uniform(w);
-        out[l] = signed(u * width, w);
-        rejected |= u32::from(u >= ratio) << l;
+        let w = words[l];
+        let entry = TABLES.fast[(w & LAYER_MASK) as usize];
+        out[l] = signed(uniform(w) * width(entry), w);
+        rejected |= u32::from((w >> 20) >= (entry as u32 & LOW as u32)) << l;
     }
     rejected
 }
 
+/// [`fast`] for 16 lanes in AVX-512F, with its bits: the compiler's form of the loop reduced the
+/// rejection mask through vector ors and built the sign apart, at twice these instructions.
+///
+/// # Safety
+/// Only inside a function compiled for AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's AVX-512F; every load and store is of 64 bytes within its array, and
+    // every gathered index is below LAYERS (masked).
+    unsafe {
+        let w = _mm512_loadu_si512(words.as_ptr().cast());
+        let box_of = _mm512_and_si512(w, _mm512_set1_epi32(LAYER_MASK as i32));
+        let table = TABLES.fast.as_ptr().cast();
+        let entries = [
+            _mm512_i32gather_epi64::<8>(_mm512_castsi512_si256(box_of), table),
+            _mm512_i32gather_epi64::<8>(_mm512_extracti64x4_epi64::<1>(box_of), table),
+        ];
+        // The threshold test, on all 16 lanes' u32: `w >> 20 ≥ K` rejects.
+        let k = _mm512_inserti64x4::<1>(
+            _mm512_castsi256_si512(_mm512_cvtepi64_epi32(entries[0])),
+            _mm512_cvtepi64_epi32(entries[1]),
+        );
+        let k = _mm512_and_si512(k, _mm512_set1_epi32(LOW as i32));
+        let rejected = _mm512_cmpge_epu32_mask(_mm512_srli_epi32::<20>(w), k);
+        let halves = [_mm512_castsi512_si256(w), _mm512_extracti64x4_epi64::<1>(w)];
+        for h in 0..2 {
+            let t = _mm512_cvtepu32_epi64(halves[h]);
+            // 1 + u: m into the mantissa's bits 32–51, the half cell and the exponent of 1.
+            let one_u = _mm512_ternarylogic_epi64::<0xea>(
+                _mm512_slli_epi64::<20>(t),
+                _mm512_set1_epi64((((1u64 << 20) - 1) << 32) as i64),
+                _mm512_set1_epi64((ONE | HALF_CELL) as i64),
+            );
+            let u = _mm512_sub_pd(_mm512_castsi512_pd(one_u), _mm512_set1_pd(1.0));
+            let width = _mm512_and_si512(entries[h], _mm512_set1_epi64(!LOW as i64));
+            let z = _mm512_castpd_si512(_mm512_mul_pd(u, _mm512_castsi512_pd(width)));
+            // The sign, bit 11 of the word, into bit 63.
+            let signed = _mm512_ternarylogic_epi64::<0xf8>(
+                z,
+                _mm512_slli_epi64::<52>(t),
+                _mm512_set1_epi64(i64::MIN),
+            );
+            _mm512_storeu_si512(out[8 * h..].as_mut_ptr().cast(), signed);
+        }
+        u32::from(rejected)
+    }
+}
+
+/// The fraction of words [`fast`] rejects: `1 − K_i/4096` on average over the boxes.
+#[cfg(test)]
+pub(super) fn rejected_fraction() -> f64 {
+    let k: u64 = TABLES.fast.iter().map(|e| e & LOW).sum();
+    1.0 - k as f64 / (4096.0 * LAYERS as f64)
+}
+
 /// Whether [`fast`] accepts word `w`.
 #[cfg(test)]
-pub(super) fn accepted(w: u64) -> bool {
-    uniform(w) < TABLES.fast[(w & LAYER_MASK) as usize][0]
+pub(super) fn accepted(w: u32) -> bool {
+    let mut out = [0.0];
+    fast(&[w], &mut out) == 0
 }
 
 /// The normal of word `w`, which [`fast`] rejected, drawing what it needs from `more` (a wedge
-/// test takes one word, a tail attempt two, a rejection starts over with one more word).
+/// test takes one word, a tail attempt two, a rejection starts over with the low half of one
+/// more).
 #[cold]
 #[inline(never)]
-pub(super) fn slow(mut w: u64, mut more: impl FnMut() -> u64) -> f64 {
+pub(super) fn slow(mut w: u32, mut more: impl FnMut() -> u64) -> f64 {
     let t = &TABLES;
     loop {
         let i = (w & LAYER_MASK) as usize;
         let u = uniform(w);
-        let [ratio, width] = t.fast[i];
-        let z = u * width;
-        if u < ratio {
+        let z = u * width(t.fast[i]);
+        // The fast test's exact form: its threshold is a little below it.
+        if u < t.ratio[i] {
             return signed(z, w);
         }
         if i == 0 {
             // The tail beyond R (Marsaglia 1964): a = −ln(u₁)/R, accepted where −2 ln(u₂) > a²,
             // gives R + a with density ∝ f on (R, ∞). u₁, u₂ in (0, 1].
             loop {
-                let a = -ln(1.0 - uniform(more())) / R;
-                let b = -ln(1.0 - uniform(more()));
+                let a = -ln(1.0 - uniform64(more())) / R;
+                let b = -ln(1.0 - uniform64(more()));
                 if b + b > a * a {
                     return signed(R + a, w);
                 }
             }
         }
-        // The wedge: a height uniform in the strip's box, accepted under the curve.
-        let y = t.bottom[i] + uniform(more()) * t.height[i];
+        // The wedge: a height uniform in the box, accepted under the curve.
+        let y = t.bottom[i] + uniform64(more()) * t.height[i];
         if z * z < -2.0 * ln(y) {
             return signed(z, w);
         }
-        w = more();
+        w = more() as u32;
     }
 }
 
@@ -250,29 +341,65 @@ mod tests {
     }
 
     #[test]
-    fn the_strips_have_equal_areas_and_cover_the_curve() {
+    fn the_boxes_have_equal_areas_stack_and_cover_the_curve() {
         let t = &TABLES;
-        let v = t.height[1] * t.fast[1][1];
-        for i in 1..LAYERS {
-            let [ratio, width] = t.fast[i];
+        let v = R * density(R) + tail_mass(R);
+        let f = |x: f64| (-0.5 * x * x).exp();
+        for i in 0..LAYERS {
+            let w = width(t.fast[i]);
+            assert_eq!(w.to_bits() & LOW, 0, "box {i}: its width has 40 bits");
             assert!(
-                (t.height[i] * width - v).abs() <= 4.0 * f64::EPSILON * v,
-                "strip {i}"
+                (t.height[i] * w - v).abs() <= 2.0 * f64::EPSILON * v,
+                "box {i}"
             );
-            assert!((0.0..1.0).contains(&ratio));
-            // The next strip starts where this one's box ends.
+            let top = t.bottom[i] + t.height[i];
             if i + 1 < LAYERS {
-                let next_bottom = t.bottom[i + 1];
-                let top = t.bottom[i] + t.height[i];
-                assert!((next_bottom - top).abs() <= 4.0 * f64::EPSILON, "strip {i}");
+                assert_eq!(
+                    t.bottom[i + 1],
+                    top,
+                    "box {} starts at box {i}'s top",
+                    i + 1
+                );
             }
+            // The box reaches the curve at its bottom (libm's f), by at most 2⁻⁴⁰ of its width.
+            if i > 0 {
+                assert!(
+                    f(w) <= t.bottom[i] * (1.0 + 1e-13),
+                    "box {i} short of the curve"
+                );
+                assert!(f(w * (1.0 - 1e-12)) > t.bottom[i], "box {i} too wide");
+            }
+            // The fast region lies under the curve, and its threshold just below the exact bound.
+            let c = t.ratio[i] * w;
+            if i > 0 && i + 1 < LAYERS {
+                assert!((f(c) - top).abs() <= 1e-13 * top, "box {i}: c {c}");
+            }
+            let k = (t.fast[i] & LOW) as f64 / 4096.0;
+            assert!(
+                k <= t.ratio[i] && k > t.ratio[i] - 1.0 / 4096.0,
+                "box {i}: K"
+            );
         }
-        // The base strip: the rectangle under f(R) and the tail, area v.
-        let [ratio, width] = t.fast[0];
-        assert!((ratio * width - R).abs() <= 2.0 * f64::EPSILON * R);
-        assert!((width * density(R) - v).abs() <= 4.0 * f64::EPSILON * v);
-        // The top strip's box reaches just above f(0) = 1.
+        // The base: the rectangle left of R, and the part beyond standing for the tail's mass.
+        let w0 = width(t.fast[0]);
+        assert_eq!(t.ratio[0] * w0, R);
+        assert!(((w0 - R) * t.height[0] - tail_mass(R)).abs() < 2e-10 * tail_mass(R));
+        // The top box reaches just above f(0) = 1.
         let over = t.bottom[LAYERS - 1] + t.height[LAYERS - 1] - 1.0;
         assert!(over > 0.0 && over < 1e-6 * t.height[LAYERS - 1], "{over}");
+    }
+
+    #[test]
+    fn the_fast_test_accepts_only_what_the_exact_one_does() {
+        // Every box's words at and around its threshold: accepted only with u below c_i/x_i.
+        for i in 0..LAYERS as u32 {
+            let k = (TABLES.fast[i as usize] & LOW) as u32;
+            for m in [0, 256 * k.max(1) - 1, 256 * k, 256 * k + 1, (1 << 20) - 1] {
+                let w = (m.min((1 << 20) - 1) << 12) | i;
+                if accepted(w) {
+                    assert!(uniform(w) < TABLES.ratio[i as usize], "box {i} m {m}");
+                }
+            }
+        }
     }
 }
