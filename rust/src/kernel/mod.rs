@@ -15,20 +15,22 @@
 //! RAMSETE, a gain per step shared by the lanes for LTV and LQR) and per `WHEELS` (2: whether any
 //! wheel stage — acceleration limit, lag, slip, delay, mismatch — runs): 24 copies. Six laws
 //! share four kinds: RAMSETE is the nonlinear law with its `k` scheduled, LTV and LQR one table
-//! law with a uniform branch on the feedforward's `cos e3`. Everything else — pose noise, slip, lag, delay, mismatch, the record — is a run-time
-//! branch on a value that is the same for every lane and every step: a compare and a jump per
-//! vector of lanes, predicted perfectly. Instructions per robot-step, callgrind on the AVX2 path
-//! (`examples/steps.rs avx2 2048 500 1 0 CASE`, `Robot::small()`): the noise-free loop of the
+//! law with a uniform branch on the feedforward's `cos e3`. Everything else — pose noise, slip,
+//! lag, delay, mismatch, the record — is a run-time branch on a value that is the same for
+//! every lane and every step: a compare and a jump per vector of lanes, predicted perfectly.
+//! Instructions per robot-step, callgrind on the AVX2 path (`examples/steps.rs avx2 2048 500 1
+//! 0 CASE`, `Robot::small()`): the noise-free loop of the
 //! previous kernel, which had none of these branches, 74.8; this one 80.9, with the six branches
 //! and the wheel-speed term of σ that `Robot::small()` now has (~1 of the 6) — so a branch costs
 //! well under an instruction per robot-step, and compiling them as const generics would multiply
 //! the copies (and the build time) for nothing. The cases themselves (re-measured with the
-//! Ziggurat normals, plain 82.7 in that build): lag 85.3, delay and mismatch 102.9, record
-//! 114.4, slip 135.0, pose noise 209.0, all three 263.5 (with Box–Muller: slip 155.0, pose noise
-//! 237.4, all three 312.0) — the normals' ChaCha8 words and Ziggurat, not the switches, are what
-//! a noisy step costs. Laws and plant
-//! features added later follow the same rule: a const generic only where a measured count shows
-//! the branch costs, a uniform run-time branch everywhere else, so the matrix grows additively.
+//! Ziggurat normals on 64-bit words, plain 82.7 in that build): lag 85.3, delay and mismatch
+//! 102.9, record 114.4, slip 135.0, pose noise 209.0, all three 263.5 (with Box–Muller: slip
+//! 155.0, pose noise 237.4, all three 312.0; on 32-bit words with one table entry a normal, plain
+//! 85.4: slip 124.1, pose noise 168.5, all three 209.6) — the normals' ChaCha8 words and
+//! Ziggurat, not the switches, are what a noisy step costs. Laws and plant features added later
+//! follow the same rule: a const generic only where a measured count shows the branch costs, a
+//! uniform run-time branch everywhere else, so the matrix grows additively.
 //! Everything the lane loop calls must be inlined into the instruction set's function (a helper
 //! that is not, `array::map` included, runs its vector operations as calls: measured 2–40×
 //! slower), so hot arrays are written out.

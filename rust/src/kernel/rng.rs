@@ -15,8 +15,8 @@
 //! stream of their own, so that no lane's normal depends on another's: normal `j`'s retry words
 //! are SplitMix64 (Steele, Lea & Flood 2014) from the state `σ = mix(mix(h ^ s) ^ j)`, with
 //! `h = mix(mix(seed) ^ purpose)` and `mix` SplitMix64's finaliser: word `b` (from 0) is
-//! `mix(σ + (b + 1)·γ)`, `γ = 0x9e3779b97f4a7c15` — a few multiplies, where a ChaCha8 block of
-//! its own cost two hundred cycles a retry. Nearly all retries need one or two words. Step `k`
+//! `mix(σ + (b + 1)·γ)`, `γ = 0x9e3779b97f4a7c15` — a few multiplies, where a ChaCha8 block
+//! of its own cost two hundred cycles a retry. Nearly all retries need one or two words. Step `k`
 //! uses normals `n_{3k}, n_{3k+1}, n_{3k+2}` of the pose-noise stream (x, y, θ) and `n_{2k},
 //! n_{2k+1}` of the slip stream (right, left wheel).
 //!
