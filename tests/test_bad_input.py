@@ -285,8 +285,9 @@ def test_constructors_reject(name: str, f: Callable[[], Any]) -> None:
 
 
 def test_a_stop_without_heading_is_a_reference_stop_error() -> None:
+    # A stop between moving samples (one at the start or the end holds its heading).
     assert_rejects(
-        lambda: w.Reference.from_samples([0, 1, 2, 3], [0, 1, 1, 1], [0, 0, 0, 0]),
+        lambda: w.Reference.from_samples(range(7), [0, 1, 2, 2, 2, 3, 4], [0] * 7),
         "theta",
         w.ReferenceStopError,
     )

@@ -152,6 +152,47 @@ def test_round_trip_through_a_noisy_csv_log(tmp_path: Path) -> None:
     assert dv < 0.05
 
 
+@pytest.mark.parametrize("pad", [0, 50])
+@pytest.mark.parametrize("smooth", [0.0, 0.2, 0.5])
+def test_a_log_without_heading_from_rest_to_rest_holds_its_heading(
+    tmp_path: Path, pad: int, smooth: float
+) -> None:
+    """A waypoint path from rest to rest, logged at 50 Hz with x and y only (as a CSV prints
+    them, 9 decimals), with or without 1 s of standing still before and after: at rest the
+    heading of the nearest moving sample is held with w_r = 0, and w_r stays near the path's."""
+    path = w.Reference.from_waypoints(
+        [[0, 0, 0], [1.5, 0.8, 0.8], [2.5, 2.0, 1.57]], ts=0.02, v_max=0.4, a_max=0.5
+    )
+    x = np.concatenate([np.full(pad, path.x[0]), path.x, np.full(pad, path.x[-1])])
+    y = np.concatenate([np.full(pad, path.y[0]), path.y, np.full(pad, path.y[-1])])
+    t = np.arange(x.size) * 0.02 + 1.7e9
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.c_[t, x, y], delimiter=",", header="t,x,y", comments="", fmt="%.9f")
+    r = w.Reference.from_csv(log, smooth=smooth)
+    speed = np.abs(r.v)
+    moving = np.flatnonzero(speed >= 0.02 * speed.max())
+    first, last = moving[0], moving[-1]
+    assert first > 0 and last < len(r.t) - 1
+    np.testing.assert_array_equal(r.w[:first], 0.0)
+    np.testing.assert_array_equal(r.w[last + 1 :], 0.0)
+    np.testing.assert_array_equal(r.theta[:first], r.theta[first])
+    np.testing.assert_array_equal(r.theta[last + 1 :], r.theta[last])
+    peak = float(np.abs(path.w).max())  # 0.83 rad/s
+    assert float(np.abs(r.w).max()) < 1.1 * peak
+    assert abs(r.theta[0]) < 0.05 and abs(r.theta[-1] - 1.57) < 0.05
+    # The robot can track it from rest to rest.
+    res = w.simulate(r, [[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]], [r.x[0], r.y[0], r.theta[0]])
+    assert res.converged[0]
+
+
+def test_a_log_without_heading_that_ends_at_rest_is_accepted() -> None:
+    """Once a ReferenceStopError; a stop between moving samples still is one (test_bad_input)."""
+    r = w.Reference.from_samples([0, 1, 2, 3], [0, 1, 1, 1], [0, 0, 0, 0])
+    np.testing.assert_array_equal(r.theta, 0.0)
+    np.testing.assert_array_equal(r.w, 0.0)
+    np.testing.assert_array_equal(r.v, [1.5, 0.5, 0.0, 0.0])
+
+
 def test_csv_defaults_and_a_jittered_log_resampled_at_its_median_step(tmp_path: Path) -> None:
     t, x, y = fig8_log(noise=0.002, jitter=0.002)
     log = tmp_path / "log.csv"

@@ -51,4 +51,4 @@ def test_errors_name_the_argument() -> None:
     with pytest.raises(ValueError, match="law"):
         w.simulate(ref, np.zeros((2, 3)), [0, 0, 0], law="pid")
     with pytest.raises(w.ReferenceStopError):
-        w.Reference.from_samples([0, 1, 2, 3], [0, 1, 1, 1], [0, 0, 0, 0])
+        w.Reference.from_samples(range(7), [0, 1, 2, 2, 2, 3, 4], [0] * 7)

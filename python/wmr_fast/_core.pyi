@@ -117,7 +117,11 @@ class Reference:
             Headings [rad], optional. With it, ``theta_r = theta``, ``w_r`` is its derivative
             (unwrapped), and the driving direction comes from it: where ``theta`` points against
             the motion, ``v_r < 0`` (a cusp passes through a stop with its heading); ``direction``
-            is then not used. Without it, a sample slower than 1e-9 m/s raises
+            is then not used. Without it, ``theta_r`` is the direction of motion, and where the
+            log starts or ends at rest (the samples before the first and after the last one at
+            2 % of the top speed or more) it holds the heading of the nearest moving sample,
+            with ``w_r = 0`` there (``v_r`` keeps its small speed); a stop between moving
+            samples (slower than 1e-9 m/s), or a log that never moves, raises
             :class:`ReferenceStopError`.
         direction
             1 forward, -1 reverse, when there is no ``theta``.

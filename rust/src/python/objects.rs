@@ -267,8 +267,10 @@ impl PyReference {
     /// non-uniform times need ``ts``: the log is resampled to it by a local cubic fit (tricube
     /// weights over ``smooth`` seconds either side), which also smooths noisy positions. With
     /// ``theta``, the heading is ``theta``, the driving direction follows it (``v_r < 0`` where
-    /// the robot drives backwards) and ``w_r`` is its derivative; without it, a sample slower
-    /// than 1e-9 m/s raises :class:`ReferenceStopError`.
+    /// the robot drives backwards) and ``w_r`` is its derivative. Without it, where the log
+    /// starts or ends at rest (slower than 2 % of its top speed) the heading of the nearest
+    /// moving sample is held, with ``w_r = 0``; a stop between moving samples, or a log that
+    /// never moves, raises :class:`ReferenceStopError`.
     ///
     /// Parameters
     /// ----------
@@ -277,7 +279,7 @@ impl PyReference {
     /// x, y : array_like
     ///     Positions [m].
     /// theta : array_like, optional
-    ///     Headings [rad]; required where the reference stops.
+    ///     Headings [rad]; required where the reference stops between moving samples.
     /// direction : int
     ///     1 forward, -1 reverse (used when ``theta`` is not given).
     /// ts : float, optional

@@ -19,6 +19,11 @@ use std::f64::consts::{PI, TAU};
 /// Below this speed [m/s] a sampled reference counts as stopped: its heading cannot be derived.
 pub const STOP_SPEED: f64 = 1e-9;
 
+/// A log without headings that starts or ends slower than this fraction of its top speed (or
+/// [`STOP_SPEED`]) is at rest there: those samples hold the heading of the nearest moving sample
+/// and `w_r = 0` (the direction of motion, and `w_r = (ẋÿ − ẏẍ)/|ṗ|²`, are meaningless at rest).
+pub const REST_FRACTION: f64 = 0.02;
+
 /// Which family a reference belongs to, with what is needed to evaluate it between samples.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
@@ -324,15 +329,15 @@ mod tests {
 
     #[test]
     fn a_stop_needs_a_heading() {
-        let t: Vec<f64> = (0..5).map(|k| k as f64 * 0.1).collect();
-        let x = vec![0.0, 0.1, 0.2, 0.2, 0.2];
-        let y = vec![0.0; 5];
+        let t: Vec<f64> = (0..7).map(|k| k as f64 * 0.1).collect();
+        let x = vec![0.0, 0.1, 0.2, 0.2, 0.2, 0.3, 0.4];
+        let y = vec![0.0; 7];
         let e = Reference::from_samples(&t, &x, &y, None, 1).unwrap_err();
         assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
-        let th = vec![0.0; 5];
+        let th = vec![0.0; 7];
         let r = Reference::from_samples(&t, &x, &y, Some(&th), 1).unwrap();
-        assert_eq!(r.w, vec![0.0; 5]);
-        assert!(r.v[3].abs() < 1e-12 && r.v[4].abs() < 1e-12);
+        assert_eq!(r.w, vec![0.0; 7]);
+        assert!(r.v[3].abs() < 1e-12);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! References from user samples: uniformly spaced samples with a documented derivative rule,
 //! recorded logs (resampled and smoothed by a local cubic regression), and explicit arrays.
 
-use super::{check_direction, feedforward, Reference, Shape, MAX_STEPS, STOP_SPEED};
+use super::{check_direction, feedforward, Reference, Shape, MAX_STEPS, REST_FRACTION, STOP_SPEED};
 use crate::error::{all_finite, invalid, positive, Result, WmrError};
 use crate::math::wrap_angle;
 use std::f64::consts::{PI, TAU};
@@ -67,7 +67,11 @@ impl Reference {
     ///   derivative (same rule, unwrapped), and the driving direction is taken from it: where
     ///   `theta` points against the motion (`cos(θ − atan2(ẏ, ẋ)) < 0`) `v_r < 0`, so a cusp passes
     ///   through a stop with its heading; `direction` is then not used. Without `theta`, `d =
-    ///   direction` and a sample slower than [`STOP_SPEED`] is an error (no heading there).
+    ///   direction`; where the log starts or ends at rest (the samples before the first and after
+    ///   the last one at [`REST_FRACTION`] of the top speed or more, and above [`STOP_SPEED`]),
+    ///   `θ_r` holds the heading of the nearest moving sample and `w_r = 0` there (`v_r` keeps
+    ///   its small speed); a stop between moving samples, or a log that never moves, is an error
+    ///   (no heading there).
     pub fn from_log(
         t: &[f64],
         x: &[f64],
@@ -163,14 +167,41 @@ impl Reference {
         theta: Option<(Vec<f64>, Vec<f64>)>,
         d: f64,
     ) -> Result<Self> {
-        let mut r = Self::empty(ts, d, Shape::Samples, tgrid.len());
-        for k in 0..tgrid.len() {
-            let speed = (dx[k] * dx[k] + dy[k] * dy[k]).sqrt();
+        let n = tgrid.len();
+        let speeds: Vec<f64> = (0..n)
+            .map(|k| (dx[k] * dx[k] + dy[k] * dy[k]).sqrt())
+            .collect();
+        let heading = |k: usize| feedforward(dx[k], dy[k], ddx[k], ddy[k], d).0;
+        // Without headings: the moving samples `first..=last`, and before and after them, at
+        // rest, the heading of the first and of the last (an overflow is reported below).
+        let overflow = speeds.iter().any(|s| !s.is_finite());
+        let (first, last, rest_start, rest_end) = if theta.is_some() || overflow {
+            (0, n - 1, 0.0, 0.0)
+        } else {
+            let top = speeds.iter().fold(0.0_f64, |m, &s| m.max(s));
+            let moving = |&s: &f64| s >= STOP_SPEED && s >= REST_FRACTION * top;
+            match (
+                speeds.iter().position(moving),
+                speeds.iter().rposition(moving),
+            ) {
+                (Some(first), Some(last)) => (first, last, heading(first), heading(last)),
+                _ => {
+                    return Err(WmrError::StopWithoutHeading {
+                        t: tgrid[0],
+                        speed: speeds[0],
+                    })
+                }
+            }
+        };
+        let mut r = Self::empty(ts, d, Shape::Samples, n);
+        for (k, &speed) in speeds.iter().enumerate() {
             let (th, v, w) = match &theta {
                 Some((th, w)) => {
                     let back = speed >= STOP_SPEED && (th[k] - dy[k].atan2(dx[k])).cos() < 0.0;
                     (wrap_angle(th[k]), if back { -speed } else { speed }, w[k])
                 }
+                None if k < first => (rest_start, d * speed, 0.0),
+                None if k > last => (rest_end, d * speed, 0.0),
                 None => {
                     if speed < STOP_SPEED {
                         return Err(WmrError::StopWithoutHeading { t: tgrid[k], speed });
@@ -467,5 +498,65 @@ mod tests {
         let r = Reference::from_samples(&t, &x, &y, Some(&th), 1).unwrap();
         assert!(r.v.iter().all(|v| (v + 0.4).abs() < 1e-12));
         assert_eq!(r.direction, -1.0);
+    }
+
+    /// 1.5 rad of a unit circle from rest to rest in 5 s (`s = 1.5 (3u² − 2u³)`, top speed and
+    /// turn rate 0.45), after and before `pad` samples standing still, at 50 Hz; positions
+    /// rounded to `q` m as a CSV log prints them.
+    fn rest_to_rest_log(pad: usize, q: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (ts, moving) = (0.02, 251);
+        let n = moving + 2 * pad;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
+        let arc = |k: usize| {
+            let u = (k.saturating_sub(pad) as f64 * ts / 5.0).min(1.0);
+            1.5 * (3.0 * u * u - 2.0 * u * u * u)
+        };
+        let round = |v: f64| if q > 0.0 { (v / q).round() * q } else { v };
+        let x = (0..n).map(|k| round(arc(k).sin())).collect();
+        let y = (0..n).map(|k| round(1.0 - arc(k).cos())).collect();
+        (t, x, y)
+    }
+
+    #[test]
+    fn a_log_without_headings_holds_its_heading_where_it_starts_and_ends_at_rest() {
+        let smoothed = LogOptions {
+            ts: None,
+            smooth: 0.2,
+        };
+        for (pad, q) in [(0, 1e-9), (25, 0.0), (25, 1e-9)] {
+            let (t, x, y) = rest_to_rest_log(pad, q);
+            for opts in [LogOptions::default(), smoothed] {
+                let r = Reference::from_log(&t, &x, &y, None, 1, opts).unwrap();
+                let top = r.v.iter().fold(0.0_f64, |m, &v| m.max(v));
+                let first = r.v.iter().position(|&v| v >= REST_FRACTION * top).unwrap();
+                let last = r.v.iter().rposition(|&v| v >= REST_FRACTION * top).unwrap();
+                assert!(first > 0 && last < r.v.len() - 1, "{pad} {q} {opts:?}");
+                for k in (0..first).chain(last + 1..r.v.len()) {
+                    assert_eq!(r.w[k], 0.0);
+                    let held = if k < first {
+                        r.theta[first]
+                    } else {
+                        r.theta[last]
+                    };
+                    assert_eq!(r.theta[k], held);
+                }
+                // The true turn rate peaks at 0.45 rad/s; the path starts along 0 and ends
+                // along 1.5 rad.
+                let peak = r.w.iter().fold(0.0_f64, |m, &w| m.max(w.abs()));
+                assert!(peak < 0.5, "{pad} {q} {opts:?}: |w_r| reaches {peak}");
+                assert!(r.theta[0].abs() < 0.02, "{}", r.theta[0]);
+                assert!((r.theta[r.v.len() - 1] - 1.5).abs() < 0.02);
+            }
+        }
+    }
+
+    #[test]
+    fn a_stop_between_moving_samples_or_no_motion_at_all_still_needs_a_heading() {
+        let t: Vec<f64> = (0..7).map(|k| k as f64 * 0.1).collect();
+        let x = [0.0, 0.1, 0.2, 0.2, 0.2, 0.3, 0.4];
+        let e = Reference::from_samples(&t, &x, &[0.0; 7], None, 1).unwrap_err();
+        assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
+        let e = Reference::from_samples(&t, &[0.3; 7], &[0.0; 7], None, 1).unwrap_err();
+        assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
     }
 }
