@@ -99,3 +99,42 @@ def test_rollout_start_dots_match_their_lines() -> None:
         assert to_rgba(dot.get_color()) == to_rgba(line.get_color())
         assert (float(dot.get_xdata()[0]), float(dot.get_ydata()[0])) == (p[0], p[1])
     assert len({to_rgba(ln.get_color()) for ln in lines}) == 3
+
+
+def _limit_lines(fig: Any) -> list[tuple[float, str, Any, Any]]:
+    """The wheel-speed panel's horizontal limit lines above zero: (level, label, colour, style)."""
+    ax = fig.axes[2]
+    out = []
+    for ln in ax.get_lines():
+        y = np.asarray(ln.get_ydata(), dtype=float)
+        if ln.get_label().startswith("right") or ln.get_label().startswith("left"):
+            continue
+        if y.size == 2 and y[0] == y[1] and y[0] > 0:
+            out.append((float(y[0]), ln.get_label(), to_rgba(ln.get_color()), ln.get_linestyle()))
+    return out
+
+
+def test_rollout_limit_lines_are_labelled_and_never_hide_each_other() -> None:
+    """v_max and wheel_speed_max each have a labelled line of their own style, or, equal or
+    within 3 %, one line naming both (Robot.small() has both 0.495 m/s)."""
+    gains = [[2.0, 0, 0], [0, 5.0, 5.0]]
+    for robot, want in [
+        (w.Robot.small(), [(0.495, "±v_max, ±wheel_speed_max = 0.495 m/s")]),
+        (
+            w.Robot(0.16, v_max=0.495, w_max=6.19, a_max=1.0, wheel_speed_max=0.49),
+            [(0.49, "±v_max, ±wheel_speed_max 0.495 ≈ 0.49 m/s")],
+        ),
+        (
+            w.Robot(0.16, v_max=0.495, w_max=6.19, a_max=1.0, wheel_speed_max=0.4),
+            [(0.495, "±v_max 0.495 m/s"), (0.4, "±wheel_speed_max 0.4 m/s")],
+        ),
+        (w.Robot(0.16, v_max=0.495), [(0.495, "±v_max 0.495 m/s")]),
+    ]:
+        r = w.simulate(REF, gains, [1.1, 0.8, 0.0], robot=robot, record=True)
+        assert r.poses is not None and r.inputs is not None
+        fig = rollout_figure(REF, r.poses, r.inputs, robot)
+        lines = _limit_lines(fig)
+        assert [(level, label) for level, label, _, _ in lines] == want, lines
+        assert len({(c, s) for _, _, c, s in lines}) == len(lines)  # told apart by style
+        legend = [t.get_text() for t in fig.axes[2].get_legend().get_texts()]
+        assert all(label in legend for _, label in want), legend

@@ -374,6 +374,31 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     return fig
 
 
+#: Two wheel-speed limits closer than this (relative to the larger) share one line: drawn apart,
+#: the second would hide under the first.
+_SAME_LIMIT = 0.03
+
+
+def _wheel_limit_lines(robot: Any) -> list[tuple[float, str, dict[str, Any]]]:
+    """The wheel-speed panel's limit lines ``(level, label, style)``: ``±v_max`` (a wheel reaches
+    it driving straight) and ``±wheel_speed_max``, or one line naming both when they (nearly)
+    coincide."""
+    if robot is None:
+        return []
+    v, ws = float(robot.v_max), float(robot.wheel_speed_max)
+    red = {"color": "r", "ls": ":"}
+    magenta = {"color": "m", "ls": "--"}
+    if np.isfinite(v) and np.isfinite(ws) and abs(v - ws) <= _SAME_LIMIT * max(v, ws):
+        both = f"= {_g(v)} m/s" if v == ws else f"{_g(v)} ≈ {_g(ws)} m/s"
+        return [(min(v, ws), f"±v_max, ±wheel_speed_max {both}", {"color": "m", "ls": "-."})]
+    lines = []
+    if np.isfinite(v):
+        lines.append((v, f"±v_max {_g(v)} m/s", red))
+    if np.isfinite(ws):
+        lines.append((ws, f"±wheel_speed_max {_g(ws)} m/s", magenta))
+    return lines
+
+
 def plot_rollout(
     reference: Any,
     poses: F64,
@@ -420,15 +445,12 @@ def rollout_figure(
     vl = inputs[0, :, 0] - inputs[0, :, 1] * L / 2
     ax[1, 0].step(t[:-1], vr, where="post", label="right wheel v_R")
     ax[1, 0].step(t[:-1], vl, where="post", label="left wheel v_L")
-    if robot is not None and np.isfinite(robot.v_max):
+    for level, label, style in _wheel_limit_lines(robot):
         for s in (1, -1):
-            ax[1, 0].axhline(s * robot.v_max, color="r", ls=":", lw=1)
-    if robot is not None and np.isfinite(robot.wheel_speed_max):
-        for s in (1, -1):
-            ax[1, 0].axhline(s * robot.wheel_speed_max, color="m", ls="--", lw=1)
+            ax[1, 0].axhline(s * level, lw=1, label=label if s > 0 else None, **style)
     ax[1, 0].set_xlabel("t [s]")
     ax[1, 0].set_ylabel("wheel speed [m/s]")
-    ax[1, 0].set_title("wheel speeds (red: ±v_max; magenta: ±wheel_speed_max)")
+    ax[1, 0].set_title("wheel speeds against the robot's limits")
     ax[1, 0].legend()
     ax[1, 1].step(t[:-1], inputs[0, :, 0], where="post", label="v [m/s]")
     ax[1, 1].step(t[:-1], inputs[0, :, 1], where="post", label="w [rad/s]")
