@@ -271,6 +271,28 @@ def test_cli_writes_tuned_json_and_png(tmp_path: Path) -> None:
     assert "K = [[" in r.stdout and "held-out" in r.stdout
 
 
+def test_the_picture_s_subtitle_gives_the_limits_and_the_speed_as_the_map_s_does(
+    result: w.TuneResult,
+) -> None:
+    """tune.png's subtitle: the reference with its peak speed and every limit of the robot, the
+    wheel speed's included, worded as the sweep map's subtitle words them."""
+    from wmr_fast.plot import map_subtitle, tune_figure
+
+    sub = cli._tune_subtitle(REF, ROBOT, None, SPREAD)
+    speed = float(np.abs(REF.v).max())
+    assert f"|v_r| ≤ {speed:.3g} m/s" in sub and f"{speed:.3g}" == "0.328"
+    robot = "robot L 0.16 m, v_max 0.495 m/s, w_max 6.19 rad/s, a_max 1 m/s², wheel ≤ 0.495 m/s"
+    assert robot in sub
+    ds = w.run_sweep(REF, [1.0, 2.0], [1.0, 2.0], samples=2, robot=ROBOT)
+    map_ref, map_robot = map_subtitle(ds.attrs).split("\n")[0].split(" · ")[:2]
+    assert map_robot == robot
+    assert sub.startswith(map_ref[:-1] + ", |v_r| ≤ 0.328 m/s) · " + robot)
+    assert "\nrobots drawn per scenario: delay 0–1 steps, wheel base ×0.95–1.05" in sub
+    assert "robot without limits" in cli._tune_subtitle(REF, None, None, None)
+    texts = [t.get_text() for t in tune_figure(result, subtitle=sub).texts]
+    assert sub in texts
+
+
 def test_cli_tunes_a_peer_law_s_constants(tmp_path: Path) -> None:
     r = run_cli("--law", "ramsete", "--params", "b", "--budget", "8", "--samples", "4",
                 "--duration", "6", "--validation-samples", "4", "--out", str(tmp_path))  # fmt: skip

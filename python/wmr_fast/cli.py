@@ -837,20 +837,18 @@ def _run_tune(args: argparse.Namespace) -> int:
 
 
 def _tune_subtitle(ref: Any, robot: Any, plant: Any, spread: Any) -> str:
-    from .plot import plant_text
-    from .sweep import _plant_state
+    """The reference (with its peak speed) and the robot's limits as the map's subtitle gives
+    them, and the plant on a line of its own."""
+    import numpy as np
 
-    parts = [f"reference {ref.kind}, Ts={ref.ts:g} s, N={ref.steps}"]
-    parts.append(
-        "no limits"
-        if robot is None
-        else f"robot L={robot.wheel_base:g} m, v_max={robot.v_max:.3g} m/s, "
-        f"w_max={robot.w_max:.3g} rad/s, a_max={robot.a_max:.3g} m/s²"
-    )
+    from .plot import plant_text, reference_text, robot_text
+    from .sweep import _plant_state, _reference_state, _robot_state
+
+    speed = float(np.abs(ref.v).max())
+    line = f"{reference_text(_reference_state(ref), speed)} · {robot_text(_robot_state(robot))}"
     state = _plant_state(plant, spread)
-    if state is not None:
-        parts.append(plant_text({"plant": state}))
-    return "; ".join(p for p in parts if p)
+    plant_line = plant_text({"plant": state}) if state is not None else ""
+    return "\n".join(p for p in (line, plant_line) if p)
 
 
 # --- simulate ------------------------------------------------------------------------------------

@@ -123,34 +123,43 @@ def plant_text(attrs: Any) -> str:
     return text
 
 
+def reference_text(ref: dict[str, Any], speed: float | None = None) -> str:
+    """``reference KIND (Ts .. s, .. s[, |v_r| ≤ .. m/s][, reverse])`` from a reference's state
+    (``sweep._reference_state``); ``speed`` its peak ``|v_r|``, if given."""
+    dur = ref.get("steps", 0) * ref.get("ts", 0.0)
+    fast = f", |v_r| ≤ {_g(speed)} m/s" if speed is not None else ""
+    rev = ", reverse" if ref.get("direction") == -1 else ""
+    return f"reference {ref.get('kind', '?')} (Ts {_g(ref.get('ts', 0))} s, {_g(dur)} s{fast}{rev})"
+
+
+def robot_text(robot: Any) -> str:
+    """``robot L .. m, v_max .. m/s, .., wheel ≤ .. m/s`` (its finite limits) from a robot's state
+    (``sweep._robot_state``), or ``robot without limits``."""
+    if not isinstance(robot, dict):
+        return "robot without limits"
+    lim = [
+        f"{name} {_g(robot[key])} {unit}"
+        for key, name, unit in (
+            ("wheel_base", "L", "m"),
+            ("v_max", "v_max", "m/s"),
+            ("w_max", "w_max", "rad/s"),
+            ("a_max", "a_max", "m/s²"),
+            ("wheel_speed_max", "wheel ≤", "m/s"),
+        )
+        if key in robot and np.isfinite(robot[key])
+    ]
+    return "robot " + ", ".join(lim) if lim else "robot without limits"
+
+
 def map_subtitle(attrs: Any) -> str:
     """What a map shows, in one or two lines: the reference, the robot's limits, the fixed gains,
     the law and the scenarios (from the map's attributes; missing ones are left out)."""
     parts = []
     ref = _attr(attrs, "reference")
     if isinstance(ref, dict):
-        dur = ref.get("steps", 0) * ref.get("ts", 0.0)
-        rev = ", reverse" if ref.get("direction") == -1 else ""
-        parts.append(
-            f"reference {ref.get('kind', '?')} (Ts {_g(ref.get('ts', 0))} s, {_g(dur)} s{rev})"
-        )
+        parts.append(reference_text(ref))
     if "robot" in attrs:
-        robot = _attr(attrs, "robot")
-        if isinstance(robot, dict):
-            lim = [
-                f"{name} {_g(robot[key])} {unit}"
-                for key, name, unit in (
-                    ("wheel_base", "L", "m"),
-                    ("v_max", "v_max", "m/s"),
-                    ("w_max", "w_max", "rad/s"),
-                    ("a_max", "a_max", "m/s²"),
-                    ("wheel_speed_max", "wheel ≤", "m/s"),
-                )
-                if key in robot and np.isfinite(robot[key])
-            ]
-            parts.append("robot " + ", ".join(lim) if lim else "robot without limits")
-        else:
-            parts.append("robot without limits")
+        parts.append(robot_text(_attr(attrs, "robot")))
     plant = plant_text(attrs)  # a line of its own: it can be long
     base = _attr(attrs, "base_gains")
     law = _attr(attrs, "law")
