@@ -3,12 +3,24 @@
 from __future__ import annotations
 
 import functools
+import math
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 F64 = npt.NDArray[np.float64]
+
+
+#: Up to this many elements the finiteness check runs in Python: a NumPy reduction's fixed cost
+#: (~1 us) is most of a one-step simulation's wrapper time.
+_SMALL = 16
+
+
+def _all_finite(a: F64) -> bool:
+    if a.size <= _SMALL:
+        return all(map(math.isfinite, a.ravel().tolist()))
+    return bool(np.isfinite(a).all())
 
 
 def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
@@ -23,9 +35,12 @@ def as_f64(name: str, value: Any, *, finite: bool = True) -> F64:
     # are not real numbers here: a bool array of gains or poses is a mistake.
     if arr.dtype.kind not in "fiu":
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    # ascontiguousarray makes a 0-d input 1-d; keep the caller's shape.
-    out = np.ascontiguousarray(arr, dtype=np.float64).reshape(arr.shape)
-    if finite and out.size and not np.isfinite(out).all():
+    if arr.dtype == np.float64 and arr.flags.c_contiguous:
+        out = arr
+    else:
+        # ascontiguousarray makes a 0-d input 1-d; keep the caller's shape.
+        out = np.ascontiguousarray(arr, dtype=np.float64).reshape(arr.shape)
+    if finite and out.size and not _all_finite(out):
         bad = np.argwhere(~np.isfinite(out))[0]
         where = tuple(int(i) for i in bad)
         raise ValueError(f"{name}: must be finite, got {out[tuple(bad)]} at index {where}")

@@ -124,7 +124,11 @@ def check_units(
         _robot(robot, stacklevel + 2)
     if poses is not None:
         th = np.asarray(poses)[:, 2]
-        if th.size and (th.max() > LIMITS["angle"] or th.min() < -LIMITS["angle"]):
+        if th.size <= 16:  # a few poses: Python's max (a NumPy reduction costs ~1 us)
+            far = max(map(abs, th.tolist()), default=0.0) > LIMITS["angle"]
+        else:
+            far = bool(np.abs(th).max() > LIMITS["angle"])
+        if far:
             worst = float(th[np.argmax(np.abs(th))])
             _warn(
                 f"initial_poses: heading {worst:g} rad is beyond 2 pi; angles are in radians "

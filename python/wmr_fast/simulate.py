@@ -90,10 +90,27 @@ def _check_robot(robot: object) -> _core.Robot | None:
     return robot
 
 
+def _law_options(law: Law, criteria: Criteria, noise: Noise) -> dict[str, Any]:
+    return {
+        **law.core_kwargs(),
+        "position_tol": criteria.position_tol,
+        "heading_tol": criteria.heading_tol,
+        "window": criteria.window,
+        "divergence_bound": criteria.divergence_bound,
+        "pose_std": noise.pose_std,
+        "slip_std": noise.slip_std,
+        "lag_tau": noise.lag_tau,
+    }
+
+
 # Built once: constructing and checking them cost more than a small simulation.
 _BY_NAME = {name: Law(name) for name in LAW_PARAMETERS}
 _DEFAULT_CRITERIA = Criteria()
 _DEFAULT_NOISE = Noise()
+#: A law by name with the default criteria and noise (every option of a plain call), converted.
+_DEFAULT_OPTIONS = {
+    name: _law_options(law, _DEFAULT_CRITERIA, _DEFAULT_NOISE) for name, law in _BY_NAME.items()
+}
 
 
 def core_options(
@@ -105,29 +122,21 @@ def core_options(
     seed: int,
 ) -> dict[str, Any]:
     """Keyword arguments of ``_core.simulate`` for these options (checked)."""
-    law = _BY_NAME.get(law) or Law.coerce(law) if isinstance(law, str) else Law.coerce(law)
-    criteria = _DEFAULT_CRITERIA if criteria is None else criteria
-    noise = _DEFAULT_NOISE if noise is None else noise
-    if not isinstance(criteria, Criteria):
-        raise TypeError(f"criteria: expected a Criteria, got {type(criteria).__name__}")
-    if not isinstance(noise, Noise):
-        raise TypeError(f"noise: expected a Noise, got {type(noise).__name__}")
+    fixed = _DEFAULT_OPTIONS.get(law) if isinstance(law, str) else None
+    if fixed is None or criteria is not None or noise is not None:
+        law = _BY_NAME.get(law) or Law.coerce(law) if isinstance(law, str) else Law.coerce(law)
+        criteria = _DEFAULT_CRITERIA if criteria is None else criteria
+        noise = _DEFAULT_NOISE if noise is None else noise
+        if not isinstance(criteria, Criteria):
+            raise TypeError(f"criteria: expected a Criteria, got {type(criteria).__name__}")
+        if not isinstance(noise, Noise):
+            raise TypeError(f"noise: expected a Noise, got {type(noise).__name__}")
+        fixed = _law_options(law, criteria, noise)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
     if not 0 <= seed < 2**64:
         raise ValueError(f"seed: must be in [0, 2**64), got {seed}")
-    return {
-        "robot": _check_robot(robot),
-        **law.core_kwargs(),
-        "position_tol": criteria.position_tol,
-        "heading_tol": criteria.heading_tol,
-        "window": criteria.window,
-        "divergence_bound": criteria.divergence_bound,
-        "pose_std": noise.pose_std,
-        "slip_std": noise.slip_std,
-        "lag_tau": noise.lag_tau,
-        "seed": int(seed),
-    }
+    return {"robot": _check_robot(robot), **fixed, "seed": int(seed)}
 
 
 def simulate(
