@@ -1,11 +1,14 @@
 """The Python wrapper of a small ``simulate`` call does no needless work: its input checks on a
 few gains and poses run no NumPy reduction (each costs ~1 us, against the ~5 us of a one-step
-Rust call). Every check still runs: tests/test_bad_input.py holds the messages."""
+Rust call), and the feasibility check, which reads the whole reference, runs once for a loop
+over one reference even when the loop builds an equal robot per call. Every check still runs:
+tests/test_bad_input.py holds the messages."""
 
 from __future__ import annotations
 
 import cProfile
 import pstats
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -59,3 +62,23 @@ def test_the_checks_still_read_every_value() -> None:
         w.simulate(REF, GAINS, [0.0, 0.1, np.inf])
     with pytest.warns(w.UnitWarning, match="initial_poses: heading -90 rad"):
         w.simulate(REF, GAINS, [[0.0, 0.1, 0.0], [0.0, 0.0, -90.0]])
+
+
+def test_feasibility_is_checked_once_for_equal_robots(monkeypatch: pytest.MonkeyPatch) -> None:
+    feas = sys.modules["wmr_fast.feasibility"]
+    ref = w.Reference.figure_eight()
+    calls = []
+    real = feas._core.feasibility
+
+    def counting(*args: object) -> object:
+        calls.append(args)
+        return real(*args)
+
+    monkeypatch.setattr(feas._core, "feasibility", counting)
+    for _ in range(5):
+        w.simulate(ref, GAINS, [1.1, 0.8, 0.0], robot=w.Robot.small())
+    assert len(calls) == 1
+    # A different robot is checked (and warned about: the figure-eight needs 0.33 m/s).
+    with pytest.warns(w.FeasibilityWarning):
+        w.simulate(ref, GAINS, [1.1, 0.8, 0.0], robot=w.Robot(0.16, v_max=0.2))
+    assert len(calls) == 2

@@ -113,7 +113,8 @@ def feasibility(reference: _core.Reference, robot: _core.Robot | None) -> Feasib
 
 
 # The last (reference, robot) pair found feasible: both are immutable, so a loop of calls on the
-# same objects pays for the check once.
+# same reference pays for the check once, also with a new but equal robot per call
+# (``robot=Robot.small()`` in the loop; the check reads the whole reference).
 _feasible: tuple[object, object] = (None, None)
 
 
@@ -123,7 +124,7 @@ def warn_if_infeasible(
     """A :class:`FeasibilityWarning` (one line) when some ratio exceeds ``1 + WARN_TOLERANCE``."""
     global _feasible
     last = _feasible
-    if robot is None or (last[0] is reference and last[1] is robot):
+    if robot is None or (last[0] is reference and (last[1] is robot or last[1] == robot)):
         return
     peaks = _core.feasibility(reference, robot)
     if any(ratio > 1.0 + WARN_TOLERANCE for _, ratio, *_ in peaks):
