@@ -303,32 +303,30 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     const POSE_BLOCKS: usize = 3 * FILL / 16;
     const SLIP_BLOCKS: usize = 2 * FILL / 16;
     if let Some((std, key)) = lim.pose_noise {
-        // 3 normals a step.
-        let mut n = [[0.0; PAD]; 3 * FILL];
+        // 3 normals a step, drawn into the step's rows (normal 3k + a is step k's axis a), then
+        // scaled there: no scratch array to clear.
         let mut x = [[0; PAD]; 16];
         for b in 0..POSE_BLOCKS {
             let counter = (POSE_BLOCKS as u64) * fill + b as u64;
             rng::block::<V::Words>(&key.words, counter, &ch.stream, &mut x);
             for i in 0..16 {
-                let rejected = V::Words::ziggurat(&x[i], &mut n[16 * b + i]);
-                rng::complete(
-                    &key,
-                    &ch.stream,
-                    counter,
-                    &x,
-                    i,
-                    rejected,
-                    &mut n[16 * b + i],
-                );
+                let j = 16 * b + i;
+                let out = &mut ch.draws.pose[j / 3][j % 3];
+                let rejected = V::Words::ziggurat(&x[i], out);
+                rng::complete(&key, &ch.stream, counter, &x, i, rejected, out);
             }
         }
         let c = V::splat;
-        for (k, d) in ch.draws.pose.iter_mut().enumerate() {
+        for d in ch.draws.pose.iter_mut() {
             for j in (0..PAD).step_by(V::WIDTH) {
-                let ld = |i: usize| V::load(&n[3 * k + i][j..]);
-                let th = c(std[2]) * ld(2);
-                (c(std[0]) * ld(0)).store(&mut d[0][j..]);
-                (c(std[1]) * ld(1)).store(&mut d[1][j..]);
+                let (nx, ny, nth) = (
+                    V::load(&d[0][j..]),
+                    V::load(&d[1][j..]),
+                    V::load(&d[2][j..]),
+                );
+                let th = c(std[2]) * nth;
+                (c(std[0]) * nx).store(&mut d[0][j..]);
+                (c(std[1]) * ny).store(&mut d[1][j..]);
                 th.store(&mut d[2][j..]);
                 let (s, co) = sin_cos(th);
                 s.store(&mut d[3][j..]);
