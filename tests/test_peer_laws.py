@@ -172,8 +172,13 @@ def test_replays_wpilibs_own_ltv_test() -> None:
         v, om = np.array([ref.v[k], ref.w[k]]) + ltv_k(float(ref.v[k]), q, r) @ e
         half = om * TS / 2
         d = v * TS * sinc(np.array(half))
-        p = np.array([p[0] + d * math.cos(p[2] + half), p[1] + d * math.sin(p[2] + half),
-                      wrap(np.array(p[2] + om * TS))])
+        p = np.array(
+            [
+                p[0] + d * math.cos(p[2] + half),
+                p[1] + d * math.sin(p[2] + half),
+                wrap(np.array(p[2] + om * TS)),
+            ]
+        )
         mine.append(p)
     np.testing.assert_allclose(poses, np.array(mine), rtol=0, atol=1e-8)
 

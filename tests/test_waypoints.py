@@ -261,8 +261,7 @@ BAD = [
     ("v_max", [[0.0, 0.0], [0.0, 1.0]], {"v_max": math.nan, "robot": w.Robot.small()}),
     ("v_max", [[0.0, 0.0], [0.0, 1.0]], {"v_max": INF, "robot": w.Robot.small()}),
     ("a_max", [[0.0, 0.0], [0.0, 1.0]], {"a_max": math.nan, "robot": w.Robot.small()}),
-    ("wheel_speed_max", [[0, 0], [1, 0]], {"wheel_speed_max": math.nan,
-                                           "robot": w.Robot.small()}),
+    ("wheel_speed_max", [[0, 0], [1, 0]], {"wheel_speed_max": math.nan, "robot": w.Robot.small()}),
 ]
 
 

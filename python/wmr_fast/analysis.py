@@ -241,9 +241,7 @@ def _delay(delay_steps: Any, ref: _core.Reference) -> int:
     return d
 
 
-def law_gains(
-    reference: _core.Reference, *, law: str | Law = "linear", gains: Any = None
-) -> F64:
+def law_gains(reference: _core.Reference, *, law: str | Law = "linear", gains: Any = None) -> F64:
     """The law's feedback gain at each step, ``(N, 2, 3)``: ``du/de`` at zero error.
 
     For the linear law it is ``gains`` at every step; for the scheduled law and RAMSETE the

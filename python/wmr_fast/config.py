@@ -99,18 +99,14 @@ class Law:
         return cls("ramsete", zeta=zeta, b=b)
 
     @classmethod
-    def ltv(
-        cls, q: tuple[float, float, float] = LTV_Q, r: tuple[float, float] = LTV_R
-    ) -> Law:
+    def ltv(cls, q: tuple[float, float, float] = LTV_Q, r: tuple[float, float] = LTV_R) -> Law:
         """WPILib's ``LTVUnicycleController`` with its gains exact at every sample: the discrete
         LQR of the unicycle linearised at ``v_r`` (``dt = Ts``, Bryson's ``q``, ``r``);
         ``v = v_r + (K e)_1``, ``w = w_r + (K e)_2`` (defaults WPILib's)."""
         return cls("ltv", q=q, r=r)
 
     @classmethod
-    def lqr(
-        cls, q: tuple[float, float, float] = LTV_Q, r: tuple[float, float] = LTV_R
-    ) -> Law:
+    def lqr(cls, q: tuple[float, float, float] = LTV_Q, r: tuple[float, float] = LTV_R) -> Law:
         """The time-varying LQR of the sampled loop linearised along the reference (cost
         ``sum e'Qe + u_B'R u_B``, Bryson's ``q``, ``r``, terminal weight the last sample's
         algebraic Riccati solution): the linear law with a gain per step."""

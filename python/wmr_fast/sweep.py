@@ -94,9 +94,7 @@ class TileJob:
             return [(self.options, np.arange(rows.shape[0]))]
         assert self.law is not None
         params = rows[:, 6:]
-        keys, first, inverse = np.unique(
-            params, axis=0, return_index=True, return_inverse=True
-        )
+        keys, first, inverse = np.unique(params, axis=0, return_index=True, return_inverse=True)
         out = []
         for g in np.argsort(first):  # in the order the laws first appear
             key = keys[g]
