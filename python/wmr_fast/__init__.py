@@ -26,7 +26,7 @@ from .config import Criteria, Law, Noise
 from .feasibility import Feasibility, FeasibilityWarning, Peak, feasibility
 from .maps import MapData
 from .plant import Plant, PlantSpread
-from .simulate import SimulationResult, simulate
+from .simulate import SimulationResult, release_record_memory, simulate
 from .sweep import run_sweep, sweep  # the function; the module stays importable as wmr_fast.sweep
 from .tune import TuneResult, tune  # likewise
 
@@ -59,6 +59,7 @@ __all__ = [
     "linear_map",
     "linearize",
     "paper_criterion",
+    "release_record_memory",
     "run_sweep",
     "sampled_spectral_radius",
     "simulate",

@@ -17,6 +17,8 @@ __all__ = [
     "Robot",
     "simulate",
     "grid_stats",
+    "release_record_memory",
+    "record_memory",
     "initial_poses",
     "plant_scenarios",
     "FLOQUET_STEPS",
@@ -404,6 +406,13 @@ def simulate(
     ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast. ``plant``: ``(Q, 4)``
     rows ``[delay_steps, wheel_base_scale, wheel_scale_right, wheel_scale_left]``, one shared or
     one per rollout (per pose with ``grid=True``)."""
+
+def release_record_memory() -> int:
+    """Hands the memory of every record no array uses any more back to the OS; returns its
+    bytes."""
+
+def record_memory() -> tuple[int, int]:
+    """``(idle bytes, limit)`` of the record memory kept for reuse."""
 
 def grid_stats(
     reference: Reference,

@@ -15,7 +15,7 @@ from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
 from .plant import Plant, plant_table
 
-__all__ = ["SimulationResult", "simulate", "normalize_batch"]
+__all__ = ["SimulationResult", "simulate", "normalize_batch", "release_record_memory"]
 
 
 @dataclass(frozen=True)
@@ -159,7 +159,9 @@ def simulate(
     law
         ``"linear"``, ``"scheduled"``, ``"nonlinear"`` or a :class:`wmr_fast.Law`.
     record
-        Also return the poses ``(B, N+1, 3)`` and driven inputs ``(B, N, 2)``.
+        Also return the poses ``(B, N+1, 3)`` and driven inputs ``(B, N, 2)``. Their memory
+        is kept for the next record when both arrays have died (no page faults: a repeated
+        record is several times cheaper); :func:`release_record_memory` hands it back.
     threads
         ``None`` uses every core, ``1`` runs serially (at most 1024); results are bit-identical
         for any count.
@@ -203,3 +205,16 @@ def simulate(
         **opts,
     )
     return SimulationResult(**out)
+
+
+def release_record_memory() -> int:
+    """Hand back to the OS the memory that records no longer use; returns its bytes.
+
+    The arrays of ``simulate(..., record=True)`` live in memory that, once the last array on it
+    has died, is kept for the next record of a similar size: writing into memory already mapped
+    spares the first touch of every page, which is most of a fresh record's cost. At most
+    ``min(4 GiB, a quarter of the physical memory)`` is kept (the oldest goes first); call this
+    after the last record of a session, or before a memory-hungry step, to free it now. Records
+    still referenced are not touched.
+    """
+    return _core.release_record_memory()

@@ -13,6 +13,7 @@ pub mod error;
 pub mod feasibility;
 pub mod kernel;
 pub mod math;
+pub mod pool;
 pub mod reference;
 pub mod riccati;
 pub mod robot;

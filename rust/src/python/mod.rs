@@ -5,6 +5,7 @@
 mod analysis;
 mod feasibility;
 mod objects;
+mod record;
 mod scenario;
 mod simulate;
 
@@ -80,6 +81,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TooLargeError", py.get_type::<TooLargeError>())?;
     objects::register(m)?;
     simulate::register(m)?;
+    record::register(m)?;
     scenario::register(m)?;
     analysis::register(m)?;
     feasibility::register(m)?;

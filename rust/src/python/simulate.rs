@@ -2,6 +2,7 @@
 //! with the GIL released, in blocks so that Ctrl-C is seen between them.
 
 use super::objects::{PyReference, PyRobot};
+use super::record::RecordMemory;
 use super::{slice2, InputError};
 use crate::control::{Gains, Law};
 use crate::engine;
@@ -161,12 +162,13 @@ pub fn simulate<'py>(
     }
     let n = reference.steps();
     let mut outcomes = vec![Outcome::default(); b];
-    let mut rec_poses = if record {
-        vec![0.0; b * 3 * (n + 1)]
-    } else {
-        vec![]
+    // The record goes into memory the returned arrays will own, reused from an earlier record
+    // when one of a similar size has died (see `record`); the lanes write all of it.
+    let mut rec_memory = record.then(|| RecordMemory::new(b, n)).transpose()?;
+    let (rec_poses, rec_inputs) = match rec_memory.as_mut() {
+        Some(m) => m.slices_mut(),
+        None => (Default::default(), Default::default()),
     };
-    let mut rec_inputs = if record { vec![0.0; b * 2 * n] } else { vec![] };
     let block = (BLOCK_STEPS / n).max(1);
     let mut start = 0;
     while start < b {
@@ -198,15 +200,10 @@ pub fn simulate<'py>(
     let flag = |f: fn(&Outcome) -> bool| PyArray1::from_vec(py, outcomes.iter().map(f).collect());
     d.set_item("diverged", flag(|o| o.diverged))?;
     d.set_item("converged", flag(|o| o.converged))?;
-    if record {
-        d.set_item(
-            "poses",
-            PyArray1::from_vec(py, rec_poses).reshape([b, n + 1, 3])?,
-        )?;
-        d.set_item(
-            "inputs",
-            PyArray1::from_vec(py, rec_inputs).reshape([b, n, 2])?,
-        )?;
+    if let Some(m) = rec_memory {
+        let [poses, inputs] = m.into_arrays(py)?;
+        d.set_item("poses", poses)?;
+        d.set_item("inputs", inputs)?;
     }
     Ok(d)
 }
