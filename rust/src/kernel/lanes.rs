@@ -221,11 +221,43 @@ impl Stage {
     fn flush(&mut self, rec: &mut Record<'_>, n: usize) {
         let (k0, h) = (self.first, self.held);
         for (l, (p, u)) in self.poses.iter().zip(&self.inputs).enumerate() {
-            rec.poses[l * 3 * (n + 1) + 3 * (k0 + 1)..][..3 * h].copy_from_slice(&p[..3 * h]);
-            rec.inputs[l * 2 * n + 2 * k0..][..2 * h].copy_from_slice(&u[..2 * h]);
+            stream(
+                &mut rec.poses[l * 3 * (n + 1) + 3 * (k0 + 1)..][..3 * h],
+                &p[..3 * h],
+            );
+            stream(&mut rec.inputs[l * 2 * n + 2 * k0..][..2 * h], &u[..2 * h]);
         }
         self.held = 0;
     }
+}
+
+impl Drop for Stage {
+    /// Orders the record's streaming stores ([`stream`]) before whatever follows: the group's
+    /// last stores to the record, and the threads that read it.
+    fn drop(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `sfence` is part of SSE, which every x86-64 CPU has.
+        unsafe {
+            std::arch::x86_64::_mm_sfence()
+        };
+    }
+}
+
+/// `dst.copy_from_slice(src)` (equal lengths) by non-temporal stores on x86-64: the record is
+/// written once and read after the run, so its lines go to memory without first being read into
+/// the cache (a plain store's read for ownership) and without evicting the lanes' state; on this
+/// project's VM that halved the time of the record's writes in a test of their pattern. The
+/// stores are ordered by [`Stage`]'s drop.
+#[inline(always)]
+fn stream(dst: &mut [f64], src: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    for (d, s) in dst.iter_mut().zip(src) {
+        // SAFETY: `d` is a valid, aligned, exclusively borrowed `f64` of 8 bytes, which
+        // `movnti` writes whole (SSE2, part of every x86-64 CPU).
+        unsafe { std::arch::x86_64::_mm_stream_si64((d as *mut f64).cast(), s.to_bits() as i64) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    dst.copy_from_slice(src);
 }
 
 impl Group {
