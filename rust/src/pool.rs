@@ -8,13 +8,23 @@
 //! similar size ([`Pool::take`]) gets it back without a fault, as PyTorch's caching allocator or
 //! jemalloc's dirty pages do.
 //!
-//! The pool holds only buffers nobody uses, at most [`Pool::limit`] bytes of them (the oldest go
-//! back to the OS first), and [`Pool::release`] empties it. A buffer taken from the pool holds
-//! what its last user wrote: its user must write every element before reading any.
+//! The pool holds only buffers nobody uses, at most [`Pool::limit`] bytes and [`MAX_IDLE`] of
+//! them (the oldest go back first), and [`release`] empties it. A buffer taken from the pool
+//! holds what its last user wrote: its user must write every element before reading any.
+//! Buffers come from the global allocator (a large one is a fresh mapping of the system
+//! allocator's, a small one heap memory).
+//!
+//! Idle buffers are not `madvise(MADV_FREE)`d (which would let the OS take them back under
+//! memory pressure; it would need buffers mapped page by page): measured here (`benches/README.md`), a write to each page of 164 MB after
+//! `MADV_FREE` took 48–69 ms against 1–10 ms without it (and 178 ms on fresh pages), and at
+//! 1.6 GB 525–660 ms against 57–83 ms, besides the call itself (3–28 ms at 164 MB, 34–189 ms at
+//! 1.6 GB): about as much again as the record's own writes. The bound and [`release`] keep the
+//! memory in check instead.
 //!
 //! Plain Rust: the Python layer (`python/record.rs`) wraps a buffer in the owner of the arrays it
 //! returns and gives it back here when the last array dies.
 
+use std::alloc::Layout;
 use std::ptr::NonNull;
 use std::sync::Mutex;
 
@@ -22,10 +32,14 @@ use std::sync::Mutex;
 /// fresh memory rather than tie up a much larger buffer).
 const MAX_OVERSIZE: usize = 2;
 
+/// At most this many idle buffers (a cheap search, and many small records dying together do not
+/// fill the pool with buffers too small for a large one).
+const MAX_IDLE: usize = 16;
+
 /// The largest pool: 4 GiB, and at most a quarter of the machine's memory (see [`Pool::limit`]).
 const MAX_LIMIT: usize = 4 << 30;
 
-/// Page-aligned memory from the OS, a whole number of pages, for `cap` doubles.
+/// Zeroed memory for `cap` doubles, a whole number of [`GRAIN`]s, aligned to a cache line.
 pub struct Pages {
     ptr: NonNull<f64>,
     bytes: usize,
@@ -42,9 +56,8 @@ impl Pages {
     /// Fresh memory for at least `len` doubles, zeroed; `None` when the OS refuses it or the size
     /// overflows.
     pub fn new(len: usize) -> Option<Self> {
-        let page = page_size();
-        let bytes = len.checked_mul(8)?.max(1).checked_next_multiple_of(page)?;
-        let ptr = os::alloc(bytes, page)?;
+        let bytes = len.checked_mul(8)?.max(1).checked_next_multiple_of(GRAIN)?;
+        let ptr = alloc(bytes)?;
         Some(Self { ptr, bytes })
     }
 
@@ -53,7 +66,7 @@ impl Pages {
         self.bytes / 8
     }
 
-    /// Its size in bytes (whole pages).
+    /// Its size in bytes (whole grains).
     pub fn bytes(&self) -> usize {
         self.bytes
     }
@@ -73,7 +86,7 @@ impl Pages {
 
 impl Drop for Pages {
     fn drop(&mut self) {
-        os::free(self.ptr, self.bytes, page_size());
+        free(self.ptr, self.bytes);
     }
 }
 
@@ -137,7 +150,8 @@ impl Pool {
     }
 
     /// Keeps `p` for a later [`Pool::take`], newest last; returns the buffers that no longer fit
-    /// within the limit (`p` itself when it alone is larger), to be freed by the caller.
+    /// within the limit or [`MAX_IDLE`] (`p` itself when it alone is larger than the limit), to
+    /// be freed by the caller.
     pub fn give(&mut self, p: Pages) -> Vec<Pages> {
         if p.bytes > self.limit {
             return vec![p];
@@ -145,7 +159,7 @@ impl Pool {
         self.idle_bytes += p.bytes;
         self.idle.push(p);
         let mut freed = vec![];
-        while self.idle_bytes > self.limit {
+        while self.idle_bytes > self.limit || self.idle.len() > MAX_IDLE {
             let old = self.idle.remove(0);
             self.idle_bytes -= old.bytes;
             freed.push(old);
@@ -180,7 +194,6 @@ pub fn take(len: usize) -> Option<Pages> {
 
 /// Gives a buffer back to the process's pool (or to the OS, past the limit).
 pub fn give(p: Pages) {
-    os::idle(&p);
     let freed = with_pool(|pool| pool.give(p));
     drop(freed);
 }
@@ -201,104 +214,68 @@ pub fn usage() -> (usize, usize) {
 /// machine of 12 GB or more; the memory held is what the process had just used, and past the
 /// bound a large request frees idle buffers before it maps its own.
 pub fn default_limit() -> usize {
-    os::physical_memory().map_or(1 << 30, |m| (m / 4).min(MAX_LIMIT))
+    physical_memory().map_or(1 << 30, |m| (m / 4).min(MAX_LIMIT))
 }
 
-fn page_size() -> usize {
-    os::page_size()
+/// Buffers are whole multiples of this many bytes (a page on most systems), aligned to 16 bytes:
+/// the largest alignment for which the standard library's zeroed allocation is the C library's
+/// `calloc`, which takes fresh pages from the OS without writing them (for a larger one it writes
+/// every byte, faulting every page in on one thread before the lanes start).
+const GRAIN: usize = 4096;
+const ALIGN: usize = 16;
+
+/// Zeroed memory from the global allocator: for a large buffer a fresh mapping from the OS (the
+/// system allocator's calloc maps it and does not write it), for a small one heap memory, so
+/// that many small records alive at once do not each take a mapping of the process's limited
+/// count.
+fn alloc(bytes: usize) -> Option<NonNull<f64>> {
+    let layout = Layout::from_size_align(bytes, ALIGN).ok()?;
+    // SAFETY: `layout` has a non-zero size (at least `GRAIN`).
+    NonNull::new(unsafe { std::alloc::alloc_zeroed(layout) }.cast())
 }
 
+fn free(ptr: NonNull<f64>, bytes: usize) {
+    if let Ok(layout) = Layout::from_size_align(bytes, ALIGN) {
+        // SAFETY: allocated by `alloc` with this layout (`Pages` keeps its size), freed once.
+        unsafe { std::alloc::dealloc(ptr.as_ptr().cast(), layout) };
+    }
+}
+
+/// The machine's physical memory in bytes.
 #[cfg(unix)]
-mod os {
-    use std::ptr::NonNull;
-
-    pub fn page_size() -> usize {
-        // SAFETY: `sysconf` only reads a constant of the system.
-        let p = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
-        usize::try_from(p).ok().filter(|&p| p > 0).unwrap_or(4096)
-    }
-
-    pub fn physical_memory() -> Option<usize> {
-        // SAFETY: as above.
-        let pages = unsafe { libc::sysconf(libc::_SC_PHYS_PAGES) };
-        usize::try_from(pages).ok()?.checked_mul(page_size())
-    }
-
-    /// A private anonymous mapping of `bytes` (a multiple of the page size): zeroed pages, each
-    /// backed on its first touch.
-    pub fn alloc(bytes: usize, _page: usize) -> Option<NonNull<f64>> {
-        // SAFETY: a fresh mapping; no existing memory is touched.
-        let p = unsafe {
-            libc::mmap(
-                std::ptr::null_mut(),
-                bytes,
-                libc::PROT_READ | libc::PROT_WRITE,
-                libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
-                -1,
-                0,
-            )
-        };
-        if p == libc::MAP_FAILED {
-            return None;
-        }
-        NonNull::new(p.cast())
-    }
-
-    pub fn free(ptr: NonNull<f64>, bytes: usize, _page: usize) {
-        // SAFETY: the mapping `alloc` made with this address and size, unmapped once (by the
-        // `Pages` that owns it, in its drop).
-        unsafe { libc::munmap(ptr.as_ptr().cast(), bytes) };
-    }
-
-    /// A buffer going idle: nothing so far (see the module doc of [`super`]).
-    pub fn idle(_p: &super::Pages) {}
+fn physical_memory() -> Option<usize> {
+    // SAFETY: `sysconf` only reads constants of the system.
+    let (pages, size) = unsafe {
+        (
+            libc::sysconf(libc::_SC_PHYS_PAGES),
+            libc::sysconf(libc::_SC_PAGESIZE),
+        )
+    };
+    usize::try_from(pages)
+        .ok()?
+        .checked_mul(usize::try_from(size).ok()?)
 }
 
 #[cfg(not(unix))]
-mod os {
-    use std::alloc::Layout;
-    use std::ptr::NonNull;
-
-    pub fn page_size() -> usize {
-        4096
-    }
-
-    pub fn physical_memory() -> Option<usize> {
-        None
-    }
-
-    /// Zeroed memory from the global allocator, aligned to `page`.
-    pub fn alloc(bytes: usize, page: usize) -> Option<NonNull<f64>> {
-        let layout = Layout::from_size_align(bytes, page).ok()?;
-        // SAFETY: `layout` has a non-zero size (at least a page).
-        NonNull::new(unsafe { std::alloc::alloc_zeroed(layout) }.cast())
-    }
-
-    pub fn free(ptr: NonNull<f64>, bytes: usize, page: usize) {
-        if let Ok(layout) = Layout::from_size_align(bytes, page) {
-            // SAFETY: allocated by `alloc` with this layout, freed once.
-            unsafe { std::alloc::dealloc(ptr.as_ptr().cast(), layout) };
-        }
-    }
-
-    pub fn idle(_p: &super::Pages) {}
+fn physical_memory() -> Option<usize> {
+    None
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const PAGE_DOUBLES: usize = 512; // 4 KB pages at least
+    const PAGE_DOUBLES: usize = GRAIN / 8;
 
     #[test]
     fn fresh_pages_are_zeroed_whole_pages() {
         let mut p = Pages::new(1000).unwrap();
         assert!(p.cap() >= 1000);
-        assert_eq!(p.bytes() % page_size(), 0);
-        assert_eq!(p.as_ptr() as usize % page_size(), 0);
+        assert_eq!(p.bytes() % GRAIN, 0);
+        assert_eq!(p.as_ptr() as usize % ALIGN, 0);
         assert!(p.as_mut_slice().iter().all(|&x| x == 0.0));
         assert!(Pages::new(usize::MAX).is_none());
-        assert!(Pages::new(0).is_some_and(|p| p.bytes() == page_size()));
+        assert!(Pages::new(0).is_some_and(|p| p.bytes() == GRAIN));
     }
 
     #[test]
@@ -360,6 +337,16 @@ mod tests {
         let drained = pool.drain();
         assert_eq!(drained.len(), 1);
         assert_eq!(pool.idle_bytes(), 0);
+    }
+
+    #[test]
+    fn the_pool_keeps_at_most_max_idle_buffers() {
+        let mut pool = Pool::new(1 << 30);
+        let freed: usize = (0..MAX_IDLE + 3)
+            .map(|_| pool.give(Pages::new(PAGE_DOUBLES).unwrap()).len())
+            .sum();
+        assert_eq!(freed, 3);
+        assert_eq!(pool.idle_bytes(), MAX_IDLE * GRAIN);
     }
 
     #[test]

@@ -13,8 +13,8 @@ use numpy::PyArray3;
 use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
 
-/// One record's memory: the poses' `B·(N+1)·3` doubles, then (from a multiple of 8 doubles, a
-/// cache line) the inputs' `B·N·2`.
+/// One record's memory: the poses' `B·(N+1)·3` doubles, then (from a multiple of 8 doubles) the
+/// inputs' `B·N·2`.
 #[pyclass(frozen, name = "_RecordMemory", module = "wmr_fast._core")]
 pub(super) struct RecordMemory {
     /// `None` only once dropped.
@@ -40,11 +40,9 @@ impl RecordMemory {
 
     /// Where the inputs start, in doubles.
     fn inputs_at(b: usize, n: usize) -> Option<usize> {
-        Some(
-            b.checked_mul(n.checked_add(1)?)?
-                .checked_mul(3)?
-                .next_multiple_of(8),
-        )
+        b.checked_mul(n.checked_add(1)?)?
+            .checked_mul(3)?
+            .checked_next_multiple_of(8)
     }
 
     fn at(&self) -> usize {
