@@ -8,9 +8,10 @@ then (issue 10) the disturbance cases: NumPy and numba with the noise model of `
 (pose noise on the measured pose, a first-order wheel lag, per-wheel slip; their own normals)
 checked against ``simulate`` within Monte-Carlo error, and a table of ``simulate`` plain / pose
 noise / slip / lag / all three / ``record=True`` on 1 and 2 threads beside numba and NumPy plain
-and with all three, at each ``--noise-batch`` B; then the per-call overhead at B = 1, the default
-map end to end (`wmr-fast sweep` in a fresh process) and the peak memory of a B = 1,000,000 call
-(Linux).
+and with all three, at each ``--noise-batch`` B (and a first record, in fresh memory, apart from
+the repeated ones, which reuse the memory of the record before); then the per-call overhead at
+B = 1, the default map end to end (`wmr-fast sweep` in a fresh process) and the peak memory of a
+B = 1,000,000 call (Linux).
 
     python benches/peers.py [--quick] [--batch 4096] [--steps 1000] [--repeat 5]
                             [--noise-batch 4096 65536]
@@ -446,6 +447,13 @@ def noise_rates(
     rate: dict[tuple[str, int], float] = {}
     for th in (1, 2):
         fs = {case: partial(wmr_case(case, th), ref, poses, robot) for case in CASES}
+        # The first record of a session writes into fresh memory (every page faults); the
+        # rounds' records reuse the memory of the one before (rust/src/pool.rs).
+        w.release_record_memory()
+        t = time.perf_counter()
+        out = fs["record"]()
+        rate["record, first call", th] = m / (time.perf_counter() - t)
+        del out
         for case, t in time_rounds(fs, repeat).items():
             rate[case, th] = m / t
     peer_fs: dict[str, Callable[[], object]] = {}
@@ -478,7 +486,7 @@ def noise_table(
         )
         print("| case | threads=1 | threads=2 | % of plain, 1 thread | % of plain, 2 threads |")
         print("|---|---:|---:|---:|---:|")
-        for case in CASES:
+        for case in (*CASES, "record, first call"):
             r1, r2 = rate[case, 1], rate[case, 2]
             print(f"| wmr_fast {case} | {r1:.1f} | {r2:.1f} | {r1 / p1:.0%} | {r2 / p2:.0%} |")
         for name, r in peer.items():
@@ -493,7 +501,8 @@ def noise_table(
         print(
             f"all three as % of plain: {noisy1 / p1:.0%} (1 thread), {noisy2 / p2:.0%} (2"
             f" threads); record as % of plain: {rate['record', 1] / p1:.0%} (1 thread),"
-            f" {rate['record', 2] / p2:.0%} (2 threads)"
+            f" {rate['record', 2] / p2:.0%} (2 threads); a first record (fresh memory):"
+            f" {rate['record, first call', 1] / p1:.0%}, {rate['record, first call', 2] / p2:.0%}"
         )
 
 
