@@ -15,10 +15,11 @@
 //! allocator's, a small one heap memory).
 //!
 //! Idle buffers are not `madvise(MADV_FREE)`d (which would let the OS take them back under
-//! memory pressure; it would need buffers mapped page by page): measured here (`benches/README.md`), a write to each page of 164 MB after
-//! `MADV_FREE` took 48–69 ms against 1–10 ms without it (and 178 ms on fresh pages), and at
-//! 1.6 GB 525–660 ms against 57–83 ms, besides the call itself (3–28 ms at 164 MB, 34–189 ms at
-//! 1.6 GB): about as much again as the record's own writes. The bound and [`release`] keep the
+//! memory pressure; it would need buffers mapped page by page): measured here
+//! (`benches/README.md`), a write to each page of 164 MB after `MADV_FREE` took 48–69 ms
+//! against 1–10 ms without it (and 178 ms on fresh pages), and at 1.6 GB 525–660 ms against
+//! 57–83 ms, besides the call itself (3–28 ms at 164 MB, 34–189 ms at 1.6 GB): about as much
+//! again as the record's own writes. The bound and [`release`] keep the
 //! memory in check instead.
 //!
 //! Plain Rust: the Python layer (`python/record.rs`) wraps a buffer in the owner of the arrays it
