@@ -50,7 +50,9 @@ def test_the_subtitle_says_reference_robot_fixed_gains_law_and_scenarios() -> No
     text = _texts(map_figure(ds))
     sub = map_subtitle(ds.attrs)
     assert sub in text
-    for part in ("reference figure_eight (Ts 0.033 s, 6.01 s)", "v_max 0.495 m/s",
+    speed = float(np.abs(REF.v).max())
+    for part in (f"reference figure_eight (Ts 0.033 s, 6.01 s, |v_r| ≤ {speed:.3g} m/s)",
+                 "v_max 0.495 m/s",
                  "w_max 6.19 rad/s", "a_max 1 m/s²", "k12=0 k13=0 k21=0 k22=5", "law linear",
                  "6 scenarios per cell", "±0.2 m, ±0.2 m, ±0.5 rad", "seed 2"):  # fmt: skip
         assert part in sub, (part, sub)

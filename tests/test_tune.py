@@ -286,7 +286,8 @@ def test_the_picture_s_subtitle_gives_the_limits_and_the_speed_as_the_map_s_does
     ds = w.run_sweep(REF, [1.0, 2.0], [1.0, 2.0], samples=2, robot=ROBOT)
     map_ref, map_robot = map_subtitle(ds.attrs).split("\n")[0].split(" · ")[:2]
     assert map_robot == robot
-    assert sub.startswith(map_ref[:-1] + ", |v_r| ≤ 0.328 m/s) · " + robot)
+    assert map_ref.endswith(", |v_r| ≤ 0.328 m/s)")
+    assert sub.startswith(map_ref + " · " + robot)
     assert "\nrobots drawn per scenario: delay 0–1 steps, wheel base ×0.95–1.05" in sub
     assert "robot without limits" in cli._tune_subtitle(REF, None, None, None)
     texts = [t.get_text() for t in tune_figure(result, subtitle=sub).texts]

@@ -152,12 +152,14 @@ def robot_text(robot: Any) -> str:
 
 
 def map_subtitle(attrs: Any) -> str:
-    """What a map shows, in one or two lines: the reference, the robot's limits, the fixed gains,
-    the law and the scenarios (from the map's attributes; missing ones are left out)."""
+    """What a map shows, in one or two lines: the reference (with its peak speed), the robot's
+    limits, the fixed gains, the law and the scenarios (from the map's attributes; missing ones
+    are left out)."""
     parts = []
     ref = _attr(attrs, "reference")
     if isinstance(ref, dict):
-        parts.append(reference_text(ref))
+        speed = _attr(attrs, "reference_speed")  # absent in maps of earlier versions
+        parts.append(reference_text(ref, speed if isinstance(speed, (int, float)) else None))
     if "robot" in attrs:
         parts.append(robot_text(_attr(attrs, "robot")))
     plant = plant_text(attrs)  # a line of its own: it can be long

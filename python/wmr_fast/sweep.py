@@ -576,6 +576,8 @@ def run_sweep(
         statistics=STATISTICS,
         axes=json.dumps(list(names)),
         effort_weight=weight,
+        # For the picture's subtitle: what a map of the same path at another speed differs by.
+        reference_speed=float(np.abs(reference.v).max()),
     )
     if lin_delay:
         worst = (
