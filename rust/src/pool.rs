@@ -40,7 +40,7 @@ const MAX_IDLE: usize = 16;
 /// The largest pool: 4 GiB, and at most a quarter of the machine's memory (see [`Pool::limit`]).
 const MAX_LIMIT: usize = 4 << 30;
 
-/// Zeroed memory for `cap` doubles, a whole number of [`GRAIN`]s, aligned to a cache line.
+/// Zeroed memory for `cap` doubles, a whole number of [`GRAIN`]s, aligned to [`ALIGN`].
 pub struct Pages {
     ptr: NonNull<f64>,
     bytes: usize,
@@ -101,7 +101,6 @@ impl std::fmt::Debug for Pages {
 #[derive(Debug)]
 pub struct Pool {
     idle: Vec<Pages>,
-    idle_bytes: usize,
     limit: usize,
 }
 
@@ -110,7 +109,6 @@ impl Pool {
     pub const fn new(limit: usize) -> Self {
         Self {
             idle: Vec::new(),
-            idle_bytes: 0,
             limit,
         }
     }
@@ -120,9 +118,9 @@ impl Pool {
         self.limit
     }
 
-    /// The bytes held idle now.
+    /// The bytes held idle now (at most [`MAX_IDLE`] buffers to add up).
     pub fn idle_bytes(&self) -> usize {
-        self.idle_bytes
+        self.idle.iter().map(Pages::bytes).sum()
     }
 
     /// A buffer for at least `len` doubles: the smallest idle one that fits and is at most
@@ -136,16 +134,12 @@ impl Pool {
             .min_by_key(|(_, p)| p.cap())
             .map(|(i, _)| i);
         if let Some(i) = best {
-            let p = self.idle.remove(i);
-            self.idle_bytes -= p.bytes;
-            return (Some(p), vec![]);
+            return (Some(self.idle.remove(i)), vec![]);
         }
         let want = len.saturating_mul(8);
         let mut freed = vec![];
-        while !self.idle.is_empty() && self.idle_bytes.saturating_add(want) > self.limit {
-            let p = self.idle.remove(0);
-            self.idle_bytes -= p.bytes;
-            freed.push(p);
+        while !self.idle.is_empty() && self.idle_bytes().saturating_add(want) > self.limit {
+            freed.push(self.idle.remove(0));
         }
         (None, freed)
     }
@@ -157,20 +151,16 @@ impl Pool {
         if p.bytes > self.limit {
             return vec![p];
         }
-        self.idle_bytes += p.bytes;
         self.idle.push(p);
         let mut freed = vec![];
-        while self.idle_bytes > self.limit || self.idle.len() > MAX_IDLE {
-            let old = self.idle.remove(0);
-            self.idle_bytes -= old.bytes;
-            freed.push(old);
+        while self.idle_bytes() > self.limit || self.idle.len() > MAX_IDLE {
+            freed.push(self.idle.remove(0));
         }
         freed
     }
 
     /// Every idle buffer, to be freed by the caller.
     pub fn drain(&mut self) -> Vec<Pages> {
-        self.idle_bytes = 0;
         std::mem::take(&mut self.idle)
     }
 }

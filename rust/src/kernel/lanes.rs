@@ -18,7 +18,6 @@ use super::law::LaneLaw;
 use super::rng::{self, FILL};
 use super::simd::Vector;
 use super::trig::{sin_cos, sin_cos_sinc, wrap_near};
-use super::words::Words;
 use crate::control::Gains;
 use crate::reference::Reference;
 use crate::rollout::Plant;
@@ -344,8 +343,7 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
             for i in 0..16 {
                 let j = 16 * b + i;
                 let out = &mut ch.draws.pose[j / 3][j % 3];
-                let rejected = V::Words::ziggurat(&x[i], out);
-                rng::complete(&key, &ch.stream, counter, &x, i, rejected, out);
+                rng::normals_of::<V::Words>(&key, &ch.stream, counter, &x, i, out);
             }
         }
         let c = V::splat;
@@ -367,19 +365,19 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
         }
     }
     if let Some((std, key)) = lim.slip {
-        // 2 normals a step.
+        // 2 normals a step, drawn into the step's rows (normal 2k + w is step k's wheel w) and
+        // made slip factors `1 + σ n` there.
         let c = V::splat;
         let mut x = [[0; PAD]; 16];
-        let mut n = [0.0; PAD];
         for b in 0..SLIP_BLOCKS {
             let counter = (SLIP_BLOCKS as u64) * fill + b as u64;
             rng::block::<V::Words>(&key.words, counter, &ch.stream, &mut x);
             for i in 0..16 {
-                let rejected = V::Words::ziggurat(&x[i], &mut n);
-                rng::complete(&key, &ch.stream, counter, &x, i, rejected, &mut n);
-                let d = &mut ch.draws.slip[8 * b + i / 2][i % 2];
-                for j in (0..PAD).step_by(V::WIDTH) {
-                    (c(1.0) + c(std) * V::load(&n[j..])).store(&mut d[j..]);
+                let j = 16 * b + i;
+                let d = &mut ch.draws.slip[j / 2][j % 2];
+                rng::normals_of::<V::Words>(&key, &ch.stream, counter, &x, i, d);
+                for l in (0..PAD).step_by(V::WIDTH) {
+                    (c(1.0) + c(std) * V::load(&d[l..])).store(&mut d[l..]);
                 }
             }
         }

@@ -173,6 +173,21 @@ pub(super) fn complete<const L: usize>(
     }
 }
 
+/// Normal `16·counter + i` of each of 16 lanes' streams, from their [`block`] `counter`: `W`'s
+/// form of [`ziggurat::fast`], then [`complete`].
+#[inline(always)]
+pub(super) fn normals_of<W: Words>(
+    key: &Key,
+    streams: &[[u32; 16]; 2],
+    counter: u64,
+    block: &[[u32; 16]; 16],
+    i: usize,
+    out: &mut [f64; 16],
+) {
+    let rejected = W::ziggurat(&block[i], out);
+    complete(key, streams, counter, block, i, rejected, out);
+}
+
 /// `n` consecutive normals of stream `sample` for `(seed, purpose)`, starting at normal 0: the
 /// numbers every lane draws (one lane of [`block`] and [`complete`]), for tests and for users
 /// who want to see the noise.

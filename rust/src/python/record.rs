@@ -21,38 +21,37 @@ pub(super) struct RecordMemory {
     pages: Option<Pages>,
     b: usize,
     n: usize,
+    /// Where the inputs start, in doubles.
+    at: usize,
 }
 
 impl RecordMemory {
     /// Memory for a record of `b` rollouts of `n` steps, from the pool or fresh.
     pub(super) fn new(b: usize, n: usize) -> PyResult<Self> {
         let no_memory = || PyMemoryError::new_err(format!("record: {b} rollouts of {n} steps"));
-        let len = Self::inputs_at(b, n)
-            .and_then(|at| at.checked_add(b.checked_mul(n)?.checked_mul(2)?))
+        // The inputs start after the poses, at a multiple of 8 doubles.
+        let at = (n.checked_add(1))
+            .and_then(|rows| {
+                b.checked_mul(rows)?
+                    .checked_mul(3)?
+                    .checked_next_multiple_of(8)
+            })
+            .ok_or_else(no_memory)?;
+        let len = (b.checked_mul(n))
+            .and_then(|bn| at.checked_add(bn.checked_mul(2)?))
             .ok_or_else(no_memory)?;
         let pages = pool::take(len).ok_or_else(no_memory)?;
         Ok(Self {
             pages: Some(pages),
             b,
             n,
+            at,
         })
-    }
-
-    /// Where the inputs start, in doubles.
-    fn inputs_at(b: usize, n: usize) -> Option<usize> {
-        b.checked_mul(n.checked_add(1)?)?
-            .checked_mul(3)?
-            .checked_next_multiple_of(8)
-    }
-
-    fn at(&self) -> usize {
-        // `new` checked it.
-        Self::inputs_at(self.b, self.n).unwrap_or(0)
     }
 
     /// The poses' and the inputs' elements, for the lanes to write (all of them).
     pub(super) fn slices_mut(&mut self) -> (&mut [f64], &mut [f64]) {
-        let (at, inputs) = (self.at(), 2 * self.b * self.n);
+        let (at, inputs) = (self.at, 2 * self.b * self.n);
         let all = (self.pages.as_mut()).map_or_else(Default::default, Pages::as_mut_slice);
         let (poses, rest) = all.split_at_mut(at);
         (&mut poses[..3 * self.b * (self.n + 1)], &mut rest[..inputs])
@@ -60,7 +59,7 @@ impl RecordMemory {
 
     /// The two arrays, which keep the memory alive until the last of them dies.
     pub(super) fn into_arrays(self, py: Python<'_>) -> PyResult<[Bound<'_, PyArray3<f64>>; 2]> {
-        let (b, n, at) = (self.b, self.n, self.at());
+        let (b, n, at) = (self.b, self.n, self.at);
         let ptr = (self.pages.as_ref().map(Pages::as_ptr))
             .ok_or_else(|| PyMemoryError::new_err("record: memory already given back"))?;
         let owner = Bound::new(py, self)?;
