@@ -638,7 +638,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         "timings": timings,
         "inputs": {k: _attr(ds, k) for k in ("reference", "robot", "law", "criteria", "noise",
                    "seed", "samples", "init_spread", "base_gains", "plant", "linear_delay_steps",
-                   "version")},
+                   "version", "engine")},
         "grid": {xn: ds.x.tolist(), yn: ds.y.tolist()},
         "files": {"map": "map.nc", "picture": "map.png"},
     }  # fmt: skip
@@ -751,6 +751,7 @@ def _run_tune(args: argparse.Namespace) -> int:
 
     from .checkpoint import atomic_write_bytes
     from .plot import plot_tune
+    from .signature import engine_signature
     from .sweep import _plant_state, _reference_state, _robot_state
     from .tune import tune
 
@@ -809,6 +810,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         "init_spread": list(init_spread),
         "effort_weight": 0.0 if weight is None else float(weight),
         "version": __version__,
+        "engine": engine_signature(),
         "files": {"picture": "tune.png"},
     }
     try:

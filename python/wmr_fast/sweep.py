@@ -43,6 +43,7 @@ from .maps import (
 )
 from .maps import LAW_PARAMETERS as ALL_LAW_PARAMETERS
 from .plant import Plant, PlantSpread, delay_limit, plant_table
+from .signature import engine_signature
 from .simulate import core_options
 
 if TYPE_CHECKING:
@@ -87,6 +88,9 @@ class TileJob:
     delay_steps: int = 0
     law: Law | None = None
     law_axes: tuple[str, ...] = ()
+    #: The client's :func:`wmr_fast.signature.engine_signature`: a worker whose engine gives
+    #: other numbers refuses the tile rather than mix them into the map ("" skips the check).
+    engine: str = ""
 
     def groups(self, rows: F64) -> list[tuple[dict[str, Any], np.ndarray]]:
         """The cells of ``rows`` by law: ``(options, indices)`` per distinct law, in order."""
@@ -107,6 +111,12 @@ def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) 
     """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell (the
     variables of :data:`wmr_fast.maps.ROLLOUT_VARS`); adds its seconds to ``timings`` if given."""
     t0 = time.perf_counter()
+    if job.engine and job.engine != engine_signature():
+        raise RuntimeError(
+            f"this wmr_fast {_core.__version__} computes other numbers (engine signature"
+            f" {engine_signature()}) than the one that started the sweep ({job.engine}):"
+            " install the same wheel wherever its tiles run"
+        )
     cells: dict[str, F64] = {}
     for opts, idx in job.groups(gains):
         part = _core.grid_stats(
@@ -494,6 +504,8 @@ def run_sweep(
 
     inputs = {
         "version": _core.__version__,
+        # What the numbers are, not only the version: a checkpoint of other bits is not reused.
+        "engine": engine_signature(),
         "reference": _reference_state(reference),
         "robot": _robot_state(robot),
         "law": asdict(law),
@@ -536,6 +548,7 @@ def run_sweep(
         delay_steps=lin_delay,
         law=law,
         law_axes=law_axes,
+        engine=inputs["engine"],
     )
 
     def finish(t: int, cells: dict[str, F64]) -> None:

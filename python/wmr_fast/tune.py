@@ -25,6 +25,7 @@ from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import GAIN_NAMES, best_cell, best_cell_warnings, best_gains, check_effort_weight
 from .plant import Plant, PlantSpread
+from .signature import engine_signature
 from .simulate import core_options
 from .sweep import TileJob, _int, _progress, _spread, _sweep_plant, run_sweep
 
@@ -583,6 +584,7 @@ def tune(
         options=opts,
         threads=threads,
         plant=_sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"]),
+        engine=engine_signature(),
     )
     found, score, history, evals = _search(job, space, evals_max, weight, executor, progress)
     t_search = time.perf_counter()
