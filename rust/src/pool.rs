@@ -22,6 +22,11 @@
 //! again as the record's own writes. The bound and [`release`] keep the
 //! memory in check instead.
 //!
+//! Nor are fresh buffers asked for huge pages (`MADV_HUGEPAGE`), which would take a 512th of the
+//! faults: on this VM (`defrag` = `madvise`) the first write to 1 GiB so advised took 10.5 s of
+//! the kernel compacting memory, against 0.34 s for its 4 KB faults (0.13 s when huge pages were
+//! free); nor prefaulted (`MAP_POPULATE`, 0.27–0.29 s on one thread before the lanes start).
+//!
 //! Plain Rust: the Python layer (`python/record.rs`) wraps a buffer in the owner of the arrays it
 //! returns and gives it back here when the last array dies.
 
