@@ -4,9 +4,9 @@ tiles of a Dask worker that runs another wheel.
 
 The package's version does not track the numbers: a new noise stream or a different rounding in
 the kernel changes a noisy rollout's bits under the same version. The signature changes exactly
-when the bits of a scenario, a rollout (pose noise, slip, lag, delay, a mismatched plant) or a
-linear verdict do, and it is the same on every CPU path, thread count and machine, as the numbers
-themselves are.
+when the bits of a scenario, a rollout (pose noise, slip, lag, delay, a mismatched plant; each
+law) or a linear verdict do, and it is the same on every CPU path, thread count and machine, as
+the numbers themselves are.
 """
 
 from __future__ import annotations
@@ -47,10 +47,14 @@ def engine_signature() -> str:
         seed=13,
         plant=plants,
     )
-    plain = _core.grid_stats(reference, gains, poses, threads=1)
+    # Every law the lanes compile (each kind of law is its own copy of the loop), plain.
+    laws = [
+        _core.grid_stats(reference, gains, poses, threads=1, law=law)
+        for law in ("linear", "scheduled", "nonlinear", "ramsete", "ltv", "lqr")
+    ]
     linear = _core.linear_map(reference, gains, threads=1, delay_steps=1)
     h = hashlib.sha256()
-    for part in (noisy, plain, linear):
+    for part in (noisy, *laws, linear):
         for name in sorted(part):
             h.update(name.encode())
             h.update(np.ascontiguousarray(part[name]).tobytes())
