@@ -70,7 +70,7 @@ def test_a_checkpoint_of_another_engine_is_not_resumed(
         small_map(checkpoint=c)
 
 
-def test_a_worker_with_another_engine_refuses_its_tile() -> None:
+def test_a_worker_with_another_engine_refuses_its_tile_and_population() -> None:
     job = sweep_module.TileJob(
         reference=REF,
         poses=_core.initial_poses(REF, (0.1, 0.1, 0.2), 0, 4),
@@ -86,3 +86,8 @@ def test_a_worker_with_another_engine_refuses_its_tile() -> None:
         match=r"signature [0-9a-f]{16}\) than the one that started the sweep \(0123456789abcdef",
     ):
         sweep_module.run_tile(other, gains)
+    # tune's populations as well.
+    tune_module = importlib.import_module("wmr_fast.tune")
+    assert tune_module.run_population(job, gains)["ise"].shape == (1, 4)
+    with pytest.raises(RuntimeError, match="0123456789abcdef"):
+        tune_module.run_population(other, gains)

@@ -92,6 +92,16 @@ class TileJob:
     #: other numbers refuses the tile rather than mix them into the map ("" skips the check).
     engine: str = ""
 
+    def check_engine(self) -> None:
+        """Raise ``RuntimeError`` when this process's engine gives other numbers than the one
+        that made the job."""
+        if self.engine and self.engine != engine_signature():
+            raise RuntimeError(
+                f"this wmr_fast {_core.__version__} computes other numbers (engine signature"
+                f" {engine_signature()}) than the one that started the sweep ({self.engine}):"
+                " install the same wheel wherever its tiles run"
+            )
+
     def groups(self, rows: F64) -> list[tuple[dict[str, Any], np.ndarray]]:
         """The cells of ``rows`` by law: ``(options, indices)`` per distinct law, in order."""
         if not self.law_axes:
@@ -111,12 +121,7 @@ def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) 
     """Rollouts of ``gains`` (``(C, 6)``) against the job's scenarios, reduced per cell (the
     variables of :data:`wmr_fast.maps.ROLLOUT_VARS`); adds its seconds to ``timings`` if given."""
     t0 = time.perf_counter()
-    if job.engine and job.engine != engine_signature():
-        raise RuntimeError(
-            f"this wmr_fast {_core.__version__} computes other numbers (engine signature"
-            f" {engine_signature()}) than the one that started the sweep ({job.engine}):"
-            " install the same wheel wherever its tiles run"
-        )
+    job.check_engine()
     cells: dict[str, F64] = {}
     for opts, idx in job.groups(gains):
         part = _core.grid_stats(

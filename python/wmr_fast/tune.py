@@ -215,6 +215,7 @@ def run_population(job: TileJob, gains: F64) -> dict[str, F64]:
     """Rollouts of candidate rows ``(C, 6)`` (with ``job.law_axes``, the law's constants after
     the gains) against the job's ``S`` scenarios, one Rust call per distinct law:
     ``converged``, ``ise`` and ``saturated_fraction``, each ``(C, S)``."""
+    job.check_engine()
     keys = ("converged", "ise", "saturated_fraction")
     res: dict[str, F64] = {}
     for opts, idx in job.groups(gains):
