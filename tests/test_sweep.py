@@ -225,7 +225,10 @@ def test_kill_9_then_resume_gives_the_same_map(tmp_path: Path) -> None:
 
 
 def test_ctrl_c_exits_130_and_keeps_finished_tiles(tmp_path: Path) -> None:
-    p = _run_cli(tmp_path / "o")
+    # Long enough (160 tiles of 2000 scenarios x 1800 steps, several seconds) that the signal
+    # lands mid-sweep even when the machine is busy: the default one ends a second after its
+    # first tile is on disk, and once ended before the signal under a loaded CI.
+    p = _run_cli(tmp_path / "o", "--k11", "0.5:80:40", "--samples", "2000", "--duration", "60")
     deadline = time.time() + 60
     while time.time() < deadline and not list((tmp_path / "o" / "checkpoint").glob("tile-*")):
         time.sleep(0.05)
