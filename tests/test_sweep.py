@@ -193,6 +193,12 @@ def test_checkpoint_resume_skips_finished_tiles(tmp_path: Path) -> None:
         small_map(checkpoint=str(tmp_path / "c"), tile_cells=2, seed=99)
 
 
+def _default_sigint() -> None:
+    # A shell's background job (`cmd &`) starts with SIGINT ignored, and a child inherits that:
+    # give the CLI the default, which Python turns into KeyboardInterrupt.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _run_cli(out: Path, *extra: str) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
         [sys.executable, "-m", "wmr_fast", "sweep", "--out", str(out), "--k11", "0.5:80:6",
@@ -200,6 +206,7 @@ def _run_cli(out: Path, *extra: str) -> subprocess.Popen[bytes]:
          "--duration", "10", *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
+        preexec_fn=_default_sigint,
     )  # fmt: skip
 
 
@@ -225,10 +232,7 @@ def test_kill_9_then_resume_gives_the_same_map(tmp_path: Path) -> None:
 
 
 def test_ctrl_c_exits_130_and_keeps_finished_tiles(tmp_path: Path) -> None:
-    # Long enough (160 tiles of 2000 scenarios x 1800 steps, several seconds) that the signal
-    # lands mid-sweep even when the machine is busy: the default one ends a second after its
-    # first tile is on disk, and once ended before the signal under a loaded CI.
-    p = _run_cli(tmp_path / "o", "--k11", "0.5:80:40", "--samples", "2000", "--duration", "60")
+    p = _run_cli(tmp_path / "o")
     deadline = time.time() + 60
     while time.time() < deadline and not list((tmp_path / "o" / "checkpoint").glob("tile-*")):
         time.sleep(0.05)
