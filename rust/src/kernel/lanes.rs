@@ -331,22 +331,17 @@ impl Group {
 /// Draws steps `FILL·fill .. FILL·(fill + 1)` of a chunk's disturbances (see [`super::rng`]).
 #[inline(always)]
 fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
-    const POSE_BLOCKS: usize = 3 * FILL / 16;
-    const SLIP_BLOCKS: usize = 2 * FILL / 16;
+    let c = V::splat;
     if let Some((std, key)) = lim.pose_noise {
         // 3 normals a step, drawn into the step's rows (normal 3k + a is step k's axis a), then
         // scaled there: no scratch array to clear.
-        let mut x = [[0; PAD]; 16];
-        for b in 0..POSE_BLOCKS {
-            let counter = (POSE_BLOCKS as u64) * fill + b as u64;
-            rng::block::<V::Words>(&key.words, counter, &ch.stream, &mut x);
-            for i in 0..16 {
-                let j = 16 * b + i;
-                let out = &mut ch.draws.pose[j / 3][j % 3];
-                rng::normals_of::<V::Words>(&key, &ch.stream, counter, &x, i, out);
-            }
-        }
-        let c = V::splat;
+        rng::fill::<V::Words, 3, 5, { 3 * FILL / 16 }>(
+            &key,
+            &ch.stream,
+            fill,
+            None,
+            &mut ch.draws.pose,
+        );
         for d in ch.draws.pose.iter_mut() {
             for j in (0..PAD).step_by(V::WIDTH) {
                 let (nx, ny, nth) = (
@@ -367,20 +362,14 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     if let Some((std, key)) = lim.slip {
         // 2 normals a step, drawn into the step's rows (normal 2k + w is step k's wheel w) and
         // made slip factors `1 + σ n` there.
-        let c = V::splat;
-        let mut x = [[0; PAD]; 16];
-        for b in 0..SLIP_BLOCKS {
-            let counter = (SLIP_BLOCKS as u64) * fill + b as u64;
-            rng::block::<V::Words>(&key.words, counter, &ch.stream, &mut x);
-            for i in 0..16 {
-                let j = 16 * b + i;
-                let d = &mut ch.draws.slip[j / 2][j % 2];
-                rng::normals_of::<V::Words>(&key, &ch.stream, counter, &x, i, d);
-                for l in (0..PAD).step_by(V::WIDTH) {
-                    (c(1.0) + c(std) * V::load(&d[l..])).store(&mut d[l..]);
-                }
-            }
-        }
+        let affine = Some((1.0, std));
+        rng::fill::<V::Words, 2, 2, { 2 * FILL / 16 }>(
+            &key,
+            &ch.stream,
+            fill,
+            affine,
+            &mut ch.draws.slip,
+        );
     }
 }
 

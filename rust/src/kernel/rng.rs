@@ -173,19 +173,42 @@ pub(super) fn complete<const L: usize>(
     }
 }
 
-/// Normal `16·counter + i` of each of 16 lanes' streams, from their [`block`] `counter`: `W`'s
-/// form of [`ziggurat::fast`], then [`complete`].
+/// Steps `FILL·fill … FILL·(fill + 1) − 1` of `A` normals a step for 16 lanes: normal `A·k + a` of
+/// the fill — normal `A·FILL·fill + A·k + a` of each lane's stream, from its blocks
+/// `BLOCKS·fill …` (`BLOCKS = A·FILL/16`) — into `out[k][a]`, by `W`'s form of
+/// [`ziggurat::fast`] and then [`complete`], each row made `offset + scale·n` at once when
+/// `affine` is given (while it is in cache: a pass of its own measured about 3 % slower with all
+/// three disturbances on); rows `A..R` of each step are left as they are.
 #[inline(always)]
-pub(super) fn normals_of<W: Words>(
+pub(super) fn fill<
+    W: Words<Lanes = [u32; 16]>,
+    const A: usize,
+    const R: usize,
+    const BLOCKS: usize,
+>(
     key: &Key,
     streams: &[[u32; 16]; 2],
-    counter: u64,
-    block: &[[u32; 16]; 16],
-    i: usize,
-    out: &mut [f64; 16],
+    fill: u64,
+    affine: Option<(f64, f64)>,
+    out: &mut [[[f64; 16]; R]; FILL],
 ) {
-    let rejected = W::ziggurat(&block[i], out);
-    complete(key, streams, counter, block, i, rejected, out);
+    debug_assert!(16 * BLOCKS == A * FILL && A <= R);
+    let mut x = [[0; 16]; 16];
+    for b in 0..BLOCKS {
+        let counter = BLOCKS as u64 * fill + b as u64;
+        block::<W>(&key.words, counter, streams, &mut x);
+        for i in 0..16 {
+            let j = 16 * b + i;
+            let out = &mut out[j / A][j % A];
+            let rejected = W::ziggurat(&x[i], out);
+            complete(key, streams, counter, &x, i, rejected, out);
+            if let Some((offset, scale)) = affine {
+                for v in out.iter_mut() {
+                    *v = offset + scale * *v;
+                }
+            }
+        }
+    }
 }
 
 /// `n` consecutive normals of stream `sample` for `(seed, purpose)`, starting at normal 0: the
