@@ -4,7 +4,7 @@
 # timed in the same run, rounds interleaved. A patch replaces one part by something (nearly) free
 # and wrong — words that are not random, uniforms instead of normals — so its rate is an upper
 # bound on what any faster form of that part could give. None of it is for use.
-# The patches are against rust/src/kernel as of commit d48d875 (unchanged since); a patch that no
+# The patches are against rust/src/kernel as of commit 0d55c0a (rng::fill); a patch that no
 # longer applies stops the script: make it again against the kernel it is to measure.
 #
 #   benches/bounds.sh [ROUNDS [PATCH ...]]   (default: 3 rounds of 5 repetitions, every patch;
