@@ -4,8 +4,10 @@
 # timed in the same run, rounds interleaved. A patch replaces one part by something (nearly) free
 # and wrong — words that are not random, uniforms instead of normals — so its rate is an upper
 # bound on what any faster form of that part could give. None of it is for use.
-# The patches are against rust/src/kernel as of commit 0d55c0a (rng::fill); a patch that no
-# longer applies stops the script: make it again against the kernel it is to measure.
+# The patches are against the kernel of commit 17f09b1 (ChaCha8 words, AVX-512), which the script
+# checks out: they measure that kernel, the one whose table is in benches/README.md. The kernel
+# has since moved to ARS words (rust/src/kernel/ars.rs); to bound it, make the patches again
+# against it and set BASE=HEAD. An AVX-512 CPU is needed (the patches change that path).
 #
 #   benches/bounds.sh [ROUNDS [PATCH ...]]   (default: 3 rounds of 5 repetitions, every patch;
 #                                             about 20 min on 2 cores)
@@ -15,7 +17,11 @@ shift || true
 root=$(git rev-parse --show-toplevel)
 work=$(mktemp -d)
 trap 'git -C "$root" worktree remove --force "$work/src" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
-git -C "$root" worktree add --detach "$work/src" HEAD >/dev/null 2>&1
+if ! grep -qw avx512f /proc/cpuinfo; then
+    echo "bounds.sh: this CPU has no AVX-512, the path the patches change" >&2
+    exit 2
+fi
+git -C "$root" worktree add --detach "$work/src" "${BASE:-17f09b1}" >/dev/null 2>&1
 if [ $# -gt 0 ]; then
     variants=(as-built)
     for p in "$@"; do variants+=("$root/benches/bounds/$(basename "$p" .patch).patch"); done

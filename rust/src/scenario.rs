@@ -1,6 +1,8 @@
 //! Counter-based random scenarios (SPEC §8). Every random number of sample `s` under seed `seed`
 //! comes from ChaCha8 keyed by `(seed, purpose)` on stream `s`, drawn in a fixed order, so a
 //! scenario depends on `(seed, sample)` alone: never on thread count, tiling, executor or machine.
+//! (The noise the rollouts draw step by step, many words a step, comes from ARS under the same
+//! keying instead: see [`crate::kernel::rng`].)
 
 use crate::error::{invalid, Result};
 use crate::reference::Reference;

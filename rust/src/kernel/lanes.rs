@@ -335,13 +335,7 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     if let Some((std, key)) = lim.pose_noise {
         // 3 normals a step, drawn into the step's rows (normal 3k + a is step k's axis a), then
         // scaled there: no scratch array to clear.
-        rng::fill::<V::Words, 3, 5, { 3 * FILL / 16 }>(
-            &key,
-            &ch.stream,
-            fill,
-            None,
-            &mut ch.draws.pose,
-        );
+        rng::fill::<V, 3, 5, { 3 * FILL / 16 }>(&key, &ch.stream, fill, None, &mut ch.draws.pose);
         for d in ch.draws.pose.iter_mut() {
             for j in (0..PAD).step_by(V::WIDTH) {
                 let (nx, ny, nth) = (
@@ -363,13 +357,7 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
         // 2 normals a step, drawn into the step's rows (normal 2k + w is step k's wheel w) and
         // made slip factors `1 + σ n` there.
         let affine = Some((1.0, std));
-        rng::fill::<V::Words, 2, 2, { 2 * FILL / 16 }>(
-            &key,
-            &ch.stream,
-            fill,
-            affine,
-            &mut ch.draws.slip,
-        );
+        rng::fill::<V, 2, 2, { 2 * FILL / 16 }>(&key, &ch.stream, fill, affine, &mut ch.draws.slip);
     }
 }
 

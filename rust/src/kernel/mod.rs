@@ -27,8 +27,9 @@
 //! Ziggurat normals on 64-bit words, plain 82.7 in that build): lag 85.3, delay and mismatch
 //! 102.9, record 114.4, slip 135.0, pose noise 209.0, all three 263.5 (with Box–Muller: slip
 //! 155.0, pose noise 237.4, all three 312.0; on 32-bit words with one table entry a normal, plain
-//! 85.4: slip 124.1, pose noise 168.5, all three 209.6) — the normals' ChaCha8 words and
-//! Ziggurat, not the switches, are what a noisy step costs. Laws and plant features added later
+//! 85.4: slip 124.1, pose noise 168.5, all three 209.6; with ARS-7's words on AES-NI and the
+//! Ziggurat's fast path written out for AVX2, plain 83.7: slip 115.3, pose noise 156.9, all
+//! three 190.8) — the normals' words and Ziggurat, not the switches, are what a noisy step costs. Laws and plant features added later
 //! follow the same rule: a const generic only where a measured count shows the branch costs, a
 //! uniform run-time branch everywhere else, so the matrix grows additively.
 //! Everything the lane loop calls must be inlined into the instruction set's function (a helper
@@ -53,6 +54,7 @@
 //! each, see [`lanes`]), which a stiff loop amplifies (tests: 1e-12 relative on typical rollouts,
 //! 1e-7 on the worst well-conditioned rollout of a stiff batch).
 
+mod ars;
 mod lanes;
 mod law;
 #[cfg(test)]
@@ -60,7 +62,6 @@ pub(crate) mod reference_loop;
 pub mod rng;
 mod simd;
 mod trig;
-mod words;
 mod ziggurat;
 
 #[cfg(test)]

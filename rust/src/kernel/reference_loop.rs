@@ -1,6 +1,6 @@
 //! The tests' reference: SPEC §7 as a plain scalar loop with libm's trigonometry, one rollout at a
-//! time, and its noise drawn by `rand_chacha` and a libm Ziggurat (its own strips) on the stream
-//! layout of [`super::rng`]. Compiled for tests only: `simulate` and every sweep run in the lane
+//! time, and its noise drawn by ARS built on the `aes` crate's round and a libm Ziggurat (its own
+//! strips) on the stream layout of [`super::rng`]. Compiled for tests only: `simulate` and every sweep run in the lane
 //! kernel; this is the second implementation they are checked against.
 
 use crate::control::Gains;
@@ -9,8 +9,6 @@ use crate::robot::{accel_limit, arc_step, body_to_wheels, saturate, wheels_to_bo
 use crate::rollout::{Config, Outcome, Plant};
 use crate::scenario::Purpose;
 use crate::tracking::tracking_error;
-use rand_chacha::ChaCha8Rng;
-use rand_core::{Rng, SeedableRng};
 use std::collections::VecDeque;
 
 /// The Ziggurat's boxes as [`super::ziggurat`] documents them, built here with libm from the
@@ -91,11 +89,45 @@ impl SplitMix64 {
     }
 }
 
+/// ARS with `rounds` rounds (Salmon et al. 2011, as Random123's `ars4x32`) of counter `ctr` under
+/// `key` (low and high 64-bit halves), from the `aes` crate's AES round: `aesenclast` is a round
+/// under a zero key with its MixColumns undone, then the key.
+pub(crate) fn ars(key: [u64; 2], ctr: [u64; 2], rounds: u64) -> [u32; 4] {
+    let bytes = |v: [u64; 2]| {
+        let mut b = [0u8; 16];
+        b[..8].copy_from_slice(&v[0].to_le_bytes());
+        b[8..].copy_from_slice(&v[1].to_le_bytes());
+        aes::Block::from(b)
+    };
+    let weyl = [0x9E37_79B9_7F4A_7C15_u64, 0xBB67_AE85_84CA_A73B];
+    let round_key = |r: u64| {
+        bytes([
+            key[0].wrapping_add(r.wrapping_mul(weyl[0])),
+            key[1].wrapping_add(r.wrapping_mul(weyl[1])),
+        ])
+    };
+    let mut x = bytes([ctr[0] ^ key[0], ctr[1] ^ key[1]]);
+    for r in 1..rounds {
+        aes::hazmat::cipher_round(&mut x, &round_key(r));
+    }
+    aes::hazmat::cipher_round(&mut x, &bytes([0, 0]));
+    aes::hazmat::inv_mix_columns(&mut x);
+    let last = round_key(rounds);
+    std::array::from_fn(|k| {
+        let w = |b: &aes::Block| u32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
+        w(&x) ^ w(&last)
+    })
+}
+
 /// The normals of one `(seed, purpose, sample)` stream, in order, as [`super::rng`] documents
 /// them: normal `j` is the Ziggurat on the stream's 32-bit word `j`, retrying with the words of
 /// its own SplitMix64 stream.
 pub(crate) struct Normals {
-    rng: ChaCha8Rng,
+    key: [u64; 2],
+    /// The words of the current counter, and the next counter.
+    words: [u32; 4],
+    taken: usize,
+    counter: u64,
     retry: u64,
     sample: u64,
     j: u64,
@@ -103,14 +135,12 @@ pub(crate) struct Normals {
 
 impl Normals {
     pub(crate) fn new(seed: u64, purpose: Purpose, sample: u64) -> Self {
-        let mut key = [0u8; 32];
-        key[..8].copy_from_slice(&seed.to_le_bytes());
-        key[8..16].copy_from_slice(&(purpose as u64).to_le_bytes());
-        let mut rng = ChaCha8Rng::from_seed(key);
-        rng.set_stream(sample);
         let mix = SplitMix64::mix;
         Self {
-            rng,
+            key: [seed, purpose as u64],
+            words: [0; 4],
+            taken: 4,
+            counter: 0,
             retry: mix(mix(seed) ^ purpose as u64),
             sample,
             j: 0,
@@ -121,7 +151,16 @@ impl Normals {
         let mix = SplitMix64::mix;
         let mut more = SplitMix64(mix(mix(self.retry ^ self.sample) ^ self.j));
         self.j += 1;
-        let mut w = self.rng.next_u32();
+        if self.taken == 4 {
+            self.words = ars(
+                self.key,
+                [self.counter, self.sample],
+                super::ars::ROUNDS as u64,
+            );
+            (self.counter, self.taken) = (self.counter + 1, 0);
+        }
+        let mut w = self.words[self.taken];
+        self.taken += 1;
         let unit = |w: u64| (w >> 12) as f64 / (1u64 << 52) as f64;
         let f = |x: f64| (-0.5 * x * x).exp();
         let b = &*BOXES;

@@ -1,44 +1,40 @@
-//! Random normals in the lanes: ChaCha8 for 16 streams at once, and the Ziggurat of
+//! Random normals in the lanes: ARS ([`super::ars`]) for 16 streams at once, and the Ziggurat of
 //! [`super::ziggurat`] on its words, so that the noise is drawn in the lanes, a few cycles a
 //! normal, with the same bits on every CPU path.
 //!
-//! **Streams.** Sample `s`'s numbers for a purpose (pose noise, slip) are the 32-bit outputs
-//! `y_0, y_1, …` of ChaCha8 keyed by `(seed, purpose)` on stream `s` — exactly what
-//! `rand_chacha::ChaCha8Rng::next_u32` gives for the key [`crate::scenario::Stream`] builds (the
-//! tests check it word for word): block `c` of the stream holds `y_{16c} … y_{16c+15}`. All lanes
-//! of a group are at the same step, so they share the block counter and differ only in their
-//! stream: one ChaCha8 evaluation on 16-lane vectors of `u32` makes one block for each of 16
-//! rollouts.
+//! **Streams.** Sample `s`'s numbers for a purpose (pose noise, slip) are the 32-bit words
+//! `y_0, y_1, …` of ARS-7 under the key `(seed, purpose)` (low and high 64 bits) at the counters
+//! `(b, s)`, `b = 0, 1, …`: counter `b` gives `y_{4b} … y_{4b+3}`. All lanes of a group are at
+//! the same step, so they share `b` and differ only in their stream: one call of
+//! [`super::ars::block16`] makes words `16·c … 16·c + 15` (a *block* `c`, four counters) for each
+//! of 16 rollouts.
 //!
 //! **Normals.** Normal `j` of a stream is the Ziggurat on word `y_j` (see [`super::ziggurat`] for
 //! the bits). The 0.24 % of words it does not accept at once draw their further words from a
 //! stream of their own, so that no lane's normal depends on another's: normal `j`'s retry words
 //! are SplitMix64 (Steele, Lea & Flood 2014) from the state `σ = mix(mix(h ^ s) ^ j)`, with
 //! `h = mix(mix(seed) ^ purpose)` and `mix` SplitMix64's finaliser: word `b` (from 0) is
-//! `mix(σ + (b + 1)·γ)`, `γ = 0x9e3779b97f4a7c15` — a few multiplies, where a ChaCha8 block
-//! of its own cost two hundred cycles a retry. Nearly all retries need one or two words. Step `k`
+//! `mix(σ + (b + 1)·γ)`, `γ = 0x9e3779b97f4a7c15` — a few multiplies, where a block of its own
+//! would cost a hundred cycles a retry. Nearly all retries need one or two words. Step `k`
 //! uses normals `n_{3k}, n_{3k+1}, n_{3k+2}` of the pose-noise stream (x, y, θ) and `n_{2k},
 //! n_{2k+1}` of the slip stream (right, left wheel).
 //!
-//! ChaCha's rows are each instruction set's [`Words`] (`u32` adds, xors and rotates); the
-//! Ziggurat's integer work and table lookups are loops over the lanes' arrays, which the
-//! compiler vectorises inside each instruction set's function. All of it is exact, and so is the
-//! one multiply of an accepted normal: every path gives the same bits.
+//! The Ziggurat's integer work and table lookups are written out for AVX-512 and AVX2, and a
+//! loop over the lanes' arrays elsewhere. All of it is exact, and so is the one multiply of an
+//! accepted normal: every path gives the same bits.
 
 // Lane loops index several arrays by the same lane: written as index loops for the vectoriser.
 #![allow(clippy::needless_range_loop)]
 
+use super::ars;
 #[cfg(test)]
 use super::lanes::PAD;
-use super::words::Words;
+use super::simd::Vector;
 use super::ziggurat;
 use crate::scenario::Purpose;
 
 /// Steps of noise drawn per refill of a chunk: 3 blocks of pose noise (48 normals), 2 of slip.
 pub(super) const FILL: usize = 16;
-
-/// ChaCha's constant words, "expand 32-byte k".
-const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
 
 /// SplitMix64's increment.
 const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -51,11 +47,10 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The keys of `(seed, purpose)`'s streams: ChaCha8's (the little-endian words of the 32-byte
-/// seed of [`crate::scenario::Stream`]) and the retries' `h` (see the module doc).
+/// The keys of `(seed, purpose)`'s streams: ARS's and the retries' `h` (see the module doc).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Key {
-    pub words: [u32; 8],
+    pub ars: [u64; 2],
     retry: u64,
 }
 
@@ -63,77 +58,21 @@ pub(crate) struct Key {
 pub(crate) fn key(seed: u64, purpose: Purpose) -> Key {
     let p = purpose as u64;
     Key {
-        words: [
-            seed as u32,
-            (seed >> 32) as u32,
-            p as u32,
-            (p >> 32) as u32,
-            0,
-            0,
-            0,
-            0,
-        ],
+        ars: [seed, p],
         retry: mix(mix(seed) ^ p),
     }
 }
 
-/// One quarter round on rows `a, b, c, d`.
-macro_rules! quarter {
-    ($x:ident, $a:literal, $b:literal, $c:literal, $d:literal) => {
-        $x[$a] = $x[$a].add($x[$b]);
-        $x[$d] = $x[$d].xor_rotl($x[$a], 16);
-        $x[$c] = $x[$c].add($x[$d]);
-        $x[$b] = $x[$b].xor_rotl($x[$c], 12);
-        $x[$a] = $x[$a].add($x[$b]);
-        $x[$d] = $x[$d].xor_rotl($x[$a], 8);
-        $x[$c] = $x[$c].add($x[$d]);
-        $x[$b] = $x[$b].xor_rotl($x[$c], 7);
-    };
-}
-
-/// Block `counter` of ChaCha8 under `key` on each lane's stream (`streams`: low and high words of
-/// the stream number), computed on rows `W`: `out[i][lane]` is the lane's `y_{16·counter + i}`.
-#[inline(always)]
-pub(super) fn block<W: Words>(
-    key: &[u32; 8],
-    counter: u64,
-    streams: &[W::Lanes; 2],
-    out: &mut [W::Lanes; 16],
-) {
-    let s = W::splat;
-    let init: [W; 16] = [
-        s(SIGMA[0]),
-        s(SIGMA[1]),
-        s(SIGMA[2]),
-        s(SIGMA[3]),
-        s(key[0]),
-        s(key[1]),
-        s(key[2]),
-        s(key[3]),
-        s(key[4]),
-        s(key[5]),
-        s(key[6]),
-        s(key[7]),
-        s(counter as u32),
-        s((counter >> 32) as u32),
-        W::load(&streams[0]),
-        W::load(&streams[1]),
-    ];
-    let mut x = init;
-    // Four double rounds, written out.
-    for _ in 0..4 {
-        quarter!(x, 0, 4, 8, 12);
-        quarter!(x, 1, 5, 9, 13);
-        quarter!(x, 2, 6, 10, 14);
-        quarter!(x, 3, 7, 11, 15);
-        quarter!(x, 0, 5, 10, 15);
-        quarter!(x, 1, 6, 11, 12);
-        quarter!(x, 2, 7, 8, 13);
-        quarter!(x, 3, 4, 9, 14);
+/// Block `counter` of one stream (words `16·counter … 16·counter + 15`), as one lane of
+/// [`ars::block16`].
+pub(crate) fn block1(key: &Key, stream: u64, counter: u64) -> [u32; 16] {
+    let mut w = [0; 16];
+    for q in 0..4 {
+        let ctr = counter.wrapping_mul(4).wrapping_add(q as u64);
+        w[4 * q..4 * q + 4]
+            .copy_from_slice(&ars::block_soft::<{ ars::ROUNDS }>(key.ars, [ctr, stream]));
     }
-    for (o, (x, init)) in out.iter_mut().zip(x.into_iter().zip(init)) {
-        x.add(init).store(o);
-    }
+    w
 }
 
 /// Normal `j`'s retry words for stream `stream` (see the module doc).
@@ -175,17 +114,12 @@ pub(super) fn complete<const L: usize>(
 
 /// Steps `FILL·fill … FILL·(fill + 1) − 1` of `A` normals a step for 16 lanes: normal `A·k + a` of
 /// the fill — normal `A·FILL·fill + A·k + a` of each lane's stream, from its blocks
-/// `BLOCKS·fill …` (`BLOCKS = A·FILL/16`) — into `out[k][a]`, by `W`'s form of
+/// `BLOCKS·fill …` (`BLOCKS = A·FILL/16`) — into `out[k][a]`, by `V`'s form of
 /// [`ziggurat::fast`] and then [`complete`], each row made `offset + scale·n` at once when
 /// `affine` is given (while it is in cache: a pass of its own measured about 3 % slower with all
 /// three disturbances on); rows `A..R` of each step are left as they are.
 #[inline(always)]
-pub(super) fn fill<
-    W: Words<Lanes = [u32; 16]>,
-    const A: usize,
-    const R: usize,
-    const BLOCKS: usize,
->(
+pub(super) fn fill<V: Vector, const A: usize, const R: usize, const BLOCKS: usize>(
     key: &Key,
     streams: &[[u32; 16]; 2],
     fill: u64,
@@ -196,11 +130,11 @@ pub(super) fn fill<
     let mut x = [[0; 16]; 16];
     for b in 0..BLOCKS {
         let counter = BLOCKS as u64 * fill + b as u64;
-        block::<W>(&key.words, counter, streams, &mut x);
+        ars::block16(key.ars, counter, streams, &mut x);
         for i in 0..16 {
             let j = 16 * b + i;
             let out = &mut out[j / A][j % A];
-            let rejected = W::ziggurat(&x[i], out);
+            let rejected = V::ziggurat(&x[i], out);
             complete(key, streams, counter, &x, i, rejected, out);
             if let Some((offset, scale)) = affine {
                 for v in out.iter_mut() {
@@ -212,16 +146,15 @@ pub(super) fn fill<
 }
 
 /// `n` consecutive normals of stream `sample` for `(seed, purpose)`, starting at normal 0: the
-/// numbers every lane draws (one lane of [`block`] and [`complete`]), for tests and for users
+/// numbers every lane draws (one lane of [`block1`] and [`complete`]), for tests and for users
 /// who want to see the noise.
 pub fn normals(seed: u64, purpose: Purpose, sample: u64, n: usize) -> Vec<f64> {
     let key = key(seed, purpose);
     let streams = [[sample as u32], [(sample >> 32) as u32]];
     let mut out = Vec::with_capacity(n + 16);
     let mut counter = 0;
-    let mut x = [[0; 1]; 16];
     while out.len() < n {
-        block::<u32>(&key.words, counter, &streams, &mut x);
+        let x = block1(&key, sample, counter).map(|w| [w]);
         for i in 0..16 {
             let mut z = [0.0];
             let rejected = ziggurat::fast(&x[i], &mut z);
@@ -238,49 +171,30 @@ pub fn normals(seed: u64, purpose: Purpose, sample: u64, n: usize) -> Vec<f64> {
 mod tests {
     use super::super::reference_loop::Normals;
     use super::*;
-    use crate::scenario::Stream;
-    use rand_chacha::ChaCha8Rng;
-    use rand_core::{Rng, SeedableRng};
-
-    fn rand_chacha(seed: u64, purpose: Purpose, sample: u64) -> ChaCha8Rng {
-        let mut key = [0u8; 32];
-        key[..8].copy_from_slice(&seed.to_le_bytes());
-        key[8..16].copy_from_slice(&(purpose as u64).to_le_bytes());
-        let mut rng = ChaCha8Rng::from_seed(key);
-        rng.set_stream(sample);
-        rng
-    }
 
     #[test]
-    fn blocks_are_rand_chachas_words() {
+    fn each_lane_of_a_block_is_its_streams_block() {
         for (seed, purpose) in [(0, Purpose::PoseNoise), (u64::MAX - 3, Purpose::Slip)] {
             let samples: [u64; PAD] =
                 std::array::from_fn(|l| [0, 1, 7, 1 << 33, u64::MAX][l % 5].wrapping_add(l as u64));
             let streams = [samples.map(|s| s as u32), samples.map(|s| (s >> 32) as u32)];
             let k = key(seed, purpose);
-            let mut want: Vec<ChaCha8Rng> = samples
-                .iter()
-                .map(|&s| rand_chacha(seed, purpose, s))
-                .collect();
             let mut x = [[0; PAD]; 16];
             for counter in 0..5 {
-                block::<[u32; PAD]>(&k.words, counter, &streams, &mut x);
-                for i in 0..16 {
-                    for (l, g) in want.iter_mut().enumerate() {
-                        assert_eq!(x[i][l], g.next_u32(), "block {counter} word {i} lane {l}");
+                ars::block16(k.ars, counter, &streams, &mut x);
+                for (l, &s) in samples.iter().enumerate() {
+                    let want = block1(&k, s, counter);
+                    for i in 0..16 {
+                        assert_eq!(x[i][l], want[i], "block {counter} word {i} lane {l}");
                     }
                 }
             }
         }
-        // The same key as the scalar streams of `scenario`.
-        let mut s = Stream::new(5, Purpose::Slip, 9);
-        let mut g = rand_chacha(5, Purpose::Slip, 9);
-        for _ in 0..3 {
-            assert_eq!(
-                s.uniform(),
-                (g.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-            );
-        }
+        // Purposes and seeds key different streams.
+        let a = block1(&key(5, Purpose::Slip), 9, 0);
+        assert_ne!(a, block1(&key(5, Purpose::PoseNoise), 9, 0));
+        assert_ne!(a, block1(&key(6, Purpose::Slip), 9, 0));
+        assert_ne!(a, block1(&key(5, Purpose::Slip), 10, 0));
     }
 
     #[test]
@@ -307,8 +221,11 @@ mod tests {
 
     /// Words of a stream whose normals include some from every path of the Ziggurat.
     fn words(n: usize) -> Vec<u32> {
-        let mut g = rand_chacha(1, Purpose::Slip, 2);
-        (0..n).map(|_| g.next_u32()).collect()
+        let k = key(1, Purpose::Slip);
+        (0..n.div_ceil(16) as u64)
+            .flat_map(|c| block1(&k, 2, c))
+            .take(n)
+            .collect()
     }
 
     #[test]

@@ -8,7 +8,6 @@
 //! creates them only inside functions compiled for that set and entered after the CPU reported it
 //! (see [`super::Path`]). That is the invariant every `SAFETY` comment below relies on.
 
-use super::words::Words;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// A vector of `WIDTH` doubles with a matching mask type.
@@ -25,8 +24,6 @@ pub(super) trait Vector:
         + BitOr<Output = Self::Mask>
         + Not<Output = Self::Mask>;
     const WIDTH: usize;
-    /// Sixteen lanes of `u32` on the same instruction set, for ChaCha.
-    type Words: Words<Lanes = [u32; 16]>;
     fn splat(x: f64) -> Self;
     /// The first `WIDTH` entries of `a`.
     fn load(a: &[f64]) -> Self;
@@ -68,12 +65,18 @@ pub(super) trait Vector:
     fn to_quadrant(t: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
         super::trig::to_quadrant(t, sin_r, cos_r)
     }
+
+    /// [`super::ziggurat::fast`] on 16 lanes, with the same bits; an instruction set may write
+    /// it out.
+    #[inline(always)]
+    fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+        super::ziggurat::fast(words, out)
+    }
 }
 
 impl Vector for f64 {
     type Mask = bool;
     const WIDTH: usize = 1;
-    type Words = [u32; 16];
     #[inline(always)]
     fn splat(x: f64) -> Self {
         x
@@ -200,7 +203,6 @@ pub(super) use x86::{Avx2, Avx512, Sse2};
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::super::words::{Avx2Words, Avx512Words, Sse2Words};
     use super::*;
     use std::arch::x86_64::*;
 
@@ -230,7 +232,6 @@ mod x86 {
     impl Vector for Sse2 {
         type Mask = Sse2Mask;
         const WIDTH: usize = 2;
-        type Words = Sse2Words;
         #[inline(always)]
         fn splat(x: f64) -> Self {
             // SAFETY: see the module comment.
@@ -311,7 +312,11 @@ mod x86 {
     impl Vector for Avx2 {
         type Mask = Avx2Mask;
         const WIDTH: usize = 4;
-        type Words = Avx2Words;
+        #[inline(always)]
+        fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+            // SAFETY: see the module comment.
+            unsafe { super::super::ziggurat::fast_avx2(words, out) }
+        }
         #[inline(always)]
         fn splat(x: f64) -> Self {
             // SAFETY: see the module comment.
@@ -440,7 +445,11 @@ mod x86 {
     impl Vector for Avx512 {
         type Mask = Avx512Mask;
         const WIDTH: usize = 8;
-        type Words = Avx512Words;
+        #[inline(always)]
+        fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+            // SAFETY: see the module comment.
+            unsafe { super::super::ziggurat::fast_avx512(words, out) }
+        }
         #[inline(always)]
         fn splat(x: f64) -> Self {
             // SAFETY: see the module comment.
@@ -581,7 +590,10 @@ impl<M: Not<Output = M>> Not for PairMask<M> {
 impl<V: Vector> Vector for Pair<V> {
     type Mask = PairMask<V::Mask>;
     const WIDTH: usize = 2 * V::WIDTH;
-    type Words = V::Words;
+    #[inline(always)]
+    fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+        V::ziggurat(words, out)
+    }
     #[inline(always)]
     fn splat(x: f64) -> Self {
         Pair(V::splat(x), V::splat(x))

@@ -10,7 +10,7 @@
 //! rare wedge test.
 //!
 //! **A word** `w`: bits 0–10 the box `i`, bit 11 the sign, bits 12–31 `m`, and `u = (m + ½)·2⁻²⁰`
-//! in `(0, 1)`. One 32-bit word a normal, not 64: half the ChaCha8 work of a noisy step.
+//! in `(0, 1)`. One 32-bit word a normal, not 64: half the generator's work of a noisy step.
 //!
 //! **The tables** are built at compile time from the formulas, in plain IEEE arithmetic (this
 //! file's own `exp`, `ln` and `sqrt`), so they are the same on every machine: `v = R f(R) + T(R)`
@@ -266,6 +266,55 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16]) -> u32 
     }
 }
 
+/// [`fast`] for 16 lanes in AVX2, with its bits, four lanes to a register: the table entries by
+/// scalar loads (AVX2's gathers are microcoded on AMD's Zen 2), the
+/// threshold test on 64-bit lanes. The compiler's form of the loop moved the words between
+/// registers and the stack and reduced the mask through a chain of ors: with all three
+/// disturbances on, this form measured 3–5 % faster on the project's AMD EPYC (Zen 2). A
+/// gather measured 10 % slower there, and a form with a sixth fewer vector instructions (the
+/// sign and `u` on 32-bit lanes, converted exactly) no faster: the loads are what it costs.
+///
+/// # Safety
+/// Only inside a function compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(super) unsafe fn fast_avx2(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+    use std::arch::x86_64::*;
+    let t = &TABLES.fast;
+    let mut rejected = 0;
+    // SAFETY: the caller's AVX2; every load and store is of 16 or 32 bytes within its array, and
+    // every table index is below LAYERS (masked).
+    unsafe {
+        let mantissa = _mm256_set1_epi64x((((1u64 << 20) - 1) << 32) as i64);
+        let one_half = _mm256_set1_epi64x((ONE | HALF_CELL) as i64);
+        let sign = _mm256_set1_epi64x(i64::MIN);
+        let not_low = _mm256_set1_epi64x(!LOW as i64);
+        let low = _mm256_set1_epi64x(LOW as i64);
+        for h in 0..4 {
+            let q = &words[4 * h..4 * h + 4];
+            let entry = |l: usize| t[(q[l] & LAYER_MASK) as usize] as i64;
+            let e = _mm256_set_epi64x(entry(3), entry(2), entry(1), entry(0));
+            let w = _mm256_cvtepu32_epi64(_mm_loadu_si128(q.as_ptr().cast()));
+            // 1 + u: m into the mantissa's bits 32–51, the half cell and the exponent of 1.
+            let one_u = _mm256_or_si256(
+                _mm256_and_si256(_mm256_slli_epi64::<20>(w), mantissa),
+                one_half,
+            );
+            let u = _mm256_sub_pd(_mm256_castsi256_pd(one_u), _mm256_set1_pd(1.0));
+            let width = _mm256_castsi256_pd(_mm256_and_si256(e, not_low));
+            let z = _mm256_castpd_si256(_mm256_mul_pd(u, width));
+            // The sign, bit 11 of the word, into bit 63.
+            let z = _mm256_or_si256(z, _mm256_and_si256(_mm256_slli_epi64::<52>(w), sign));
+            _mm256_storeu_si256(out[4 * h..].as_mut_ptr().cast(), z);
+            // `w >> 20 ≥ K` rejects: accepted where K > w >> 20 (both below 2¹²).
+            let accepted = _mm256_cmpgt_epi64(_mm256_and_si256(e, low), _mm256_srli_epi64::<20>(w));
+            let a = _mm256_movemask_pd(_mm256_castsi256_pd(accepted)) as u32;
+            rejected |= (!a & 0xf) << (4 * h);
+        }
+    }
+    rejected
+}
+
 /// The fraction of words [`fast`] rejects: `1 − K_i/4096` on average over the boxes.
 #[cfg(test)]
 pub(super) fn rejected_fraction() -> f64 {
@@ -387,6 +436,71 @@ mod tests {
         // The top box reaches just above f(0) = 1.
         let over = t.bottom[LAYERS - 1] + t.height[LAYERS - 1] - 1.0;
         assert!(over > 0.0 && over < 1e-6 * t.height[LAYERS - 1], "{over}");
+    }
+
+    /// Words of every box at and around its threshold, with both signs.
+    fn edge_words() -> Vec<u32> {
+        let mut v = Vec::new();
+        for i in 0..LAYERS as u32 {
+            let k = (TABLES.fast[i as usize] & LOW) as u32;
+            for m in [0, 256 * k.max(1) - 1, 256 * k, 256 * k + 1, (1 << 20) - 1] {
+                let w = (m.min((1 << 20) - 1) << 12) | i;
+                v.extend([w, w | (1 << LAYER_BITS)]);
+            }
+        }
+        v
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_written_out_forms_give_the_loops_bits() {
+        #[target_feature(enable = "avx2")]
+        fn avx2(w: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+            // SAFETY: compiled for AVX2, entered below only where the CPU has it.
+            unsafe { fast_avx2(w, out) }
+        }
+        #[target_feature(enable = "avx512f")]
+        fn avx512(w: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+            // SAFETY: as above, for AVX-512F.
+            unsafe { fast_avx512(w, out) }
+        }
+        let words = edge_words();
+        let mut tested = 0;
+        for row in words.chunks_exact(16) {
+            let row: &[u32; 16] = row.try_into().unwrap();
+            let mut want = [0.0; 16];
+            let rejected = fast(row, &mut want);
+            for (name, has) in [
+                ("avx2", is_x86_feature_detected!("avx2")),
+                ("avx512", is_x86_feature_detected!("avx512f")),
+            ] {
+                if !has {
+                    continue;
+                }
+                let mut got = [0.0; 16];
+                // SAFETY: the CPU has the feature.
+                let r = unsafe {
+                    if name == "avx2" {
+                        avx2(row, &mut got)
+                    } else {
+                        avx512(row, &mut got)
+                    }
+                };
+                assert_eq!(r, rejected, "{name}: the rejected lanes of {row:x?}");
+                for l in 0..16 {
+                    if rejected & (1 << l) == 0 {
+                        assert_eq!(
+                            got[l].to_bits(),
+                            want[l].to_bits(),
+                            "{name}: word {:x}",
+                            row[l]
+                        );
+                    }
+                }
+                tested += 1;
+            }
+        }
+        assert!(tested > 0 || !is_x86_feature_detected!("avx2"));
     }
 
     #[test]
