@@ -129,6 +129,23 @@ pub(crate) fn block_soft<const R: usize>(key: [u64; 2], ctr: [u64; 2]) -> [u32; 
     x
 }
 
+/// The counter of quarter `q` of block `counter`: a block is four ARS counters.
+#[inline(always)]
+fn quarter(counter: u64, q: usize) -> u64 {
+    counter.wrapping_mul(4).wrapping_add(q as u64)
+}
+
+/// Block `counter` of one stream (its words `16·counter … 16·counter + 15`) in software: one lane
+/// of [`block16`].
+pub(crate) fn block_lane(key: [u64; 2], stream: u64, counter: u64) -> [u32; 16] {
+    let mut w = [0; 16];
+    for q in 0..4 {
+        w[4 * q..4 * q + 4]
+            .copy_from_slice(&block_soft::<ROUNDS>(key, [quarter(counter, q), stream]));
+    }
+    w
+}
+
 /// The kernel's words for 16 lanes: lane `l`'s words `16·counter … 16·counter + 15` of its
 /// stream `s_l` (`streams`: low and high 32 bits) into `out[i][l]` — word `4q + k` is word `k`
 /// of ARS-[`ROUNDS`] at counter `(4·counter + q, s_l)` under `key`.
@@ -162,10 +179,7 @@ pub(super) fn block16_soft<const R: usize>(
     for l in 0..16 {
         let stream = u64::from(streams[0][l]) | (u64::from(streams[1][l]) << 32);
         for q in 0..4 {
-            let x = block_soft::<R>(
-                key,
-                [counter.wrapping_mul(4).wrapping_add(q as u64), stream],
-            );
+            let x = block_soft::<R>(key, [quarter(counter, q), stream]);
             for k in 0..4 {
                 out[4 * q + k][l] = x[k];
             }
@@ -175,7 +189,7 @@ pub(super) fn block16_soft<const R: usize>(
 
 #[cfg(target_arch = "x86_64")]
 pub(super) mod x86 {
-    use super::round_key;
+    use super::{quarter, round_key};
     use std::arch::x86_64::*;
 
     /// A round key as a 128-bit register.
@@ -196,16 +210,17 @@ pub(super) mod x86 {
         streams: &[[u32; 16]; 2],
         out: &mut [[u32; 16]; 16],
     ) {
-        let keys: [__m128i; 16] = std::array::from_fn(|r| key128(round_key(key, r)));
+        // Round keys 0..=R (R < 16).
+        let mut keys = [_mm_setzero_si128(); 16];
+        for (r, k) in keys.iter_mut().enumerate().take(R + 1) {
+            *k = key128(round_key(key, r));
+        }
         for p in 0..4 {
             for q in 0..4 {
                 let mut x: [__m128i; 4] = std::array::from_fn(|k| {
                     let l = 4 * p + k;
                     let s = u64::from(streams[0][l]) | (u64::from(streams[1][l]) << 32);
-                    _mm_xor_si128(
-                        key128([counter.wrapping_mul(4).wrapping_add(q as u64), s]),
-                        keys[0],
-                    )
+                    _mm_xor_si128(key128([quarter(counter, q), s]), keys[0])
                 });
                 for r in 1..R {
                     for v in x.iter_mut() {
@@ -247,8 +262,11 @@ pub(super) mod x86 {
         streams: &[[u32; 16]; 2],
         out: &mut [[u32; 16]; 16],
     ) {
-        let keys: [__m512i; 16] =
-            std::array::from_fn(|r| _mm512_broadcast_i32x4(key128(round_key(key, r))));
+        // Round keys 0..=R (R < 16), in every 128-bit lane.
+        let mut keys = [_mm512_setzero_si512(); 16];
+        for (r, k) in keys.iter_mut().enumerate().take(R + 1) {
+            *k = _mm512_broadcast_i32x4(key128(round_key(key, r)));
+        }
         // SAFETY: 16 words each.
         let (lo, hi) = unsafe {
             (
@@ -281,7 +299,7 @@ pub(super) mod x86 {
             _mm512_permutex2var_epi32(lo, idx, hi)
         });
         for q in 0..4 {
-            let c = _mm512_set1_epi64(counter.wrapping_mul(4).wrapping_add(q as u64) as i64);
+            let c = _mm512_set1_epi64(quarter(counter, q) as i64);
             let mut x: [__m512i; 4] = std::array::from_fn(|k| {
                 _mm512_xor_si512(_mm512_mask_blend_epi64(0b0101_0101, s[k], c), keys[0])
             });
@@ -405,7 +423,7 @@ mod tests {
             for l in 0..16 {
                 let s = u64::from(streams[0][l]) | (u64::from(streams[1][l]) << 32);
                 for q in 0..4u64 {
-                    let x = block_soft::<ROUNDS>(key, [counter.wrapping_mul(4).wrapping_add(q), s]);
+                    let x = block_soft::<ROUNDS>(key, [quarter(counter, q as usize), s]);
                     for k in 0..4 {
                         assert_eq!(out[4 * q as usize + k][l], x[k]);
                     }

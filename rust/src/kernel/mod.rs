@@ -29,9 +29,10 @@
 //! 155.0, pose noise 237.4, all three 312.0; on 32-bit words with one table entry a normal, plain
 //! 85.4: slip 124.1, pose noise 168.5, all three 209.6; with ARS-7's words on AES-NI and the
 //! Ziggurat's fast path written out for AVX2, plain 83.7: slip 115.3, pose noise 156.9, all
-//! three 190.8) — the normals' words and Ziggurat, not the switches, are what a noisy step costs. Laws and plant features added later
-//! follow the same rule: a const generic only where a measured count shows the branch costs, a
-//! uniform run-time branch everywhere else, so the matrix grows additively.
+//! three 190.8) — the normals' words and Ziggurat, not the switches, are what a noisy step
+//! costs. Laws and plant features added later follow the same rule: a const generic only where
+//! a measured count shows the branch costs, a uniform run-time branch everywhere else, so the
+//! matrix grows additively.
 //! Everything the lane loop calls must be inlined into the instruction set's function (a helper
 //! that is not, `array::map` included, runs its vector operations as calls: measured 2–40×
 //! slower), so hot arrays are written out.

@@ -1,7 +1,7 @@
 //! The tests' reference: SPEC §7 as a plain scalar loop with libm's trigonometry, one rollout at a
 //! time, and its noise drawn by ARS built on the `aes` crate's round and a libm Ziggurat (its own
-//! strips) on the stream layout of [`super::rng`]. Compiled for tests only: `simulate` and every sweep run in the lane
-//! kernel; this is the second implementation they are checked against.
+//! strips) on the stream layout of [`super::rng`]. Compiled for tests only: `simulate` and every
+//! sweep run in the lane kernel; this is the second implementation they are checked against.
 
 use crate::control::Gains;
 use crate::reference::Reference;

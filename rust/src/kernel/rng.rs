@@ -66,13 +66,7 @@ pub(crate) fn key(seed: u64, purpose: Purpose) -> Key {
 /// Block `counter` of one stream (words `16·counter … 16·counter + 15`), as one lane of
 /// [`ars::block16`].
 pub(crate) fn block1(key: &Key, stream: u64, counter: u64) -> [u32; 16] {
-    let mut w = [0; 16];
-    for q in 0..4 {
-        let ctr = counter.wrapping_mul(4).wrapping_add(q as u64);
-        w[4 * q..4 * q + 4]
-            .copy_from_slice(&ars::block_soft::<{ ars::ROUNDS }>(key.ars, [ctr, stream]));
-    }
-    w
+    ars::block_lane(key.ars, stream, counter)
 }
 
 /// Normal `j`'s retry words for stream `stream` (see the module doc).

@@ -43,6 +43,8 @@ const MANTISSA: u64 = (1 << 52) - 1;
 const LOW: u64 = (1 << 12) - 1;
 /// `½·2⁻²⁰` in `1 + u`'s mantissa: `u` at its cell's centre.
 const HALF_CELL: u64 = 1 << 31;
+/// Where a word's `m` goes in `1 + u`'s mantissa: bits 32–51.
+const M_BITS: u64 = ((1 << 20) - 1) << 32;
 
 /// `exp(−x²/2)`.
 const fn density(x: f64) -> f64 {
@@ -248,7 +250,7 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16]) -> u32 
             // 1 + u: m into the mantissa's bits 32–51, the half cell and the exponent of 1.
             let one_u = _mm512_ternarylogic_epi64::<0xea>(
                 _mm512_slli_epi64::<20>(t),
-                _mm512_set1_epi64((((1u64 << 20) - 1) << 32) as i64),
+                _mm512_set1_epi64(M_BITS as i64),
                 _mm512_set1_epi64((ONE | HALF_CELL) as i64),
             );
             let u = _mm512_sub_pd(_mm512_castsi512_pd(one_u), _mm512_set1_pd(1.0));
@@ -285,7 +287,7 @@ pub(super) unsafe fn fast_avx2(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
     // SAFETY: the caller's AVX2; every load and store is of 16 or 32 bytes within its array, and
     // every table index is below LAYERS (masked).
     unsafe {
-        let mantissa = _mm256_set1_epi64x((((1u64 << 20) - 1) << 32) as i64);
+        let mantissa = _mm256_set1_epi64x(M_BITS as i64);
         let one_half = _mm256_set1_epi64x((ONE | HALF_CELL) as i64);
         let sign = _mm256_set1_epi64x(i64::MIN);
         let not_low = _mm256_set1_epi64x(!LOW as i64);
@@ -506,13 +508,10 @@ mod tests {
     #[test]
     fn the_fast_test_accepts_only_what_the_exact_one_does() {
         // Every box's words at and around its threshold: accepted only with u below c_i/x_i.
-        for i in 0..LAYERS as u32 {
-            let k = (TABLES.fast[i as usize] & LOW) as u32;
-            for m in [0, 256 * k.max(1) - 1, 256 * k, 256 * k + 1, (1 << 20) - 1] {
-                let w = (m.min((1 << 20) - 1) << 12) | i;
-                if accepted(w) {
-                    assert!(uniform(w) < TABLES.ratio[i as usize], "box {i} m {m}");
-                }
+        for w in edge_words() {
+            let i = (w & LAYER_MASK) as usize;
+            if accepted(w) {
+                assert!(uniform(w) < TABLES.ratio[i], "box {i} word {w:x}");
             }
         }
     }
