@@ -55,6 +55,24 @@ def test_rpm_for_speeds() -> None:
         w.simulate(w.Reference.line(speed=300.0, duration=1.0), K, [0.0, 0.0, 0.0])
 
 
+def test_noise_in_the_wrong_unit() -> None:
+    cases = [
+        (w.Noise(pose_std=(10.0, 0.0, 0.0)), r"pose_std position 10 m is over 1 m.*millimetres"),
+        (w.Noise(pose_std=(0.0, 0.0, 2.0)), r"pose_std heading 2 rad is over 1 rad.*degrees"),
+        (w.Noise(slip_std=5.0), r"slip_std = 5 is over 1.*percentage"),
+        (w.Noise(lag_tau=50.0), r"lag_tau = 50 s is over 1 s.*milliseconds"),
+    ]
+    for noise, message in cases:
+        with pytest.warns(w.UnitWarning, match=message):
+            w.simulate(REF, K, [1.1, 0.8, 0.0], noise=noise)
+        with pytest.warns(w.UnitWarning, match=message):
+            w.run_sweep(REF, [1.0], [2.0], samples=2, noise=noise)
+    # Plausible noise stays quiet.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        w.simulate(REF, K, [1.1, 0.8, 0.0], noise=w.Noise((0.01, 0.01, 0.02), 0.05, 0.05))
+
+
 def test_unit_warning_is_a_user_warning_and_can_be_silenced() -> None:
     assert issubclass(w.UnitWarning, UserWarning)
     with warnings.catch_warnings():

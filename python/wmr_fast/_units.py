@@ -30,6 +30,10 @@ LIMITS = {
     "turn_rate": 100.0,  # rad/s: a turn rate over 100 rad/s looks like rpm or deg/s
     "acceleration": 100.0,  # m/s^2: over 100 m/s^2 looks like mm/s^2
     "position": 1000.0,  # m: a reference beyond 1 km from the origin looks like millimetres
+    "position_noise": 1.0,  # m: a measured position's std over 1 m looks like millimetres
+    "heading_noise": 1.0,  # rad: a measured heading's std over 1 rad (57 deg) looks like degrees
+    "slip": 1.0,  # a relative slip std over 1 (100 %) looks like a percentage
+    "lag": 1.0,  # s: a wheel time constant over 1 s looks like milliseconds
 }
 
 # The references already checked, by identity and a cheap description (not kept alive: a big
@@ -105,19 +109,50 @@ def _robot(robot: Any, stacklevel: int) -> None:
         )
 
 
+def _noise(opts: Any, stacklevel: int) -> None:
+    sx, sy, sth = opts["pose_std"]
+    if max(sx, sy) > LIMITS["position_noise"]:
+        _warn(
+            f"noise: pose_std position {max(sx, sy):g} m is over 1 m; lengths are in metres "
+            "(millimetres?)",
+            stacklevel,
+        )
+    if sth > LIMITS["heading_noise"]:
+        _warn(
+            f"noise: pose_std heading {sth:g} rad is over 1 rad; angles are in radians (degrees?)",
+            stacklevel,
+        )
+    if opts["slip_std"] > LIMITS["slip"]:
+        _warn(
+            f"noise: slip_std = {opts['slip_std']:g} is over 1; slip is a fraction of the wheel "
+            "speed (a percentage?)",
+            stacklevel,
+        )
+    if opts["lag_tau"] > LIMITS["lag"]:
+        _warn(
+            f"noise: lag_tau = {opts['lag_tau']:g} s is over 1 s; time constants are in seconds "
+            "(milliseconds?)",
+            stacklevel,
+        )
+
+
 def check_units(
     *,
     reference: Any = None,
     robot: Any = None,
     poses: Any = None,
     spread: Any = None,
+    noise: Any = None,
     stacklevel: int = 2,
 ) -> None:
     """Warn (:class:`UnitWarning`) about inputs that look like the wrong unit; see :data:`LIMITS`.
 
     ``poses`` is ``(B, 3)`` (x, y, theta), ``spread`` the sweep's initial-error half-widths
-    (along, across, heading). ``stacklevel`` counts from the caller of ``check_units``.
+    (along, across, heading), ``noise`` the converted options' ``pose_std``, ``slip_std`` and
+    ``lag_tau``. ``stacklevel`` counts from the caller of ``check_units``.
     """
+    if noise is not None:
+        _noise(noise, stacklevel + 2)
     if reference is not None:
         _reference(reference, stacklevel + 2)
     if robot is not None:

@@ -479,7 +479,7 @@ def run_sweep(
     spread = _spread(init_spread)
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
-    check_units(reference=reference, robot=robot, spread=spread, stacklevel=2)
+    check_units(reference=reference, robot=robot, spread=spread, noise=opts, stacklevel=2)
     warn_if_infeasible(reference, opts["robot"])
     n_cells = g11.size * g23.size
     steps = reference.steps
