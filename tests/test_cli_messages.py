@@ -176,3 +176,29 @@ def test_simulate_config_takes_one_pose_as_a_list_of_numbers(
     assert text.count("rollout ") == 1
     cfg.write_text("pose = [1.0, 0.8]\n")
     _one_line_error(*_run(capsys, "simulate", "--config", str(cfg))[::2])
+
+
+@pytest.mark.parametrize(
+    ("given", "expected"),
+    [
+        ({}, (0.16, 0.495, 2 * 0.495 / 0.16, 1.0, 0.495)),
+        # A TurtleBot3 by its top speed alone: its turns and each wheel follow from it.
+        ({"v_max": 0.22}, (0.16, 0.22, 2.75, 1.0, 0.22)),
+        ({"v_max": 0.22, "w_max": 2.84}, (0.16, 0.22, 2.84, 1.0, 0.22)),
+        ({"wheel_speed_max": 0.3, "wheel_base": 0.3}, (0.3, 0.3, 2.0, 1.0, 0.3)),
+        ({"wheel_base": 0.32}, (0.32, 0.495, 2 * 0.495 / 0.32, 1.0, 0.495)),
+        ({"v_max": 0.2, "wheel_speed_max": 0.25, "a_max": 2}, (0.16, 0.2, 3.125, 2.0, 0.25)),
+    ],
+)
+def test_limits_not_given_follow_from_those_given(
+    given: dict[str, float], expected: tuple[float, ...]
+) -> None:
+    r = cli._robot(given)
+    got = (r.wheel_base, r.v_max, r.w_max, r.a_max, r.wheel_speed_max)
+    assert got == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_bad_wheel_base_is_named_not_divided_by(capsys: pytest.CaptureFixture[str]) -> None:
+    for bad in ("0", "-0.16", "nan"):
+        rc, _, err = _run(capsys, "sweep", "--wheel-base", bad, "--k11", "1:2:2", "--k23", "1:2:2")
+        assert "wheel_base" in _one_line_error(rc, err).replace("-", "_"), err

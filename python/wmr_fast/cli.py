@@ -82,10 +82,18 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--direction", type=int, choices=(1, -1), help="1 forward, -1 reverse")
     g.add_argument("--no-limits", action="store_true", default=None, help="a robot with no limits")
     g.add_argument("--wheel-base", type=float, help="wheel base L [m] (default 0.16)")
-    g.add_argument("--v-max", type=float, help="largest speed [m/s] (default 0.495)")
-    g.add_argument("--w-max", type=float, help="largest turn rate [rad/s] (default 6.19)")
+    g.add_argument(
+        "--v-max", type=float, help="largest speed [m/s] (default --wheel-speed-max, or 0.495)"
+    )
+    g.add_argument(
+        "--w-max", type=float, help="largest turn rate [rad/s] (default 2 wheel speed / L: 6.19)"
+    )
     g.add_argument("--a-max", type=float, help="largest wheel acceleration [m/s^2] (default 1)")
-    g.add_argument("--wheel-speed-max", type=float, help="largest wheel speed [m/s] (default inf)")
+    g.add_argument(
+        "--wheel-speed-max",
+        type=float,
+        help="largest ground speed of either wheel [m/s] (default --v-max, or 0.495)",
+    )
     g.add_argument(
         "--law",
         choices=("linear", "nonlinear", "scheduled", "ramsete", "ltv", "lqr"),
@@ -293,11 +301,22 @@ def _robot(opts: dict[str, Any]) -> Any:
     if opts.get("no_limits"):
         return None
     small = Robot.small()
-    kw = {
-        k: float(opts[k]) if opts.get(k) is not None else getattr(small, k)
+    given = {
+        k: float(opts[k])
         for k in ("wheel_base", "v_max", "w_max", "a_max", "wheel_speed_max")
+        if opts.get(k) is not None
     }
-    return Robot(**kw)
+    # The limits not given follow from those given as for one wheel speed (SPEC §1, like
+    # Robot.from_wheels): --v-max 0.22 alone must not leave the small robot's 6.19 rad/s turns.
+    base = given.get("wheel_base", small.wheel_base)
+    wheel = given.get("wheel_speed_max", given.get("v_max", small.wheel_speed_max))
+    return Robot(
+        base,
+        v_max=given.get("v_max", wheel),
+        w_max=given.get("w_max", 2.0 * wheel / base if base > 0 else math.inf),
+        a_max=given.get("a_max", small.a_max),
+        wheel_speed_max=wheel,
+    )
 
 
 # --- sweep ---------------------------------------------------------------------------------------

@@ -70,8 +70,8 @@ impl Reference {
     ///   direction`; where the log starts or ends at rest (the samples before the first and after
     ///   the last one at [`REST_FRACTION`] of the top speed or more, and above [`STOP_SPEED`]),
     ///   `θ_r` holds the heading of the nearest moving sample and `w_r = 0` there (`v_r` keeps
-    ///   its small speed); a stop between moving samples, or a log that never moves, is an error
-    ///   (no heading there).
+    ///   its small speed); a stop between moving samples (a sample between them slower than that),
+    ///   or a log that never moves, is an error (no heading there).
     pub fn from_log(
         t: &[f64],
         x: &[f64],
@@ -175,11 +175,17 @@ impl Reference {
         // Without headings: the moving samples `first..=last`, and before and after them, at
         // rest, the heading of the first and of the last (an overflow is reported below).
         let overflow = speeds.iter().any(|s| !s.is_finite());
+        // Slower than this, a heading from the direction of motion is the log's noise.
+        let top = speeds.iter().fold(0.0_f64, |m, &s| m.max(s));
+        let slow = if overflow {
+            STOP_SPEED
+        } else {
+            STOP_SPEED.max(REST_FRACTION * top)
+        };
         let (first, last, rest_start, rest_end) = if theta.is_some() || overflow {
             (0, n - 1, 0.0, 0.0)
         } else {
-            let top = speeds.iter().fold(0.0_f64, |m, &s| m.max(s));
-            let moving = |&s: &f64| s >= STOP_SPEED && s >= REST_FRACTION * top;
+            let moving = |&s: &f64| s >= slow;
             match (
                 speeds.iter().position(moving),
                 speeds.iter().rposition(moving),
@@ -203,7 +209,7 @@ impl Reference {
                 None if k < first => (rest_start, d * speed, 0.0),
                 None if k > last => (rest_end, d * speed, 0.0),
                 None => {
-                    if speed < STOP_SPEED {
+                    if speed < slow {
                         return Err(WmrError::StopWithoutHeading { t: tgrid[k], speed });
                     }
                     feedforward(dx[k], dy[k], ddx[k], ddy[k], d)
@@ -558,5 +564,31 @@ mod tests {
         assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
         let e = Reference::from_samples(&t, &[0.3; 7], &[0.0; 7], None, 1).unwrap_err();
         assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_printed_log_that_stops_between_moving_samples_needs_a_heading() {
+        // Along x, then along y with a rest between, printed to 0.1 mm by a sensor whose last
+        // digit flickers: at the stop the speed is that noise, not 0, and its direction is no
+        // heading.
+        let (t, x, y) = rest_to_rest_log(25, 1e-4);
+        let n = x.len();
+        let flicker = |k: usize| 1e-4 * ((k * 7919 % 3) as f64 - 1.0);
+        let leg = |k: usize| if k < n { (k, 0) } else { (n - 1, k - n) };
+        let tt: Vec<f64> = (0..2 * n).map(|k| k as f64 * 0.02).collect();
+        let xx: Vec<f64> = (0..2 * n).map(|k| x[leg(k).0] + flicker(k)).collect();
+        let yy: Vec<f64> = (0..2 * n).map(|k| y[leg(k).1] + flicker(k + 1)).collect();
+        for opts in [
+            LogOptions::default(),
+            LogOptions {
+                ts: None,
+                smooth: 0.2,
+            },
+        ] {
+            let e = Reference::from_log(&tt, &xx, &yy, None, 1, opts).unwrap_err();
+            assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
+        }
+        // Each leg alone starts and ends at rest: no error.
+        assert!(Reference::from_log(&t, &x, &y, None, 1, LogOptions::default()).is_ok());
     }
 }
