@@ -82,7 +82,10 @@ def test_unit_warning_is_a_user_warning_and_can_be_silenced() -> None:
 
 
 def test_the_cli_prints_each_warning_on_one_line(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = cli.main(["simulate", "--duration", "1", "--pose", "1.1,0.8,90", "--v-max", "150"])
+    # mm/s for m/s with the turn rate given: two warnings (v_max alone would give a third, for
+    # the w_max that follows from it).
+    argv = ["simulate", "--duration", "1", "--pose", "1.1,0.8,90", "--v-max", "150", "--w-max", "2"]
+    rc = cli.main(argv)
     out, err = capsys.readouterr()
     assert rc == 0
     lines = err.strip().splitlines()

@@ -70,8 +70,9 @@ impl Reference {
     ///   direction`; where the log starts or ends at rest (the samples before the first and after
     ///   the last one at [`REST_FRACTION`] of the top speed or more, and above [`STOP_SPEED`]),
     ///   `θ_r` holds the heading of the nearest moving sample and `w_r = 0` there (`v_r` keeps
-    ///   its small speed); a stop between moving samples (a sample between them slower than that),
-    ///   or a log that never moves, is an error (no heading there).
+    ///   its small speed); a stop between moving samples (two samples in a row between them
+    ///   slower than that, or one below [`STOP_SPEED`]), or a log that never moves, is an error
+    ///   (no heading there). One slow sample alone is a moving log's noise, not a stop.
     pub fn from_log(
         t: &[f64],
         x: &[f64],
@@ -209,7 +210,12 @@ impl Reference {
                 None if k < first => (rest_start, d * speed, 0.0),
                 None if k > last => (rest_end, d * speed, 0.0),
                 None => {
-                    if speed < slow {
+                    // A stop lasts: two slow samples in a row. One alone between moving ones is
+                    // the noise of a log that moves on (its heading is as noisy as its
+                    // neighbours'), unless it is slower than any heading can come from.
+                    // (`first < k < last` here: both neighbours exist.)
+                    let stopped = speed < slow && (speeds[k - 1] < slow || speeds[k + 1] < slow);
+                    if stopped || speed < STOP_SPEED {
                         return Err(WmrError::StopWithoutHeading { t: tgrid[k], speed });
                     }
                     feedforward(dx[k], dy[k], ddx[k], ddy[k], d)
@@ -590,5 +596,26 @@ mod tests {
         }
         // Each leg alone starts and ends at rest: no error.
         assert!(Reference::from_log(&t, &x, &y, None, 1, LogOptions::default()).is_ok());
+    }
+
+    #[test]
+    fn one_slow_sample_of_a_moving_log_is_its_noise_not_a_stop() {
+        // Along x at 0.5 m/s, 50 Hz; one position jolted back so that the central difference at
+        // the sample before it nearly vanishes while its neighbours move (a noisy log's dip):
+        // not a stop. Jolted back exactly, that sample gives no direction at all: a stop.
+        let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.02).collect();
+        let y = vec![0.0; t.len()];
+        let jolted = |back: f64| {
+            let mut x: Vec<f64> = t.iter().map(|&t| 0.5 * t).collect();
+            x[101] -= back;
+            x
+        };
+        let dip = jolted(0.02 - 1e-4);
+        let r = Reference::from_log(&t, &dip, &y, None, 1, LogOptions::default()).unwrap();
+        let k = r.t.iter().position(|&s| (s - 2.0).abs() < 1e-9).unwrap();
+        assert!(r.v[k] < 0.01 && r.v[k - 1] > 0.4 && r.v[k + 1] > 0.4, "{:?}", &r.v[k - 1..=k + 1]);
+        let still = jolted(0.02);
+        let e = Reference::from_log(&t, &still, &y, None, 1, LogOptions::default()).unwrap_err();
+        assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
     }
 }
