@@ -613,7 +613,11 @@ mod tests {
         let dip = jolted(0.02 - 1e-4);
         let r = Reference::from_log(&t, &dip, &y, None, 1, LogOptions::default()).unwrap();
         let k = r.t.iter().position(|&s| (s - 2.0).abs() < 1e-9).unwrap();
-        assert!(r.v[k] < 0.01 && r.v[k - 1] > 0.4 && r.v[k + 1] > 0.4, "{:?}", &r.v[k - 1..=k + 1]);
+        assert!(
+            r.v[k] < 0.01 && r.v[k - 1] > 0.4 && r.v[k + 1] > 0.4,
+            "{:?}",
+            &r.v[k - 1..=k + 1]
+        );
         let still = jolted(0.02);
         let e = Reference::from_log(&t, &still, &y, None, 1, LogOptions::default()).unwrap_err();
         assert!(matches!(e, WmrError::StopWithoutHeading { .. }), "{e}");
