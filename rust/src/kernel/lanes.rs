@@ -331,33 +331,37 @@ impl Group {
 /// Draws steps `FILL·fill .. FILL·(fill + 1)` of a chunk's disturbances (see [`super::rng`]).
 #[inline(always)]
 fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
-    let c = V::splat;
     if let Some((std, key)) = lim.pose_noise {
-        // 3 normals a step, drawn into the step's rows (normal 3k + a is step k's axis a), then
-        // scaled there: no scratch array to clear.
-        rng::fill::<V, 3, 5, { 3 * FILL / 16 }>(&key, &ch.stream, fill, None, &mut ch.draws.pose);
+        // 3 normals a step, drawn scaled into the step's rows (normal 3k + a is step k's axis
+        // a): no scratch array to clear.
+        rng::fill::<V, 3, 5, { 3 * FILL / 16 }>(
+            &key,
+            &ch.stream,
+            fill,
+            std,
+            None,
+            &mut ch.draws.pose,
+        );
         for d in ch.draws.pose.iter_mut() {
             for j in (0..PAD).step_by(V::WIDTH) {
-                let (nx, ny, nth) = (
-                    V::load(&d[0][j..]),
-                    V::load(&d[1][j..]),
-                    V::load(&d[2][j..]),
-                );
-                let th = c(std[2]) * nth;
-                (c(std[0]) * nx).store(&mut d[0][j..]);
-                (c(std[1]) * ny).store(&mut d[1][j..]);
-                th.store(&mut d[2][j..]);
-                let (s, co) = sin_cos(th);
+                let (s, co) = sin_cos(V::load(&d[2][j..]));
                 s.store(&mut d[3][j..]);
                 co.store(&mut d[4][j..]);
             }
         }
     }
     if let Some((std, key)) = lim.slip {
-        // 2 normals a step, drawn into the step's rows (normal 2k + w is step k's wheel w) and
-        // made slip factors `1 + σ n` there.
-        let affine = Some((1.0, std));
-        rng::fill::<V, 2, 2, { 2 * FILL / 16 }>(&key, &ch.stream, fill, affine, &mut ch.draws.slip);
+        // 2 normals a step, drawn as slip factors `1 + σ n` into the step's rows (normal 2k + w
+        // is step k's wheel w).
+        let scale = [std, std];
+        rng::fill::<V, 2, 2, { 2 * FILL / 16 }>(
+            &key,
+            &ch.stream,
+            fill,
+            scale,
+            Some(1.0),
+            &mut ch.draws.slip,
+        );
     }
 }
 

@@ -30,7 +30,7 @@ use super::ars;
 #[cfg(test)]
 use super::lanes::PAD;
 use super::simd::Vector;
-use super::ziggurat;
+use super::ziggurat::{self, Affine};
 use crate::scenario::Purpose;
 
 /// Steps of noise drawn per refill of a chunk: 3 blocks of pose noise (48 normals), 2 of slip.
@@ -83,41 +83,43 @@ impl Retry {
     }
 }
 
-/// Normal `16·counter + i` of each lane's stream (`streams`: low and high words of the stream
-/// numbers) under `key`, from the lanes' [`block`] `counter`: `out` as [`ziggurat::fast`] (or an
-/// instruction set's form of it) left it, with the lanes it `rejected` (bit `l` for lane `l`)
-/// completed.
+/// Normal `normal` of each lane's stream (`streams`: low and high words of the stream numbers)
+/// under `key`, from the lanes' `words` for it (word `16·c + i` of [`block`] `c` for normal
+/// `16·c + i`): `out` as [`ziggurat::fast`] (or an instruction set's form of it) left it, with
+/// the lanes it `rejected` (bit `l` for lane `l`) completed, made `a.apply(n)` as the fast path
+/// made the others.
 #[inline(always)]
 pub(super) fn complete<const L: usize>(
     key: &Key,
     streams: &[[u32; L]; 2],
-    counter: u64,
-    block: &[[u32; L]; 16],
-    i: usize,
+    normal: u64,
+    words: &[u32; L],
     mut rejected: u32,
     out: &mut [f64; L],
+    a: Affine,
 ) {
     while rejected != 0 {
         let l = rejected.trailing_zeros() as usize;
         rejected &= rejected - 1;
         let stream = u64::from(streams[0][l]) | (u64::from(streams[1][l]) << 32);
-        let mut retry = Retry::new(key, stream, 16 * counter + i as u64);
-        out[l] = ziggurat::slow(block[i][l], || retry.next());
+        let mut retry = Retry::new(key, stream, normal);
+        out[l] = a.apply(ziggurat::slow(words[l], || retry.next()));
     }
 }
 
 /// Steps `FILL·fill … FILL·(fill + 1) − 1` of `A` normals a step for 16 lanes: normal `A·k + a` of
 /// the fill — normal `A·FILL·fill + A·k + a` of each lane's stream, from its blocks
 /// `BLOCKS·fill …` (`BLOCKS = A·FILL/16`) — into `out[k][a]`, by `V`'s form of
-/// [`ziggurat::fast`] and then [`complete`], each row made `offset + scale·n` at once when
-/// `affine` is given (while it is in cache: a pass of its own measured about 3 % slower with all
-/// three disturbances on); rows `A..R` of each step are left as they are.
+/// [`ziggurat::fast`] and then [`complete`], made `offset + scale[a]·n` (`scale[a]·n` without an
+/// offset) as they are drawn (in registers: a pass of its own over the rows measured about 3 %
+/// slower with all three disturbances on); rows `A..R` of each step are left as they are.
 #[inline(always)]
 pub(super) fn fill<V: Vector, const A: usize, const R: usize, const BLOCKS: usize>(
     key: &Key,
     streams: &[[u32; 16]; 2],
     fill: u64,
-    affine: Option<(f64, f64)>,
+    scale: [f64; A],
+    offset: Option<f64>,
     out: &mut [[[f64; 16]; R]; FILL],
 ) {
     debug_assert!(16 * BLOCKS == A * FILL && A <= R);
@@ -128,13 +130,20 @@ pub(super) fn fill<V: Vector, const A: usize, const R: usize, const BLOCKS: usiz
         for i in 0..16 {
             let j = 16 * b + i;
             let out = &mut out[j / A][j % A];
-            let rejected = V::ziggurat(&x[i], out);
-            complete(key, streams, counter, &x, i, rejected, out);
-            if let Some((offset, scale)) = affine {
-                for v in out.iter_mut() {
-                    *v = offset + scale * *v;
-                }
-            }
+            let a = Affine {
+                scale: scale[j % A],
+                offset,
+            };
+            let rejected = V::ziggurat(&x[i], out, a);
+            complete(
+                key,
+                streams,
+                16 * counter + i as u64,
+                &x[i],
+                rejected,
+                out,
+                a,
+            );
         }
     }
 }
@@ -151,8 +160,17 @@ pub fn normals(seed: u64, purpose: Purpose, sample: u64, n: usize) -> Vec<f64> {
         let x = block1(&key, sample, counter).map(|w| [w]);
         for i in 0..16 {
             let mut z = [0.0];
-            let rejected = ziggurat::fast(&x[i], &mut z);
-            complete(&key, &streams, counter, &x, i, rejected, &mut z);
+            let rejected = ziggurat::fast(&x[i], &mut z, Affine::IDENTITY);
+            let normal = 16 * counter + i as u64;
+            complete(
+                &key,
+                &streams,
+                normal,
+                &x[i],
+                rejected,
+                &mut z,
+                Affine::IDENTITY,
+            );
             out.push(z[0]);
         }
         counter += 1;
@@ -256,19 +274,25 @@ mod tests {
         let streams = [samples.map(|s| s as u32), samples.map(|s| (s >> 32) as u32)];
         let mut slow = 0;
         for (r, row) in w.chunks_exact(PAD).enumerate() {
-            // The words as word 3 of a block `r` of 16 lanes, and of 16 blocks of one lane.
-            let mut block = [[0; PAD]; 16];
-            block[3] = row.try_into().expect("PAD words");
+            // The words as normal 16·r + 3 (word 3 of block r) of 16 lanes, and of each lane alone.
+            let words: [u32; PAD] = row.try_into().expect("PAD words");
+            let normal = 16 * r as u64 + 3;
             let mut all = [0.0; PAD];
-            let rejected = ziggurat::fast(&block[3], &mut all);
-            complete(&k, &streams, r as u64, &block, 3, rejected, &mut all);
+            // A slip's factors: the fallback's lanes made so as the others.
+            let a = Affine {
+                scale: 0.05,
+                offset: Some(1.0),
+            };
+            let rejected = ziggurat::fast(&words, &mut all, a);
+            complete(&k, &streams, normal, &words, rejected, &mut all, a);
             for l in 0..PAD {
-                let mut one_block = [[0; 1]; 16];
-                one_block[3][0] = block[3][l];
+                let word = [words[l]];
                 let mut one = [0.0];
                 let stream = [[streams[0][l]], [streams[1][l]]];
-                let rejected = ziggurat::fast(&one_block[3], &mut one);
-                complete(&k, &stream, r as u64, &one_block, 3, rejected, &mut one);
+                let rejected = ziggurat::fast(&word, &mut one, Affine::IDENTITY);
+                let identity = Affine::IDENTITY;
+                complete(&k, &stream, normal, &word, rejected, &mut one, identity);
+                let one = [a.apply(one[0])];
                 assert_eq!(all[l].to_bits(), one[0].to_bits(), "row {r} lane {l}");
                 slow += !ziggurat::accepted(row[l]) as usize;
             }

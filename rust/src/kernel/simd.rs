@@ -8,6 +8,7 @@
 //! creates them only inside functions compiled for that set and entered after the CPU reported it
 //! (see [`super::Path`]). That is the invariant every `SAFETY` comment below relies on.
 
+use super::ziggurat::Affine;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// A vector of `WIDTH` doubles with a matching mask type.
@@ -69,8 +70,8 @@ pub(super) trait Vector:
     /// [`super::ziggurat::fast`] on 16 lanes, with the same bits; an instruction set may write
     /// it out.
     #[inline(always)]
-    fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
-        super::ziggurat::fast(words, out)
+    fn ziggurat(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
+        super::ziggurat::fast(words, out, a)
     }
 }
 
@@ -313,9 +314,9 @@ mod x86 {
         type Mask = Avx2Mask;
         const WIDTH: usize = 4;
         #[inline(always)]
-        fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+        fn ziggurat(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
             // SAFETY: see the module comment.
-            unsafe { super::super::ziggurat::fast_avx2(words, out) }
+            unsafe { super::super::ziggurat::fast_avx2(words, out, a) }
         }
         #[inline(always)]
         fn splat(x: f64) -> Self {
@@ -446,9 +447,9 @@ mod x86 {
         type Mask = Avx512Mask;
         const WIDTH: usize = 8;
         #[inline(always)]
-        fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+        fn ziggurat(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
             // SAFETY: see the module comment.
-            unsafe { super::super::ziggurat::fast_avx512(words, out) }
+            unsafe { super::super::ziggurat::fast_avx512(words, out, a) }
         }
         #[inline(always)]
         fn splat(x: f64) -> Self {
@@ -591,8 +592,8 @@ impl<V: Vector> Vector for Pair<V> {
     type Mask = PairMask<V::Mask>;
     const WIDTH: usize = 2 * V::WIDTH;
     #[inline(always)]
-    fn ziggurat(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
-        V::ziggurat(words, out)
+    fn ziggurat(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
+        V::ziggurat(words, out, a)
     }
     #[inline(always)]
     fn splat(x: f64) -> Self {

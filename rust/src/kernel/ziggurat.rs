@@ -203,16 +203,42 @@ fn width(entry: u64) -> f64 {
     f64::from_bits(entry & !LOW)
 }
 
-/// The common case for each lane's word: `out` the normal where the word is accepted at once
-/// (elsewhere a value to be replaced); the lanes whose words were not, as bits (lane `l` is bit
-/// `l`; `L ≤ 32`).
+/// What a normal `n` is made into as it is drawn: `offset + scale·n`, or `scale·n` without an
+/// offset (pose noise's standard deviations, slip's `1 + σ n`), applied while the normals are
+/// still in registers.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Affine {
+    pub scale: f64,
+    pub offset: Option<f64>,
+}
+
+impl Affine {
+    /// The normals themselves (`1·n = n` exactly).
+    pub const IDENTITY: Self = Self {
+        scale: 1.0,
+        offset: None,
+    };
+
+    #[inline(always)]
+    pub fn apply(self, n: f64) -> f64 {
+        let z = self.scale * n;
+        match self.offset {
+            Some(o) => o + z,
+            None => z,
+        }
+    }
+}
+
+/// The common case for each lane's word: `out` the normal, made `a.apply(n)`, where the word is
+/// accepted at once (elsewhere a value to be replaced); the lanes whose words were not, as bits
+/// (lane `l` is bit `l`; `L ≤ 32`).
 #[inline(always)]
-pub(super) fn fast<const L: usize>(words: &[u32; L], out: &mut [f64; L]) -> u32 {
+pub(super) fn fast<const L: usize>(words: &[u32; L], out: &mut [f64; L], a: Affine) -> u32 {
     let mut rejected = 0;
     for l in 0..L {
         let w = words[l];
         let entry = TABLES.fast[(w & LAYER_MASK) as usize];
-        out[l] = signed(uniform(w) * width(entry), w);
+        out[l] = a.apply(signed(uniform(w) * width(entry), w));
         rejected |= u32::from((w >> 20) >= (entry as u32 & LOW as u32)) << l;
     }
     rejected
@@ -225,7 +251,7 @@ pub(super) fn fast<const L: usize>(words: &[u32; L], out: &mut [f64; L]) -> u32 
 /// Only inside a function compiled for AVX-512F.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
     use std::arch::x86_64::*;
     // SAFETY: the caller's AVX-512F; every load and store is of 64 bytes within its array, and
     // every gathered index is below LAYERS (masked).
@@ -262,7 +288,11 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16]) -> u32 
                 _mm512_slli_epi64::<52>(t),
                 _mm512_set1_epi64(i64::MIN),
             );
-            _mm512_storeu_si512(out[8 * h..].as_mut_ptr().cast(), signed);
+            let mut n = _mm512_mul_pd(_mm512_set1_pd(a.scale), _mm512_castsi512_pd(signed));
+            if let Some(o) = a.offset {
+                n = _mm512_add_pd(_mm512_set1_pd(o), n);
+            }
+            _mm512_storeu_pd(out[8 * h..].as_mut_ptr(), n);
         }
         u32::from(rejected)
     }
@@ -275,15 +305,18 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16]) -> u32 
 /// disturbances on, this form measured 3–5 % faster on the project's AMD EPYC (Zen 2). A
 /// gather measured 10 % slower there, and a form with a sixth fewer vector instructions (the
 /// sign and `u` on 32-bit lanes, converted exactly) no faster: the loads are what it costs.
+/// The boxes are masked out of the words in two registers rather than lane by lane, and one
+/// mask tests all 16 lanes in the common case: together with `a` applied here, not in a pass
+/// over the rows, 3.2 instructions fewer a robot-step with all three disturbances on (callgrind,
+/// `examples/steps avx2 2048 500 1 0 all-three`: 190.8 → 187.7, of which plain takes 83.7).
 ///
 /// # Safety
 /// Only inside a function compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-pub(super) unsafe fn fast_avx2(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+pub(super) unsafe fn fast_avx2(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
     use std::arch::x86_64::*;
     let t = &TABLES.fast;
-    let mut rejected = 0;
     // SAFETY: the caller's AVX2; every load and store is of 16 or 32 bytes within its array, and
     // every table index is below LAYERS (masked).
     unsafe {
@@ -292,9 +325,19 @@ pub(super) unsafe fn fast_avx2(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
         let sign = _mm256_set1_epi64x(i64::MIN);
         let not_low = _mm256_set1_epi64x(!LOW as i64);
         let low = _mm256_set1_epi64x(LOW as i64);
+        let scale = _mm256_set1_pd(a.scale);
+        // The boxes masked out of the words two registers at a time, not lane by lane.
+        let mut boxes = [0u32; 16];
+        let box_mask = _mm256_set1_epi32(LAYER_MASK as i32);
+        for half in 0..2 {
+            let w = _mm256_loadu_si256(words[8 * half..].as_ptr().cast());
+            let b = _mm256_and_si256(w, box_mask);
+            _mm256_storeu_si256(boxes[8 * half..].as_mut_ptr().cast(), b);
+        }
+        let mut accepted = [_mm256_setzero_si256(); 4];
         for h in 0..4 {
             let q = &words[4 * h..4 * h + 4];
-            let entry = |l: usize| t[(q[l] & LAYER_MASK) as usize] as i64;
+            let entry = |l: usize| t[boxes[4 * h + l] as usize] as i64;
             let e = _mm256_set_epi64x(entry(3), entry(2), entry(1), entry(0));
             let w = _mm256_cvtepu32_epi64(_mm_loadu_si128(q.as_ptr().cast()));
             // 1 + u: m into the mantissa's bits 32–51, the half cell and the exponent of 1.
@@ -307,14 +350,29 @@ pub(super) unsafe fn fast_avx2(words: &[u32; 16], out: &mut [f64; 16]) -> u32 {
             let z = _mm256_castpd_si256(_mm256_mul_pd(u, width));
             // The sign, bit 11 of the word, into bit 63.
             let z = _mm256_or_si256(z, _mm256_and_si256(_mm256_slli_epi64::<52>(w), sign));
-            _mm256_storeu_si256(out[4 * h..].as_mut_ptr().cast(), z);
+            let mut n = _mm256_mul_pd(scale, _mm256_castsi256_pd(z));
+            if let Some(o) = a.offset {
+                n = _mm256_add_pd(_mm256_set1_pd(o), n);
+            }
+            _mm256_storeu_pd(out[4 * h..].as_mut_ptr(), n);
             // `w >> 20 ≥ K` rejects: accepted where K > w >> 20 (both below 2¹²).
-            let accepted = _mm256_cmpgt_epi64(_mm256_and_si256(e, low), _mm256_srli_epi64::<20>(w));
-            let a = _mm256_movemask_pd(_mm256_castsi256_pd(accepted)) as u32;
+            accepted[h] = _mm256_cmpgt_epi64(_mm256_and_si256(e, low), _mm256_srli_epi64::<20>(w));
+        }
+        // One mask for the common case, all 16 accepted (96 % of calls); the lanes only else.
+        let all = _mm256_and_si256(
+            _mm256_and_si256(accepted[0], accepted[1]),
+            _mm256_and_si256(accepted[2], accepted[3]),
+        );
+        if _mm256_movemask_pd(_mm256_castsi256_pd(all)) == 0xf {
+            return 0;
+        }
+        let mut rejected = 0;
+        for (h, a) in accepted.iter().enumerate() {
+            let a = _mm256_movemask_pd(_mm256_castsi256_pd(*a)) as u32;
             rejected |= (!a & 0xf) << (4 * h);
         }
+        rejected
     }
-    rejected
 }
 
 /// The fraction of words [`fast`] rejects: `1 − K_i/4096` on average over the boxes.
@@ -328,7 +386,7 @@ pub(super) fn rejected_fraction() -> f64 {
 #[cfg(test)]
 pub(super) fn accepted(w: u32) -> bool {
     let mut out = [0.0];
-    fast(&[w], &mut out) == 0
+    fast(&[w], &mut out, Affine::IDENTITY) == 0
 }
 
 /// The normal of word `w`, which [`fast`] rejected, drawing what it needs from `more` (a wedge
@@ -457,21 +515,34 @@ mod tests {
     #[test]
     fn the_written_out_forms_give_the_loops_bits() {
         #[target_feature(enable = "avx2")]
-        fn avx2(w: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+        fn avx2(w: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
             // SAFETY: compiled for AVX2, entered below only where the CPU has it.
-            unsafe { fast_avx2(w, out) }
+            unsafe { fast_avx2(w, out, a) }
         }
         #[target_feature(enable = "avx512f")]
-        fn avx512(w: &[u32; 16], out: &mut [f64; 16]) -> u32 {
+        fn avx512(w: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
             // SAFETY: as above, for AVX-512F.
-            unsafe { fast_avx512(w, out) }
+            unsafe { fast_avx512(w, out, a) }
         }
         let words = edge_words();
         let mut tested = 0;
-        for row in words.chunks_exact(16) {
+        // The normals themselves, a pose noise's scale, a slip's factor.
+        let affines = [
+            Affine::IDENTITY,
+            Affine {
+                scale: 0.013,
+                offset: None,
+            },
+            Affine {
+                scale: 0.05,
+                offset: Some(1.0),
+            },
+        ];
+        for (r, row) in words.chunks_exact(16).enumerate() {
             let row: &[u32; 16] = row.try_into().unwrap();
+            let a = affines[r % 3];
             let mut want = [0.0; 16];
-            let rejected = fast(row, &mut want);
+            let rejected = fast(row, &mut want, a);
             for (name, has) in [
                 ("avx2", is_x86_feature_detected!("avx2")),
                 ("avx512", is_x86_feature_detected!("avx512f")),
@@ -483,9 +554,9 @@ mod tests {
                 // SAFETY: the CPU has the feature.
                 let r = unsafe {
                     if name == "avx2" {
-                        avx2(row, &mut got)
+                        avx2(row, &mut got, a)
                     } else {
-                        avx512(row, &mut got)
+                        avx512(row, &mut got, a)
                     }
                 };
                 assert_eq!(r, rejected, "{name}: the rejected lanes of {row:x?}");
