@@ -320,10 +320,12 @@ def scores(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> F64:
     """The secondary score of every cell, flattened row-major: ``ise_p95 + effort_weight *
     saturated_fraction_mean`` (just ``ise_p95`` for a weight of 0)."""
     w = effort_weight_of(ds) if effort_weight is None else check_effort_weight(effort_weight)
-    ise = np.asarray(ds["ise_p95"], dtype=float).ravel()
+    ise: F64 = np.asarray(ds["ise_p95"], dtype=float).ravel()
     if w == 0.0:
         return ise
-    return ise + w * np.asarray(ds["saturated_fraction_mean"], dtype=float).ravel()
+    effort: F64 = np.asarray(ds["saturated_fraction_mean"], dtype=float).ravel()
+    score: F64 = ise + w * effort
+    return score
 
 
 def check_effort_weight(effort_weight: Any) -> float:
