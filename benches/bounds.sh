@@ -40,7 +40,7 @@ for v in "${variants[@]}"; do
     name=$(basename "$v" .patch)
     git -C "$work/src" checkout -q -- .
     [ "$v" = as-built ] || git -C "$work/src" apply "$v"
-    (cd "$work/src" && CARGO_TARGET_DIR="$work/target" cargo build -q --release --example steps)
+    (cd "$work/src" && CARGO_TARGET_DIR="$work/target" cargo build -q --release --features timing --example steps)
     cp "$work/target/release/examples/steps" "$work/steps-$name"
     echo "built $name" >&2
 done

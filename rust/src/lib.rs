@@ -26,6 +26,15 @@ pub mod tracking;
 #[cfg(feature = "python")]
 mod python;
 
+// The validation tests use the crate by its name, as the integration tests they were.
+#[cfg(test)]
+extern crate self as wmr_fast;
+// Hostile values through validation and step: a module of the unit tests, so that `cargo test`
+// compiles the crate once (see Cargo.toml).
+#[cfg(test)]
+#[path = "../tests/validation.rs"]
+mod validation;
+
 pub use control::{Gains, Law};
 pub use engine::simulate;
 pub use error::{Result, WmrError};
