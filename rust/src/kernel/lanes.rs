@@ -18,6 +18,7 @@ use super::law::LaneLaw;
 use super::rng::{self, FILL};
 use super::simd::Vector;
 use super::trig::{sin_cos, sin_cos_sinc, wrap_near};
+use super::ziggurat::Affine;
 use crate::control::Gains;
 use crate::reference::Reference;
 use crate::rollout::Plant;
@@ -334,14 +335,11 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     if let Some((std, key)) = lim.pose_noise {
         // 3 normals a step, drawn scaled into the step's rows (normal 3k + a is step k's axis
         // a): no scratch array to clear.
-        rng::fill::<V, 3, 5, { 3 * FILL / 16 }>(
-            &key,
-            &ch.stream,
-            fill,
-            std,
-            None,
-            &mut ch.draws.pose,
-        );
+        let scaled = std.map(|scale| Affine {
+            scale,
+            offset: None,
+        });
+        rng::fill::<V, 3, 5, { 3 * FILL / 16 }>(&key, &ch.stream, fill, scaled, &mut ch.draws.pose);
         for d in ch.draws.pose.iter_mut() {
             for j in (0..PAD).step_by(V::WIDTH) {
                 let (s, co) = sin_cos(V::load(&d[2][j..]));
@@ -353,15 +351,11 @@ fn draw<V: Vector>(ch: &mut Chunk, lim: &Limits, fill: u64) {
     if let Some((std, key)) = lim.slip {
         // 2 normals a step, drawn as slip factors `1 + σ n` into the step's rows (normal 2k + w
         // is step k's wheel w).
-        let scale = [std, std];
-        rng::fill::<V, 2, 2, { 2 * FILL / 16 }>(
-            &key,
-            &ch.stream,
-            fill,
-            scale,
-            Some(1.0),
-            &mut ch.draws.slip,
-        );
+        let factor = [Affine {
+            scale: std,
+            offset: Some(1.0),
+        }; 2];
+        rng::fill::<V, 2, 2, { 2 * FILL / 16 }>(&key, &ch.stream, fill, factor, &mut ch.draws.slip);
     }
 }
 

@@ -110,16 +110,15 @@ pub(super) fn complete<const L: usize>(
 /// Steps `FILL·fill … FILL·(fill + 1) − 1` of `A` normals a step for 16 lanes: normal `A·k + a` of
 /// the fill — normal `A·FILL·fill + A·k + a` of each lane's stream, from its blocks
 /// `BLOCKS·fill …` (`BLOCKS = A·FILL/16`) — into `out[k][a]`, by `V`'s form of
-/// [`ziggurat::fast`] and then [`complete`], made `offset + scale[a]·n` (`scale[a]·n` without an
-/// offset) as they are drawn (in registers: a pass of its own over the rows measured about 3 %
-/// slower with all three disturbances on); rows `A..R` of each step are left as they are.
+/// [`ziggurat::fast`] and then [`complete`], made `affine[a].apply(n)` as they are drawn (in
+/// registers: a pass of its own over the rows measured about 3 % slower with all three
+/// disturbances on); rows `A..R` of each step are left as they are.
 #[inline(always)]
 pub(super) fn fill<V: Vector, const A: usize, const R: usize, const BLOCKS: usize>(
     key: &Key,
     streams: &[[u32; 16]; 2],
     fill: u64,
-    scale: [f64; A],
-    offset: Option<f64>,
+    affine: [Affine; A],
     out: &mut [[[f64; 16]; R]; FILL],
 ) {
     debug_assert!(16 * BLOCKS == A * FILL && A <= R);
@@ -130,10 +129,7 @@ pub(super) fn fill<V: Vector, const A: usize, const R: usize, const BLOCKS: usiz
         for i in 0..16 {
             let j = 16 * b + i;
             let out = &mut out[j / A][j % A];
-            let a = Affine {
-                scale: scale[j % A],
-                offset,
-            };
+            let a = affine[j % A];
             let rejected = V::ziggurat(&x[i], out, a);
             complete(
                 key,

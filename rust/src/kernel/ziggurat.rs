@@ -307,7 +307,7 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affi
 /// sign and `u` on 32-bit lanes, converted exactly) no faster: the loads are what it costs.
 /// The boxes are masked out of the words in two registers rather than lane by lane, and one
 /// mask tests all 16 lanes in the common case: together with `a` applied here, not in a pass
-/// over the rows, 3.2 instructions fewer a robot-step with all three disturbances on (callgrind,
+/// over the rows, 3.1 instructions fewer a robot-step with all three disturbances on (callgrind,
 /// `examples/steps avx2 2048 500 1 0 all-three`: 190.8 → 187.7, of which plain takes 83.7).
 ///
 /// # Safety
