@@ -40,7 +40,10 @@ for v in "${variants[@]}"; do
     name=$(basename "$v" .patch)
     git -C "$work/src" checkout -q -- .
     [ "$v" = as-built ] || git -C "$work/src" apply "$v"
-    (cd "$work/src" && CARGO_TARGET_DIR="$work/target" cargo build -q --release --features timing --example steps)
+    # From d33a22e the example needs the `timing` feature; the sets' older commits have none.
+    features=()
+    grep -q '^timing = ' "$work/src/Cargo.toml" && features=(--features timing)
+    (cd "$work/src" && CARGO_TARGET_DIR="$work/target" cargo build -q --release "${features[@]}" --example steps)
     cp "$work/target/release/examples/steps" "$work/steps-$name"
     echo "built $name" >&2
 done
