@@ -27,7 +27,7 @@ SMALL = [
     "--threads",
     "1",
 ]
-KEYS = sorted(cli._SWEEP_KEYS) + ["sampels", "k-11", "", "out_dir", "axes"]
+KEYS = sorted(cli.sweep.SWEEP_KEYS) + ["sampels", "k-11", "", "out_dir", "axes"]
 SCALARS = st.one_of(
     st.integers(-(2**70), 2**70),
     st.floats(allow_nan=True, allow_infinity=True),

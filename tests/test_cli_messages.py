@@ -53,16 +53,16 @@ def test_did_you_mean_for_flags_commands_and_toml_keys(
 
 
 def test_ranges_are_log_spaced_like_the_default_grid_unless_lin() -> None:
-    np.testing.assert_allclose(cli._grid("1:100:3", True, "k11"), [1, 10, 100])
-    np.testing.assert_allclose(cli._grid("1:100:3:log", False, "k11"), [1, 10, 100])
-    np.testing.assert_allclose(cli._grid("0:100:3:lin", True, "k11"), [0, 50, 100])
+    np.testing.assert_allclose(cli.options.grid("1:100:3", True, "k11"), [1, 10, 100])
+    np.testing.assert_allclose(cli.options.grid("1:100:3:log", False, "k11"), [1, 10, 100])
+    np.testing.assert_allclose(cli.options.grid("0:100:3:lin", True, "k11"), [0, 50, 100])
     np.testing.assert_array_equal(
-        cli._grid(cli._DEFAULT_RANGE, True, "k11"), np.geomspace(0.5, 80, 48)
+        cli.options.grid(cli.sweep.DEFAULT_RANGE, True, "k11"), np.geomspace(0.5, 80, 48)
     )
     with pytest.raises(cli.UsageError, match=":lin"):
-        cli._grid("0:10:3", True, "k11")
+        cli.options.grid("0:10:3", True, "k11")
     with pytest.raises(cli.UsageError, match=r"START:STOP:COUNT\[:lin\|:log\]"):
-        cli._grid("1:10:3:cubic", True, "k11")
+        cli.options.grid("1:10:3:cubic", True, "k11")
 
 
 def test_help_says_how_ranges_are_spaced(capsys: pytest.CaptureFixture[str]) -> None:
@@ -193,7 +193,7 @@ def test_simulate_config_takes_one_pose_as_a_list_of_numbers(
 def test_limits_not_given_follow_from_those_given(
     given: dict[str, float], expected: tuple[float, ...]
 ) -> None:
-    r = cli._robot(given)
+    r = cli.options.robot_from(given)
     got = (r.wheel_base, r.v_max, r.w_max, r.a_max, r.wheel_speed_max)
     assert got == pytest.approx(expected, rel=1e-12)
 

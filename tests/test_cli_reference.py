@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import wmr_fast as w
-from wmr_fast.cli import _reference, main
+from wmr_fast.cli import main
+from wmr_fast.cli.options import reference_from
 
 TOML = """
 [reference]
@@ -28,12 +29,12 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
 
 
 def test_shape_flags() -> None:
-    c = _reference({"reference": "circle", "radius": 0.5, "center": "1,2", "speed": 0.25})
+    c = reference_from({"reference": "circle", "radius": 0.5, "center": "1,2", "speed": 0.25})
     assert c.params[:3] == [("center_x", 1.0), ("center_y", 2.0), ("radius", 0.5)]
     assert np.allclose(c.v, 0.25)
-    line = _reference({"reference": "line", "speed": 0.2, "center": "1, 2"})
+    line = reference_from({"reference": "line", "speed": 0.2, "center": "1, 2"})
     assert line.x[0] == 1.0 and line.y[0] == 2.0 and np.allclose(line.v, 0.2)
-    f8 = _reference({"reference": "figure-eight", "radius": 0.5, "speed": 0.3})
+    f8 = reference_from({"reference": "figure-eight", "radius": 0.5, "speed": 0.3})
     assert f8.v[0] == pytest.approx(0.3)
     assert dict(f8.params)["amplitude_x"] == 0.5
 
@@ -58,7 +59,7 @@ def test_toml_and_csv_references(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert rc == 0 and "converged=True" in out
     # A csv inside the table, relative to the TOML file.
     (tmp_path / "t2.toml").write_text('[reference]\ncsv = "log.csv"\nsmooth = 0.0\n')
-    assert _reference({"reference": str(tmp_path / "t2.toml")}).steps == fig.steps
+    assert reference_from({"reference": str(tmp_path / "t2.toml")}).steps == fig.steps
 
 
 def test_sweep_on_a_waypoint_path(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

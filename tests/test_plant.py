@@ -73,14 +73,14 @@ def test_simulate_keeps_every_wheel_within_its_limit() -> None:
 
 
 def test_cli_robot_takes_wheel_speed_max() -> None:
-    robot = cli._robot({"wheel_speed_max": 0.3})
+    robot = cli.options.robot_from({"wheel_speed_max": 0.3})
     assert robot.wheel_speed_max == 0.3
     # The rest follow from the wheels (test_cli_messages has every combination).
     assert robot.v_max == 0.3 and robot.w_max == pytest.approx(2 * 0.3 / 0.16, rel=1e-12)
-    assert cli._robot({}).wheel_speed_max == w.Robot.small().wheel_speed_max == 0.495
-    assert "wheel_speed_max" in cli._SWEEP_KEYS
+    assert cli.options.robot_from({}).wheel_speed_max == w.Robot.small().wheel_speed_max == 0.495
+    assert "wheel_speed_max" in cli.sweep.SWEEP_KEYS
     args = cli.build_parser().parse_args(["simulate", "--wheel-speed-max", "0.25"])
-    assert cli._robot(vars(args)).wheel_speed_max == 0.25
+    assert cli.options.robot_from(vars(args)).wheel_speed_max == 0.25
 
 
 # --- feasibility ---------------------------------------------------------------------------------

@@ -179,17 +179,19 @@ def test_bad_plants_in_a_sweep(kw: dict[str, object], match: str) -> None:
 
 
 def test_cli_plant_options_parse() -> None:
-    assert cli._plant({}) == (None, None)
-    p, s = cli._plant({"delay": "2"})
+    assert cli.options.plant_from({}) == (None, None)
+    p, s = cli.options.plant_from({"delay": "2"})
     assert s is None and p == w.Plant(delay_steps=2)
-    p, s = cli._plant({"delay": 1, "wheel_base_scale": 1.05, "wheel_scale": "1.02,0.98"})
+    p, s = cli.options.plant_from(
+        {"delay": 1, "wheel_base_scale": 1.05, "wheel_scale": "1.02,0.98"}
+    )
     assert s is None and p == w.Plant(1, 1.05, (1.02, 0.98))
-    p, s = cli._plant({"wheel_scale": [1.02, 0.98]})  # TOML list
+    p, s = cli.options.plant_from({"wheel_scale": [1.02, 0.98]})  # TOML list
     assert p == w.Plant(wheel_scale=(1.02, 0.98))
-    p, s = cli._plant({"delay": "0:3", "wheel_base_scale": "0.95:1.05"})
+    p, s = cli.options.plant_from({"delay": "0:3", "wheel_base_scale": "0.95:1.05"})
     assert p is None
     assert s == w.PlantSpread(delay_steps=(0, 3), wheel_base_scale=(0.95, 1.05))
-    p, s = cli._plant({"delay": "1", "wheel_scale": "0.97:1.03"})
+    p, s = cli.options.plant_from({"delay": "1", "wheel_scale": "0.97:1.03"})
     assert s == w.PlantSpread(delay_steps=(1, 1), wheel_scale=(0.97, 1.03))
 
 

@@ -251,7 +251,7 @@ def test_cli_axis_round_trip_summary_and_report(
     np.testing.assert_array_equal(m.y, [2.0, 12.0])
     # The same map from Python, to the bit.
     want = run_sweep(
-        cli._reference({"duration": 6.0}), axes={"k22": m.x, "k23": m.y}, samples=6,
+        cli.options.reference_from({"duration": 6.0}), axes={"k22": m.x, "k23": m.y}, samples=6,
         base_gains=BASE, robot=ROBOT, threads=1, effort_weight=0.25,
     )  # fmt: skip
     for name, a in want.cells.items():

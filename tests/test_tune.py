@@ -278,7 +278,7 @@ def test_the_picture_s_subtitle_gives_the_limits_and_the_speed_as_the_map_s_does
     wheel speed's included, worded as the sweep map's subtitle words them."""
     from wmr_fast.plot import map_subtitle, tune_figure
 
-    sub = cli._tune_subtitle(REF, ROBOT, None, SPREAD)
+    sub = cli.tune.subtitle(REF, ROBOT, None, SPREAD)
     speed = float(np.abs(REF.v).max())
     assert f"|v_r| ≤ {speed:.3g} m/s" in sub and f"{speed:.3g}" == "0.328"
     robot = "robot L 0.16 m, v_max 0.495 m/s, w_max 6.19 rad/s, a_max 1 m/s², wheel ≤ 0.495 m/s"
@@ -289,7 +289,7 @@ def test_the_picture_s_subtitle_gives_the_limits_and_the_speed_as_the_map_s_does
     assert map_ref.endswith(", |v_r| ≤ 0.328 m/s)")
     assert sub.startswith(map_ref + " · " + robot)
     assert "\nrobots drawn per scenario: delay 0–1 steps, wheel base ×0.95–1.05" in sub
-    assert "robot without limits" in cli._tune_subtitle(REF, None, None, None)
+    assert "robot without limits" in cli.tune.subtitle(REF, None, None, None)
     texts = [t.get_text() for t in tune_figure(result, subtitle=sub).texts]
     assert sub in texts
 

@@ -1,0 +1,136 @@
+"""``wmr-fast analyze``: the linear analysis of one set of gains."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from .options import add_reference_options, reference_from
+from .parser import Parser
+
+
+def add(sub: argparse._SubParsersAction[Parser]) -> None:
+    """Adds ``analyze`` and its options to the subcommands."""
+    p = sub.add_parser(
+        "analyze",
+        help="linear analysis: controllability, frozen poles, the paper's rule, exact verdicts",
+    )
+    add_reference_options(p)
+    defaults = {"k11": 2.0, "k12": 0.0, "k13": 0.0, "k21": 0.0, "k22": 5.0, "k23": 5.0}
+    for name, value in defaults.items():
+        p.add_argument(
+            f"--{name}", type=float, default=value, help=f"gain {name} (default {value:g})"
+        )
+    p.add_argument(
+        "--law",
+        choices=("linear", "scheduled", "nonlinear"),
+        default="linear",
+        help="control law (default linear)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the results as JSON (an overflowed radius as Infinity, as Python writes it)",
+    )
+    p.add_argument("--delay", type=int, default=0, help="actuation delay in steps (default 0)")
+    p.set_defaults(run=run)
+
+
+def _analysis(args: argparse.Namespace) -> dict[str, Any]:
+    import numpy as np
+
+    from .. import analysis
+
+    ref = reference_from(vars(args))
+    gains = [[args.k11, args.k12, args.k13], [args.k21, args.k22, args.k23]]
+    rank = analysis.controllability_rank(ref.v, ref.w)
+    frozen = analysis.frozen_poles(gains, ref, law=args.law)
+    paper = analysis.paper_criterion(gains, ref, law=args.law)
+    sampled = analysis.sampled_spectral_radius(gains, ref, law=args.law, delay_steps=args.delay)
+    floquet = None if ref.period is None else analysis.floquet_multipliers(gains, ref, law=args.law)
+    worst_bound = int(np.argmax(paper.bound))
+    return {
+        "reference": {
+            "kind": ref.kind,
+            "ts": ref.ts,
+            "steps": ref.steps,
+            "period": ref.period,
+        },
+        "law": args.law,
+        "gains": gains,
+        "controllability_rank": {"min": int(rank.min()), "max": int(rank.max())},
+        "frozen": {
+            "worst_real": frozen.worst_real,
+            "worst_time": frozen.worst_time,
+            "stable_samples": int(paper.frozen_ok.sum()),
+        },
+        "paper_rule": {
+            "holds": paper.holds,
+            "ok_samples": int(paper.ok.sum()),
+            "max_bound": float(paper.bound[worst_bound]),
+            "max_bound_time": float(ref.t[worst_bound]),
+        },
+        "samples": len(ref),
+        "sampled_spectral_radius": sampled,
+        "delay_steps": args.delay,
+        "floquet_multipliers": None
+        if floquet is None
+        else [{"re": float(z.real), "im": float(z.imag), "abs": float(abs(z))} for z in floquet],
+    }
+
+
+def _verdict(stable: bool) -> str:
+    return "stable" if stable else "UNSTABLE"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs ``wmr-fast analyze``: 0, or an exception that :func:`main` reports in one line."""
+    import json
+
+    r = _analysis(args)
+    if args.json:
+        print(json.dumps(r, indent=2, allow_nan=True))
+        return 0
+    ref, n = r["reference"], r["samples"]
+    k = r["gains"]
+    fr, pr = r["frozen"], r["paper_rule"]
+    period = "not periodic" if ref["period"] is None else f"period {ref['period']:g} s"
+    print(f"reference        {ref['kind']}, Ts={ref['ts']} s, N={ref['steps']}, {period}")
+    print(f"gains            K = {k}, law {r['law']}")
+    rank = r["controllability_rank"]
+    print(
+        f"controllability  rank of [B, AB, A^2B] along the reference: min {rank['min']}, "
+        f"max {rank['max']}"
+    )
+    print(
+        f"frozen poles     worst real part {fr['worst_real']:.4g} 1/s at "
+        f"t={fr['worst_time']:.3f} s; stable at {fr['stable_samples']} of {n} samples"
+    )
+    print(
+        f"paper's rule     k11 > bound at {pr['ok_samples']} of {n} samples (largest bound "
+        f"{pr['max_bound']:.4g} at t={pr['max_bound_time']:.3f} s): "
+        f"{'holds' if pr['holds'] else 'fails'}"
+    )
+    rho, d = r["sampled_spectral_radius"], r["delay_steps"]
+    delayed = f" with {d} step{'s' if d > 1 else ''} of delay" if d else ""
+    print(
+        f"sampled loop     spectral radius of the {ref['steps']}-step product{delayed} {rho:.4g}: "
+        f"{_verdict(rho < 1)}"
+    )
+    fm = r["floquet_multipliers"]
+    if fm is None:
+        print("Floquet          n/a (the reference is not periodic)")
+    else:
+        mult = ", ".join(f"{z['re']:.4g}{z['im']:+.3g}j" for z in fm)
+        print(f"Floquet          multipliers {mult}: {_verdict(fm[0]['abs'] < 1)}")
+    print(_ANALYZE_NOTE)
+    return 0
+
+
+_ANALYZE_NOTE = """\
+reading          the paper's rule is its eqs. 15-17 as printed (with their sign slip, k23 taken
+                 as 0) and frozen poles are a heuristic for a time-varying loop: neither is a
+                 stability verdict. The exact linear verdicts are the sampled loop's radius (< 1:
+                 small errors shrink, with the loop sampled every Ts as it runs) and, on a
+                 periodic reference, the Floquet multipliers (continuous time). None of them sees
+                 the robot's limits: 'wmr-fast sweep' runs the real loop (docs/MODEL.md)."""

@@ -1,0 +1,442 @@
+"""The options the commands share, and their conversion to the library's objects (reference,
+robot, plant, noise, law, grids), each checked at the edge with a one-line :class:`UsageError`."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from .parser import UsageError, did_you_mean
+
+_REFERENCES = ("figure-eight", "circle", "line")
+
+
+def floats(text: str, n: int, what: str) -> list[float]:
+    try:
+        vals = [float(v) for v in str(text).replace(",", " ").split()]
+    except ValueError:
+        raise UsageError(f"{what}: expected {n} numbers, got {text!r}") from None
+    if len(vals) != n:
+        raise UsageError(f"{what}: expected {n} numbers, got {text!r}")
+    return vals
+
+
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("reference and robot")
+    add_reference_options(g)
+    g.add_argument("--ts", type=float, help="sampling step Ts [s] (default 0.033)")
+    g.add_argument("--duration", type=float, help="duration [s] (default: the reference's)")
+    g.add_argument("--direction", type=int, choices=(1, -1), help="1 forward, -1 reverse")
+    g.add_argument("--no-limits", action="store_true", default=None, help="a robot with no limits")
+    g.add_argument("--wheel-base", type=float, help="wheel base L [m] (default 0.16)")
+    g.add_argument(
+        "--v-max", type=float, help="largest speed [m/s] (default --wheel-speed-max, or 0.495)"
+    )
+    g.add_argument(
+        "--w-max", type=float, help="largest turn rate [rad/s] (default 2 wheel speed / L: 6.19)"
+    )
+    g.add_argument("--a-max", type=float, help="largest wheel acceleration [m/s^2] (default 1)")
+    g.add_argument(
+        "--wheel-speed-max",
+        type=float,
+        help="largest ground speed of either wheel [m/s] (default --v-max, or 0.495)",
+    )
+    g.add_argument(
+        "--law",
+        choices=("linear", "nonlinear", "scheduled", "ramsete", "ltv", "lqr"),
+        help="control law (ramsete, ltv: WPILib's; lqr: the sampled loop's time-varying LQR)",
+    )
+    g.add_argument(
+        "--law-param",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a constant of the law (b, zeta for ramsete; q1..q3, r1, r2 for ltv and lqr; "
+        "zeta, g for scheduled; g for nonlinear); repeat for more",
+    )
+    g = p.add_argument_group(
+        "the real robot against the controller's model (docs/MODEL.md; a range LO:HI draws one "
+        "robot per scenario or rollout from --seed)"
+    )
+    g.add_argument("--delay", metavar="N|LO:HI", help="actuation delay in whole steps (default 0)")
+    g.add_argument(
+        "--wheel-base-scale", metavar="S|LO:HI",
+        help="real wheel base / the controller's (default 1)",
+    )  # fmt: skip
+    g.add_argument(
+        "--wheel-scale", metavar="S|R,L|LO:HI",
+        help="each wheel's ground speed / its command, both wheels or right,left (default 1)",
+    )  # fmt: skip
+
+
+def plant_value(key: str, value: Any, whole: bool) -> Any:
+    """A plant option: a number (fixed), ``"LO:HI"`` (a range, as a tuple) or, for
+    ``wheel_scale``, ``"R,L"`` / ``[R, L]`` (a fixed pair, as a list)."""
+    flag = key.replace("_", "-")
+    kind = "a whole number of steps N or LO:HI" if whole else "a number S or LO:HI"
+    if key == "wheel_scale":
+        kind = "a number S, R,L or LO:HI"
+
+    def num(text: Any) -> Any:
+        if isinstance(text, bool):
+            raise UsageError(f"{flag}: expected {kind}, got {text!r}")
+        if whole:
+            if isinstance(text, int):
+                return text
+            try:
+                return int(str(text).strip())
+            except ValueError:
+                raise UsageError(f"{flag}: expected {kind}, got {text!r}") from None
+        if isinstance(text, (int, float)):
+            return float(text)
+        try:
+            return float(str(text).strip())
+        except ValueError:
+            raise UsageError(f"{flag}: expected {kind}, got {text!r}") from None
+
+    if isinstance(value, list):
+        if key == "wheel_scale" and len(value) == 2:
+            return [num(x) for x in value]
+        raise UsageError(f"{flag}: expected {kind}, got {value!r}")
+    if isinstance(value, str) and ":" in value:
+        parts = value.split(":")
+        if len(parts) != 2:
+            raise UsageError(f"{flag}: expected {kind}, got {value!r}")
+        lo, hi = num(parts[0]), num(parts[1])
+        if lo > hi:
+            raise UsageError(f"{flag}: the range is reversed (LO {lo} > HI {hi}), got {value!r}")
+        return (lo, hi)
+    if key == "wheel_scale" and isinstance(value, str) and "," in value:
+        return [num(x) for x in floats(value, 2, flag)]
+    return num(value)
+
+
+def plant_from(opts: dict[str, Any]) -> tuple[Any, Any]:
+    """``(Plant or None, PlantSpread or None)`` from the delay and scale options: a spread when
+    any of them is a range, else a fixed plant (None when every one is left out)."""
+    from ..plant import Plant, PlantSpread
+
+    vals = {
+        key: None if opts.get(key) is None else plant_value(key, opts[key], key == "delay")
+        for key in ("delay", "wheel_base_scale", "wheel_scale")
+    }
+    if all(v is None for v in vals.values()):
+        return None, None
+    d = 0 if vals["delay"] is None else vals["delay"]
+    b = 1.0 if vals["wheel_base_scale"] is None else vals["wheel_base_scale"]
+    ws = 1.0 if vals["wheel_scale"] is None else vals["wheel_scale"]
+    if not any(isinstance(v, tuple) for v in (d, b, ws)):
+        return Plant(delay_steps=d, wheel_base_scale=b, wheel_scale=ws), None
+    if isinstance(ws, list):
+        raise UsageError(
+            "wheel-scale: a fixed R,L pair cannot go with a range of another plant option; give "
+            "LO:HI (each wheel drawn in it) or one number"
+        )
+
+    def pair(x: Any) -> tuple[Any, Any]:
+        return x if isinstance(x, tuple) else (x, x)
+
+    spread = PlantSpread(delay_steps=pair(d), wheel_base_scale=pair(b), wheel_scale=pair(ws))
+    return None, spread
+
+
+def add_reference_options(g: Any) -> None:
+    g.add_argument(
+        "--reference",
+        metavar="figure-eight|circle|line|PATH.csv|PATH.toml",
+        help="a built-in shape, a CSV log (columns t,x,y[,theta]) or a TOML file with a "
+        "[reference] table of waypoints and limits (default figure-eight)",
+    )
+    g.add_argument("--radius", type=float, help="circle radius, figure-eight amplitude [m]")
+    g.add_argument("--center", help="X,Y of the circle or figure-eight, start of the line [m]")
+    g.add_argument("--speed", type=float, help="speed of the line or circle, start speed of the "
+                   "figure-eight [m/s]")  # fmt: skip
+
+
+_TABLE_KEYS = {
+    "waypoints", "v_max", "a_max", "centripetal_max", "start_speed", "end_speed", "reversed", "ts",
+    "wheel_speed_max", "use_robot", "csv", "t", "x", "y", "theta", "smooth",
+}  # fmt: skip
+
+
+def reference_from(opts: dict[str, Any]) -> Any:
+    """The reference the options name: a shape with --radius/--center/--speed, a CSV log, or a
+    TOML [reference] table (also given inline as the config's [reference])."""
+    from pathlib import Path
+
+    from .. import Reference
+
+    spec = opts.get("reference") or "figure-eight"
+    if isinstance(spec, dict):
+        return reference_table(spec, opts, Path("."), "config [reference]")
+    spec = str(spec)
+    kw = {k: opts[k] for k in ("ts", "duration", "direction") if opts.get(k) is not None}
+    radius, center, speed = (opts.get(k) for k in ("radius", "center", "speed"))
+    if spec not in _REFERENCES:
+        shape_only = ("radius", radius), ("center", center), ("speed", speed)
+        for name, value in (*shape_only, ("duration", opts.get("duration"))):
+            if value is not None:
+                raise UsageError(f"{name}: only for the built-in shapes {_REFERENCES}")
+        path = Path(spec)
+        if path.suffix.lower() == ".csv":
+            return Reference.from_csv(path, ts=opts.get("ts"), direction=opts.get("direction") or 1)
+        if path.suffix.lower() == ".toml":
+            table = load_toml(path, "reference").get("reference")
+            if not isinstance(table, dict):
+                raise UsageError(f"reference: {spec!r} has no [reference] table")
+            return reference_table(table, opts, path.parent, repr(spec))
+        raise UsageError(
+            f"reference: expected one of {', '.join(_REFERENCES)}, a .csv or a .toml file, "
+            f"got {spec!r}"
+        )
+    if center is not None:
+        xy = center if isinstance(center, list) else floats(center, 2, "center")
+        if len(xy) != 2:
+            raise UsageError(f"center: expected 2 numbers, got {center!r}")
+        kw["start" if spec == "line" else "center"] = (float(xy[0]), float(xy[1]))
+    if radius is not None:
+        if spec == "line":
+            raise UsageError("radius: only for circle and figure-eight")
+        kw["radius" if spec == "circle" else "amplitude"] = (
+            float(radius) if spec == "circle" else (float(radius), float(radius))
+        )
+    if speed is not None:
+        if not (math.isfinite(speed) and speed > 0):
+            raise UsageError(f"speed: must be finite and > 0, got {speed}")
+        if spec == "line":
+            kw["speed"] = float(speed)
+        elif spec == "circle":
+            kw["period"] = 2 * math.pi * float(kw.get("radius", 1.0)) / speed
+        else:  # the figure-eight's speed at t = 0 is (2 pi / P) sqrt(ax^2 + 4 ay^2)
+            ax, ay = kw.get("amplitude", (0.7, 0.7))
+            kw["period"] = 2 * math.pi * math.hypot(ax, 2 * ay) / speed
+    make: dict[str, Callable[..., Any]] = {
+        "figure-eight": Reference.figure_eight,
+        "circle": Reference.circle,
+        "line": Reference.line,
+    }
+    return make[spec](**kw)
+
+
+def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, where: str) -> Any:
+    from .. import Reference
+
+    unknown = sorted(set(table) - _TABLE_KEYS)
+    if unknown:
+        raise UsageError(f"reference: unknown key(s) {', '.join(unknown)} in {where}")
+    t = dict(table)
+    ts = t.pop("ts", opts.get("ts"))
+    if "csv" in t:
+        csv = base / str(t.pop("csv"))
+        cols = {k: t.pop(k) for k in ("t", "x", "y", "theta", "smooth") if k in t}
+        if t:
+            raise UsageError(f"reference: {', '.join(sorted(t))} not used with csv in {where}")
+        return Reference.from_csv(csv, ts=ts, **cols)
+    if "waypoints" not in t:
+        raise UsageError(f"reference: {where} needs waypoints = [[x, y, theta], ...] or csv")
+    for k in ("v_max", "a_max"):
+        if k not in t:
+            raise UsageError(f"reference: {where} needs {k}")
+    use_robot = bool(t.pop("use_robot", False))
+    robot = robot_from(opts) if use_robot else None
+    return Reference.from_waypoints(t.pop("waypoints"), ts=0.033 if ts is None else ts,
+                                    robot=robot, **t)  # fmt: skip
+
+
+def robot_from(opts: dict[str, Any]) -> Any:
+    from .. import Robot
+
+    if opts.get("no_limits"):
+        return None
+    small = Robot.small()
+    given = {
+        k: float(opts[k])
+        for k in ("wheel_base", "v_max", "w_max", "a_max", "wheel_speed_max")
+        if opts.get(k) is not None
+    }
+    # The limits not given follow from those given as for one wheel speed (SPEC §1, like
+    # Robot.from_wheels): --v-max 0.22 alone must not leave the small robot's 6.19 rad/s turns.
+    base = given.get("wheel_base", small.wheel_base)
+    wheel = given.get("wheel_speed_max", given.get("v_max", small.wheel_speed_max))
+    return Robot(
+        base,
+        v_max=given.get("v_max", wheel),
+        w_max=given.get("w_max", 2.0 * wheel / base if base > 0 else math.inf),
+        a_max=given.get("a_max", small.a_max),
+        wheel_speed_max=wheel,
+    )
+
+
+def load_config(path: str | None, keys: Iterable[str]) -> dict[str, Any]:
+    """The options of a ``--config`` TOML file, their keys checked against ``keys``."""
+    if path is None:
+        return {}
+    cfg = load_toml(path, "config")
+    cfg = {k.replace("-", "_"): v for k, v in cfg.items()}
+    known = set(keys)
+    unknown = sorted(set(cfg) - known)
+    if unknown:
+        named = ", ".join(f"{k}{did_you_mean(k, known)}" for k in unknown)
+        raise UsageError(f"config: unknown key(s) {named} in {path!r}")
+    return cfg
+
+
+def load_toml(path: Any, what: str) -> dict[str, Any]:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    try:
+        with open(path, "rb") as f:
+            out: dict[str, Any] = tomllib.load(f)
+            return out
+    except OSError as exc:
+        raise UsageError(f"{what}: cannot read {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"{what}: {str(path)!r} is not valid TOML: {exc}") from None
+
+
+def grid(text: Any, log: bool, name: str) -> Any:
+    """A grid axis from ``START:STOP:COUNT[:lin|:log]`` (log-spaced unless ``:lin``) or a list."""
+    import numpy as np
+
+    if isinstance(text, list):
+        return np.asarray(text, dtype=float)
+    parts = str(text).split(":")
+    if len(parts) == 4 and parts[3].strip().lower() in ("lin", "log"):
+        log = parts.pop().strip().lower() == "log"
+    if len(parts) != 3:
+        raise UsageError(f"{name}: expected START:STOP:COUNT[:lin|:log], got {text!r}")
+    try:
+        a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise UsageError(f"{name}: expected START:STOP:COUNT, got {text!r}") from None
+    if n < 1:
+        raise UsageError(f"{name}: COUNT must be >= 1, got {n}")
+    if not (math.isfinite(a) and math.isfinite(b)) or (n > 1 and b <= a):
+        raise UsageError(f"{name}: need finite START < STOP, got {text!r}")
+    if log:
+        if a <= 0:
+            raise UsageError(
+                f"{name}: log spacing needs START > 0, got {a} (append :lin for linear spacing)"
+            )
+        return np.geomspace(a, b, n)
+    return np.linspace(a, b, n)
+
+
+def law_from(opts: dict[str, Any]) -> Any:
+    """The law of ``--law`` with its ``--law-param NAME=VALUE`` constants."""
+    from .. import Law
+
+    law = Law(opts["law"] or "linear")
+    items = opts.get("law_param") or []
+    for item in items if isinstance(items, list) else [items]:
+        if not isinstance(item, str) or "=" not in item:
+            raise UsageError(f"law-param: expected NAME=VALUE, got {item!r}")
+        name, value = (t.strip() for t in item.split("=", 1))
+        try:
+            x = float(value)
+        except ValueError:
+            raise UsageError(f"law-param: {name}: expected a number, got {value!r}") from None
+        law = law.with_param(name, x)
+    return law
+
+
+def axes_from(value: Any, log: bool) -> dict[str, Any]:
+    """``--axis NAME=START:STOP:COUNT[:lin|:log]`` twice (a list of two strings in TOML) as the
+    ``axes`` of :func:`wmr_fast.sweep`; the names are checked there."""
+    items = value if isinstance(value, list) else [value]
+    if len(items) != 2:
+        raise UsageError(
+            f"axis: give two --axis NAME=START:STOP:COUNT (one per map axis), got {len(items)}"
+        )
+    out: dict[str, Any] = {}
+    for item in items:
+        if not isinstance(item, str) or "=" not in item:
+            raise UsageError(f"axis: expected NAME=START:STOP:COUNT[:lin|:log], got {item!r}")
+        name, rng = (t.strip() for t in item.split("=", 1))
+        if name in out:
+            raise UsageError(f"axis: {name!r} given twice; the two axes must be different gains")
+        out[name] = grid(rng, log, f"axis {name}")
+    return out
+
+
+def json_safe(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    return x
+
+
+def format_gains(k: list[list[float]]) -> str:
+    """``K`` as a Python literal, ready to paste."""
+    return "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in k) + "]"
+
+
+def triple(opts: dict[str, Any], key: str, default: tuple[float, ...]) -> tuple[float, ...]:
+    """Three numbers from ``"a,b,c"`` or a TOML list, or ``default`` when not given."""
+    v = opts.get(key)
+    if v is None:
+        return default
+    vals = v if isinstance(v, list) else floats(v, 3, key.replace("_", "-"))
+    if len(vals) != 3:
+        raise UsageError(f"{key}: expected 3 numbers, got {v!r}")
+    return tuple(float(x) for x in vals)
+
+
+def out_dir(value: Any) -> Any:
+    """The output folder, created and writable."""
+    import os
+    from pathlib import Path
+
+    out = Path(value or "out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"out: cannot create {str(out)!r}: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"out: {str(out)!r} is not writable")
+    return out
+
+
+def client_from(address: Any) -> Any:
+    """A Dask client of the scheduler at ``address``, or None without one."""
+    if not address:
+        return None
+    from dask.distributed import Client
+
+    try:
+        return Client(address, timeout="10s")
+    except OSError as exc:
+        raise UsageError(f"scheduler: cannot reach {address!r}: {exc}") from None
+
+
+def add_noise_options(p: argparse.ArgumentParser) -> None:
+    """The disturbance flags, named alike in ``sweep`` and ``simulate``."""
+    p.add_argument("--pose-noise", help="x,y,theta std of the measured pose (default off)")
+    p.add_argument("--slip", type=float, help="relative wheel slip std (default 0)")
+    p.add_argument("--lag", type=float, help="wheel time constant [s] (default 0)")
+
+
+def noise_from(opts: dict[str, Any]) -> Any:
+    from ..config import Noise
+
+    v = opts.get("pose_noise")
+    pose: tuple[float, ...]
+    if v is None:
+        pose = (0.0, 0.0, 0.0)
+    else:
+        vals = v if isinstance(v, list) else floats(v, 3, "pose-noise")
+        if len(vals) != 3:
+            raise UsageError(f"pose_noise: expected 3 numbers, got {v!r}")
+        pose = tuple(float(x) for x in vals)
+    return Noise(
+        pose_std=pose,  # type: ignore[arg-type]
+        slip_std=float(opts.get("slip") or 0.0),
+        lag_tau=float(opts.get("lag") or 0.0),
+    )

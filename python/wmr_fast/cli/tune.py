@@ -1,0 +1,196 @@
+"""``wmr-fast tune``: robust gains by CMA-ES, compared on held-out scenarios."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from .. import __version__
+from .options import (
+    add_model_options,
+    add_noise_options,
+    client_from,
+    floats,
+    format_gains,
+    json_safe,
+    law_from,
+    load_config,
+    noise_from,
+    out_dir,
+    plant_from,
+    reference_from,
+    robot_from,
+    triple,
+)
+from .parser import Parser, UsageError
+
+
+def add(sub: argparse._SubParsersAction[Parser]) -> None:
+    """Adds ``tune`` and its options to the subcommands."""
+    p = sub.add_parser(
+        "tune",
+        help="robust gains by CMA-ES over Monte-Carlo scenarios, compared on fresh ones: "
+        "tuned.json, tune.png",
+        description="With no flags: the figure-eight, the small robot's limits, all six gains "
+        "of the linear law from the default map's best cell, 128 training scenarios, then a "
+        "table against the map's best cell, the book's scheduled law, LTV, RAMSETE and LQR on "
+        "1024 held-out scenarios (seed + 1). Every flag may also come from --config FILE.toml "
+        "(keys named like the flags, with underscores); flags win.",
+    )
+    p.add_argument("--config", help="a TOML file of options")
+    p.add_argument(
+        "--params", metavar="NAME,NAME,...",
+        help="the gains to tune, from k11 k12 k13 k21 k22 k23 (default all six), or a peer "
+        "law's constants (default all); a list in TOML",
+    )  # fmt: skip
+    p.add_argument(
+        "--budget", type=int, metavar="N",
+        help="most candidate gains evaluated, the start included (default 3000)",
+    )  # fmt: skip
+    p.add_argument(
+        "--start", metavar="K11,K12,K13,K21,K22,K23",
+        help="gains to start from (default: the best cell of the default map)",
+    )  # fmt: skip
+    p.add_argument(
+        "--effort-weight", type=float, metavar="W",
+        help="weight of the saturated fraction in the objective (default 0)",
+    )  # fmt: skip
+    p.add_argument("--samples", type=int, help="training scenarios (default 128)")
+    p.add_argument(
+        "--validation-samples", type=int, help="held-out scenarios (default 8 x samples)"
+    )
+    p.add_argument(
+        "--seed", type=int, help="seed of the training scenarios and the search (default 0)"
+    )
+    p.add_argument("--init-spread", help="along,across,heading half-widths (default 0.2,0.2,0.5)")
+    add_noise_options(p)
+    add_model_options(p)
+    law = next(a for a in p._actions if a.dest == "law")
+    law.help = (
+        "the law to tune: linear (its gains, the default), or scheduled, ramsete, ltv, lqr "
+        "(their constants, from --law-param's values or the defaults); nonlinear is refused"
+    )
+    p.add_argument("--out", help="output folder (default ./out)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler to evaluate generations on")
+    p.add_argument("--threads", type=int, help="threads per call (default: every core)")
+    p.add_argument(
+        "--progress", action=argparse.BooleanOptionalAction, default=None,
+        help="progress bars (default: when stderr is a terminal)",
+    )  # fmt: skip
+    keys = {a.dest for a in p._actions if a.option_strings and a.dest not in ("help", "config")}
+    p.set_defaults(run=run, config_keys=frozenset(keys))
+
+
+def _names(value: Any) -> Any:
+    """``--params k11,k22`` (or a TOML list) as a list of names; checked by tune."""
+    if value is None or isinstance(value, list):
+        return value
+    return str(value).replace(",", " ").split()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs ``wmr-fast tune``: 0, or an exception that :func:`main` reports in one line."""
+    import json
+
+    from ..checkpoint import atomic_write_bytes
+    from ..plot import plot_tune
+    from ..signature import engine_signature
+    from ..sweep import _plant_state, _reference_state, _robot_state
+    from ..tune import tune
+
+    cfg = load_config(args.config, args.config_keys)
+    opts: dict[str, Any] = {k: getattr(args, k, None) for k in args.config_keys}
+    opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
+    start = opts["start"]
+    if start is not None:
+        flat = start if isinstance(start, list) else floats(start, 6, "start")
+        if len(flat) != 6:
+            raise UsageError(f"start: expected 6 numbers, got {start!r}")
+        start = [flat[:3], flat[3:]]
+    weight = opts["effort_weight"]
+    if weight is not None and (isinstance(weight, bool) or not isinstance(weight, (int, float))):
+        raise UsageError(f"effort-weight: expected a number, got {weight!r}")
+    ref = reference_from(opts)
+    robot = robot_from(opts)
+    plant, spread = plant_from(opts)
+    noise = noise_from(opts)
+    init_spread = triple(opts, "init_spread", (0.2, 0.2, 0.5))
+    law = law_from(opts)
+    out = out_dir(opts["out"])
+    seed = opts["seed"] if opts["seed"] is not None else 0
+    client = client_from(opts["scheduler"])
+    try:
+        r = tune(
+            ref,
+            law=law,
+            params=_names(opts["params"]),
+            robot=robot,
+            plant=plant,
+            plant_spread=spread,
+            noise=noise,
+            init_spread=init_spread,
+            samples=opts["samples"] if opts["samples"] is not None else 128,
+            seed=seed,
+            budget=opts["budget"],
+            executor=client,
+            progress=opts["progress"],
+            effort_weight=0.0 if weight is None else float(weight),
+            start=start,
+            threads=opts["threads"],
+            validation_samples=opts["validation_samples"],
+        )
+    finally:
+        if client is not None:
+            client.close()
+    from dataclasses import asdict
+
+    doc = {
+        **r.as_dict(),
+        "robot": _robot_state(robot),
+        "plant": _plant_state(plant, spread),
+        "reference": _reference_state(ref),
+        "noise": asdict(noise),
+        "init_spread": list(init_spread),
+        "effort_weight": 0.0 if weight is None else float(weight),
+        "version": __version__,
+        "engine": engine_signature(),
+        "files": {"picture": "tune.png"},
+    }
+    try:
+        atomic_write_bytes(out / "tuned.json", json.dumps(json_safe(doc), indent=2).encode())
+        plot_tune(r, out / ".tune.tmp.png", subtitle=subtitle(ref, robot, plant, spread))
+        (out / ".tune.tmp.png").replace(out / "tune.png")
+    except OSError as exc:
+        raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
+    print(
+        f"tuned {', '.join(r.params)} in {r.evaluations} evaluations ({len(r.history)} "
+        f"generations) on {r.samples} scenarios; {r.timings['total_s']:.1f} s (map "
+        f"{r.timings['map_s']:.1f} s, search {r.timings['search_s']:.1f} s, table "
+        f"{r.timings['validation_s']:.1f} s)"
+    )
+    print(f"on {r.validation_samples} held-out scenarios (seed {r.validation_seed}):")
+    print(r.table_text())
+    if r.law.uses_gains:
+        print(f"K = {format_gains(r.gains.tolist())}, law {r.law.name}")
+    else:
+        consts = ", ".join(f"{k}={v:.6g}" for k, v in r.law.params().items())
+        print(f"law {r.law.name}: {consts}")
+    for text in r.warnings:
+        print(f"warning: {text}")
+    print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}")
+    return 0
+
+
+def subtitle(ref: Any, robot: Any, plant: Any, spread: Any) -> str:
+    """The reference (with its peak speed) and the robot's limits as the map's subtitle gives
+    them, and the plant on a line of its own."""
+    import numpy as np
+
+    from ..plot import plant_text, reference_text, robot_text
+    from ..sweep import _plant_state, _reference_state, _robot_state
+
+    speed = float(np.abs(ref.v).max())
+    line = f"{reference_text(_reference_state(ref), speed)} · {robot_text(_robot_state(robot))}"
+    state = _plant_state(plant, spread)
+    plant_line = plant_text({"plant": state}) if state is not None else ""
+    return "\n".join(p for p in (line, plant_line) if p)
