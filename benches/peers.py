@@ -417,9 +417,13 @@ def check_noise_models(
             assert abs(z_mean) < 4.0 and abs(z_abs) < 4.0, (name, case, z_mean, z_abs)
 
 
-def time_rounds(fs: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+def time_rounds(
+    fs: dict[str, Callable[[], object]], repeat: int, pause_after: frozenset[str] = frozenset()
+) -> dict[str, float]:
     """Best time of each of ``fs``, called in turn ``repeat`` rounds (so that a disturbed
-    moment of the shared machine falls on all of them rather than on one)."""
+    moment of the shared machine falls on all of them rather than on one); a second's pause
+    after each call of the names in ``pause_after``, so that their worker threads park before
+    the next call (see :func:`best_time`)."""
     for f in fs.values():
         f()  # warm-up
     time.sleep(1.0)
@@ -430,6 +434,8 @@ def time_rounds(fs: dict[str, Callable[[], object]], repeat: int) -> dict[str, f
             out = f()
             best[name] = min(best[name], time.perf_counter() - t)
             del out  # freeing a record (2.6 GB at B = 65536) is not part of the call
+            if name in pause_after:
+                time.sleep(1.0)
     return best
 
 
@@ -445,8 +451,18 @@ def noise_rates(
     m = b * steps / 1e6
     all3 = NOISE["all three"]
     rate: dict[tuple[str, int], float] = {}
+    # numba `parallel=True` is timed in the same rounds as simulate on 2 threads: on a shared
+    # VM whose speed moves by a third from minute to minute, peers timed minutes later gave
+    # ratios that moved with it (12x and 14x in two runs of one build).
+    numba_fs: dict[str, Callable[[], object]] = {}
+    if numba_plain is not None and numba_noisy is not None:
+        numba_fs["numba parallel, plain"] = partial(numba_plain, ref, poses, robot)
+        numba_fs["numba parallel, all three"] = partial(numba_noisy, ref, poses, robot, all3)
+    peer: dict[str, float] = {}
     for th in (1, 2):
-        fs = {case: partial(wmr_case(case, th), ref, poses, robot) for case in CASES}
+        fs: dict[str, Callable[[], object]] = {
+            case: partial(wmr_case(case, th), ref, poses, robot) for case in CASES
+        }
         # The first record of a session writes into fresh memory (every page faults); the
         # rounds' records reuse the memory of the one before (rust/src/pool.rs).
         w.release_record_memory()
@@ -454,17 +470,19 @@ def noise_rates(
         out = fs["record"]()
         rate["record, first call", th] = m / (time.perf_counter() - t)
         del out
-        for case, t in time_rounds(fs, repeat).items():
-            rate[case, th] = m / t
-    peer_fs: dict[str, Callable[[], object]] = {}
-    if numba_plain is not None and numba_noisy is not None:
-        peer_fs["numba parallel, plain"] = partial(numba_plain, ref, poses, robot)
-        peer_fs["numba parallel, all three"] = partial(numba_noisy, ref, poses, robot, all3)
-    peer_fs["NumPy, plain"] = partial(numpy_loop, ref, poses, robot)
-    peer_fs["NumPy, all three"] = partial(numpy_loop, ref, poses, robot, all3)
-    peer = {}
-    for name, f in peer_fs.items():  # one at a time, each after a pause (see best_time)
-        peer[name] = m / best_time(f, max(1, repeat // 2) if "NumPy" in name else repeat)
+        if th == 2:
+            fs |= numba_fs
+        for case, t in time_rounds(fs, repeat, frozenset(numba_fs)).items():
+            if case in numba_fs:
+                peer[case] = m / t
+            else:
+                rate[case, th] = m / t
+    numpy_fs: dict[str, Callable[[], object]] = {
+        "NumPy, plain": partial(numpy_loop, ref, poses, robot),
+        "NumPy, all three": partial(numpy_loop, ref, poses, robot, all3),
+    }
+    for name, f in numpy_fs.items():  # one at a time, each after a pause (see best_time)
+        peer[name] = m / best_time(f, max(1, repeat // 2))
     return rate, peer
 
 
@@ -482,7 +500,7 @@ def noise_table(
         p1, p2 = rate["plain", 1], rate["plain", 2]
         print(
             f"\nB={b} N={steps}: M robot-steps/s (simulate: best of {repeat} rounds of all"
-            " cases; the peers after, one at a time)"
+            " cases, numba in the 2-thread rounds; NumPy after, one at a time)"
         )
         print("| case | threads=1 | threads=2 | % of plain, 1 thread | % of plain, 2 threads |")
         print("|---|---:|---:|---:|---:|")
