@@ -4,7 +4,7 @@
 // A pyfunction's keyword arguments are its parameters: every law's constants among them.
 #![allow(clippy::too_many_arguments)]
 
-use super::objects::PyReference;
+use super::reference::PyReference;
 use super::simulate::{gains_rows, parse_law, LawParams};
 use super::{slice1, slice2, InputError};
 use crate::analysis;

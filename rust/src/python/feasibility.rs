@@ -1,6 +1,7 @@
 //! [`crate::feasibility`]: the peaks as plain tuples; `wmr_fast.feasibility` types them.
 
-use super::objects::{PyReference, PyRobot};
+use super::reference::PyReference;
+use super::robot::PyRobot;
 use crate::feasibility::Feasibility;
 use pyo3::prelude::*;
 

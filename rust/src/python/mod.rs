@@ -3,9 +3,11 @@
 //! [`WmrError`] into Python exceptions in one place.
 
 mod analysis;
+mod convert;
 mod feasibility;
-mod objects;
 mod record;
+mod reference;
+mod robot;
 mod scenario;
 mod simulate;
 
@@ -79,7 +81,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InputError", py.get_type::<InputError>())?;
     m.add("ReferenceStopError", py.get_type::<ReferenceStopError>())?;
     m.add("TooLargeError", py.get_type::<TooLargeError>())?;
-    objects::register(m)?;
+    reference::register(m)?;
+    robot::register(m)?;
     simulate::register(m)?;
     record::register(m)?;
     scenario::register(m)?;

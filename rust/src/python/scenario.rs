@@ -1,6 +1,6 @@
 //! `initial_poses`: the counter-based scenarios of a map, drawn in Rust.
 
-use super::objects::PyReference;
+use super::reference::PyReference;
 use crate::scenario;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;

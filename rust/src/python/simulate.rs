@@ -1,8 +1,9 @@
 //! `simulate` (a batch of closed-loop rollouts) and `grid_stats` (a map's tile, reduced per cell),
 //! with the GIL released, in blocks so that Ctrl-C is seen between them.
 
-use super::objects::{PyReference, PyRobot};
 use super::record::RecordMemory;
+use super::reference::PyReference;
+use super::robot::PyRobot;
 use super::{slice2, InputError};
 use crate::control::{Gains, Law};
 use crate::engine;
