@@ -453,7 +453,7 @@ def noise_rates(
     rate: dict[tuple[str, int], float] = {}
     # numba `parallel=True` is timed in the same rounds as simulate on 2 threads: on a shared
     # VM whose speed moves by a third from minute to minute, peers timed minutes later gave
-    # ratios that moved with it (12x and 14x in two runs of one build).
+    # ratios that moved with it (14x and 9x at the two batch sizes of one run).
     numba_fs: dict[str, Callable[[], object]] = {}
     if numba_plain is not None and numba_noisy is not None:
         numba_fs["numba parallel, plain"] = partial(numba_plain, ref, poses, robot)

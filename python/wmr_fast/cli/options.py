@@ -269,18 +269,31 @@ def robot_from(opts: dict[str, Any]) -> Any:
     )
 
 
-def load_config(path: str | None, keys: Iterable[str]) -> dict[str, Any]:
-    """The options of a ``--config`` TOML file, their keys checked against ``keys``."""
-    if path is None:
-        return {}
-    cfg = load_toml(path, "config")
-    cfg = {k.replace("-", "_"): v for k, v in cfg.items()}
-    known = set(keys)
-    unknown = sorted(set(cfg) - known)
-    if unknown:
-        named = ", ".join(f"{k}{did_you_mean(k, known)}" for k in unknown)
-        raise UsageError(f"config: unknown key(s) {named} in {path!r}")
-    return cfg
+def command_options(args: argparse.Namespace, keys: Iterable[str]) -> dict[str, Any]:
+    """A command's options by key: each flag given, else the ``--config`` TOML file's value,
+    else None; the file's keys checked against ``keys``."""
+    keys = list(keys)
+    cfg: dict[str, Any] = {}
+    path = args.config
+    if path is not None:
+        cfg = {k.replace("-", "_"): v for k, v in load_toml(path, "config").items()}
+        known = set(keys)
+        unknown = sorted(set(cfg) - known)
+        if unknown:
+            named = ", ".join(f"{k}{did_you_mean(k, known)}" for k in unknown)
+            raise UsageError(f"config: unknown key(s) {named} in {path!r}")
+    flags = {k: getattr(args, k, None) for k in keys}
+    return {k: v if v is not None else cfg.get(k) for k, v in flags.items()}
+
+
+def effort_weight_from(opts: dict[str, Any]) -> float:
+    """``--effort-weight`` (or the config's ``effort_weight``) as a float, 0 when not given."""
+    weight = opts["effort_weight"]
+    if weight is None:
+        return 0.0
+    if isinstance(weight, bool) or not isinstance(weight, (int, float)):
+        raise UsageError(f"effort-weight: expected a number, got {weight!r}")
+    return float(weight)
 
 
 def load_toml(path: Any, what: str) -> dict[str, Any]:

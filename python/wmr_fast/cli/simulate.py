@@ -8,9 +8,9 @@ from typing import Any
 from .options import (
     add_model_options,
     add_noise_options,
+    command_options,
     floats,
     law_from,
-    load_config,
     noise_from,
     plant_from,
     reference_from,
@@ -74,9 +74,7 @@ def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast simulate``: 0, or an exception that :func:`main` reports in one line."""
     from .. import simulate
 
-    cfg = load_config(args.config, args.config_keys)
-    opts: dict[str, Any] = {k: getattr(args, k, None) for k in args.config_keys}
-    opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
+    opts = command_options(args, args.config_keys)
     opts = {k: (v if v is not None else _SIMULATE_DEFAULTS.get(k)) for k, v in opts.items()}
     ref = reference_from(opts)
     robot = robot_from(opts)

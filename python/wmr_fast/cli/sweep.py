@@ -12,12 +12,13 @@ from .options import (
     add_noise_options,
     axes_from,
     client_from,
+    command_options,
+    effort_weight_from,
     floats,
     format_gains,
     grid,
     json_safe,
     law_from,
-    load_config,
     noise_from,
     out_dir,
     plant_from,
@@ -122,9 +123,7 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep import run_sweep
 
     t0 = time.perf_counter()
-    cfg = load_config(args.config, SWEEP_KEYS)
-    opts = {k: getattr(args, k, None) for k in SWEEP_KEYS}
-    opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
+    opts = command_options(args, SWEEP_KEYS)
     # Log spacing is the default, as the default grid's; ":lin" asks for linear.
     axes = None
     if opts["axis"] is not None:
@@ -136,10 +135,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         k11 = grid(opts["k11"] or DEFAULT_RANGE, True, "k11")
         k23 = grid(opts["k23"] or DEFAULT_RANGE, True, "k23")
-    weight = opts["effort_weight"]
-    if weight is not None and (isinstance(weight, bool) or not isinstance(weight, (int, float))):
-        raise UsageError(f"effort-weight: expected a number, got {weight!r}")
-    weight = 0.0 if weight is None else float(weight)
+    weight = effort_weight_from(opts)
     base = opts["base_gains"]
     base = [0, 0, 0, 0, 5, 0] if base is None else base
     base = base if isinstance(base, list) else floats(base, 6, "base-gains")

@@ -10,11 +10,12 @@ from .options import (
     add_model_options,
     add_noise_options,
     client_from,
+    command_options,
+    effort_weight_from,
     floats,
     format_gains,
     json_safe,
     law_from,
-    load_config,
     noise_from,
     out_dir,
     plant_from,
@@ -98,18 +99,14 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep import _plant_state, _reference_state, _robot_state
     from ..tune import tune
 
-    cfg = load_config(args.config, args.config_keys)
-    opts: dict[str, Any] = {k: getattr(args, k, None) for k in args.config_keys}
-    opts = {k: (v if v is not None else cfg.get(k)) for k, v in opts.items()}
+    opts = command_options(args, args.config_keys)
     start = opts["start"]
     if start is not None:
         flat = start if isinstance(start, list) else floats(start, 6, "start")
         if len(flat) != 6:
             raise UsageError(f"start: expected 6 numbers, got {start!r}")
         start = [flat[:3], flat[3:]]
-    weight = opts["effort_weight"]
-    if weight is not None and (isinstance(weight, bool) or not isinstance(weight, (int, float))):
-        raise UsageError(f"effort-weight: expected a number, got {weight!r}")
+    weight = effort_weight_from(opts)
     ref = reference_from(opts)
     robot = robot_from(opts)
     plant, spread = plant_from(opts)
@@ -134,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
             budget=opts["budget"],
             executor=client,
             progress=opts["progress"],
-            effort_weight=0.0 if weight is None else float(weight),
+            effort_weight=weight,
             start=start,
             threads=opts["threads"],
             validation_samples=opts["validation_samples"],
@@ -151,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         "reference": _reference_state(ref),
         "noise": asdict(noise),
         "init_spread": list(init_spread),
-        "effort_weight": 0.0 if weight is None else float(weight),
+        "effort_weight": weight,
         "version": __version__,
         "engine": engine_signature(),
         "files": {"picture": "tune.png"},

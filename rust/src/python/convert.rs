@@ -45,11 +45,12 @@ impl<'py> FromPyObject<'_, 'py> for Direction {
     }
 }
 
-/// A 1-D array of real numbers (ints or floats; not bools, strings, objects or complex) as
-/// float64, any layout; the errors name the argument.
-pub(crate) fn real_vec(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    let np = ob.py().import("numpy")?;
-    let arr = np
+/// `numpy.asarray(ob)` when it holds real numbers (ints or floats; not bools, strings, objects
+/// or complex); the errors name the argument.
+fn real_array<'py>(name: &str, ob: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let arr = ob
+        .py()
+        .import("numpy")?
         .call_method1("asarray", (ob,))
         .map_err(|e| PyTypeError::new_err(format!("{name}: cannot be read as an array ({e})")))?;
     let dtype = arr.getattr("dtype")?;
@@ -59,6 +60,13 @@ pub(crate) fn real_vec(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> 
             "{name}: expected real numbers, got dtype {dtype}"
         )));
     }
+    Ok(arr)
+}
+
+/// A 1-D array of real numbers ([`real_array`]) as float64, any layout.
+pub(crate) fn real_vec(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let np = ob.py().import("numpy")?;
+    let arr = real_array(name, ob)?;
     let ndim: usize = arr.getattr("ndim")?.extract()?;
     if ndim != 1 {
         return Err(InputError::new_err(format!(
@@ -75,16 +83,7 @@ pub(crate) fn real_vec(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> 
 /// A 2-D array of real numbers `(rows, cols)` as its flat row-major float64 values and `cols`.
 pub(crate) fn real_rows(name: &str, ob: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, usize)> {
     let np = ob.py().import("numpy")?;
-    let arr = np
-        .call_method1("asarray", (ob,))
-        .map_err(|e| PyTypeError::new_err(format!("{name}: cannot be read as an array ({e})")))?;
-    let dtype = arr.getattr("dtype")?;
-    let kind: String = dtype.getattr("kind")?.extract()?;
-    if !matches!(kind.as_str(), "f" | "i" | "u") {
-        return Err(PyTypeError::new_err(format!(
-            "{name}: expected real numbers, got dtype {dtype}"
-        )));
-    }
+    let arr = real_array(name, ob)?;
     let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
     if shape.len() != 2 || !(shape[1] == 2 || shape[1] == 3) {
         return Err(InputError::new_err(format!(
