@@ -82,6 +82,20 @@ def test_sweep_on_a_waypoint_path(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert summary["inputs"]["reference"]["origin"]["from"] == "waypoints"
 
 
+def test_continuous_curvature_from_toml(tmp_path: Path) -> None:
+    path = tmp_path / "path.toml"
+    path.write_text(TOML + "continuous_curvature = true\n")
+    got = reference_from({"reference": str(path)})
+    want = w.Reference.from_waypoints(
+        [[0, 0, 0], [1.5, 0.8, 0.8], [2.5, 2.0, 1.57]], v_max=0.4, a_max=0.5,
+        centripetal_max=0.5, robot=w.Robot.small(), continuous_curvature=True,
+    )  # fmt: skip
+    assert got == want and got.origin is not None and got.origin["continuous_curvature"] is True
+    # The default is WPILib's path, another one.
+    (tmp_path / "wpilib.toml").write_text(TOML)
+    assert got != reference_from({"reference": str(tmp_path / "wpilib.toml")})
+
+
 def test_origin_of_csv_and_pickled_references(tmp_path: Path) -> None:
     import pickle
 
@@ -115,6 +129,8 @@ def test_origin_of_csv_and_pickled_references(tmp_path: Path) -> None:
         (["--reference", "{tmp}/nov.toml"], "v_max"),
         (["--reference", "{tmp}/rep.toml"], "waypoints"),
         (["--reference", "{tmp}/empty.csv"], "empty"),
+        (["--reference", "{tmp}/quoted.toml"], "use_robot must be true or false, got 'false'"),
+        (["--reference", "{tmp}/cc.toml"], "continuous_curvature"),
     ],
 )
 def test_errors_are_one_line_exit_2(
@@ -126,6 +142,8 @@ def test_errors_are_one_line_exit_2(
         "[reference]\nwaypoints = [[0, 0], [0, 0]]\nv_max = 1\na_max = 1\n"
     )
     (tmp_path / "empty.csv").write_text("")
+    (tmp_path / "quoted.toml").write_text(TOML.replace("use_robot = true", 'use_robot = "false"'))
+    (tmp_path / "cc.toml").write_text(TOML + 'continuous_curvature = "yes"\n')
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     rc, _, err = run(capsys, "analyze", *argv)
     assert rc == 2

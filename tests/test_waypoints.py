@@ -334,6 +334,13 @@ SMOOTH = {
     "zigzag": [[0, 0], [0.3, 0.3], [0.6, 0], [0.9, 0.3], [1.2, 0]],
     "one_quintic": [[0, 0, 0], [2, 1, math.pi / 2]],
 }
+# Poses through interior waypoints, for continuous_curvature=True: an aisle with a U-turn, and
+# turns of unequal chords.
+POSES = {
+    "aisle": [[0, 0, 0], [4, 0, 0], [6, 1.5, math.pi / 2], [4, 3, math.pi], [0, 3, math.pi]],
+    "unequal": [[0, 0, 0], [3, 1, math.radians(45)], [5, 3, math.radians(90)]],
+    "slalom": [[0, 0, 0.3], [1, 0.5, -0.2], [2.5, 0, 0.4], [3, 0.8, 1.2]],
+}
 
 
 def _ratios(f: w.Feasibility) -> dict[str, float]:
@@ -378,6 +385,101 @@ def test_an_interior_pose_steps_the_curvature() -> None:
     ref = w.Reference.from_waypoints(wp, ts=0.01, v_max=2.0, a_max=3.0, robot=r, reversed=True)
     k = int(np.argmin(np.abs(ref.t - ref.feasibility(r).wheel_acceleration.time)))
     assert math.hypot(ref.x[k] - 3, ref.y[k] - 1) < 0.05
+
+
+def _continuous_quintics(wp: list[list[float]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The continuous-curvature construction in plain NumPy, from its description (the
+    ``continuous_curvature`` docs): quintic Hermite segments, tangents 1.2 x the chord, zero
+    second derivatives at the ends, and at each interior waypoint ``m_s^2 g`` on both sides with
+    ``g = alpha D_a / m_a^2 + beta D_b / m_b^2`` from the cubics' second derivatives ``D``."""
+    p = np.asarray(wp, dtype=float)
+    chord = np.hypot(*np.diff(p[:, :2], axis=0).T)
+    unit = np.stack([np.cos(p[:, 2]), np.sin(p[:, 2])], axis=1)
+    t0, t1 = 1.2 * chord[:, None] * unit[:-1], 1.2 * chord[:, None] * unit[1:]
+    # The cubic Hermite's second derivatives at u = 0 and u = 1.
+    d = p[1:, :2] - p[:-1, :2]
+    dd0, dd1 = 6 * d - 4 * t0 - 2 * t1, -6 * d + 2 * t0 + 4 * t1
+    acc0, acc1 = np.zeros_like(t0), np.zeros_like(t0)
+    for j in range(1, len(p) - 1):
+        a, b = j - 1, j
+        alpha, beta = chord[b] / (chord[a] + chord[b]), chord[a] / (chord[a] + chord[b])
+        ma2, mb2 = (1.2 * chord[a]) ** 2, (1.2 * chord[b]) ** 2
+        g = alpha * dd1[a] / ma2 + beta * dd0[b] / mb2
+        acc1[a], acc0[b] = ma2 * g, mb2 * g
+    segs = []
+    for i in range(len(p) - 1):
+        # Power-form coefficients c0..c5 of the quintic Hermite with these ends.
+        p0, p1 = p[i, :2], p[i + 1, :2]
+        v0, v1, a0, a1 = t0[i], t1[i], acc0[i], acc1[i]
+        c = np.array([p0, v0, 0.5 * a0,
+                      10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1,
+                      15 * (p0 - p1) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1,
+                      6 * (p1 - p0) - 3 * (v0 + v1) - 0.5 * a0 + 0.5 * a1])  # fmt: skip
+        segs.append((c[:, 0], c[:, 1]))
+    return segs
+
+
+def _curvature(seg: tuple[np.ndarray, np.ndarray], u: np.ndarray) -> np.ndarray:
+    cx, cy = (np.polynomial.Polynomial(c) for c in seg)
+    dx, dy, ddx, ddy = cx.deriv()(u), cy.deriv()(u), cx.deriv(2)(u), cy.deriv(2)(u)
+    return np.asarray((dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3)
+
+
+def _curvature_rate(seg: tuple[np.ndarray, np.ndarray], u: float, h: float = 1e-6) -> float:
+    # dk/ds = (dk/du) / |p'|, by a central difference inside [0, 1].
+    u = min(max(u, h), 1 - h)
+    cx, cy = (np.polynomial.Polynomial(c) for c in seg)
+    speed = float(np.hypot(cx.deriv()(u), cy.deriv()(u)))
+    dk = _curvature(seg, np.array(u + h)) - _curvature(seg, np.array(u - h))
+    return float(dk) / (2 * h) / speed
+
+
+@pytest.mark.parametrize("path", POSES, ids=list(POSES))
+def test_continuous_curvature_joins_the_curvature_at_each_pose(path: str) -> None:
+    wp = POSES[path]
+    segs = _continuous_quintics(wp)
+    steps = []
+    for a, b in zip(segs[:-1], segs[1:], strict=True):
+        ka, kb = _curvature(a, np.array(1.0)), _curvature(b, np.array(0.0))
+        assert abs(ka - kb) < 1e-12 * max(1.0, abs(ka)), (ka, kb)
+        steps.append(float(ka))
+    r = w.Robot(wheel_base=0.43, v_max=2.0, w_max=4.0, a_max=2.0, wheel_speed_max=2.0)
+    kw: dict[str, Any] = dict(ts=0.01, v_max=1.5, a_max=1.0, centripetal_max=0.8, robot=r)
+    smooth = w.Reference.from_waypoints(wp, continuous_curvature=True, **kw)
+    wpilib = w.Reference.from_waypoints(wp, **kw)
+    # The path is NumPy's: at each interior pose the reference's curvature w_r / v_r at the
+    # nearest sample is the knot's, within what dk/ds moves it over the distance between them.
+    kappa = smooth.w / np.where(smooth.v == 0, 1, smooth.v)
+    for j, ((x, y, _), k) in enumerate(zip(wp[1:-1], steps, strict=True)):
+        rate = max(abs(_curvature_rate(segs[j], 1.0)), abs(_curvature_rate(segs[j + 1], 0.0)))
+        dist = np.hypot(smooth.x - x, smooth.y - y)
+        i = int(np.argmin(dist))
+        assert abs(kappa[i] - k) <= 1.5 * rate * dist[i] + 1e-9, (x, y, kappa[i], k, rate)
+    # The wheels can follow it: the wheel-acceleration limit holds across the poses too, where
+    # WPILib's pass needs more than the robot has.
+    f_smooth, f_wpilib = smooth.feasibility(r), wpilib.feasibility(r)
+    assert f_smooth.wheel_acceleration.ratio <= 1 + 1e-6, f_smooth
+    assert max(_ratios(f_smooth).values()) <= 1 + WARN_TOLERANCE, f_smooth
+    assert f_wpilib.wheel_acceleration.ratio > f_smooth.wheel_acceleration.ratio
+    assert f_smooth.cause is None
+    assert smooth.origin is not None and smooth.origin["continuous_curvature"] is True
+
+
+def test_the_curvature_step_is_named_in_the_warning() -> None:
+    r = w.Robot(wheel_base=0.43, v_max=2.0, w_max=4.0, a_max=2.0, wheel_speed_max=2.0)
+    kw: dict[str, Any] = dict(ts=0.02, v_max=1.5, a_max=1.0, centripetal_max=0.8, robot=r)
+    ref = w.Reference.from_waypoints(POSES["aisle"], **kw)
+    f = ref.feasibility(r)
+    assert f.exceeded == ["wheel_acceleration"] and f.wheel_acceleration.ratio > 4, f
+    assert f.cause is not None and "waypoint 2 (6, 1.5)" in f.cause, f.cause
+    with pytest.warns(w.FeasibilityWarning, match=r"waypoint 2 \(6, 1\.5\).*continuous_curvature"):
+        w.simulate(ref, [[2, 0, 0], [0, 5, 5]], [0.0, 0.0, 0.0], robot=r)
+    # Not named where the step is not the cause: a straight line through an interior pose,
+    # profiled at 1 m/s^2 for wheels that take 0.5.
+    line = w.Reference.from_waypoints([[0, 0, 0], [2, 0, 0], [4, 0, 0]], ts=0.02, v_max=1.5,
+                                      a_max=1.0)  # fmt: skip
+    f = line.feasibility(w.Robot(wheel_base=0.43, v_max=2.0, a_max=0.5))
+    assert f.exceeded == ["wheel_acceleration"] and f.cause is None, f
 
 
 def test_a_fast_robots_path_warns_on_a_turtlebot() -> None:

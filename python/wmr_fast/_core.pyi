@@ -197,6 +197,7 @@ class Reference:
         start_speed: float = 0.0,
         end_speed: float = 0.0,
         reversed: bool = False,
+        continuous_curvature: bool = False,
     ) -> Reference:
         """A time-parameterised path through waypoints, as WPILib's ``TrajectoryGenerator``.
 
@@ -223,7 +224,8 @@ class Reference:
             1.002 on smooth paths, 1.012 on the tests' worst, more on hairpins; see
             ``wmr_fast.feasibility.WARN_TOLERANCE``). The wheel acceleration holds between knots
             too, except across an interior waypoint of ``(M, 3)`` poses, where WPILib's curvature
-            pass leaves the curvature (so ``w_r``) a step.
+            pass leaves the curvature (so ``w_r``) a step (``continuous_curvature=True`` does
+            not).
         wheel_speed_max
             Largest wheel speed [m/s]: ``|v| (1 + |kappa| L/2) <= wheel_speed_max`` (needs
             ``robot`` for ``L``), as WPILib's ``DifferentialDriveKinematicsConstraint``; with
@@ -232,6 +234,20 @@ class Reference:
             Speeds at the ends [m/s], ``>= 0`` and within the limits there.
         reversed
             Drive the path backwards: ``v_r < 0``, ``theta_r`` the robot's heading.
+        continuous_curvature
+            ``(M, 3)`` poses: join the segments with continuous curvature, not as WPILib does.
+            WPILib's pass (Sprunk 2008, §4.1.2) gives the chord-weighted mean of the two cubics'
+            second derivatives to the segment before each interior waypoint only, and the
+            segments' tangents differ in length, so the curvature, and ``w_r``, steps there: a
+            step the wheels must take within one ``Ts`` (``feasibility`` reports it as wheel
+            acceleration). With ``True`` the same mean is taken per unit of squared parametric
+            speed and given to both sides, so both have the same curvature at the waypoint (with
+            equal chords it is WPILib's mean on both sides); the wheel-acceleration limit then
+            holds across waypoints too. The price: a segment beside a sharp turn bends to meet
+            its curvature (on a 4 m straight into a U-turn of 1.5 m radius, 0.08 m off the
+            chord against WPILib's 0.03 m; a waypoint more holds it). The path is then not
+            WPILib's: keep ``False`` to test gains on a trajectory your robot code generates.
+            ``(M, 2)`` points: no effect (their cubic is C2 already).
 
         Notes
         -----

@@ -15,6 +15,7 @@ ratios themselves, :attr:`Feasibility.feasible` and :attr:`Feasibility.exceeded`
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -67,6 +68,9 @@ class Feasibility:
     turn_rate: Peak
     wheel_speed: Peak
     wheel_acceleration: Peak
+    #: Why a limit is exceeded, where that is known: a step of the curvature at an interior
+    #: waypoint of a WPILib-style spline (see ``Reference.from_waypoints``), else None.
+    cause: str | None = None
 
     @property
     def feasible(self) -> bool:
@@ -90,7 +94,29 @@ class Feasibility:
             )
         if not parts:
             return "the robot can drive the reference within every limit"
-        return "the reference needs more than the robot has: " + "; ".join(parts)
+        cause = f" ({self.cause})" if self.cause and "wheel_acceleration" in self.exceeded else ""
+        return "the reference needs more than the robot has: " + "; ".join(parts) + cause
+
+
+def _waypoint_step(reference: _core.Reference, peak: Peak) -> str | None:
+    """The cause of a wheel-acceleration peak that sits on an interior waypoint of poses joined
+    by WPILib's curvature pass, which steps the curvature, so ``w_r``, there."""
+    o = reference.origin
+    if not o or o.get("from") != "waypoints" or o.get("continuous_curvature", False):
+        return None
+    rows = o["waypoints"]
+    if len(rows) < 3 or len(rows[0]) != 3 or peak.ratio <= 1.0:
+        return None
+    k = min(max(round(peak.time / reference.ts), 1), reference.steps)
+    x, y, v = reference.x, reference.y, reference.v
+    reach = max(abs(v[k]), abs(v[k - 1])) * reference.ts * 1.01 + 1e-9
+    for i, (wx, wy, _) in enumerate(rows[1:-1], start=1):
+        if math.hypot(x[k] - wx, y[k] - wy) <= reach:
+            return (
+                f"at waypoint {i} ({wx:g}, {wy:g}), where WPILib's curvature pass steps the "
+                "curvature: continuous_curvature=True (TOML: continuous_curvature = true) joins it"
+            )
+    return None
 
 
 def feasibility(reference: _core.Reference, robot: _core.Robot | None) -> Feasibility:
@@ -109,7 +135,7 @@ def feasibility(reference: _core.Reference, robot: _core.Robot | None) -> Feasib
     if not isinstance(robot, _core.Robot):
         raise TypeError(f"robot: expected a wmr_fast.Robot or None, got {type(robot).__name__}")
     peaks = {name: Peak(*rest) for name, *rest in _core.feasibility(reference, robot)}
-    return Feasibility(**peaks)
+    return Feasibility(**peaks, cause=_waypoint_step(reference, peaks["wheel_acceleration"]))
 
 
 # The last (reference, robot) pair found feasible: both are immutable, so a loop of calls on the
@@ -128,7 +154,9 @@ def warn_if_infeasible(
         return
     peaks = _core.feasibility(reference, robot)
     if any(ratio > 1.0 + WARN_TOLERANCE for _, ratio, *_ in peaks):
-        f = Feasibility(**{name: Peak(*rest) for name, *rest in peaks})
+        found = {name: Peak(*rest) for name, *rest in peaks}
+        cause = _waypoint_step(reference, found["wheel_acceleration"])
+        f = Feasibility(**found, cause=cause)
         warnings.warn(f.message(), FeasibilityWarning, stacklevel=stacklevel)
     else:
         _feasible = (reference, robot)

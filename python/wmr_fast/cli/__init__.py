@@ -58,8 +58,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         _report_warnings(caught)
         return rc
     except (UsageError, ValueError, TypeError, OSError) as exc:
-        # One line, whatever the message holds (user text may carry newlines).
-        print("wmr-fast: error: " + " ".join(str(exc).split()), file=sys.stderr)
+        # One line, whatever the message holds (user text may carry newlines). pyo3 names the
+        # argument of a failed conversion in a note ("while processing 'reversed'"), not in the
+        # message: keep it.
+        notes = getattr(exc, "__notes__", None) or []
+        text = " ".join([str(exc), *(f"({n})" for n in notes)])
+        print("wmr-fast: error: " + " ".join(text.split()), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("wmr-fast: interrupted", file=sys.stderr)

@@ -157,7 +157,8 @@ def add_reference_options(g: Any) -> None:
 
 _TABLE_KEYS = {
     "waypoints", "v_max", "a_max", "centripetal_max", "start_speed", "end_speed", "reversed", "ts",
-    "wheel_speed_max", "use_robot", "csv", "t", "x", "y", "theta", "smooth",
+    "wheel_speed_max", "use_robot", "continuous_curvature",
+    "csv", "t", "x", "y", "theta", "smooth",
 }  # fmt: skip
 
 
@@ -239,7 +240,12 @@ def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, wher
     for k in ("v_max", "a_max"):
         if k not in t:
             raise UsageError(f"reference: {where} needs {k}")
-    use_robot = bool(t.pop("use_robot", False))
+    use_robot = t.pop("use_robot", False)
+    if not isinstance(use_robot, bool):
+        # bool("false") is True: a quoted TOML boolean must not turn the robot on.
+        raise UsageError(
+            f"reference: use_robot must be true or false, got {use_robot!r} in {where}"
+        )
     robot = robot_from(opts) if use_robot else None
     return Reference.from_waypoints(t.pop("waypoints"), ts=0.033 if ts is None else ts,
                                     robot=robot, **t)  # fmt: skip

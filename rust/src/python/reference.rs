@@ -319,14 +319,17 @@ impl PyReference {
     ///     Speeds at the ends [m/s].
     /// reversed : bool
     ///     Drive the path backwards: ``v_r < 0``, ``theta_r`` the robot's heading.
+    /// continuous_curvature : bool
+    ///     Poses: join the segments with continuous curvature instead of WPILib's pass, which
+    ///     leaves a step of ``w_r`` at each interior waypoint.
     ///
     /// Returns
     /// -------
     /// Reference
     #[staticmethod]
     #[pyo3(
-        signature = (waypoints, *, ts=Real(0.033), v_max, a_max, centripetal_max=Real(f64::INFINITY), robot=None, wheel_speed_max=None, start_speed=Real(0.0), end_speed=Real(0.0), reversed=false),
-        text_signature = "(waypoints, *, ts=0.033, v_max, a_max, centripetal_max=inf, robot=None, wheel_speed_max=None, start_speed=0.0, end_speed=0.0, reversed=False)"
+        signature = (waypoints, *, ts=Real(0.033), v_max, a_max, centripetal_max=Real(f64::INFINITY), robot=None, wheel_speed_max=None, start_speed=Real(0.0), end_speed=Real(0.0), reversed=false, continuous_curvature=false),
+        text_signature = "(waypoints, *, ts=0.033, v_max, a_max, centripetal_max=inf, robot=None, wheel_speed_max=None, start_speed=0.0, end_speed=0.0, reversed=False, continuous_curvature=False)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn from_waypoints(
@@ -341,6 +344,7 @@ impl PyReference {
         start_speed: Real,
         end_speed: Real,
         reversed: bool,
+        continuous_curvature: bool,
     ) -> PyResult<Self> {
         let (flat, cols) = real_rows("waypoints", waypoints)?;
         let mut lim = PathLimits::new(v_max.0, a_max.0);
@@ -348,6 +352,7 @@ impl PyReference {
         lim.start_speed = start_speed.0;
         lim.end_speed = end_speed.0;
         lim.reversed = reversed;
+        lim.continuous_curvature = continuous_curvature;
         match &robot {
             Some(r) => lim = lim.with_robot(&r.inner, wheel_speed_max.map(|x| x.0))?,
             None if wheel_speed_max.is_some() => return Err(InputError::new_err(
@@ -382,6 +387,7 @@ impl PyReference {
         o.set_item("start_speed", start_speed.0)?;
         o.set_item("end_speed", end_speed.0)?;
         o.set_item("reversed", reversed)?;
+        o.set_item("continuous_curvature", continuous_curvature)?;
         r.origin = Some(to_json(py, o.as_any())?);
         Ok(r)
     }

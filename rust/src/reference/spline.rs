@@ -6,6 +6,14 @@
 //!   knot, the chord-weighted mean of the second derivatives of the two cubic Hermite segments with
 //!   the same ends and tangents. As in WPILib 2026, the mean is given to the end of the segment
 //!   before the knot; the segment after it keeps 0 there, except at the last interior knot (both).
+//!   That leaves the curvature a step at every interior knot (also at the last: the two segments'
+//!   tangents differ in length, so one second derivative gives two curvatures), which a sampled
+//!   reference sees as a step of `w_r`, however slowly it drives there.
+//! - Poses with continuous curvature (opt-in, not WPILib's): the same mean taken per unit of
+//!   squared parametric speed, `g = α D_a/m_a² + β D_b/m_b²` (`D` the cubics' second derivatives at
+//!   the knot, `m` the tangent lengths), given to both sides as `m_a² g` and `m_b² g`. Both sides
+//!   then have the curvature `n̂·g` at the knot (and are C2 under the reparameterisation that
+//!   matches their speeds); with equal tangent lengths it is the symmetric form of WPILib's pass.
 //! - Points `(x, y)`: a clamped cubic through them (each segment on `u ∈ [0, 1]`; the interior
 //!   tangents solve `f[i−1] + 4 f[i] + f[i+1] = 3 (p[i+1] − p[i−1])`), end tangents along the first
 //!   and last chords with magnitude 1.2 × that chord.
@@ -142,8 +150,9 @@ fn chord(a: [f64; 2], b: [f64; 2]) -> f64 {
     (b[0] - a[0]).hypot(b[1] - a[1])
 }
 
-/// Quintic segments through poses `(x, y, θ)` (θ the path's tangent), with the curvature pass.
-pub(crate) fn quintic_through_poses(poses: &[[f64; 3]]) -> Vec<Segment> {
+/// Quintic segments through poses `(x, y, θ)` (θ the path's tangent), with WPILib's curvature
+/// pass, or with the curvature continuous at the knots when `continuous` (see the module doc).
+pub(crate) fn quintic_through_poses(poses: &[[f64; 3]], continuous: bool) -> Vec<Segment> {
     let n = poses.len() - 1;
     // Tangents per segment end: (dx0, dy0, dx1, dy1) with magnitude 1.2 × the chord.
     let tangents: Vec<[f64; 4]> = (0..n)
@@ -171,6 +180,19 @@ pub(crate) fn quintic_through_poses(poses: &[[f64; 3]]) -> Vec<Segment> {
         let d_ab = chord([pa[0], pa[1]], [pk[0], pk[1]]);
         let d_bc = chord([pk[0], pk[1]], [pb[0], pb[1]]);
         let (alpha, beta) = (d_bc / (d_ab + d_bc), d_ab / (d_ab + d_bc));
+        if continuous {
+            // Tangent lengths squared: 1.2 × the chord, as set above.
+            let (ma2, mb2) = (ta[2] * ta[2] + ta[3] * ta[3], tb[0] * tb[0] + tb[1] * tb[1]);
+            let (gx, gy) = (
+                alpha * ddxa / ma2 + beta * ddxb / mb2,
+                alpha * ddya / ma2 + beta * ddyb / mb2,
+            );
+            acc[a][2] = ma2 * gx;
+            acc[a][3] = ma2 * gy;
+            acc[b][0] = mb2 * gx;
+            acc[b][1] = mb2 * gy;
+            continue;
+        }
         let (ddx, ddy) = (alpha * ddxa + beta * ddxb, alpha * ddya + beta * ddyb);
         acc[a][2] = ddx;
         acc[a][3] = ddy;
@@ -378,6 +400,7 @@ pub(crate) fn invert_arc_length(seg: &Segment, u0: f64, u1: f64, ds: f64) -> f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::wrap_angle;
 
     #[test]
     fn quintic_segments_interpolate_poses_and_tangents() {
@@ -387,7 +410,7 @@ mod tests {
             [5.0, 3.0, 1.5],
             [6.0, 6.0, 1.2],
         ];
-        let segs = quintic_through_poses(&poses);
+        let segs = quintic_through_poses(&poses, false);
         assert_eq!(segs.len(), 3);
         for (i, s) in segs.iter().enumerate() {
             let (a, b) = (s.eval(0.0), s.eval(1.0));
@@ -399,6 +422,72 @@ mod tests {
         // The end of segment 0 carries the curvature pass's second derivative.
         let e = segs[0].eval(1.0);
         assert!(e.ddx.abs() + e.ddy.abs() > 0.0);
+    }
+
+    #[test]
+    fn the_continuous_pass_joins_the_curvature_at_every_knot() {
+        let poses = [
+            [0.0, 0.0, 0.0],
+            [4.0, 0.0, 0.0],
+            [6.0, 1.5, PI / 2.0],
+            [4.0, 3.0, PI],
+            [0.0, 3.0, PI],
+        ];
+        let step = |segs: &[Segment], i: usize| {
+            (segs[i].eval(1.0).curvature() - segs[i + 1].eval(0.0).curvature()).abs()
+        };
+        let (wpilib, smooth) = (
+            quintic_through_poses(&poses, false),
+            quintic_through_poses(&poses, true),
+        );
+        for i in 0..poses.len() - 2 {
+            // WPILib's pass leaves a step at each interior knot here (0.67 1/m at the second).
+            assert!(
+                step(&wpilib, i) > 0.01,
+                "knot {}: {}",
+                i + 1,
+                step(&wpilib, i)
+            );
+            let k = smooth[i].eval(1.0).curvature();
+            assert!(
+                step(&smooth, i) < 1e-12 * k.abs().max(1.0),
+                "knot {}",
+                i + 1
+            );
+        }
+        for (i, s) in smooth.iter().enumerate() {
+            let (a, b) = (s.eval(0.0), s.eval(1.0));
+            assert!((a.x - poses[i][0]).abs() < 1e-12 && (b.y - poses[i + 1][1]).abs() < 1e-12);
+            assert!(wrap_angle(a.heading() - poses[i][2]).abs() < 1e-12);
+            assert!(wrap_angle(b.heading() - poses[i + 1][2]).abs() < 1e-12);
+        }
+        // The ends keep WPILib's zero second derivative (the last up to the rounding of the
+        // polynomial's sum).
+        let (first, last) = (smooth[0].eval(0.0), smooth[3].eval(1.0));
+        assert!(first.ddx == 0.0 && first.ddy == 0.0);
+        assert!(last.ddx.abs() < 1e-12 && last.ddy.abs() < 1e-12, "{last:?}");
+    }
+
+    #[test]
+    fn with_equal_chords_the_continuous_pass_is_wpilibs_mean_on_both_sides() {
+        // Chords of 2 m each: one second derivative gives both sides the same curvature.
+        let poses = [
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.5],
+            [2.0, 2.0, 1.8],
+            [0.0, 2.0, 3.0],
+        ];
+        let (wpilib, smooth) = (
+            quintic_through_poses(&poses, false),
+            quintic_through_poses(&poses, true),
+        );
+        // WPILib gives the mean to the segment before each knot, and to both at the last.
+        for i in 0..2 {
+            let (w, c) = (wpilib[i].eval(1.0), smooth[i].eval(1.0));
+            assert!((w.ddx - c.ddx).abs() < 1e-12 && (w.ddy - c.ddy).abs() < 1e-12);
+        }
+        let (w, c) = (wpilib[2].eval(0.0), smooth[2].eval(0.0));
+        assert!((w.ddx - c.ddx).abs() < 1e-12 && (w.ddy - c.ddy).abs() < 1e-12);
     }
 
     #[test]
@@ -414,7 +503,7 @@ mod tests {
 
     #[test]
     fn knots_follow_the_arc_length_of_a_straight_segment() {
-        let segs = quintic_through_poses(&[[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]]);
+        let segs = quintic_through_poses(&[[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]], false);
         let k = knots(&segs).unwrap();
         assert!((k.last().unwrap().s - 2.0).abs() < 1e-12);
         let u = invert_arc_length(&segs[0], 0.0, 1.0, 0.5);
@@ -423,7 +512,8 @@ mod tests {
 
     #[test]
     fn curvature_rate_matches_finite_differences() {
-        let segs = quintic_through_poses(&[[0.0, 0.0, 0.0], [3.0, 1.0, 0.7], [5.0, 3.0, 1.5]]);
+        let segs =
+            quintic_through_poses(&[[0.0, 0.0, 0.0], [3.0, 1.0, 0.7], [5.0, 3.0, 1.5]], false);
         for seg in &segs {
             for &u in &[0.1, 0.37, 0.5, 0.81] {
                 let h = 1e-5;

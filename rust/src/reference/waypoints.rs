@@ -31,7 +31,8 @@ pub struct PathLimits {
     pub wheel_speed_max: f64,
     /// Largest wheel acceleration [m/s²], applied as `|a|(1 + |κ| L/2) + v² |dκ/ds| L/2`. Not
     /// bounded: a jump of the curvature at an interior knot of a quintic path (WPILib's curvature
-    /// pass leaves one), which a sampled reference sees as a step of `w_r`.
+    /// pass leaves one; [`Self::continuous_curvature`] does not), which a sampled reference sees
+    /// as a step of `w_r`.
     pub wheel_accel_max: f64,
     /// Wheel base `L` [m] for the wheel limits.
     pub wheel_base: f64,
@@ -40,6 +41,10 @@ pub struct PathLimits {
     pub end_speed: f64,
     /// Drive the path backwards: `v_r < 0`, `θ_r` the robot's heading (the path's tangent + π).
     pub reversed: bool,
+    /// Poses: join the segments with continuous curvature (see [`super::spline`]) instead of
+    /// WPILib's curvature pass, which leaves a step of the curvature, so of `w_r`, at each
+    /// interior waypoint. Points: no effect (their cubic is C2 already).
+    pub continuous_curvature: bool,
 }
 
 impl PathLimits {
@@ -56,6 +61,7 @@ impl PathLimits {
             start_speed: 0.0,
             end_speed: 0.0,
             reversed: false,
+            continuous_curvature: false,
         }
     }
 
@@ -221,7 +227,7 @@ impl Reference {
             let poses: Vec<[f64; 3]> = (0..m)
                 .map(|i| [flat[3 * i], flat[3 * i + 1], flat[3 * i + 2] + flip])
                 .collect();
-            spline::quintic_through_poses(&poses)
+            spline::quintic_through_poses(&poses, limits.continuous_curvature)
         } else {
             let pts: Vec<[f64; 2]> = (0..m).map(|i| [flat[2 * i], flat[2 * i + 1]]).collect();
             spline::cubic_through_points(&pts)
@@ -387,6 +393,48 @@ mod tests {
             assert!(r.w[k].abs() <= 6.19 + 1e-6);
             assert!(r.v[k].abs() + r.w[k].abs() * 0.08 <= 0.495 + 1e-3, "{k}");
         }
+    }
+
+    #[test]
+    fn with_continuous_curvature_the_wheels_accelerate_within_the_limit() {
+        // An aisle with a U-turn, a Jackal-like robot: WPILib's pass steps the curvature from
+        // 0.67 to 0 at the waypoint (6, 1.5), a step of w_r the wheels cannot follow in one Ts.
+        let poses = [
+            0.0,
+            0.0,
+            0.0,
+            4.0,
+            0.0,
+            0.0,
+            6.0,
+            1.5,
+            PI / 2.0,
+            4.0,
+            3.0,
+            PI,
+            0.0,
+            3.0,
+            PI,
+        ];
+        let robot = Robot::new(0.43, 2.0, 4.0, 2.0).unwrap();
+        let ts = 0.02;
+        let peak = |continuous| {
+            let mut lim = PathLimits::new(1.5, 1.0).with_robot(&robot, None).unwrap();
+            lim.centripetal_max = 0.8;
+            lim.continuous_curvature = continuous;
+            let r = Reference::from_waypoints(&poses, 3, ts, &lim).unwrap();
+            let wheels = |k: usize| [r.v[k] + 0.215 * r.w[k], r.v[k] - 0.215 * r.w[k]];
+            (1..r.t.len())
+                .map(|k| {
+                    let (a, b) = (wheels(k - 1), wheels(k));
+                    (b[0] - a[0]).abs().max((b[1] - a[1]).abs()) / ts
+                })
+                .fold(0.0, f64::max)
+        };
+        let (wpilib, smooth) = (peak(false), peak(true));
+        assert!(wpilib > 8.0, "{wpilib}");
+        // Within the limit but for the sampling of a profile bounded at the knots.
+        assert!(smooth <= 2.0 * 1.01, "{smooth}");
     }
 
     #[test]
