@@ -178,6 +178,27 @@ def test_simulate_config_takes_one_pose_as_a_list_of_numbers(
     _one_line_error(*_run(capsys, "simulate", "--config", str(cfg))[::2])
 
 
+def test_simulate_takes_the_k_a_sweep_prints(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """``--gains`` as sweep and tune print K, as six numbers, or from the config; not beside
+    ``--k11`` and the rest, and six numbers exactly."""
+    base = ["simulate", "--duration", "3", "--pose", "1.0,0.85,0.1"]
+    rc, want, err = _run(capsys, *base, "--k11", "1.8", "--k22", "4", "--k23", "7.4")
+    assert rc == 0, err
+    for gains in ("[[1.8, 0, 0], [0, 4, 7.4]]", "1.8,0,0,0,4,7.4"):
+        rc, text, err = _run(capsys, *base, "--gains", gains)
+        assert rc == 0 and text == want, (gains, err)
+    cfg = tmp_path / "g.toml"
+    cfg.write_text("gains = [[1.8, 0, 0], [0, 4, 7.4]]\n")
+    rc, text, err = _run(capsys, *base, "--config", str(cfg))
+    assert rc == 0 and text == want, err
+    err = _one_line_error(*_run(capsys, *base, "--gains", "1.8,0,0,0,4,7.4", "--k23", "2")[::2])
+    assert "--gains or --k23" in err
+    err = _one_line_error(*_run(capsys, *base, "--gains", "[[1.8, 0, 0]]")[::2])
+    assert "gains: expected 6 numbers" in err
+
+
 @pytest.mark.parametrize(
     ("given", "expected"),
     [

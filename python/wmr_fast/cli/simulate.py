@@ -38,6 +38,11 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         if name.startswith("k"):
             p.add_argument(f"--{name}", type=float, help=f"gain (default {default})")
     p.add_argument(
+        "--gains",
+        help="all six gains K11,K12,K13,K21,K22,K23, row by row; also as sweep and tune print "
+        'K: "[[1.8, 0, 0], [0, 5, 7.4]]" (instead of --k11..--k23)',
+    )
+    p.add_argument(
         "--pose",
         action="append",
         help="initial pose X,Y,THETA [m, m, rad]; repeat for more rollouts (default the book's "
@@ -70,16 +75,32 @@ def _poses(value: Any) -> Any:
     return np.array(rows)
 
 
+def _gains(opts: dict[str, Any]) -> list[list[float]] | None:
+    """``--gains`` (or ``gains`` in the config) as two rows, or None when not given."""
+    value = opts.get("gains")
+    if value is None:
+        return None
+    single = [f"--k{i}{j}" for i in (1, 2) for j in (1, 2, 3) if opts.get(f"k{i}{j}") is not None]
+    if single:
+        raise UsageError(f"gains: give --gains or {', '.join(single)}, not both")
+    if isinstance(value, list):  # a TOML list, flat or as two rows
+        flat = [x for row in value for x in (row if isinstance(row, list) else [row])]
+        value = ",".join(str(x) for x in flat)
+    k = floats(str(value).replace("[", " ").replace("]", " "), 6, "gains")
+    return [k[:3], k[3:]]
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast simulate``: 0, or an exception that :func:`main` reports in one line."""
     from .. import simulate
 
     opts = command_options(args, args.config_keys)
+    given = _gains(opts)
     opts = {k: (v if v is not None else _SIMULATE_DEFAULTS.get(k)) for k, v in opts.items()}
     ref = reference_from(opts)
     robot = robot_from(opts)
     try:
-        gains = [[float(opts[f"k{i}{j}"]) for j in (1, 2, 3)] for i in (1, 2)]
+        gains = given or [[float(opts[f"k{i}{j}"]) for j in (1, 2, 3)] for i in (1, 2)]
     except (TypeError, ValueError):
         raise UsageError("gains: k11..k23 must be numbers") from None
     poses = _poses(opts["pose"])
