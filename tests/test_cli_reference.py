@@ -10,7 +10,7 @@ import pytest
 
 import wmr_fast as w
 from wmr_fast.cli import main
-from wmr_fast.cli.options import reference_from
+from wmr_fast.cli.options import reference_from, robot_from
 
 TOML = """
 [reference]
@@ -94,6 +94,32 @@ def test_continuous_curvature_from_toml(tmp_path: Path) -> None:
     # The default is WPILib's path, another one.
     (tmp_path / "wpilib.toml").write_text(TOML)
     assert got != reference_from({"reference": str(tmp_path / "wpilib.toml")})
+
+
+def test_analyze_sees_the_reference_sweep_and_simulate_see(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A TOML path with use_robot = true is shaped by the robot flags in analyze too (before,
+    analyze took no robot flags and timed the path for the small robot), and --ts reaches it."""
+    path = tmp_path / "path.toml"
+    path.write_text(TOML)
+    flags = ["--wheel-base", "0.43", "--wheel-speed-max", "0.3", "--a-max", "0.2"]
+    rc, out, err = run(capsys, "analyze", "--reference", str(path), *flags, "--json")
+    assert rc == 0, err
+    robot = robot_from({"wheel_base": 0.43, "wheel_speed_max": 0.3, "a_max": 0.2})
+    want = w.Reference.from_waypoints(
+        [[0, 0, 0], [1.5, 0.8, 0.8], [2.5, 2.0, 1.57]], v_max=0.4, a_max=0.5,
+        centripetal_max=0.5, robot=robot,
+    )  # fmt: skip
+    small = reference_from({"reference": str(path)})
+    assert json.loads(out)["reference"]["steps"] == want.steps != small.steps
+    # The sampled bound k11 Ts = 2 at the --ts given (the figure-eight, the other gains' defaults).
+    base = ["analyze", "--ts", "0.02", "--json"]
+    radius = [json.loads(run(capsys, *base, "--k11", k)[1])["sampled_spectral_radius"]
+              for k in ("99", "101")]  # fmt: skip
+    assert radius[0] < 1 < radius[1], radius
+    rc, out, err = run(capsys, "analyze", "--gains", "[[1.5, 0, 0], [0, 4, 6]]", "--json")
+    assert rc == 0 and json.loads(out)["gains"] == [[1.5, 0, 0], [0, 4, 6]], err
 
 
 def test_origin_of_csv_and_pickled_references(tmp_path: Path) -> None:

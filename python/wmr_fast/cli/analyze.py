@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .options import add_reference_options, reference_from
+from .options import (
+    add_gain_options,
+    add_path_options,
+    add_robot_options,
+    gains_from,
+    reference_from,
+)
 from .parser import Parser
 
 
@@ -15,12 +21,15 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         "analyze",
         help="linear analysis: controllability, frozen poles, the paper's rule, exact verdicts",
     )
-    add_reference_options(p)
-    defaults = {"k11": 2.0, "k12": 0.0, "k13": 0.0, "k21": 0.0, "k22": 5.0, "k23": 5.0}
-    for name, value in defaults.items():
-        p.add_argument(
-            f"--{name}", type=float, default=value, help=f"gain {name} (default {value:g})"
-        )
+    add_gain_options(p)
+    g = p.add_argument_group("reference")
+    add_path_options(g)
+    # The linear analysis has no limits; the robot shapes a TOML path with use_robot = true, so
+    # that analyze sees the reference sweep and simulate see with the same flags.
+    g = p.add_argument_group(
+        "robot (only for a TOML path with use_robot = true: the linear analysis has no limits)"
+    )
+    add_robot_options(g)
     p.add_argument(
         "--law",
         choices=("linear", "scheduled", "nonlinear"),
@@ -41,8 +50,9 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
 
     from .. import analysis
 
-    ref = reference_from(vars(args))
-    gains = [[args.k11, args.k12, args.k13], [args.k21, args.k22, args.k23]]
+    opts = vars(args)
+    gains = gains_from(opts)
+    ref = reference_from(opts)
     rank = analysis.controllability_rank(ref.v, ref.w)
     frozen = analysis.frozen_poles(gains, ref, law=args.law)
     paper = analysis.paper_criterion(gains, ref, law=args.law)

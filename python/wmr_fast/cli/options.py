@@ -24,12 +24,59 @@ def floats(text: str, n: int, what: str) -> list[float]:
     return vals
 
 
+#: The gain flags' defaults (simulate and analyze): the book's case.
+GAIN_DEFAULTS = {"k11": 2.0, "k12": 0.0, "k13": 0.0, "k21": 0.0, "k22": 5.0, "k23": 5.0}
+
+
+def add_gain_options(p: Any) -> None:
+    for name, default in GAIN_DEFAULTS.items():
+        p.add_argument(f"--{name}", type=float, help=f"gain (default {default:g})")
+    p.add_argument(
+        "--gains",
+        help="all six gains K11,K12,K13,K21,K22,K23, row by row; also as sweep and tune print "
+        'K: "[[1.8, 0, 0], [0, 5, 7.4]]" (instead of --k11..--k23)',
+    )
+
+
+def gains_from(opts: dict[str, Any]) -> list[list[float]]:
+    """``--gains`` (or ``gains`` in a config), else ``--k11``..``--k23`` over their defaults, as
+    two rows."""
+    names = [f"k{i}{j}" for i in (1, 2) for j in (1, 2, 3)]
+    value = opts.get("gains")
+    if value is None:
+        try:
+            k = [float(v if (v := opts.get(n)) is not None else GAIN_DEFAULTS[n]) for n in names]
+        except (TypeError, ValueError):
+            raise UsageError("gains: k11..k23 must be numbers") from None
+        return [k[:3], k[3:]]
+    single = [f"--{n}" for n in names if opts.get(n) is not None]
+    if single:
+        raise UsageError(f"gains: give --gains or {', '.join(single)}, not both")
+    if isinstance(value, list):  # a TOML list, flat or as two rows
+        flat = [x for row in value for x in (row if isinstance(row, list) else [row])]
+        value = ",".join(str(x) for x in flat)
+    k = floats(str(value).replace("[", " ").replace("]", " "), 6, "gains")
+    return [k[:3], k[3:]]
+
+
 def add_model_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("reference and robot")
+    add_path_options(g)
+    add_robot_options(g)
+    add_law_options(g)
+    add_plant_options(p)
+
+
+def add_path_options(g: Any) -> None:
+    """The reference and its sampling."""
     add_reference_options(g)
     g.add_argument("--ts", type=float, help="sampling step Ts [s] (default 0.033)")
     g.add_argument("--duration", type=float, help="duration [s] (default: the reference's)")
     g.add_argument("--direction", type=int, choices=(1, -1), help="1 forward, -1 reverse")
+
+
+def add_robot_options(g: Any) -> None:
+    """The robot's limits (:func:`robot_from`)."""
     g.add_argument("--no-limits", action="store_true", default=None, help="a robot with no limits")
     g.add_argument("--wheel-base", type=float, help="wheel base L [m] (default 0.16)")
     g.add_argument(
@@ -44,6 +91,9 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
         type=float,
         help="largest ground speed of either wheel [m/s] (default --v-max, or 0.495)",
     )
+
+
+def add_law_options(g: Any) -> None:
     g.add_argument(
         "--law",
         choices=("linear", "nonlinear", "scheduled", "ramsete", "ltv", "lqr"),
@@ -56,6 +106,9 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
         help="a constant of the law (b, zeta for ramsete; q1..q3, r1, r2 for ltv and lqr; "
         "zeta, g for scheduled; g for nonlinear); repeat for more",
     )
+
+
+def add_plant_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
         "the real robot against the controller's model (docs/MODEL.md; a range LO:HI draws one "
         "robot per scenario or rollout from --seed)"

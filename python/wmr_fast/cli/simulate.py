@@ -6,10 +6,12 @@ import argparse
 from typing import Any
 
 from .options import (
+    add_gain_options,
     add_model_options,
     add_noise_options,
     command_options,
     floats,
+    gains_from,
     law_from,
     noise_from,
     plant_from,
@@ -18,10 +20,7 @@ from .options import (
 )
 from .parser import Parser, UsageError
 
-_SIMULATE_DEFAULTS: dict[str, Any] = {
-    "k11": 2.0, "k12": 0.0, "k13": 0.0, "k21": 0.0, "k22": 5.0, "k23": 5.0,
-    "pose": ["1.1,0.8,0"], "seed": 0,
-}  # fmt: skip
+_SIMULATE_DEFAULTS: dict[str, Any] = {"pose": ["1.1,0.8,0"], "seed": 0}
 
 
 def add(sub: argparse._SubParsersAction[Parser]) -> None:
@@ -34,14 +33,7 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         "flags win.",
     )
     p.add_argument("--config", help="a TOML file of options")
-    for name, default in _SIMULATE_DEFAULTS.items():
-        if name.startswith("k"):
-            p.add_argument(f"--{name}", type=float, help=f"gain (default {default})")
-    p.add_argument(
-        "--gains",
-        help="all six gains K11,K12,K13,K21,K22,K23, row by row; also as sweep and tune print "
-        'K: "[[1.8, 0, 0], [0, 5, 7.4]]" (instead of --k11..--k23)',
-    )
+    add_gain_options(p)
     p.add_argument(
         "--pose",
         action="append",
@@ -75,34 +67,15 @@ def _poses(value: Any) -> Any:
     return np.array(rows)
 
 
-def _gains(opts: dict[str, Any]) -> list[list[float]] | None:
-    """``--gains`` (or ``gains`` in the config) as two rows, or None when not given."""
-    value = opts.get("gains")
-    if value is None:
-        return None
-    single = [f"--k{i}{j}" for i in (1, 2) for j in (1, 2, 3) if opts.get(f"k{i}{j}") is not None]
-    if single:
-        raise UsageError(f"gains: give --gains or {', '.join(single)}, not both")
-    if isinstance(value, list):  # a TOML list, flat or as two rows
-        flat = [x for row in value for x in (row if isinstance(row, list) else [row])]
-        value = ",".join(str(x) for x in flat)
-    k = floats(str(value).replace("[", " ").replace("]", " "), 6, "gains")
-    return [k[:3], k[3:]]
-
-
 def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast simulate``: 0, or an exception that :func:`main` reports in one line."""
     from .. import simulate
 
     opts = command_options(args, args.config_keys)
-    given = _gains(opts)
+    gains = gains_from(opts)
     opts = {k: (v if v is not None else _SIMULATE_DEFAULTS.get(k)) for k, v in opts.items()}
     ref = reference_from(opts)
     robot = robot_from(opts)
-    try:
-        gains = given or [[float(opts[f"k{i}{j}"]) for j in (1, 2, 3)] for i in (1, 2)]
-    except (TypeError, ValueError):
-        raise UsageError("gains: k11..k23 must be numbers") from None
     poses = _poses(opts["pose"])
     law = law_from(opts)
     seed = opts["seed"]
