@@ -3,6 +3,7 @@ the same result on a Dask cluster, a table on the held-out scenarios, clear erro
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -292,6 +293,15 @@ def test_the_picture_s_subtitle_gives_the_limits_and_the_speed_as_the_map_s_does
     assert "robot without limits" in cli.tune.subtitle(REF, None, None, None)
     texts = [t.get_text() for t in tune_figure(result, subtitle=sub).texts]
     assert sub in texts
+    # The scenarios, worded as the map words them: a noisy tune says its noise.
+    noise = dataclasses.asdict(w.Noise(pose_std=(0.01, 0.01, 0.005), slip_std=0.02))
+    scen = {"init_spread": [0.2, 0.2, 0.5], "noise": noise, "seed": 3}
+    last = cli.tune.subtitle(REF, ROBOT, None, SPREAD, scen).split("\n")[-1]
+    assert last == ("initial errors within ±0.2 m, ±0.2 m, ±0.5 rad, noise pose_std "
+                    "0.01,0.01,0.005, slip_std 0.02, seed 3")  # fmt: skip
+    noisy = w.run_sweep(REF, [1.0, 2.0], [1.0, 2.0], samples=2, robot=ROBOT, seed=3,
+                        noise=w.Noise(pose_std=(0.01, 0.01, 0.005), slip_std=0.02))  # fmt: skip
+    assert map_subtitle(noisy.attrs).split("\n")[-1] == "2 scenarios per cell, " + last
 
 
 def test_cli_tunes_a_peer_law_s_constants(tmp_path: Path) -> None:

@@ -189,26 +189,32 @@ def map_subtitle(attrs: Any) -> str:
         fixed = {k: v for k, v in own.items() if not (isinstance(axes, list) and k in axes)}
         extra = f" ({', '.join(f'{k}={_g(v)}' for k, v in fixed.items())})" if fixed else ""
         parts.append(f"law {law.get('name')}{extra}")
+    per_cell = f"{int(attrs['samples'])} scenarios per cell" if "samples" in attrs else ""
+    scen = ", ".join(x for x in (per_cell, scenario_text(attrs)) if x)
+    return "\n".join(line for line in (" · ".join(parts), plant, scen) if line)
+
+
+def scenario_text(attrs: Any) -> str:
+    """``initial errors within ±.., noise .., seed ..`` from a map's (or a tune's) attributes
+    ``init_spread``, ``noise`` and ``seed``; the noise only where some of it is on."""
     scen = []
-    if "samples" in attrs:
-        scen.append(f"{int(attrs['samples'])} scenarios per cell")
     spread = _attr(attrs, "init_spread")
     if isinstance(spread, list) and len(spread) == 3:
         scen.append(f"initial errors within ±{_g(spread[0])} m, ±{_g(spread[1])} m, "
                     f"±{_g(spread[2])} rad")  # fmt: skip
     noise = _attr(attrs, "noise")
     if isinstance(noise, dict):
+        # Lists from a map's JSON, tuples from a Noise's asdict (tune).
         on = [
-            f"{k} {v if not isinstance(v, list) else ','.join(_g(x) for x in v)}"
+            f"{k} {v if not isinstance(v, (list, tuple)) else ','.join(_g(x) for x in v)}"
             for k, v in noise.items()
-            if (any(v) if isinstance(v, list) else v)
+            if (any(v) if isinstance(v, (list, tuple)) else v)
         ]
         if on:
             scen.append("noise " + ", ".join(on))
     if "seed" in attrs:
         scen.append(f"seed {attrs['seed']}")
-    lines = [" · ".join(parts), plant, ", ".join(scen)]
-    return "\n".join(line for line in lines if line)
+    return ", ".join(scen)
 
 
 def plot_map(

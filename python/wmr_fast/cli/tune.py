@@ -155,7 +155,9 @@ def run(args: argparse.Namespace) -> int:
     }
     try:
         atomic_write_bytes(out / "tuned.json", json.dumps(json_safe(doc), indent=2).encode())
-        plot_tune(r, out / ".tune.tmp.png", subtitle=subtitle(ref, robot, plant, spread))
+        scenarios = {"init_spread": doc["init_spread"], "noise": doc["noise"], "seed": seed}
+        text = subtitle(ref, robot, plant, spread, scenarios)
+        plot_tune(r, out / ".tune.tmp.png", subtitle=text)
         (out / ".tune.tmp.png").replace(out / "tune.png")
     except OSError as exc:
         raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
@@ -178,16 +180,20 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def subtitle(ref: Any, robot: Any, plant: Any, spread: Any) -> str:
+def subtitle(
+    ref: Any, robot: Any, plant: Any, spread: Any, scenarios: dict[str, Any] | None = None
+) -> str:
     """The reference (with its peak speed) and the robot's limits as the map's subtitle gives
-    them, and the plant on a line of its own."""
+    them, the plant on a line of its own, and the scenarios' initial errors, noise and seed
+    (``scenarios``: ``init_spread``, ``noise``, ``seed``) on another."""
     import numpy as np
 
-    from ..plot import plant_text, reference_text, robot_text
+    from ..plot import plant_text, reference_text, robot_text, scenario_text
     from ..sweep import _plant_state, _reference_state, _robot_state
 
     speed = float(np.abs(ref.v).max())
     line = f"{reference_text(_reference_state(ref), speed)} · {robot_text(_robot_state(robot))}"
     state = _plant_state(plant, spread)
     plant_line = plant_text({"plant": state}) if state is not None else ""
-    return "\n".join(p for p in (line, plant_line) if p)
+    scen = scenario_text(scenarios) if scenarios else ""
+    return "\n".join(p for p in (line, plant_line, scen) if p)
