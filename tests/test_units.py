@@ -35,6 +35,18 @@ def test_degrees_in_a_reference_heading_and_the_spread() -> None:
         w.run_sweep(REF, [1.0], [2.0], samples=2, init_spread=(0.1, 0.1, 30.0))
 
 
+def test_degrees_in_a_waypoint_heading() -> None:
+    # 90 rad is 2.04 rad modulo 2 pi: a path that turns by 117 degrees, not 90, without a word.
+    ref = w.Reference.from_waypoints([[0, 0, 0], [4, 0, 0], [6, 1.5, 90]], v_max=1.5, a_max=1.0)
+    with pytest.warns(w.UnitWarning, match=r"waypoint 2's heading 90 rad is beyond 2 pi.*degrees"):
+        w.simulate(ref, K, [0.0, 0.0, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ok = w.Reference.from_waypoints([[0, 0, 0], [4, 0, 0], [6, 1.5, 1.57]], v_max=1.5,
+                                        a_max=1.0)  # fmt: skip
+        w.simulate(ok, K, [0.0, 0.0, 0.0])
+
+
 def test_millimetres_for_the_wheel_base() -> None:
     with pytest.warns(w.UnitWarning, match=r"wheel_base = 160 m is over 5 m.*millimetres"):
         w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot(wheel_base=160.0))

@@ -74,6 +74,17 @@ def _reference(ref: Any, stacklevel: int) -> None:
             "radians (degrees?)",
             stacklevel,
         )
+    # A waypoint's heading enters the spline as cos/sin: degrees give another path, silently.
+    origin = ref.origin or {}
+    rows = origin.get("waypoints") if origin.get("from") == "waypoints" else None
+    if rows and len(rows[0]) == 3:
+        i = max(range(len(rows)), key=lambda j: abs(rows[j][2]))
+        if abs(rows[i][2]) > LIMITS["angle"]:
+            _warn(
+                f"reference: waypoint {i}'s heading {rows[i][2]:g} rad is beyond 2 pi; angles "
+                "are in radians (degrees?)",
+                stacklevel,
+            )
     th = float(np.abs(ref.theta).max())
     if th > LIMITS["angle"]:
         _warn(
