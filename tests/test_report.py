@@ -39,7 +39,7 @@ def test_the_page_is_self_contained(sweep_dir: Path, capsys: pytest.CaptureFixtu
     # Nothing is fetched from elsewhere.
     assert not re.search(r'(src|href)="(?!data:)', page)
     assert "<h2>Best gains</h2>" in page and "K = [[" in page
-    assert "wmr-fast simulate --k11 " in page and "w.simulate(ref, K" in page
+    assert "wmr-fast simulate --gains " in page and "w.simulate(ref, K" in page
     assert "The 10 best cells" in page and "worst scenarios" in page
     assert page.count("<tr") >= 10
 
@@ -113,3 +113,61 @@ def test_the_page_renders_in_a_headless_browser(sweep_dir: Path, tmp_path: Path)
     # The map (viridis yellow of converged cells) is drawn, in the upper part of the page.
     yellow = (img[..., 0] > 200) & (img[..., 1] > 200) & (img[..., 2] < 80)
     assert yellow.sum() > 1000
+
+
+def _snippets(page: str) -> list[str]:
+    import html
+
+    return [html.unescape(s) for s in re.findall(r"<pre>(.*?)</pre>", page, re.S)]
+
+
+def test_the_pasted_lines_rerun_the_worst_scenario(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The report's Python lines and its command line (with its reference.toml) run the map's
+    own case: a waypoint path timed for the map's robot, the worst scenario's pose, to the bit.
+    Before, the command line ran the figure-eight on the small robot whatever the map was."""
+    import shlex
+
+    toml = tmp_path / "aisle.toml"
+    toml.write_text(
+        "[reference]\nwaypoints = [[0, 0, 0], [4, 0, 0], [6, 1.5, 1.5708], [4, 3, 3.1416]]\n"
+        "v_max = 1.5\na_max = 1.0\ncentripetal_max = 0.8\nts = 0.02\nuse_robot = true\n"
+        "continuous_curvature = true\n"
+    )
+    robot = ["--wheel-base", "0.43", "--wheel-speed-max", "2", "--w-max", "4", "--a-max", "2"]
+    out = tmp_path / "o"
+    argv = ["sweep", "--reference", str(toml), *robot, "--k11", "0.5:20:3", "--k23", "1:20:3",
+            "--samples", "6", "--threads", "1", "--out", str(out), "--no-progress"]  # fmt: skip
+    assert cli.main(argv) == 0
+    page = build_report(out)
+    snippets = _snippets(page)
+    py = next(s for s in snippets if s.startswith("import wmr_fast"))
+    ref_toml = next(s for s in snippets if s.startswith("[reference]"))
+    line = next(s for s in snippets if s.startswith("wmr-fast simulate"))
+    assert "--reference reference.toml" in line and "# add" not in line
+    # The Python lines, run as pasted.
+    space: dict[str, object] = {}
+    exec(py, space)  # noqa: S102 (the report's own text)
+    r = space["r"]
+    inp = _inputs(MapData.from_netcdf(out / "map.nc"))
+    assert space["ref"] == inp["reference"] and space["robot"] == inp["robot"]
+    worst = re.search(r"<tr><td>(\d+)</td><td>([^<]*)</td><td>([^<]*)</td>", page)
+    assert worst is not None
+    assert f"{r.ise[0]:.4g}" == worst.group(3)  # type: ignore[attr-defined]
+    # The command line, run where reference.toml was saved.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "reference.toml").write_text(ref_toml)
+    capsys.readouterr()
+    assert cli.main(shlex.split(line)[1:]) == 0
+    printed = capsys.readouterr().out
+    assert f"ise={r.ise[0]:.6g} " in printed, printed  # type: ignore[attr-defined]
+
+
+def test_a_built_in_shape_and_noise_are_in_the_pasted_lines(sweep_dir: Path) -> None:
+    snippets = _snippets(build_report(sweep_dir))
+    line = next(s for s in snippets if s.startswith("wmr-fast simulate"))
+    assert "--reference figure-eight" in line and "--duration 6" in line and "# add" not in line
+    assert "--slip 0.02 --seed 0" in line and "--wheel-base 0.16" in line
+    py = next(s for s in snippets if s.startswith("import wmr_fast"))
+    assert "w.Reference.figure_eight(" in py and "noise=w.Noise(" in py

@@ -117,34 +117,25 @@ def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[
 def _python_snippet(
     inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any = None
 ) -> str:
-    ref = inputs["reference"]
-    params = dict(ref.params)
-    kw: dict[str, Any] = {"ts": ref.ts, "duration": round(ref.steps * ref.ts, 9)}
-    if ref.kind == "figure_eight":
-        kw |= {"center": (params["center_x"], params["center_y"]),
-               "amplitude": (params["amplitude_x"], params["amplitude_y"]),
-               "period": params["period"]}  # fmt: skip
-    elif ref.kind == "circle":
-        kw |= {"center": (params["center_x"], params["center_y"]), "radius": params["radius"],
-               "period": params["period"]}  # fmt: skip
-    elif ref.kind == "line":
-        kw |= {"start": (params["start_x"], params["start_y"]), "heading": params["heading"],
-               "speed": params["speed"]}  # fmt: skip
-    if ref.direction == -1:
-        kw["direction"] = -1
-    args = ", ".join(f"{k}={v!r}" for k, v in kw.items())
-    make = f"w.Reference.{ref.kind}({args})" if ref.kind != "samples" else "...  # your samples"
-    robot = inputs["robot"]
-    law = inputs["law"]
-    k = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
+    from .config import Criteria
+    from .recipe import law_python, reference_python, robot_python
+
+    ref = reference_python(inputs["reference"])
+    k = "[" + ", ".join("[" + ", ".join(repr(float(x)) for x in row) + "]" for row in gains) + "]"
+    noise, criteria = inputs["noise"], inputs["criteria"]
+    extra = "" if plant is None else ", plant=plant"
+    if not noise.is_off:
+        extra += f", noise=w.{noise!r}, seed={inputs['seed']}"
+    if criteria != Criteria():
+        extra += f", criteria=w.{criteria!r}"
     lines = [
         "import wmr_fast as w",
         "",
         f"K = {k}",
-        f"ref = {make}",
-        f"robot = w.{robot!r}" if robot is not None else "robot = None  # no limits",
-        f"r = w.simulate(ref, K, [{', '.join(f'{x:.6g}' for x in pose)}], robot=robot, "
-        f"law={law.name!r}, record=True{'' if plant is None else ', plant=plant'})",
+        f"ref = {ref}" if ref else "ref = ...  # the sweep's reference (no recipe rebuilds it)",
+        f"robot = {robot_python(inputs['robot'])}",
+        f"r = w.simulate(ref, K, [{', '.join(repr(float(x)) for x in pose)}], robot=robot, "
+        f"law={law_python(inputs['law'])}, record=True{extra})",
     ]
     if plant is not None:  # the scenario's robot (delay, wheel-base and wheel scales)
         lines.insert(
@@ -155,41 +146,52 @@ def _python_snippet(
     return "\n".join(lines).replace("math.inf", "float('inf')")
 
 
-def _plant_flags(plant: Any) -> list[str]:
-    """The simulate flags of a map's ``plant`` attribute (fixed values or spreads)."""
-    if not isinstance(plant, dict) or plant.get("kind") not in ("fixed", "spread"):
+def _plant_flags(row: Any) -> list[str]:
+    """The simulate flags of one scenario's robot, a row ``(delay, wheel-base scale, right and
+    left wheel scales)`` of a map's plant table (the Python lines' ``plant``)."""
+    if row is None:
         return []
-
-    def text(x: Any) -> str:
-        return (
-            f"{x[0]:.6g}:{x[1]:.6g}"
-            if isinstance(x, list) and x[0] != x[1]
-            else (f"{(x[0] if isinstance(x, list) else x):.6g}")
-        )
-
     out = []
-    if plant["delay_steps"] not in (0, [0, 0]):
-        out.append(f"--delay {text(plant['delay_steps'])}")
-    if plant["wheel_base_scale"] not in (1.0, [1.0, 1.0]):
-        out.append(f"--wheel-base-scale {text(plant['wheel_base_scale'])}")
-    ws = plant["wheel_scale"]
-    if ws != [1.0, 1.0]:
-        fixed = plant["kind"] == "fixed"
-        out.append(f"--wheel-scale {f'{ws[0]:.6g},{ws[1]:.6g}' if fixed else text(ws)}")
+    if int(row[0]) != 0:
+        out.append(f"--delay {int(row[0])}")
+    if float(row[1]) != 1.0:
+        out.append(f"--wheel-base-scale {float(row[1])!r}")
+    if (float(row[2]), float(row[3])) != (1.0, 1.0):
+        out.append(f"--wheel-scale {float(row[2])!r},{float(row[3])!r}")
     return out
 
 
-def _cli_snippet(inputs: dict[str, Any], gains: list[list[float]], plant: Any = None) -> str:
-    names = ("k11", "k12", "k13", "k21", "k22", "k23")
-    flat = [x for row in gains for x in row]
-    parts = ["wmr-fast simulate", *(f"--{n} {x:.6g}" for n, x in zip(names, flat, strict=True))]
-    law = inputs["law"].name
-    if law != "linear":
-        parts.append(f"--law {law}")
-    if inputs["robot"] is None:
-        parts.append("--no-limits")
+def _cli_snippet(
+    inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any = None
+) -> tuple[str, str | None]:
+    """The ``wmr-fast simulate`` line of the worst scenario, and the ``reference.toml`` it
+    names (or None); the reference and robot flags only where they rebuild the map's own."""
+    from .recipe import law_flags, reference_cli, robot_flags
+
+    k = ", ".join("[" + ", ".join(f"{float(x)!r}" for x in row) + "]" for row in gains)
+    parts = ["wmr-fast simulate", f'--gains "[{k}]"']
+    recipe = reference_cli(inputs["reference"], inputs["robot"])
+    toml = None
+    if recipe is not None:
+        parts += recipe[0]
+        toml = recipe[1]
+    parts += robot_flags(inputs["robot"]) or []
+    parts.append(f"--pose={','.join(repr(float(x)) for x in pose)}")
+    parts += law_flags(inputs["law"])
+    noise = inputs["noise"]
+    if not noise.is_off:
+        if any(noise.pose_std):
+            parts.append(f"--pose-noise {','.join(repr(float(x)) for x in noise.pose_std)}")
+        if noise.slip_std:
+            parts.append(f"--slip {noise.slip_std!r}")
+        if noise.lag_tau:
+            parts.append(f"--lag {noise.lag_tau!r}")
+        parts.append(f"--seed {inputs['seed']}")
     parts += _plant_flags(plant)
-    return " ".join(parts) + " --out run"
+    line = " ".join(parts) + " --out run"
+    if recipe is None:
+        line += "  # add the sweep's --reference and robot flags: no flags rebuild this map's"
+    return line, toml
 
 
 _CSS = """
@@ -277,6 +279,21 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     # That scenario's robot, when the map has a plant.
     plant0 = None if m.plant is None else m.plant[int(worst[0]) if len(worst) else 0]
     k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
+    cli_line, toml = _cli_snippet(inputs, gains, pose0, plant0)
+    cli_html = (
+        [
+            "<p>or the command line, with this saved as <code>reference.toml</code>:</p>",
+            f"<pre>{html.escape(toml)}</pre>",
+        ]
+        if toml
+        else ["<p>or the command line:</p>"]
+    ) + [f"<pre>{html.escape(cli_line)}</pre>"]
+    if not inputs["noise"].is_off:
+        cli_html.append(
+            "<p>With noise, one rollout draws the noise of a simulation's rollout 0, not that of "
+            "the map's scenario: its numbers differ from the table's (the distribution is the "
+            "same).</p>"
+        )
     timings = summary.get("timings", {})
     title = "wmr_fast stability map report"
     top = _top_cells(m, TOP_CELLS, weight)
@@ -290,7 +307,8 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         f"{html.escape(gain_unit(xn))}, {yn} ∈ [{_num(m.y[0])}, {_num(m.y[-1])}] "
         f"{html.escape(gain_unit(yn))} · from {html.escape(str(folder))}</p>",
         "<h2>Best gains</h2>",
-        f"<p>Lexicographic score: {html.escape(summary.get('score', ''))}. The best cell "
+        # The summary's score reads "lexicographic: max converged_fraction, then ...".
+        f"<p>Score, {html.escape(summary.get('score', ''))}. The best cell "
         f"converged in <b>{100 * best['converged_fraction']:.0f}%</b> of its scenarios "
         f"(ISE median {_num(best['ise_median'])}, p95 {_num(best['ise_p95'])} m² s; settling "
         f"median {_num(best['settling_time_median'])} s; saturated in "
@@ -301,8 +319,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         warn_html,
         "<p>Ready to paste (Python, one of the worst scenarios):</p>",
         f"<pre>{html.escape(_python_snippet(inputs, gains, pose0, plant0))}</pre>",
-        "<p>or the command line:</p>",
-        f"<pre>{html.escape(_cli_snippet(inputs, gains, _attr(m.attrs, 'plant')))}</pre>",
+        *cli_html,
         "<h2>The map</h2>",
         f'<img alt="stability map" src="data:image/png;base64,{map_png}">',
         "<h2>The best cell's worst scenarios</h2>",
