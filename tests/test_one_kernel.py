@@ -61,6 +61,23 @@ def test_noise_of_zeros_is_no_noise_to_the_bit() -> None:
     assert _bits(none) == _bits(zero)
 
 
+def test_first_sample_reruns_one_rollout_of_a_noisy_batch() -> None:
+    noise = w.Noise(pose_std=(0.01, 0.01, 0.02), slip_std=0.03, lag_tau=0.05)
+    p = _poses(40)
+    whole = w.simulate(REF, K, p, robot=w.Robot.small(), noise=noise, seed=3)
+    for s in (0, 5, 39):
+        one = w.simulate(REF, K, p[s], robot=w.Robot.small(), noise=noise, seed=3, first_sample=s)
+        assert one.ise[0] == whole.ise[s]
+        assert np.array_equal(one.final_error[0], whole.final_error[s])
+    other = w.simulate(REF, K, p[5], robot=w.Robot.small(), noise=noise, seed=3, first_sample=6)
+    assert other.ise[0] != whole.ise[5]
+    for bad, err in (("1", TypeError), (True, TypeError), (-1, ValueError), (2**64, ValueError)):
+        with pytest.raises(err, match="first_sample"):
+            w.simulate(REF, K, p[0], noise=noise, first_sample=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="first_sample"):
+        w.simulate(REF, K, p, noise=noise, first_sample=2**64 - 3)
+
+
 def test_the_pose_noise_the_controller_sees_is_standard_normal() -> None:
     """The draws, recovered from the law: with pose noise on x alone, K = [[k11, 0, 0], [0, 0, 0]]
     and the robot on a reference at rest (v_r = w_r = 0, heading 0), the first command is

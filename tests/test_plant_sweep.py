@@ -5,6 +5,7 @@ cell, stored in map.nc beside ``initial_pose``, so that any cell re-runs to the 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -248,8 +249,10 @@ def test_cli_config_keys_and_did_you_mean(
     import html
 
     page = html.unescape((out / "report.html").read_text())
-    assert "plant = w.Plant(delay_steps=1, wheel_base_scale=" in page
-    assert "--delay 1 --wheel-base-scale 0.95:1.05 --out run" in page
+    scale = re.search(r"plant = w\.Plant\(delay_steps=1, wheel_base_scale=([^,]+),", page)
+    assert scale is not None and abs(float(scale.group(1)) - 1) <= 0.05
+    # The command line runs the same scenario's robot, not a new draw from the spread.
+    assert f"--delay 1 --wheel-base-scale {scale.group(1)} --out run" in page
     i = page.index("import wmr_fast as w")
     ns: dict[str, object] = {}
     exec(page[i : page.index("</pre>", i)].replace("math.inf", "float('inf')"), ns)

@@ -136,9 +136,12 @@ def test_the_pasted_lines_rerun_the_worst_scenario(
         "continuous_curvature = true\n"
     )
     robot = ["--wheel-base", "0.43", "--wheel-speed-max", "2", "--w-max", "4", "--a-max", "2"]
+    noisy = ["--pose-noise", "0.01,0.01,0.01", "--slip", "0.02", "--lag", "0.05", "--delay", "0:1",
+             "--seed", "7"]  # fmt: skip
     out = tmp_path / "o"
-    argv = ["sweep", "--reference", str(toml), *robot, "--k11", "0.5:20:3", "--k23", "1:20:3",
-            "--samples", "6", "--threads", "1", "--out", str(out), "--no-progress"]  # fmt: skip
+    grid = ["--k11", "0.5:20:3", "--k23", "1:20:3", "--samples", "6", "--threads", "1"]
+    argv = ["sweep", "--reference", str(toml), *robot, *noisy, *grid, "--out", str(out),
+            "--no-progress"]  # fmt: skip
     assert cli.main(argv) == 0
     page = build_report(out)
     snippets = _snippets(page)
@@ -150,11 +153,18 @@ def test_the_pasted_lines_rerun_the_worst_scenario(
     space: dict[str, object] = {}
     exec(py, space)  # noqa: S102 (the report's own text)
     r = space["r"]
-    inp = _inputs(MapData.from_netcdf(out / "map.nc"))
+    m = MapData.from_netcdf(out / "map.nc")
+    inp = _inputs(m)
     assert space["ref"] == inp["reference"] and space["robot"] == inp["robot"]
     worst = re.search(r"<tr><td>(\d+)</td><td>([^<]*)</td><td>([^<]*)</td>", page)
     assert worst is not None
-    assert f"{r.ise[0]:.4g}" == worst.group(3)  # type: ignore[attr-defined]
+    # The scenario as the map ran it, every scenario in one call: its noise streams, its robot.
+    s = int(worst.group(1))
+    cell = w.simulate(
+        inp["reference"], space["K"], m.initial_pose, robot=inp["robot"], noise=inp["noise"],
+        seed=inp["seed"], plant=w.Plant.from_table(m.plant),
+    )  # fmt: skip
+    assert r.ise[0] == cell.ise[s] and f"{cell.ise[s]:.4g}" == worst.group(3)  # type: ignore[attr-defined]
     # The command line, run where reference.toml was saved.
     monkeypatch.chdir(tmp_path)
     (tmp_path / "reference.toml").write_text(ref_toml)

@@ -5,6 +5,7 @@ and bad input gets a clear error."""
 
 from __future__ import annotations
 
+import html
 import json
 from pathlib import Path
 from typing import Any
@@ -269,7 +270,9 @@ def test_cli_axis_round_trip_summary_and_report(
     assert "k11" not in b
     page = build_report(out)
     assert "over k22 ∈" in page and "k22 [1/(m s)]" in page and "effort weight 0.25" in page
-    assert f"--k22 {b['k22']:.6g}" in page  # the CLI snippet carries the swept k22
+    # The CLI snippet carries the swept k22 (and every other gain).
+    gains = f"[[1.2, 0.0, 0.0], [0.0, {float(b['k22'])!r}, {float(b['k23'])!r}]]"
+    assert f'--gains "{gains}"' in html.unescape(page)
 
 
 def test_cli_axis_from_toml(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

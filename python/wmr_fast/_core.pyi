@@ -420,12 +420,14 @@ def simulate(
     seed: int = 0,
     record_limit: int | None = None,
     plant: npt.NDArray[np.float64] | None = None,
+    first_sample: int = 0,
 ) -> dict[str, npt.NDArray[Any]]:
     """The raw batch kernel behind :func:`wmr_fast.simulate`: gains ``(G, 6)`` and poses
     ``(P, 3)`` as contiguous float64. ``grid=True`` runs every gain row against every pose (rollout
-    ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast. ``plant``: ``(Q, 4)``
-    rows ``[delay_steps, wheel_base_scale, wheel_scale_right, wheel_scale_left]``, one shared or
-    one per rollout (per pose with ``grid=True``)."""
+    ``b`` is cell ``b // P``, sample ``b % P``); otherwise G and P broadcast, and rollout ``b`` is
+    sample ``first_sample + b``. ``plant``: ``(Q, 4)`` rows ``[delay_steps, wheel_base_scale,
+    wheel_scale_right, wheel_scale_left]``, one shared or one per rollout (per pose with
+    ``grid=True``)."""
 
 def release_record_memory() -> int:
     """Hands the memory of every record no array uses any more back to the OS; returns its

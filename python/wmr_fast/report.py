@@ -115,7 +115,7 @@ def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[
 
 
 def _python_snippet(
-    inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any = None
+    inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any, sample: int
 ) -> str:
     from .config import Criteria
     from .recipe import law_python, reference_python, robot_python
@@ -124,8 +124,8 @@ def _python_snippet(
     k = "[" + ", ".join("[" + ", ".join(repr(float(x)) for x in row) + "]" for row in gains) + "]"
     noise, criteria = inputs["noise"], inputs["criteria"]
     extra = "" if plant is None else ", plant=plant"
-    if not noise.is_off:
-        extra += f", noise=w.{noise!r}, seed={inputs['seed']}"
+    if not noise.is_off:  # the scenario's own noise streams: sample `sample`
+        extra += f", noise=w.{noise!r}, seed={inputs['seed']}, first_sample={sample}"
     if criteria != Criteria():
         extra += f", criteria=w.{criteria!r}"
     lines = [
@@ -162,7 +162,7 @@ def _plant_flags(row: Any) -> list[str]:
 
 
 def _cli_snippet(
-    inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any = None
+    inputs: dict[str, Any], gains: list[list[float]], pose: Any, plant: Any, sample: int
 ) -> tuple[str, str | None]:
     """The ``wmr-fast simulate`` line of the worst scenario, and the ``reference.toml`` it
     names (or None); the reference and robot flags only where they rebuild the map's own."""
@@ -186,7 +186,7 @@ def _cli_snippet(
             parts.append(f"--slip {noise.slip_std!r}")
         if noise.lag_tau:
             parts.append(f"--lag {noise.lag_tau!r}")
-        parts.append(f"--seed {inputs['seed']}")
+        parts.append(f"--seed {inputs['seed']} --first-sample {sample}")
     parts += _plant_flags(plant)
     line = " ".join(parts) + " --out run"
     if recipe is None:
@@ -275,11 +275,12 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         else '<div class="ok">The best cell converged in every scenario and lies inside the '
         "grid.</div>"
     )
-    pose0 = poses[int(worst[0])] if len(worst) else poses[0]
-    # That scenario's robot, when the map has a plant.
-    plant0 = None if m.plant is None else m.plant[int(worst[0]) if len(worst) else 0]
+    # The worst scenario: its pose, its robot when the map has a plant, its noise streams.
+    sample0 = int(worst[0]) if len(worst) else 0
+    pose0 = poses[sample0]
+    plant0 = None if m.plant is None else m.plant[sample0]
     k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
-    cli_line, toml = _cli_snippet(inputs, gains, pose0, plant0)
+    cli_line, toml = _cli_snippet(inputs, gains, pose0, plant0, sample0)
     cli_html = (
         [
             "<p>or the command line, with this saved as <code>reference.toml</code>:</p>",
@@ -288,12 +289,6 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         if toml
         else ["<p>or the command line:</p>"]
     ) + [f"<pre>{html.escape(cli_line)}</pre>"]
-    if not inputs["noise"].is_off:
-        cli_html.append(
-            "<p>With noise, one rollout draws the noise of a simulation's rollout 0, not that of "
-            "the map's scenario: its numbers differ from the table's (the distribution is the "
-            "same).</p>"
-        )
     timings = summary.get("timings", {})
     title = "wmr_fast stability map report"
     top = _top_cells(m, TOP_CELLS, weight)
@@ -317,8 +312,8 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         f"<b>{html.escape(inputs['law'].name)}</b>.</p>",
         f"<pre>K = {k_text}</pre>",
         warn_html,
-        "<p>Ready to paste (Python, one of the worst scenarios):</p>",
-        f"<pre>{html.escape(_python_snippet(inputs, gains, pose0, plant0))}</pre>",
+        f"<p>Ready to paste (Python): the worst scenario, {sample0}, as the map ran it.</p>",
+        f"<pre>{html.escape(_python_snippet(inputs, gains, pose0, plant0, sample0))}</pre>",
         *cli_html,
         "<h2>The map</h2>",
         f'<img alt="stability map" src="data:image/png;base64,{map_png}">',

@@ -152,6 +152,7 @@ def simulate(
     noise: Noise | None = None,
     seed: int = 0,
     plant: Plant | None = None,
+    first_sample: int = 0,
 ) -> SimulationResult:
     """Run B closed-loop rollouts along ``reference`` (``docs/MODEL.md``, "One control step").
 
@@ -177,8 +178,12 @@ def simulate(
     criteria
         Convergence and divergence criteria (:class:`wmr_fast.Criteria`).
     noise, seed
-        Disturbances (:class:`wmr_fast.Noise`), drawn from streams keyed by ``(seed, b)`` for
-        rollout ``b``.
+        Disturbances (:class:`wmr_fast.Noise`), drawn from streams keyed by
+        ``(seed, first_sample + b)`` for rollout ``b``.
+    first_sample
+        The sample (noise streams) of the first rollout. A sweep's scenario ``s`` is sample
+        ``s`` in every cell: ``simulate(ref, K, m.initial_pose[s], noise=..., seed=...,
+        first_sample=s)`` reruns it to the bit.
     plant
         The real robot against the controller's model (:class:`wmr_fast.Plant`): actuation
         delay and wheel-base and wheel-radius mismatch, shared or one per rollout; ``None`` is
@@ -203,6 +208,10 @@ def simulate(
     check_units(reference=ref, robot=opts["robot"], poses=p, noise=opts, stacklevel=2)
     warn_if_infeasible(ref, opts["robot"])
     table = plant_table(plant, ref, max(k.shape[0], p.shape[0]))
+    if isinstance(first_sample, bool) or not isinstance(first_sample, (int, np.integer)):
+        raise TypeError(f"first_sample: expected an int, got {type(first_sample).__name__}")
+    if not 0 <= first_sample < 2**64:
+        raise ValueError(f"first_sample: must be in [0, 2**64), got {first_sample}")
     out = _core.simulate(
         ref,
         k,
@@ -211,6 +220,7 @@ def simulate(
         threads=check_threads(threads),
         record_limit=memory_limit(),
         plant=table,
+        first_sample=int(first_sample),
         **opts,
     )
     return SimulationResult(**out)

@@ -261,8 +261,12 @@ pub struct Batch<'a> {
     /// Every gain against every pose (a tile of a map): rollout `b` runs `gains[b / S]` from
     /// `poses[b % S]` with `plants[b % S]` as sample `b % S`, `S = poses.len()` (common random
     /// numbers across cells). Otherwise `gains`, `poses` and `plants` each hold 1 or B entries
-    /// (one is broadcast), and rollout `b` is sample `b`.
+    /// (one is broadcast), and rollout `b` is sample `first_sample + b`.
     pub grid: bool,
+    /// The sample (noise streams) of the first rollout of a broadcast batch: a map's scenario
+    /// `s` is sample `s`, so a rollout from its pose with `first_sample = s` reruns it. 0 in a
+    /// grid.
+    pub first_sample: u64,
 }
 
 impl<'a> Batch<'a> {
@@ -273,6 +277,7 @@ impl<'a> Batch<'a> {
             poses,
             plants: &[],
             grid: false,
+            first_sample: 0,
         }
     }
 
@@ -287,6 +292,14 @@ impl<'a> Batch<'a> {
     /// The same batch with these plants.
     pub fn with_plants(self, plants: &'a [Plant]) -> Self {
         Self { plants, ..self }
+    }
+
+    /// The same batch, its rollout `b` sample `first_sample + b` (see [`Self::first_sample`]).
+    pub fn with_first_sample(self, first_sample: u64) -> Self {
+        Self {
+            first_sample,
+            ..self
+        }
     }
 }
 
@@ -330,6 +343,12 @@ impl Batch<'_> {
             ));
         }
         let b = g.max(p);
+        if self.first_sample.checked_add(b as u64).is_none() {
+            return Err(invalid(
+                "first_sample",
+                format!("{} + {b} rollouts overflows", self.first_sample),
+            ));
+        }
         if n > 1 && b > 1 && n != b {
             return Err(invalid(
                 "plant",
@@ -350,7 +369,7 @@ impl Batch<'_> {
             (
                 &gains[if gains.len() == 1 { 0 } else { b }],
                 poses[if poses.len() == 1 { 0 } else { b }],
-                b as u64,
+                self.first_sample + b as u64,
             )
         }
     }

@@ -42,6 +42,12 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     )
     add_noise_options(p)
     p.add_argument("--seed", type=int, help="seed of the noise streams (default 0)")
+    p.add_argument(
+        "--first-sample",
+        type=int,
+        help="the noise streams' sample of the first rollout (default 0); a sweep's scenario S "
+        "is sample S, so --pose of scenario S with --first-sample S reruns it",
+    )
     add_model_options(p)
     p.add_argument("--out", help="folder for rollout.png and rollout.csv (default: print only)")
     keys = {a.dest for a in p._actions if a.option_strings and a.dest not in ("help", "config")}
@@ -86,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         plant = Plant.from_table(spread.draw(seed, poses.shape[0]))
     r = simulate(
         ref, gains, poses, robot=robot, law=law, record=True, noise=noise_from(opts), seed=seed,
-        plant=plant,
+        plant=plant, first_sample=opts.get("first_sample") or 0,
     )  # fmt: skip
     print(f"reference  {ref.kind}, Ts={ref.ts} s, N={ref.steps}; robot {robot}")
     if plant is not None:

@@ -482,6 +482,45 @@ fn bits_do_not_depend_on_split_lane_threads_or_path() {
     }
 }
 
+/// One rollout with `first_sample = s` from rollout `s`'s gains and pose draws rollout `s`'s
+/// noise: it reruns it to the bit, on every path (a map's scenario is rerun the same way).
+#[test]
+fn first_sample_reruns_one_rollout_of_a_noisy_batch() {
+    let r = fig8();
+    let b = 70;
+    let (gains, poses) = random_batch(&r, b, 8.0, [0.2, 0.2, 0.5], 9);
+    let batch = Batch::broadcast(&gains, &poses);
+    for noise in noises() {
+        let cfg = Config {
+            robot: Robot::small(),
+            noise,
+            seed: 5,
+            ..Config::default()
+        };
+        let whole = bits(&fast(Path::detect(), &r, &cfg, &batch, b));
+        for s in [0, 1, 17, 64, 69] {
+            let one = Batch::broadcast(&gains[s..=s], &poses[s..=s]).with_first_sample(s as u64);
+            for path in Path::available() {
+                assert_eq!(
+                    bits(&fast(path, &r, &cfg, &one, 1))[0],
+                    whole[s],
+                    "{noise:?} {s}"
+                );
+            }
+        }
+        if noise.pose_std != [0.0; 3] || noise.slip_std > 0.0 {
+            // Another sample draws other noise.
+            let other = Batch::broadcast(&gains[17..=17], &poses[17..=17]).with_first_sample(18);
+            assert_ne!(
+                bits(&fast(Path::detect(), &r, &cfg, &other, 1))[0],
+                whole[17]
+            );
+        }
+    }
+    let far = Batch::broadcast(&gains, &poses).with_first_sample(u64::MAX - 3);
+    assert!(far.validate(r.steps()).is_err());
+}
+
 /// Plants of every kind (SPEC §9): delays 0–3, wheel-base and wheel-radius mismatch, shared or one
 /// per rollout, with the limits and the disturbances on — the lanes agree with the reference loop.
 #[test]

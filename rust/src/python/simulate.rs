@@ -106,7 +106,7 @@ fn config(
     q=Law::LTV_Q, r=Law::LTV_R,
     record=false, threads=None, grid=false, position_tol=0.02, heading_tol=0.05, window=1.0,
     divergence_bound=10.0, pose_std=(0.0, 0.0, 0.0), slip_std=0.0, lag_tau=0.0, seed=0,
-    record_limit=None, plant=None,
+    record_limit=None, plant=None, first_sample=0,
 ))]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -133,6 +133,7 @@ pub fn simulate<'py>(
     seed: u64,
     record_limit: Option<u128>,
     plant: Option<PyReadonlyArray2<'py, f64>>,
+    first_sample: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let reference = reference.inner.clone();
     let cfg = config(
@@ -145,10 +146,15 @@ pub fn simulate<'py>(
     let gains = gains_rows(slice2("gains", &gains, 6)?);
     let poses = pose_rows(slice2("initial_poses", &initial_poses, 3)?);
     let plants = plant_rows(plant.as_ref())?;
+    if grid && first_sample != 0 {
+        return Err(InputError::new_err(format!(
+            "first_sample: a grid's scenario s is always sample s, got first_sample={first_sample}"
+        )));
+    }
     let batch = if grid {
         Batch::grid(gains, poses)
     } else {
-        Batch::broadcast(gains, poses)
+        Batch::broadcast(gains, poses).with_first_sample(first_sample)
     }
     .with_plants(&plants);
     let b = engine::validate(
