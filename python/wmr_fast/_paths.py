@@ -50,9 +50,14 @@ def from_csv(
     wanted = [c for c in (t, x, y, theta) if c is not None]
     missing = [c for c in wanted if c not in header]
     if missing:
+        # Say how to name the log's own columns: from Python the column arguments, from the CLI
+        # a [reference] table (README, "Your own path").
         raise InputError(
             f"path: {name!r} line {header_line}: missing column(s) "
-            f"{', '.join(map(repr, missing))}; the header has {', '.join(map(repr, header))}"
+            f"{', '.join(map(repr, missing))}; the header has {', '.join(map(repr, header))}. "
+            "Name the log's columns: from_csv(path, t=..., x=..., y=..., theta=...), or on the "
+            'command line a TOML [reference] table with csv = "log.csv", t = "...", x = "...", '
+            'y = "..."'
         )
     idx = {c: header.index(c) for c in wanted}
     data = rows[1:]
