@@ -120,6 +120,19 @@ def test_analyze_sees_the_reference_sweep_and_simulate_see(
     assert radius[0] < 1 < radius[1], radius
     rc, out, err = run(capsys, "analyze", "--gains", "[[1.5, 0, 0], [0, 4, 6]]", "--json")
     assert rc == 0 and json.loads(out)["gains"] == [[1.5, 0, 0], [0, 4, 6]], err
+    # The same from a --config file (a sweep's or simulate's keys), the flags winning.
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text('gains = [[1.5, 0, 0], [0, 4, 6]]\ndelay = 1\nts = 0.02\nlaw = "nonlinear"\n')
+    rc, out, err = run(capsys, "analyze", "--config", str(cfg), "--json", "--delay", "2")
+    r = json.loads(out)
+    assert rc == 0 and r["gains"] == [[1.5, 0, 0], [0, 4, 6]] and r["delay_steps"] == 2, err
+    assert r["law"] == "nonlinear" and r["reference"]["ts"] == 0.02
+    cfg.write_text("delay = 1.5\n")
+    rc, _, err = run(capsys, "analyze", "--config", str(cfg))
+    assert rc == 2 and "delay: expected a whole number" in err
+    cfg.write_text("json = true\n")
+    rc, _, err = run(capsys, "analyze", "--config", str(cfg))
+    assert rc == 2 and "unknown key(s) json" in err
 
 
 def test_origin_of_csv_and_pickled_references(tmp_path: Path) -> None:

@@ -9,10 +9,11 @@ from .options import (
     add_gain_options,
     add_path_options,
     add_robot_options,
+    command_options,
     gains_from,
     reference_from,
 )
-from .parser import Parser
+from .parser import Parser, UsageError
 
 
 def add(sub: argparse._SubParsersAction[Parser]) -> None:
@@ -20,7 +21,10 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     p = sub.add_parser(
         "analyze",
         help="linear analysis: controllability, frozen poles, the paper's rule, exact verdicts",
+        description="Every flag but --json may also come from --config FILE.toml (keys named "
+        "like the flags, with underscores); flags win.",
     )
+    p.add_argument("--config", help="a TOML file of options")
     add_gain_options(p)
     g = p.add_argument_group("reference")
     add_path_options(g)
@@ -33,7 +37,6 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     p.add_argument(
         "--law",
         choices=("linear", "scheduled", "nonlinear"),
-        default="linear",
         help="control law (default linear)",
     )
     p.add_argument(
@@ -41,8 +44,9 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         action="store_true",
         help="print the results as JSON (an overflowed radius as Infinity, as Python writes it)",
     )
-    p.add_argument("--delay", type=int, default=0, help="actuation delay in steps (default 0)")
-    p.set_defaults(run=run)
+    p.add_argument("--delay", type=int, help="actuation delay in steps (default 0)")
+    keys = {a.dest for a in p._actions if a.option_strings} - {"help", "config", "json"}
+    p.set_defaults(run=run, config_keys=frozenset(keys))
 
 
 def _analysis(args: argparse.Namespace) -> dict[str, Any]:
@@ -50,14 +54,20 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
 
     from .. import analysis
 
-    opts = vars(args)
+    opts = command_options(args, args.config_keys)
     gains = gains_from(opts)
     ref = reference_from(opts)
+    law = opts["law"] or "linear"
+    if law not in ("linear", "scheduled", "nonlinear"):
+        raise UsageError(f"law: expected linear, scheduled or nonlinear, got {law!r}")
+    delay = opts["delay"] if opts["delay"] is not None else 0
+    if isinstance(delay, bool) or not isinstance(delay, int):
+        raise UsageError(f"delay: expected a whole number of steps, got {delay!r}")
     rank = analysis.controllability_rank(ref.v, ref.w)
-    frozen = analysis.frozen_poles(gains, ref, law=args.law)
-    paper = analysis.paper_criterion(gains, ref, law=args.law)
-    sampled = analysis.sampled_spectral_radius(gains, ref, law=args.law, delay_steps=args.delay)
-    floquet = None if ref.period is None else analysis.floquet_multipliers(gains, ref, law=args.law)
+    frozen = analysis.frozen_poles(gains, ref, law=law)
+    paper = analysis.paper_criterion(gains, ref, law=law)
+    sampled = analysis.sampled_spectral_radius(gains, ref, law=law, delay_steps=delay)
+    floquet = None if ref.period is None else analysis.floquet_multipliers(gains, ref, law=law)
     worst_bound = int(np.argmax(paper.bound))
     return {
         "reference": {
@@ -66,7 +76,7 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
             "steps": ref.steps,
             "period": ref.period,
         },
-        "law": args.law,
+        "law": law,
         "gains": gains,
         "controllability_rank": {"min": int(rank.min()), "max": int(rank.max())},
         "frozen": {
@@ -82,7 +92,7 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
         },
         "samples": len(ref),
         "sampled_spectral_radius": sampled,
-        "delay_steps": args.delay,
+        "delay_steps": delay,
         "floquet_multipliers": None
         if floquet is None
         else [{"re": float(z.real), "im": float(z.imag), "abs": float(abs(z))} for z in floquet],
