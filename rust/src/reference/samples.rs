@@ -209,6 +209,9 @@ impl Reference {
                 }
                 None if k < first => (rest_start, d * speed, 0.0),
                 None if k > last => (rest_end, d * speed, 0.0),
+                // Some speed is not finite: the check below reports the overflow (the stop test
+                // would look past the ends, since `first..=last` is then every sample).
+                None if overflow => feedforward(dx[k], dy[k], ddx[k], ddy[k], d),
                 None => {
                     // A stop lasts: two slow samples in a row. One alone between moving ones is
                     // the noise of a log that moves on (its heading is as noisy as its
@@ -461,6 +464,19 @@ mod tests {
         let x = t.iter().map(|&s| ((s - t0) * 0.5).cos()).collect();
         let y = t.iter().map(|&s| ((s - t0) * 0.5).sin()).collect();
         (t, x, y)
+    }
+
+    #[test]
+    fn an_overflow_from_rest_is_an_error_not_a_panic() {
+        // Found by the fuzz (tests/test_bad_input.py): a log at rest whose last y overflows its
+        // derivatives took every sample as moving, and the stop test then looked before the
+        // first (index usize::MAX).
+        let (t, x, y) = ([0.0, 1.0, 2.0, 3.0], [0.0; 4], [0.0, 0.0, 0.0, 1e308]);
+        for smooth in [0.0, 0.2] {
+            let opts = LogOptions { ts: None, smooth };
+            let e = Reference::from_log(&t, &x, &y, None, 1, opts).unwrap_err();
+            assert!(e.to_string().contains("overflow"), "{e}");
+        }
     }
 
     #[test]
