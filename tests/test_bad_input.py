@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -683,6 +683,14 @@ def sample_sets(draw: st.DrawFn) -> tuple[Any, Any, Any, Any]:
     direction=DIRECTIONS,
     with_arrays=st.booleans(),
     v=hostile_arrays(SAMPLE_SHAPES),
+)
+# Found by this fuzz in CI, 2026-12-21 (a Rust panic then): a log at rest whose derivatives
+# overflow.
+@example(
+    samples=(np.arange(4.0), np.zeros(4), np.array([0.0, 0.0, 0.0, 1e308]), None),
+    direction=1,
+    with_arrays=False,
+    v=np.array(["a", "b"]),
 )
 def test_fuzz_sampled_references(samples, direction, with_arrays, v) -> None:
     t, x, y, theta = samples
