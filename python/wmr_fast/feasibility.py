@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 from . import _core
 
@@ -134,8 +135,14 @@ def feasibility(reference: _core.Reference, robot: _core.Robot | None) -> Feasib
         robot = _core.Robot()
     if not isinstance(robot, _core.Robot):
         raise TypeError(f"robot: expected a wmr_fast.Robot or None, got {type(robot).__name__}")
-    peaks = {name: Peak(*rest) for name, *rest in _core.feasibility(reference, robot)}
-    return Feasibility(**peaks, cause=_waypoint_step(reference, peaks["wheel_acceleration"]))
+    return _from_core(reference, _core.feasibility(reference, robot))
+
+
+def _from_core(reference: _core.Reference, peaks: Any) -> Feasibility:
+    """The core's ``(name, ratio, time, need, limit)`` rows as a :class:`Feasibility`, with the
+    cause of a wheel-acceleration peak where it is known."""
+    found = {name: Peak(*rest) for name, *rest in peaks}
+    return Feasibility(**found, cause=_waypoint_step(reference, found["wheel_acceleration"]))
 
 
 # The last (reference, robot) pair found feasible: both are immutable, so a loop of calls on the
@@ -154,9 +161,7 @@ def warn_if_infeasible(
         return
     peaks = _core.feasibility(reference, robot)
     if any(ratio > 1.0 + WARN_TOLERANCE for _, ratio, *_ in peaks):
-        found = {name: Peak(*rest) for name, *rest in peaks}
-        cause = _waypoint_step(reference, found["wheel_acceleration"])
-        f = Feasibility(**found, cause=cause)
+        f = _from_core(reference, peaks)
         warnings.warn(f.message(), FeasibilityWarning, stacklevel=stacklevel)
     else:
         _feasible = (reference, robot)

@@ -132,11 +132,16 @@ def core_options(
         if not isinstance(noise, Noise):
             raise TypeError(f"noise: expected a Noise, got {type(noise).__name__}")
         fixed = _law_options(law, criteria, noise)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"seed: expected an int, got {type(seed).__name__}")
-    if not 0 <= seed < 2**64:
-        raise ValueError(f"seed: must be in [0, 2**64), got {seed}")
-    return {"robot": _check_robot(robot), **fixed, "seed": int(seed)}
+    return {"robot": _check_robot(robot), **fixed, "seed": _u64("seed", seed)}
+
+
+def _u64(name: str, x: Any) -> int:
+    """An int in ``[0, 2**64)`` (a seed, a sample index), checked."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)):
+        raise TypeError(f"{name}: expected an int, got {type(x).__name__}")
+    if not 0 <= x < 2**64:
+        raise ValueError(f"{name}: must be in [0, 2**64), got {x}")
+    return int(x)
 
 
 def simulate(
@@ -208,10 +213,6 @@ def simulate(
     check_units(reference=ref, robot=opts["robot"], poses=p, noise=opts, stacklevel=2)
     warn_if_infeasible(ref, opts["robot"])
     table = plant_table(plant, ref, max(k.shape[0], p.shape[0]))
-    if isinstance(first_sample, bool) or not isinstance(first_sample, (int, np.integer)):
-        raise TypeError(f"first_sample: expected an int, got {type(first_sample).__name__}")
-    if not 0 <= first_sample < 2**64:
-        raise ValueError(f"first_sample: must be in [0, 2**64), got {first_sample}")
     out = _core.simulate(
         ref,
         k,
@@ -220,7 +221,7 @@ def simulate(
         threads=check_threads(threads),
         record_limit=memory_limit(),
         plant=table,
-        first_sample=int(first_sample),
+        first_sample=_u64("first_sample", first_sample),
         **opts,
     )
     return SimulationResult(**out)

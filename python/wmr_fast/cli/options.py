@@ -52,10 +52,24 @@ def gains_from(opts: dict[str, Any]) -> list[list[float]]:
     single = [f"--{n}" for n in names if opts.get(n) is not None]
     if single:
         raise UsageError(f"gains: give --gains or {', '.join(single)}, not both")
-    if isinstance(value, list):  # a TOML list, flat or as two rows
+    return gain_rows(value, "gains")
+
+
+def gain_rows(value: Any, what: str) -> list[list[float]]:
+    """Six gains K11..K23 as two rows, from a TOML list (flat or two rows) or a string of six
+    numbers, bracketed as sweep and tune print K or not (``--gains``, ``--start``,
+    ``--base-gains``)."""
+    if isinstance(value, list):
         flat = [x for row in value for x in (row if isinstance(row, list) else [row])]
-        value = ",".join(str(x) for x in flat)
-    k = floats(str(value).replace("[", " ").replace("]", " "), 6, "gains")
+        text = ",".join(str(x) for x in flat)
+    else:
+        text = str(value).replace("[", " ").replace("]", " ")
+    try:
+        k = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        k = []
+    if len(k) != 6:
+        raise UsageError(f"{what}: expected 6 numbers, got {value!r}")
     return [k[:3], k[3:]]
 
 

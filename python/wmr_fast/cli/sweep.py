@@ -14,8 +14,8 @@ from .options import (
     client_from,
     command_options,
     effort_weight_from,
-    floats,
     format_gains,
+    gain_rows,
     grid,
     json_safe,
     law_from,
@@ -137,10 +137,7 @@ def run(args: argparse.Namespace) -> int:
         k23 = grid(opts["k23"] or DEFAULT_RANGE, True, "k23")
     weight = effort_weight_from(opts)
     base = opts["base_gains"]
-    base = [0, 0, 0, 0, 5, 0] if base is None else base
-    base = base if isinstance(base, list) else floats(base, 6, "base-gains")
-    if len(base) != 6:
-        raise UsageError(f"base-gains: expected 6 numbers, got {base!r}")
+    base = gain_rows([0, 0, 0, 0, 5, 0] if base is None else base, "base-gains")
 
     noise = noise_from(opts)
     ref = reference_from(opts)
@@ -162,7 +159,7 @@ def run(args: argparse.Namespace) -> int:
             effort_weight=weight,
             samples=opts["samples"] if opts["samples"] is not None else 128,
             seed=opts["seed"] if opts["seed"] is not None else 0,
-            base_gains=[base[:3], base[3:]],
+            base_gains=base,
             robot=robot,
             law=law_from(opts),
             init_spread=triple(opts, "init_spread", (0.2, 0.2, 0.5)),

@@ -12,8 +12,8 @@ from .options import (
     client_from,
     command_options,
     effort_weight_from,
-    floats,
     format_gains,
+    gain_rows,
     json_safe,
     law_from,
     noise_from,
@@ -100,12 +100,7 @@ def run(args: argparse.Namespace) -> int:
     from ..tune import tune
 
     opts = command_options(args, args.config_keys)
-    start = opts["start"]
-    if start is not None:
-        flat = start if isinstance(start, list) else floats(start, 6, "start")
-        if len(flat) != 6:
-            raise UsageError(f"start: expected 6 numbers, got {start!r}")
-        start = [flat[:3], flat[3:]]
+    start = None if opts["start"] is None else gain_rows(opts["start"], "start")
     weight = effort_weight_from(opts)
     ref = reference_from(opts)
     robot = robot_from(opts)
