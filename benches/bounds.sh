@@ -9,6 +9,8 @@
 # script checks out (a patch that does not apply stops it):
 #   ars      (default) the ARS kernel of 40ac092 on the AVX2 path (any x86-64 CPU with AVX2)
 #   17f09b1  the ChaCha8 kernel before it on the AVX-512 path (needs AVX-512)
+#   724877b  the kernel of 724877b (ARS-7 on VAES, the Ziggurat on AVX-512 gathers) on the
+#            AVX-512 path (needs AVX-512; measured on Zen 5)
 #
 #   SET=ars benches/bounds.sh [ROUNDS [PATCH ...]]   (default: 3 rounds of 5 repetitions, every
 #                                                     patch of the set; about 15 min on 2 cores)
@@ -19,7 +21,8 @@ set_name=${SET:-ars}
 case "$set_name" in
     ars) base=40ac092 path=avx2 flag=avx2 ;;
     17f09b1) base=17f09b1 path=avx512 flag=avx512f ;;
-    *) echo "bounds.sh: no set $set_name (ars, 17f09b1)" >&2; exit 2 ;;
+    724877b) base=724877b path=avx512 flag=avx512f ;;
+    *) echo "bounds.sh: no set $set_name (ars, 17f09b1, 724877b)" >&2; exit 2 ;;
 esac
 if ! grep -qw "$flag" /proc/cpuinfo; then
     echo "bounds.sh: this CPU has no $flag, the path set $set_name's patches change" >&2

@@ -244,14 +244,25 @@ pub(super) fn fast<const L: usize>(words: &[u32; L], out: &mut [f64; L], a: Affi
     rejected
 }
 
-/// [`fast`] for 16 lanes in AVX-512F, with its bits: the compiler's form of the loop reduced the
-/// rejection mask through vector ors and built the sign apart, at twice these instructions.
+/// [`fast`] for 16 lanes in AVX-512F, with its bits, the rejections as signs: lane `l`'s
+/// `signs[l]` is negative where [`fast`] would reject its word (bit `l` of its mask), and
+/// non-negative elsewhere. The test stays in vector registers: on Zen 5, taking a row's mask
+/// to a general register (by a mask compare and `kmovw`, by `vpmovq2m` or by `vmovmskpd`)
+/// while its gathers are in flight cost 7–8 ns a row of 16 normals in a loop of this form
+/// alone (14–15 ns a row against 6.7 without the test, 7.6 with the signs or-ed in a vector),
+/// so [`super::rng::fill`] tests a few rows' signs at once. In the kernel that gains 5–9 % with
+/// all three disturbances on (`benches/README.md`, Zen 5), not the 35 % a free fallback bounds.
 ///
 /// # Safety
 /// Only inside a function compiled for AVX-512F.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
+pub(super) unsafe fn fast_avx512(
+    words: &[u32; 16],
+    out: &mut [f64; 16],
+    a: Affine,
+    signs: &mut [i64; 16],
+) {
     use std::arch::x86_64::*;
     // SAFETY: the caller's AVX-512F; every load and store is of 64 bytes within its array, and
     // every gathered index is below LAYERS (masked).
@@ -263,16 +274,17 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affi
             _mm512_i32gather_epi64::<8>(_mm512_castsi512_si256(box_of), table),
             _mm512_i32gather_epi64::<8>(_mm512_extracti64x4_epi64::<1>(box_of), table),
         ];
-        // The threshold test, on all 16 lanes' u32: `w >> 20 ≥ K` rejects.
-        let k = _mm512_inserti64x4::<1>(
-            _mm512_castsi256_si512(_mm512_cvtepi64_epi32(entries[0])),
-            _mm512_cvtepi64_epi32(entries[1]),
-        );
-        let k = _mm512_and_si512(k, _mm512_set1_epi32(LOW as i32));
-        let rejected = _mm512_cmpge_epu32_mask(_mm512_srli_epi32::<20>(w), k);
         let halves = [_mm512_castsi512_si256(w), _mm512_extracti64x4_epi64::<1>(w)];
         for h in 0..2 {
             let t = _mm512_cvtepu32_epi64(halves[h]);
+            // The threshold test: `w >> 20 ≥ K` rejects, where `(K − 1) − (w >> 20)` is
+            // negative (both in [0, 4096), so the difference is exact).
+            let k = _mm512_and_si512(entries[h], _mm512_set1_epi64(LOW as i64));
+            let d = _mm512_sub_epi64(
+                _mm512_sub_epi64(k, _mm512_set1_epi64(1)),
+                _mm512_srli_epi64::<20>(t),
+            );
+            _mm512_storeu_si512(signs[8 * h..].as_mut_ptr().cast(), d);
             // 1 + u: m into the mantissa's bits 32–51, the half cell and the exponent of 1.
             let one_u = _mm512_ternarylogic_epi64::<0xea>(
                 _mm512_slli_epi64::<20>(t),
@@ -294,8 +306,17 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affi
             }
             _mm512_storeu_pd(out[8 * h..].as_mut_ptr(), n);
         }
-        u32::from(rejected)
     }
+}
+
+/// The lane mask of [`fast_avx512`]'s signs: bit `l` set where `signs[l]` is negative.
+#[inline(always)]
+pub(super) fn sign_mask(signs: &[i64; 16]) -> u32 {
+    let mut m = 0;
+    for l in 0..16 {
+        m |= u32::from(signs[l] < 0) << l;
+    }
+    m
 }
 
 /// [`fast`] for 16 lanes in AVX2, with its bits, four lanes to a register: the table entries by
@@ -380,6 +401,18 @@ pub(super) unsafe fn fast_avx2(words: &[u32; 16], out: &mut [f64; 16], a: Affine
 pub(super) fn rejected_fraction() -> f64 {
     let k: u64 = TABLES.fast.iter().map(|e| e & LOW).sum();
     1.0 - k as f64 / (4096.0 * LAYERS as f64)
+}
+
+/// The lanes [`fast`] rejects (bit `l` for lane `l`), from the words alone.
+#[inline(always)]
+pub(super) fn rejected(words: &[u32; 16]) -> u32 {
+    let mut m = 0;
+    for l in 0..16 {
+        let w = words[l];
+        let entry = TABLES.fast[(w & LAYER_MASK) as usize];
+        m |= u32::from((w >> 20) >= (entry as u32 & LOW as u32)) << l;
+    }
+    m
 }
 
 /// Whether [`fast`] accepts word `w`.
@@ -521,8 +554,10 @@ mod tests {
         }
         #[target_feature(enable = "avx512f")]
         fn avx512(w: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
+            let mut signs = [0; 16];
             // SAFETY: as above, for AVX-512F.
-            unsafe { fast_avx512(w, out, a) }
+            unsafe { fast_avx512(w, out, a, &mut signs) };
+            sign_mask(&signs)
         }
         let words = edge_words();
         let mut tested = 0;
@@ -543,6 +578,8 @@ mod tests {
             let a = affines[r % 3];
             let mut want = [0.0; 16];
             let rejected = fast(row, &mut want, a);
+            // The deferred test's masks, from the words alone.
+            assert_eq!(super::rejected(row), rejected, "{row:x?}");
             for (name, has) in [
                 ("avx2", is_x86_feature_detected!("avx2")),
                 ("avx512", is_x86_feature_detected!("avx512f")),
