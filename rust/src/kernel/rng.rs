@@ -36,13 +36,6 @@ use crate::scenario::Purpose;
 /// Steps of noise drawn per refill of a chunk: 3 blocks of pose noise (48 normals), 2 of slip.
 pub(super) const FILL: usize = 16;
 
-/// Rows of a block whose rejections [`fill`] tests at once where the fast form keeps them as
-/// signs (`Vector::DEFER`): 4 rows (64 words, 14 % of them with a rejection) measured best of
-/// 4, 8 and 16 on Zen 5 (all three disturbances 80.8, 80.5 and 77.0 M robot-steps/s against
-/// 74.0 with a test per row, best of four interleaved rounds; 60.7 against 57.8 in a slower
-/// hour).
-const ROWS: usize = 4;
-
 /// SplitMix64's increment.
 const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
 
@@ -133,33 +126,6 @@ pub(super) fn fill<V: Vector, const A: usize, const R: usize, const BLOCKS: usiz
     for b in 0..BLOCKS {
         let counter = BLOCKS as u64 * fill + b as u64;
         ars::block16(key.ars, counter, streams, &mut x);
-        if V::DEFER {
-            // [`ROWS`] rows' fast paths first, their rejections kept as signs in vector registers;
-            // then one test of them, and where it finds one, their masks from the words and
-            // the rows completed: the same normals (a lane's completion reads only its word and
-            // stream, and writes only its own normal).
-            for part in 0..16 / ROWS {
-                let mut any = [0i64; 16];
-                for i in ROWS * part..ROWS * (part + 1) {
-                    let j = 16 * b + i;
-                    let mut signs = [0; 16];
-                    V::ziggurat_signs(&x[i], &mut out[j / A][j % A], affine[j % A], &mut signs);
-                    for l in 0..16 {
-                        any[l] |= signs[l];
-                    }
-                }
-                if any.iter().any(|&s| s < 0) {
-                    for i in ROWS * part..ROWS * (part + 1) {
-                        let j = 16 * b + i;
-                        let rejected = ziggurat::rejected(&x[i]);
-                        let row = &mut out[j / A][j % A];
-                        let normal = 16 * counter + i as u64;
-                        complete(key, streams, normal, &x[i], rejected, row, affine[j % A]);
-                    }
-                }
-            }
-            continue;
-        }
         for i in 0..16 {
             let j = 16 * b + i;
             let out = &mut out[j / A][j % A];

@@ -73,22 +73,6 @@ pub(super) trait Vector:
     fn ziggurat(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
         super::ziggurat::fast(words, out, a)
     }
-
-    /// Whether [`super::rng::fill`] tests a block's rejections once, after its 16 rows, from
-    /// [`Self::ziggurat_signs`] (where taking each row's mask out of the vector registers
-    /// stalls: AVX-512, see [`super::ziggurat::fast_avx512`]), rather than each row's mask from
-    /// [`Self::ziggurat`] as it is made.
-    const DEFER: bool = false;
-
-    /// [`Self::ziggurat`] with the rejections as signs: `signs[l]` negative where lane `l` is
-    /// rejected.
-    #[inline(always)]
-    fn ziggurat_signs(words: &[u32; 16], out: &mut [f64; 16], a: Affine, signs: &mut [i64; 16]) {
-        let m = Self::ziggurat(words, out, a);
-        for (l, s) in signs.iter_mut().enumerate() {
-            *s = -i64::from((m >> l) & 1);
-        }
-    }
 }
 
 impl Vector for f64 {
@@ -462,22 +446,10 @@ mod x86 {
     impl Vector for Avx512 {
         type Mask = Avx512Mask;
         const WIDTH: usize = 8;
-        const DEFER: bool = true;
         #[inline(always)]
         fn ziggurat(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
-            let mut signs = [0; 16];
-            Self::ziggurat_signs(words, out, a, &mut signs);
-            super::super::ziggurat::sign_mask(&signs)
-        }
-        #[inline(always)]
-        fn ziggurat_signs(
-            words: &[u32; 16],
-            out: &mut [f64; 16],
-            a: Affine,
-            signs: &mut [i64; 16],
-        ) {
             // SAFETY: see the module comment.
-            unsafe { super::super::ziggurat::fast_avx512(words, out, a, signs) }
+            unsafe { super::super::ziggurat::fast_avx512(words, out, a) }
         }
         #[inline(always)]
         fn splat(x: f64) -> Self {
@@ -622,11 +594,6 @@ impl<V: Vector> Vector for Pair<V> {
     #[inline(always)]
     fn ziggurat(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
         V::ziggurat(words, out, a)
-    }
-    const DEFER: bool = V::DEFER;
-    #[inline(always)]
-    fn ziggurat_signs(words: &[u32; 16], out: &mut [f64; 16], a: Affine, signs: &mut [i64; 16]) {
-        V::ziggurat_signs(words, out, a, signs)
     }
     #[inline(always)]
     fn splat(x: f64) -> Self {

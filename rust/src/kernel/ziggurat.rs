@@ -131,6 +131,9 @@ struct Tables {
     /// Per box: its bottom `b_i` and its height `v/x_i`.
     bottom: [f64; LAYERS],
     height: [f64; LAYERS],
+    /// Per [`segment`]: the least `K_i` of its boxes, the AVX-512 form's test from the words
+    /// alone.
+    least: [u32; 32],
 }
 
 /// `x > 0` rounded up to a multiple of its 12 low mantissa bits' weight.
@@ -145,6 +148,7 @@ const fn tables() -> Tables {
         ratio: [0.0; LAYERS],
         bottom: [0.0; LAYERS],
         height: [0.0; LAYERS],
+        least: [LOW as u32 + 1; 32],
     };
     let mut bottom = 0.0;
     let mut i = 0;
@@ -171,10 +175,25 @@ const fn tables() -> Tables {
         t.fast[i] = width.to_bits() | (ratio * 4096.0) as u64;
         t.bottom[i] = bottom;
         t.height[i] = height;
+        let (k, s) = ((ratio * 4096.0) as u32, segment(i as u32));
+        if k < t.least[s] {
+            t.least[s] = k;
+        }
         bottom = top;
         i += 1;
     }
     t
+}
+
+/// Box `i`'s segment of the stack for the AVX-512 form's first test: its half (bottom or top)
+/// and the bit length of its distance `d` from that half's end box (`d = i` or `2047 − i`), 22
+/// segments on a log scale toward both ends, where the thresholds `K_i` change fastest. Their
+/// least `K` sends 0.290 % of words to the exact test, against the 0.241 % it rejects (runs of 4
+/// boxes: 0.375 %; of 16: 0.963 %).
+const fn segment(i: u32) -> usize {
+    let top = i >> (LAYER_BITS - 1);
+    let d = if top == 1 { LAYER_MASK - i } else { i };
+    (top * 11 + (32 - d.leading_zeros())) as usize
 }
 
 static TABLES: Tables = tables();
@@ -244,25 +263,19 @@ pub(super) fn fast<const L: usize>(words: &[u32; L], out: &mut [f64; L], a: Affi
     rejected
 }
 
-/// [`fast`] for 16 lanes in AVX-512F, with its bits, the rejections as signs: lane `l`'s
-/// `signs[l]` is negative where [`fast`] would reject its word (bit `l` of its mask), and
-/// non-negative elsewhere. The test stays in vector registers: on Zen 5, taking a row's mask
-/// to a general register (by a mask compare and `kmovw`, by `vpmovq2m` or by `vmovmskpd`)
-/// while its gathers are in flight cost 7–8 ns a row of 16 normals in a loop of this form
-/// alone (14–15 ns a row against 6.7 without the test, 7.6 with the signs or-ed in a vector),
-/// so [`super::rng::fill`] tests a few rows' signs at once. In the kernel that gains 5–9 % with
-/// all three disturbances on (`benches/README.md`, Zen 5), not the 35 % a free fallback bounds.
+/// [`fast`] for 16 lanes in AVX-512F, with its bits. The rejection test is made first from the
+/// words alone, against the least threshold of the box's [`segment`] (a register-held table,
+/// `vpermt2d`), and only the 4.5 % of rows with a lane beyond it are tested exactly, a lane at
+/// a time: on Zen 5, a mask made from the gathered entries and moved to a general register (by
+/// a mask compare and `kmovw`, by `vpmovq2m` or by `vmovmskpd`) cost 7–8 ns a row of 16
+/// normals in a loop of this form alone (14–15 ns against 6.7 without a test), a mask from the
+/// words alone 0.3 ns (`benches/README.md`, Zen 5).
 ///
 /// # Safety
 /// Only inside a function compiled for AVX-512F.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-pub(super) unsafe fn fast_avx512(
-    words: &[u32; 16],
-    out: &mut [f64; 16],
-    a: Affine,
-    signs: &mut [i64; 16],
-) {
+pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
     use std::arch::x86_64::*;
     // SAFETY: the caller's AVX-512F; every load and store is of 64 bytes within its array, and
     // every gathered index is below LAYERS (masked).
@@ -274,17 +287,41 @@ pub(super) unsafe fn fast_avx512(
             _mm512_i32gather_epi64::<8>(_mm512_castsi512_si256(box_of), table),
             _mm512_i32gather_epi64::<8>(_mm512_extracti64x4_epi64::<1>(box_of), table),
         ];
+        // The segment: the half's bit, and the bit length of the distance d from its end box
+        // (d = i XOR 2047 in the top half) from d's exponent as a float (exact, d < 2²⁴; 0 for
+        // d = 0, which max makes length 0).
+        let top = _mm512_srli_epi32::<{ LAYER_BITS - 1 }>(box_of);
+        let flip = _mm512_mullo_epi32(top, _mm512_set1_epi32(LAYER_MASK as i32));
+        let d = _mm512_xor_si512(box_of, flip);
+        let exponent = _mm512_srli_epi32::<23>(_mm512_castps_si512(_mm512_cvtepi32_ps(d)));
+        let length = _mm512_max_epi32(
+            _mm512_sub_epi32(exponent, _mm512_set1_epi32(126)),
+            _mm512_setzero_si512(),
+        );
+        let segment = _mm512_add_epi32(_mm512_mullo_epi32(top, _mm512_set1_epi32(11)), length);
+        let least = TABLES.least.as_ptr();
+        let least = _mm512_permutex2var_epi32(
+            _mm512_loadu_si512(least.cast()),
+            segment,
+            _mm512_loadu_si512(least.add(16).cast()),
+        );
+        let m = _mm512_srli_epi32::<20>(w);
+        let mut rejected = u32::from(_mm512_cmpge_epu32_mask(m, least));
+        if rejected != 0 {
+            // The exact test for the lanes beyond their segment's least threshold.
+            let mut beyond = rejected;
+            while beyond != 0 {
+                let l = beyond.trailing_zeros() as usize;
+                beyond &= beyond - 1;
+                let k = TABLES.fast[(words[l] & LAYER_MASK) as usize] & LOW;
+                if u64::from(words[l] >> 20) < k {
+                    rejected &= !(1 << l);
+                }
+            }
+        }
         let halves = [_mm512_castsi512_si256(w), _mm512_extracti64x4_epi64::<1>(w)];
         for h in 0..2 {
             let t = _mm512_cvtepu32_epi64(halves[h]);
-            // The threshold test: `w >> 20 ≥ K` rejects, where `(K − 1) − (w >> 20)` is
-            // negative (both in [0, 4096), so the difference is exact).
-            let k = _mm512_and_si512(entries[h], _mm512_set1_epi64(LOW as i64));
-            let d = _mm512_sub_epi64(
-                _mm512_sub_epi64(k, _mm512_set1_epi64(1)),
-                _mm512_srli_epi64::<20>(t),
-            );
-            _mm512_storeu_si512(signs[8 * h..].as_mut_ptr().cast(), d);
             // 1 + u: m into the mantissa's bits 32–51, the half cell and the exponent of 1.
             let one_u = _mm512_ternarylogic_epi64::<0xea>(
                 _mm512_slli_epi64::<20>(t),
@@ -306,17 +343,8 @@ pub(super) unsafe fn fast_avx512(
             }
             _mm512_storeu_pd(out[8 * h..].as_mut_ptr(), n);
         }
+        rejected
     }
-}
-
-/// The lane mask of [`fast_avx512`]'s signs: bit `l` set where `signs[l]` is negative.
-#[inline(always)]
-pub(super) fn sign_mask(signs: &[i64; 16]) -> u32 {
-    let mut m = 0;
-    for l in 0..16 {
-        m |= u32::from(signs[l] < 0) << l;
-    }
-    m
 }
 
 /// [`fast`] for 16 lanes in AVX2, with its bits, four lanes to a register: the table entries by
@@ -403,18 +431,6 @@ pub(super) fn rejected_fraction() -> f64 {
     1.0 - k as f64 / (4096.0 * LAYERS as f64)
 }
 
-/// The lanes [`fast`] rejects (bit `l` for lane `l`), from the words alone.
-#[inline(always)]
-pub(super) fn rejected(words: &[u32; 16]) -> u32 {
-    let mut m = 0;
-    for l in 0..16 {
-        let w = words[l];
-        let entry = TABLES.fast[(w & LAYER_MASK) as usize];
-        m |= u32::from((w >> 20) >= (entry as u32 & LOW as u32)) << l;
-    }
-    m
-}
-
 /// Whether [`fast`] accepts word `w`.
 #[cfg(test)]
 pub(super) fn accepted(w: u32) -> bool {
@@ -480,6 +496,28 @@ mod tests {
             "{} {integral}",
             tail_mass(R)
         );
+    }
+
+    #[test]
+    fn a_segments_least_threshold_bounds_its_boxes() {
+        // The AVX-512 form's first test may send a word to the exact test needlessly, never
+        // pass one that the exact test rejects: least K of a segment ≤ each box's K.
+        let t = &TABLES;
+        let mut sent = 0.0;
+        for i in 0..LAYERS {
+            let (k, s) = ((t.fast[i] & LOW) as u32, segment(i as u32));
+            assert!(s < 22, "box {i}: segment {s}");
+            assert!(t.least[s] <= k, "box {i}");
+            sent += f64::from(4096 - t.least[s]) / 4096.0;
+        }
+        // Where the segments' log scale puts them: 0.290 % of words, against 0.241 % rejected.
+        let sent = sent / LAYERS as f64;
+        assert!((0.0028..0.0030).contains(&sent), "{sent}");
+        assert_eq!(
+            [segment(0), segment(1), segment(2), segment(1023)],
+            [0, 1, 2, 10]
+        );
+        assert_eq!([segment(2047), segment(2046), segment(1024)], [11, 12, 21]);
     }
 
     #[test]
@@ -554,10 +592,8 @@ mod tests {
         }
         #[target_feature(enable = "avx512f")]
         fn avx512(w: &[u32; 16], out: &mut [f64; 16], a: Affine) -> u32 {
-            let mut signs = [0; 16];
             // SAFETY: as above, for AVX-512F.
-            unsafe { fast_avx512(w, out, a, &mut signs) };
-            sign_mask(&signs)
+            unsafe { fast_avx512(w, out, a) }
         }
         let words = edge_words();
         let mut tested = 0;
@@ -578,8 +614,6 @@ mod tests {
             let a = affines[r % 3];
             let mut want = [0.0; 16];
             let rejected = fast(row, &mut want, a);
-            // The deferred test's masks, from the words alone.
-            assert_eq!(super::rejected(row), rejected, "{row:x?}");
             for (name, has) in [
                 ("avx2", is_x86_feature_detected!("avx2")),
                 ("avx512", is_x86_feature_detected!("avx512f")),
