@@ -132,7 +132,8 @@ struct Tables {
     bottom: [f64; LAYERS],
     height: [f64; LAYERS],
     /// Per [`segment`]: the least `K_i` of its boxes, the AVX-512 form's test from the words
-    /// alone.
+    /// alone (32 entries: the two registers of one `vpermt2d`).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     least: [u32; 32],
 }
 
@@ -172,10 +173,11 @@ const fn tables() -> Tables {
         };
         let ratio = c / width;
         t.ratio[i] = ratio;
-        t.fast[i] = width.to_bits() | (ratio * 4096.0) as u64;
+        let k = (ratio * 4096.0) as u32;
+        t.fast[i] = width.to_bits() | k as u64;
         t.bottom[i] = bottom;
         t.height[i] = height;
-        let (k, s) = ((ratio * 4096.0) as u32, segment(i as u32));
+        let s = segment(i as u32);
         if k < t.least[s] {
             t.least[s] = k;
         }
@@ -186,14 +188,14 @@ const fn tables() -> Tables {
 }
 
 /// Box `i`'s segment of the stack for the AVX-512 form's first test: its half (bottom or top)
-/// and the bit length of its distance `d` from that half's end box (`d = i` or `2047 − i`), 22
-/// segments on a log scale toward both ends, where the thresholds `K_i` change fastest. Their
-/// least `K` sends 0.290 % of words to the exact test, against the 0.241 % it rejects (runs of 4
-/// boxes: 0.375 %; of 16: 0.963 %).
+/// and the bit length (0 to `LAYER_BITS − 1`) of its distance `d` from that half's end box
+/// (`d = i` or `2047 − i`): 22 segments on a log scale toward both ends, where the thresholds
+/// `K_i` change fastest. Their least `K` sends 0.290 % of words to the exact test, against the
+/// 0.241 % it rejects (runs of 4 boxes: 0.375 %; of 16: 0.963 %).
 const fn segment(i: u32) -> usize {
     let top = i >> (LAYER_BITS - 1);
     let d = if top == 1 { LAYER_MASK - i } else { i };
-    (top * 11 + (32 - d.leading_zeros())) as usize
+    (top * LAYER_BITS + (32 - d.leading_zeros())) as usize
 }
 
 static TABLES: Tables = tables();
@@ -258,9 +260,16 @@ pub(super) fn fast<const L: usize>(words: &[u32; L], out: &mut [f64; L], a: Affi
         let w = words[l];
         let entry = TABLES.fast[(w & LAYER_MASK) as usize];
         out[l] = a.apply(signed(uniform(w) * width(entry), w));
-        rejected |= u32::from((w >> 20) >= (entry as u32 & LOW as u32)) << l;
+        rejected |= u32::from(rejects(w, entry)) << l;
     }
     rejected
+}
+
+/// The fast test: word `w` of a box with table entry `entry` goes to [`slow`] where
+/// `w >> 20 ≥ K` (both below 2¹²).
+#[inline(always)]
+fn rejects(w: u32, entry: u64) -> bool {
+    (w >> 20) >= (entry as u32 & LOW as u32)
 }
 
 /// [`fast`] for 16 lanes in AVX-512F, with its bits. The rejection test is made first from the
@@ -298,7 +307,8 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affi
             _mm512_sub_epi32(exponent, _mm512_set1_epi32(126)),
             _mm512_setzero_si512(),
         );
-        let segment = _mm512_add_epi32(_mm512_mullo_epi32(top, _mm512_set1_epi32(11)), length);
+        let per_half = _mm512_set1_epi32(LAYER_BITS as i32);
+        let segment = _mm512_add_epi32(_mm512_mullo_epi32(top, per_half), length);
         let least = TABLES.least.as_ptr();
         let least = _mm512_permutex2var_epi32(
             _mm512_loadu_si512(least.cast()),
@@ -306,18 +316,14 @@ pub(super) unsafe fn fast_avx512(words: &[u32; 16], out: &mut [f64; 16], a: Affi
             _mm512_loadu_si512(least.add(16).cast()),
         );
         let m = _mm512_srli_epi32::<20>(w);
-        let mut rejected = u32::from(_mm512_cmpge_epu32_mask(m, least));
-        if rejected != 0 {
-            // The exact test for the lanes beyond their segment's least threshold.
-            let mut beyond = rejected;
-            while beyond != 0 {
-                let l = beyond.trailing_zeros() as usize;
-                beyond &= beyond - 1;
-                let k = TABLES.fast[(words[l] & LAYER_MASK) as usize] & LOW;
-                if u64::from(words[l] >> 20) < k {
-                    rejected &= !(1 << l);
-                }
-            }
+        // The exact test for the lanes beyond their segment's least threshold.
+        let mut rejected = 0;
+        let mut beyond = u32::from(_mm512_cmpge_epu32_mask(m, least));
+        while beyond != 0 {
+            let l = beyond.trailing_zeros();
+            beyond &= beyond - 1;
+            let w = words[l as usize];
+            rejected |= u32::from(rejects(w, TABLES.fast[(w & LAYER_MASK) as usize])) << l;
         }
         let halves = [_mm512_castsi512_si256(w), _mm512_extracti64x4_epi64::<1>(w)];
         for h in 0..2 {
