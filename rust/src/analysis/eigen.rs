@@ -2,7 +2,9 @@
 //! to sample along a reference, lane by lane), and Schur for the ill-conditioned products.
 
 use super::C64;
-use nalgebra::{DMatrix, Matrix3};
+use nalgebra::allocator::Allocator;
+use nalgebra::linalg::balancing::balance_parlett_reinsch;
+use nalgebra::{DMatrix, DefaultAllocator, DimDiff, DimSub, Matrix3, OMatrix, OVector, Schur, U1};
 
 /// `(a, b, c)` of the characteristic polynomial `λ³ + aλ² + bλ + c` of a 3×3 matrix.
 pub(super) fn charpoly(m: &Matrix3<f64>) -> (f64, f64, f64) {
@@ -243,20 +245,45 @@ pub fn eigenvalues3(m: &Matrix3<f64>) -> [C64; 3] {
     sorted(cubic_roots(a, b, c))
 }
 
-/// Eigenvalues of a 3×3 matrix by Schur (robust on the ill-conditioned products and monodromy
-/// matrices), or NaN where it is not finite or the iteration does not converge: nalgebra's
-/// unbounded Schur iteration never ends on NaN entries.
-pub(super) fn schur_eigenvalues(m: &Matrix3<f64>) -> [C64; 3] {
-    let nan = [C64::new(f64::NAN, f64::NAN); 3];
+/// Eigenvalues of a square matrix by Schur, or `None` where it is not finite or the iteration
+/// does not converge. As LAPACK's `dgeev` does, the matrix is balanced first (Parlett–Reinsch:
+/// a similarity by powers of two, so the eigenvalues are unchanged), after scaling its largest
+/// entry to about 1 (exact, and it keeps the balancing's squared norms in range); and where the
+/// iteration still does not converge it runs once more on the transpose. Unbalanced, nalgebra's
+/// iteration did not converge on a 7×7 product of a delayed sampled loop (the regression test
+/// `dense_radius_converges_on_an_unbalanced_product`), where NumPy's `eigvals` gives the answer.
+fn schur_eigenvalues_of<D>(mut m: OMatrix<f64, D, D>) -> Option<OVector<C64, D>>
+where
+    D: DimSub<U1>,
+    DefaultAllocator:
+        Allocator<D, DimDiff<D, U1>> + Allocator<DimDiff<D, U1>> + Allocator<D, D> + Allocator<D>,
+{
     if !m.iter().all(|x| x.is_finite()) {
-        return nan;
+        return None;
     }
-    match nalgebra::Schur::try_new(*m, f64::EPSILON, 10_000) {
-        Some(s) => {
-            let e = s.complex_eigenvalues();
-            [e[0], e[1], e[2]]
-        }
-        None => nan,
+    let max = m.amax();
+    // Within ±1000 both 2^e and 2^−e are normal, so the scaling is exact.
+    let e = if max > 0.0 {
+        (max.log2().round() as i32).clamp(-1000, 1000)
+    } else {
+        0
+    };
+    m *= 2f64.powi(-e);
+    balance_parlett_reinsch(&mut m);
+    // nalgebra's unbounded iteration (a limit of 0) never ends on some matrices: bounded.
+    let limit = 10_000 * m.nrows().max(1);
+    let schur = Schur::try_new(m.clone(), f64::EPSILON, limit)
+        .or_else(|| Schur::try_new(m.transpose(), f64::EPSILON, limit))?;
+    Some(schur.complex_eigenvalues().map(|z| z * 2f64.powi(e)))
+}
+
+/// Eigenvalues of a 3×3 matrix by Schur (robust on the ill-conditioned products and monodromy
+/// matrices, see [`schur_eigenvalues_of`]), or NaN where it is not finite or the iteration does
+/// not converge.
+pub(super) fn schur_eigenvalues(m: &Matrix3<f64>) -> [C64; 3] {
+    match schur_eigenvalues_of(*m) {
+        Some(e) => [e[0], e[1], e[2]],
+        None => [C64::new(f64::NAN, f64::NAN); 3],
     }
 }
 
@@ -266,18 +293,11 @@ pub(super) fn spectral_radius(m: &Matrix3<f64>) -> f64 {
     z[0].norm().max(z[1].norm()).max(z[2].norm())
 }
 
-/// Largest modulus of the eigenvalues of a square matrix by Schur; NaN where it is not finite or
-/// the iteration does not converge.
+/// Largest modulus of the eigenvalues of a square matrix by Schur (see
+/// [`schur_eigenvalues_of`]); NaN where it is not finite or the iteration does not converge.
 pub(super) fn dense_spectral_radius(m: &DMatrix<f64>) -> f64 {
-    if !m.iter().all(|x| x.is_finite()) {
-        return f64::NAN;
-    }
-    let limit = 10_000 * m.nrows().max(1);
-    match nalgebra::Schur::try_new(m.clone(), f64::EPSILON, limit) {
-        Some(s) => s
-            .complex_eigenvalues()
-            .iter()
-            .fold(0.0f64, |r, z| r.max(z.norm())),
+    match schur_eigenvalues_of(m.clone()) {
+        Some(e) => e.iter().fold(0.0f64, |r, z| r.max(z.norm())),
         None => f64::NAN,
     }
 }

@@ -1,13 +1,13 @@
 //! The linear analysis against finite differences, Schur, the exponential and each other.
 
-use super::eigen::spectral_radius;
+use super::eigen::{dense_spectral_radius, spectral_radius};
 use super::floquet::{expm, halvings};
 use super::lanes::Lanes;
 use super::*;
 use crate::reference::Reference;
 use crate::robot::arc_step;
 use crate::tracking::{pose_from_error, tracking_error};
-use nalgebra::Matrix3;
+use nalgebra::{DMatrix, Matrix3};
 use proptest::prelude::*;
 
 use crate::control::EVERY_LAW as LAWS;
@@ -450,4 +450,35 @@ fn delayed_map_agrees_with_the_function_and_bad_delays_are_named() {
         );
     }
     assert!(sampled_spectral_radius(&line, &Law::Linear, &BOOK, n - 1).is_ok());
+}
+
+#[test]
+fn dense_radius_converges_on_an_unbalanced_product() {
+    // The 7×7 product of the sampled loop with 2 steps of delay on a waypoint path (a TurtleBot3's
+    // limits, k11 = 4.35, k22 = 5, k23 = 25.9), on which nalgebra's Schur without balancing did
+    // not converge and the map showed NaN. NumPy's eigvals: 1.6643500687105619e44, a complex
+    // pair (the next modulus is 2.3e28).
+    #[rustfmt::skip]
+    let rows = [
+        [-2.9647252712342984e27, -8.121397371860478e33, -4.199611799752081e34, 9.560543228903831e25, 2.1181805430967776e33, 1.0507137540275316e26, 2.3094992932758693e33],
+        [4.165179778691927e33, 1.7370463931488334e38, 8.979562701090951e38, -1.9723632192888468e32, -1.879042039122298e39, -1.6832867925125482e32, -1.3459096371584974e39],
+        [-1.08849076885233e37, 5.5742084385526e42, 2.8825364134977205e43, 5.491955735148877e35, 4.3220821342736947e42, 4.510073158256209e35, 2.4986153265495217e42],
+        [-1.156294695841808e28, -5.9094025904339065e34, -3.055785954352158e35, 2.193388841973136e26, 1.0937794866071074e34, 3.592525869521058e26, 1.3640863425076032e34],
+        [-1.511600636975703e38, -3.785957292000317e44, -1.957734986872143e45, 5.073253825489599e36, 1.045342540931574e44, 5.422599472786661e36, 1.1175643413802004e44],
+        [-5.681952606818386e27, -9.892856597514166e34, -5.115662137307909e35, -2.8358228030906832e26, 1.2197084525534085e34, 4.769953731493877e25, 1.8513381501762117e34],
+        [1.9399603956612085e37, -6.549015976167636e44, -3.3865437162083414e45, -4.59042354862949e36, 5.52554166226223e43, -1.9927313758529197e36, 1.0453626938065722e44],
+    ];
+    let m = DMatrix::from_fn(7, 7, |i, j| rows[i][j]);
+    let rho = dense_spectral_radius(&m);
+    assert!((rho / 1.6643500687105619e44 - 1.0).abs() < 1e-12, "{rho:e}");
+    // Scaled far toward either end of f64's range, the same radius scaled (the scaling is exact).
+    for e in [-700, 600] {
+        let s = 2f64.powi(e);
+        let r = dense_spectral_radius(&(&m * s));
+        assert!((r / (rho * s) - 1.0).abs() < 1e-12, "2^{e}: {r:e}");
+    }
+    assert_eq!(dense_spectral_radius(&DMatrix::zeros(4, 4)), 0.0);
+    let mut nan = m.clone();
+    nan[(3, 2)] = f64::NAN;
+    assert!(dense_spectral_radius(&nan).is_nan());
 }
