@@ -11,6 +11,7 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64
+from ._format import percent
 from .config import Law
 
 __all__ = ["Contender", "Row", "compare", "format_table", "TABLE_COLUMNS"]
@@ -119,11 +120,11 @@ def format_table(rows: list[Row]) -> str:
     lines = [head]
     for r in rows:
         cells = [
-            f"{100 * r.converged_fraction:8.1f}%",
-            f"{100 * r.diverged_fraction:8.1f}%",
+            percent(r.converged_fraction, 1, 8),
+            percent(r.diverged_fraction, 1, 8),
             f"{r.ise_median:9.4g}",
             f"{r.ise_p95:9.4g}",
-            f"{100 * r.saturated_fraction_mean:8.1f}%",
+            percent(r.saturated_fraction_mean, 1, 8),
             f"{r.effort:9.4g}",
         ]
         lines.append(f"{r.name:<{width}}  " + "  ".join(cells))

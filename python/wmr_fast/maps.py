@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._arrays import F64
+from ._format import percent
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -438,7 +439,7 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
         )
     elif top < 1.0:
         out.append(
-            f"no cell converged in every scenario (the best converged in {100 * top:.0f}%): "
+            f"no cell converged in every scenario (the best converged in {percent(top)}): "
             "these gains are not robust to the scenarios' initial errors"
         )
     names = axis_names(ds)

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._arrays import F64
+from ._format import percent
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -369,7 +370,7 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     ]
     weight = float(ds.attrs.get("effort_weight", 0.0))
     effort = (
-        f"; saturated {100 * best['saturated_fraction_mean']:.0f}%, effort weight {weight:g}"
+        f"; saturated {percent(best['saturated_fraction_mean'])}, effort weight {weight:g}"
         if weight and "saturated_fraction_mean" in best
         else ""
     )
@@ -377,7 +378,7 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         Line2D(
             [], [], marker="*", ms=12, mfc="w", mec="k", ls="none",
             label=f"best cell: {xn} = {best[xn]:.3g} {gain_unit(xn)}, {yn} = {best[yn]:.3g} "
-            f"{gain_unit(yn)} (converged {100 * best['converged_fraction']:.0f}%, ISE p95 "
+            f"{gain_unit(yn)} (converged {percent(best['converged_fraction'])}, ISE p95 "
             f"{best['ise_p95']:.3g} m² s{effort})",
         )
     )  # fmt: skip
@@ -511,7 +512,7 @@ def tune_figure(result: TuneResult, *, subtitle: str = "") -> Any:
         if np.isfinite(r.ise_p95):
             b.plot(i, r.ise_p95, "v", color="C3", ms=7)
         b.annotate(
-            f"{100 * r.converged_fraction:.0f}% conv.\np95 {r.ise_p95:.3g}",
+            f"{percent(r.converged_fraction)} conv.\np95 {r.ise_p95:.3g}",
             (i, 0.0), xycoords=("data", "axes fraction"), xytext=(0, 4),
             textcoords="offset points", ha="center", va="bottom", fontsize=8,
         )  # fmt: skip

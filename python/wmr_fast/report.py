@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from ._format import percent
+
 __all__ = ["ReportError", "build_report", "write_report", "TOP_CELLS", "WORST_SCENARIOS"]
 
 #: Rows of the table of the best cells.
@@ -101,12 +103,12 @@ def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[
                 str(rank),
                 _num(m.x[i]),
                 _num(m.y[j]),
-                f"{100 * c['converged_fraction']:.0f}%",
-                f"{100 * c['diverged_fraction']:.0f}%",
+                percent(c["converged_fraction"]),
+                percent(c["diverged_fraction"]),
                 _num(c["ise_median"]),
                 _num(c["ise_p95"]),
                 _num(c["settling_time_median"]),
-                f"{100 * c['saturated_fraction_mean']:.0f}%",
+                percent(c["saturated_fraction_mean"]),
                 _num(score[flat]),
                 _num(c.get("sampled_spectral_radius", np.nan)),
             ]
@@ -264,7 +266,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
             _num(final[s], 3),
             "yes" if r.converged[s] else ("diverged" if r.diverged[s] else "no"),
             _num(r.settling_time[s], 3),
-            f"{100 * r.saturated_fraction[s]:.0f}%",
+            percent(r.saturated_fraction[s]),
         ]
         for s in worst
     ]
@@ -304,10 +306,10 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         "<h2>Best gains</h2>",
         # The summary's score reads "lexicographic: max converged_fraction, then ...".
         f"<p>Score, {html.escape(summary.get('score', ''))}. The best cell "
-        f"converged in <b>{100 * best['converged_fraction']:.0f}%</b> of its scenarios "
+        f"converged in <b>{percent(best['converged_fraction'])}</b> of its scenarios "
         f"(ISE median {_num(best['ise_median'])}, p95 {_num(best['ise_p95'])} m² s; settling "
         f"median {_num(best['settling_time_median'])} s; saturated in "
-        f"{100 * best['saturated_fraction_mean']:.0f}% of the steps on average; effort weight "
+        f"{percent(best['saturated_fraction_mean'])} of the steps on average; effort weight "
         f"{weight:g}), law "
         f"<b>{html.escape(inputs['law'].name)}</b>.</p>",
         f"<pre>K = {k_text}</pre>",

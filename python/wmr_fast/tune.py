@@ -21,6 +21,7 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads
+from ._format import percent
 from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import GAIN_NAMES, best_cell, best_cell_warnings, best_gains, check_effort_weight
@@ -626,7 +627,7 @@ def tune(
             "no held-out scenario converged with the tuned gains: they are only the least bad; "
             "slow the reference, or change the robot's limits or the spread"
             if held == 0.0
-            else f"the tuned gains converged in {100 * held:.1f}% of the held-out scenarios, "
+            else f"the tuned gains converged in {percent(held, 1)} of the held-out scenarios, "
             "not in all",
         )
     return TuneResult(

@@ -76,6 +76,7 @@ def _poses(value: Any) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast simulate``: 0, or an exception that :func:`main` reports in one line."""
     from .. import simulate
+    from .._format import percent
 
     opts = command_options(args, args.config_keys)
     gains = gains_from(opts)
@@ -108,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"rollout {b}: ise={r.ise[b]:.6g} m^2 s  final e=({e[0]:.2e} m, {e[1]:.2e} m, "
             f"{e[2]:.2e} rad)  converged={bool(r.converged[b])}  diverged={bool(r.diverged[b])}"
-            f"  settling={r.settling_time[b]:.3f} s  saturated={100 * r.saturated_fraction[b]:.1f}%"
+            f"  settling={r.settling_time[b]:.3f} s  "
+            f"saturated={percent(r.saturated_fraction[b], 1)}"
         )
     if opts["out"]:
         _write_rollouts(opts["out"], ref, robot, r, plant)

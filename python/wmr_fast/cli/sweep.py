@@ -116,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
     import os
     import time
 
+    from .._format import percent
     from ..checkpoint import atomic_write_bytes
     from ..config import Law
     from ..maps import best_cell, best_cell_warnings, best_gains, score_text
@@ -230,9 +231,9 @@ def run(args: argparse.Namespace) -> int:
     what = "best gains" if b["converged_fraction"] > 0 else "least bad gains (none converged)"
     print(
         f"{what}: {xn}={b[xn]:.4g} {yn}={b[yn]:.4g} "
-        f"(converged {100 * b['converged_fraction']:.0f}%, ISE p95 {b['ise_p95']:.3g}"
+        f"(converged {percent(b['converged_fraction'])}, ISE p95 {b['ise_p95']:.3g}"
         + (
-            f", saturated {100 * b['saturated_fraction_mean']:.0f}%, score {b['score']:.3g}"
+            f", saturated {percent(b['saturated_fraction_mean'])}, score {b['score']:.3g}"
             if weight
             else ""
         )
