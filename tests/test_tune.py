@@ -18,8 +18,9 @@ from hypothesis import strategies as st
 
 import wmr_fast as w
 from wmr_fast import _core, cli
+from wmr_fast.compare import Row
 from wmr_fast.maps import GAIN_NAMES
-from wmr_fast.tune import TAIL, objective, tail_ise, tune
+from wmr_fast.tune import TAIL, ahead_caution, objective, tail_ise, tune
 
 REF = w.Reference.figure_eight(duration=8.0)
 ROBOT = w.Robot.small()
@@ -172,6 +173,28 @@ def test_table_rows_are_the_held_out_scenarios(result: w.TuneResult) -> None:
     # not the training scenarios
     train = _core.initial_poses(REF, (0.2, 0.2, 0.5), 0, 12)
     assert not np.array_equal(train, poses)
+
+
+def _row(name: str, converged: float, p95: float, saturated: float = 0.0) -> Row:
+    return Row(name, w.Law("linear"), None, converged, 0.0, p95 / 2, p95, saturated, 0.0,
+               np.zeros(1))  # fmt: skip
+
+
+def test_a_row_ahead_of_the_tuned_gains_on_held_out_scenarios_is_named() -> None:
+    tuned = _row("tuned", 1021 / 1024, 0.303)
+    # Behind: fewer converged, or as many with a larger p95.
+    assert ahead_caution([tuned, _row("a", 0.9, 0.1), _row("b", 1021 / 1024, 0.31)], 1024) is None
+    # Ahead by convergence, though its ISE is larger: a trade, with the counts.
+    text = ahead_caution([tuned, _row("a", 0.9, 0.1), _row("map best cell", 1022 / 1024, 0.342)],
+                         1024)  # fmt: skip
+    assert text is not None and "'map best cell' ranks ahead" in text
+    assert "1022 against 1021 of 1024" in text and "trade" in text
+    # Ahead by ISE alone: no trade; the best of several ahead is named.
+    text = ahead_caution([tuned, _row("b", 1021 / 1024, 0.30), _row("c", 1021 / 1024, 0.2)], 1024)
+    assert text is not None and "'c' ranks ahead" in text and "trade" not in text
+    # The effort weight ranks as the map does: p95 + W * saturated.
+    rows = [_row("tuned", 1.0, 0.30, 0.1), _row("d", 1.0, 0.32, 0.0)]
+    assert ahead_caution(rows, 1024) is None and ahead_caution(rows, 1024, 1.0) is not None
 
 
 def test_tuned_is_no_worse_than_its_start_on_training() -> None:

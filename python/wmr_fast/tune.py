@@ -630,6 +630,10 @@ def tune(
             else f"the tuned gains converged in {percent(held, 1)} of the held-out scenarios, "
             "not in all",
         )
+
+    ahead = ahead_caution(table, n_valid, weight)
+    if ahead:
+        cautions.append(ahead)
     return TuneResult(
         gains=tuned,
         law=tuned_law,
@@ -650,6 +654,36 @@ def tune(
             "total_s": t_end - t0,
         },
         warnings=cautions,
+    )
+
+
+def ahead_caution(table: list[Row], scenarios: int, weight: float = 0.0) -> str | None:
+    """The caution when a row of the held-out ``table`` ranks ahead of its first, the tuned
+    gains, as the map ranks its cells (the most converged first, then the smallest
+    ``ise_p95 + weight * saturated_fraction_mean``); ``None`` when none does. The search fits
+    its training scenarios, and on ``scenarios`` fresh ones another row may come out ahead."""
+
+    def rank(r: Row) -> tuple[float, float]:
+        return (-r.converged_fraction, r.ise_p95 + weight * r.saturated_fraction_mean)
+
+    t = table[0]
+    ahead = [r for r in table[1:] if rank(r) < rank(t)]
+    if not ahead:
+        return None
+    b = min(ahead, key=rank)
+    trade = b.converged_fraction > t.converged_fraction and t.ise_p95 < b.ise_p95
+    return (
+        f"on the held-out scenarios '{b.name}' ranks ahead of the tuned gains (converged in "
+        f"{round(b.converged_fraction * scenarios)} against "
+        f"{round(t.converged_fraction * scenarios)} of {scenarios}, ISE p95 {b.ise_p95:.3g} "
+        f"against {t.ise_p95:.3g}): "
+        + (
+            "the tuned gains trade those scenarios for a smaller ISE; by the map's ranking "
+            "(the most converged first) the safer ones to paste are "
+            if trade
+            else "the better ones to paste here are "
+        )
+        + f"'{b.name}'"
     )
 
 
