@@ -140,3 +140,24 @@ def test_rollout_limit_lines_are_labelled_and_never_hide_each_other() -> None:
         assert len({(c, s) for _, _, c, s in lines}) == len(lines)  # told apart by style
         legend = [t.get_text() for t in fig.axes[2].get_legend().get_texts()]
         assert all(label in legend for _, label in want), legend
+
+
+def test_rollout_wheel_speeds_are_the_ground_speeds_on_the_real_wheel_base() -> None:
+    # No slip, lag or wheel scale: the wheels drive their limited commands, so on the real wheel
+    # base (s_B L) the panel's speeds stay within wheel_speed_max; on the controller's L they
+    # would not (the body turns at (v_R - v_L) / (s_B L)).
+    robot, plant = w.Robot.small(), w.Plant(wheel_base_scale=0.7)
+    r = w.simulate(REF, [[2.0, 0, 0], [0, 5.0, 5.0]], [1.1, 0.8, 0.0], robot=robot, record=True,
+                   plant=plant)  # fmt: skip
+    assert r.poses is not None and r.inputs is not None
+
+    def top(scale: float) -> float:
+        fig = rollout_figure(REF, r.poses, r.inputs, robot, wheel_base_scale=scale)
+        ax = fig.axes[2]
+        wheels = [ln for ln in ax.get_lines() if ln.get_label().endswith(("v_R", "v_L"))]
+        assert len(wheels) == 2
+        return max(float(np.abs(ln.get_ydata()).max()) for ln in wheels)
+
+    limit = robot.wheel_speed_max
+    assert 0.99 * limit <= top(0.7) <= limit * (1 + 1e-12)
+    assert top(1.0) > 1.05 * limit

@@ -425,17 +425,29 @@ def plot_rollout(
     path: str | os.PathLike[str],
     *,
     labels: list[str] | None = None,
+    wheel_base_scale: float = 1.0,
 ) -> None:
-    """Reference and robot paths, the errors over time, and the wheel speeds against their
-    limits, for one or a few recorded rollouts (``poses (B, N+1, 3)``, ``inputs (B, N, 2)``)."""
-    fig = rollout_figure(reference, poses, inputs, robot, labels=labels)
+    """Reference and robot paths, the errors over time, and the wheels' ground speeds against
+    the limits, for one or a few recorded rollouts (``poses (B, N+1, 3)``, ``inputs (B, N, 2)``).
+    ``wheel_base_scale`` is the first rollout's real wheel base over the robot's (a
+    :class:`~wmr_fast.Plant`'s ``s_B``), so that its wheels' speeds are the ones driven."""
+    fig = rollout_figure(
+        reference, poses, inputs, robot, labels=labels, wheel_base_scale=wheel_base_scale
+    )
     fig.savefig(path, dpi=110)
 
 
 def rollout_figure(
-    reference: Any, poses: F64, inputs: F64, robot: Any, *, labels: list[str] | None = None
+    reference: Any,
+    poses: F64,
+    inputs: F64,
+    robot: Any,
+    *,
+    labels: list[str] | None = None,
+    wheel_base_scale: float = 1.0,
 ) -> Any:
     """The :class:`matplotlib.figure.Figure` that :func:`plot_rollout` saves."""
+    from ._core import Robot
     from .tracking import tracking_errors
 
     t = reference.t
@@ -458,7 +470,9 @@ def rollout_figure(
     ax[0, 1].set_xlabel("t [s]")
     ax[0, 1].set_title("tracking error in the robot's frame (first rollout)")
     ax[0, 1].legend()
-    L = robot.wheel_base if robot is not None else 0.16
+    # The ground speeds the wheels drove (after the lag, the slip and a plant's scales), on the
+    # real wheel base: the limits act on the commands, so slip may carry a wheel past them.
+    L = (robot.wheel_base if robot is not None else Robot().wheel_base) * wheel_base_scale
     vr = inputs[0, :, 0] + inputs[0, :, 1] * L / 2
     vl = inputs[0, :, 0] - inputs[0, :, 1] * L / 2
     ax[1, 0].step(t[:-1], vr, where="post", label="right wheel v_R")
@@ -468,7 +482,7 @@ def rollout_figure(
             ax[1, 0].axhline(s * level, lw=1, label=label if s > 0 else None, **style)
     ax[1, 0].set_xlabel("t [s]")
     ax[1, 0].set_ylabel("wheel speed [m/s]")
-    ax[1, 0].set_title("wheel speeds against the robot's limits")
+    ax[1, 0].set_title("wheels' ground speeds as driven (the limits act on the commands)")
     ax[1, 0].legend()
     ax[1, 1].step(t[:-1], inputs[0, :, 0], where="post", label="v [m/s]")
     ax[1, 1].step(t[:-1], inputs[0, :, 1], where="post", label="w [rad/s]")

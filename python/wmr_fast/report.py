@@ -256,6 +256,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     fig = rollout_figure(
         inputs["reference"], r.poses[worst], r.inputs[worst], inputs["robot"],
         labels=[f"scenario {s} (ISE {_num(r.ise[s], 3)})" for s in worst],
+        wheel_base_scale=1.0 if plant is None else float(plant.table[worst[0], 1]),
     )  # fmt: skip
     rollout_png = _png(fig)
     scen_rows = [

@@ -173,7 +173,10 @@ def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any, plant: Any = None
     np.savetxt(buf, np.vstack(rows), delimiter=",", header=header, comments="", fmt="%.10g")
     try:
         atomic_write_bytes(out / "rollout.csv", buf.getvalue().encode())
-        plot_rollout(ref, r.poses, r.inputs, robot, out / ".rollout.tmp.png")
+        scale = 1.0 if plant is None else float(plant.table[0, 1])
+        plot_rollout(
+            ref, r.poses, r.inputs, robot, out / ".rollout.tmp.png", wheel_base_scale=scale
+        )
         os.replace(out / ".rollout.tmp.png", out / "rollout.png")
     except OSError as exc:
         raise UsageError(f"out: cannot write to {folder!r}: {exc.strerror or exc}") from None
