@@ -62,6 +62,35 @@ def test_toml_and_csv_references(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert reference_from({"reference": str(tmp_path / "t2.toml")}).steps == fig.steps
 
 
+def test_a_logs_heading_column_is_used(tmp_path: Path) -> None:
+    # A log from rest with 2 mm of position noise: its direction of motion is noise where it is
+    # slow, its heading column is not. The command line uses the column where there is one, in
+    # --reference log.csv and in a [reference] table's csv (unless the table names another).
+    rng = np.random.default_rng(5)
+    t = np.arange(0, 10, 0.02)
+    u = t / 10
+    arc = 1.5 * (3 * u * u - 2 * u**3)  # along a unit circle, from rest to rest
+    noisy = np.column_stack([t, np.sin(arc) + rng.normal(0, 0.002, t.size),
+                             1 - np.cos(arc) + rng.normal(0, 0.002, t.size),
+                             arc + rng.normal(0, 0.002, t.size), arc])  # fmt: skip
+    log = tmp_path / "log.csv"
+    np.savetxt(log, noisy, delimiter=",", header="t,x,y,theta,yaw", comments="", fmt="%.17g")
+    with_heading = w.Reference.from_csv(log, theta="theta")
+    without = w.Reference.from_csv(log)
+    assert np.abs(with_heading.w).max() < 0.5 < 5 < np.abs(without.w).max()  # true peak 0.225
+    (tmp_path / "t.toml").write_text('[reference]\ncsv = "log.csv"\n')
+    (tmp_path / "yaw.toml").write_text('[reference]\ncsv = "log.csv"\ntheta = "yaw"\n')
+    for spec in (log, tmp_path / "t.toml"):
+        got = reference_from({"reference": str(spec)})
+        np.testing.assert_array_equal(got.w, with_heading.w)
+        assert got.origin is not None and got.origin["columns"]["theta"] == "theta"
+    yaw = reference_from({"reference": str(tmp_path / "yaw.toml")})
+    assert yaw.origin is not None and yaw.origin["columns"]["theta"] == "yaw"
+    # A log without the column: the direction of motion, as before.
+    np.savetxt(log, noisy[:, :3], delimiter=",", header="t,x,y", comments="", fmt="%.17g")
+    np.testing.assert_array_equal(reference_from({"reference": str(log)}).w, without.w)
+
+
 def test_sweep_on_a_waypoint_path(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "cfg.toml"
     cfg.write_text('k11 = "1:10:2"\nk23 = "1:10:2"\nsamples = 4\n' + TOML)

@@ -24,6 +24,24 @@ def _num(text: str, name: str, where: str) -> float:
         raise InputError(f"{where}: column {name!r} is not a number: {text!r}") from None
 
 
+def _rows(name: str, delimiter: str) -> list[tuple[int, list[str]]]:
+    """The log's rows with their line numbers, blank and ``#`` lines skipped; the header first."""
+    with open(name, newline="") as f:
+        rows = [
+            (i + 1, row)
+            for i, row in enumerate(csv.reader(f, delimiter=delimiter))
+            if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#")
+        ]
+    if not rows:
+        raise InputError(f"path: {name!r} is empty (no header line)")
+    return rows
+
+
+def csv_columns(path: str | os.PathLike[str], delimiter: str = ",") -> list[str]:
+    """The column names of a CSV log's header line (as :func:`from_csv` reads it)."""
+    return [h.strip() for h in _rows(os.fspath(path), delimiter)[0][1]]
+
+
 def from_csv(
     path: str | os.PathLike[str],
     *,
@@ -37,17 +55,11 @@ def from_csv(
     delimiter: str = ",",
 ) -> Reference:
     name = os.fspath(path)
-    with open(name, newline="") as f:
-        rows = [
-            (i + 1, row)
-            for i, row in enumerate(csv.reader(f, delimiter=delimiter))
-            if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#")
-        ]
-    if not rows:
-        raise InputError(f"path: {name!r} is empty (no header line)")
+    rows = _rows(name, delimiter)
     header_line, header = rows[0]
     header = [h.strip() for h in header]
-    wanted = [c for c in (t, x, y, theta) if c is not None]
+    # Each column once: two arguments may name the same one.
+    wanted = list(dict.fromkeys(c for c in (t, x, y, theta) if c is not None))
     missing = [c for c in wanted if c not in header]
     if missing:
         # Say how to name the log's own columns: from Python the column arguments, from the CLI

@@ -249,7 +249,12 @@ def reference_from(opts: dict[str, Any]) -> Any:
                 raise UsageError(f"{name}: only for the built-in shapes {_REFERENCES}")
         path = Path(spec)
         if path.suffix.lower() == ".csv":
-            return Reference.from_csv(path, ts=opts.get("ts"), direction=opts.get("direction") or 1)
+            return Reference.from_csv(
+                path,
+                theta=_heading_column(path, "theta"),
+                ts=opts.get("ts"),
+                direction=opts.get("direction") or 1,
+            )
         if path.suffix.lower() == ".toml":
             table = load_toml(path, "reference").get("reference")
             if not isinstance(table, dict):
@@ -288,6 +293,18 @@ def reference_from(opts: dict[str, Any]) -> Any:
     return make[spec](**kw)
 
 
+def _heading_column(path: Any, name: str) -> str | None:
+    """``name`` where the log has a column of that name (the command line's logs use their
+    heading when they have one: without it the heading is the direction of motion, which a
+    noisy log's positions give poorly at low speed); otherwise None."""
+    from .._paths import csv_columns
+
+    try:
+        return name if name in csv_columns(path) else None
+    except OSError:
+        return None  # from_csv says what is wrong with the file
+
+
 def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, where: str) -> Any:
     from .. import Reference
 
@@ -301,6 +318,7 @@ def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, wher
         cols = {k: t.pop(k) for k in ("t", "x", "y", "theta", "smooth") if k in t}
         if t:
             raise UsageError(f"reference: {', '.join(sorted(t))} not used with csv in {where}")
+        cols.setdefault("theta", _heading_column(csv, "theta"))
         return Reference.from_csv(csv, ts=ts, **cols)
     if "waypoints" not in t:
         raise UsageError(f"reference: {where} needs waypoints = [[x, y, theta], ...] or csv")
