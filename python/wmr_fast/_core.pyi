@@ -173,7 +173,10 @@ class Reference:
             and 2 mrad heading noise, +-3 ms jitter, epoch stamps): positions within 3.4 mm,
             ``w_r`` within 0.013 rad/s RMS (0.05 max). Without a heading column ``w_r`` comes
             from second derivatives of the positions: use ``smooth=0.5`` (figure-eight, 50 Hz,
-            2 mm: ``w_r`` RMS error 0.09 rad/s).
+            2 mm: ``w_r`` RMS error 0.09 rad/s). Within ``smooth`` of either end the fit is
+            one-sided and its slope several times noisier: on that log ``v_r`` is off by 0.15 m/s
+            (median; at most 0.29) in its first and last 15 samples, against 0.036 (at most 0.06)
+            elsewhere. A wider window there would halve that, but misses a stop's deceleration.
         direction, delimiter
             As :meth:`from_samples`; the field separator.
 
