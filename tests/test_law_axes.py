@@ -61,3 +61,21 @@ def test_law_axes_refuse_what_means_nothing(ref) -> None:
     # A value outside the law's domain is refused by the law, naming it.
     with pytest.raises(ValueError, match="zeta"):
         w.sweep(ref, axes={"b": [1, 2], "zeta": [0.5, 1.0]}, law=Law.ramsete(), samples=2)
+
+
+def test_an_edge_at_the_end_of_a_constant_s_range_suggests_nothing_beyond_it(ref) -> None:
+    from wmr_fast.maps import best_cell_warnings
+
+    ds = w.sweep(ref, axes={"b": [1.0, 2.0], "zeta": [0.5, 0.99]}, law=Law.ramsete(), samples=2)
+    # RAMSETE's zeta must stay below 1: no wider range past it, the bound named instead.
+    (text,) = [t for t in best_cell_warnings(ds, {"b": 1.0, "zeta": 0.99}) if "zeta" in t]
+    assert "zeta = 0.99" in text and "must be in (0, 1)" in text and "--axis" not in text
+    # Inside the range the usual suggestion, which the law takes.
+    ds = w.sweep(ref, axes={"b": [1.0, 2.0], "zeta": [0.2, 0.3, 0.4]}, law=Law.ramsete(),
+                 samples=2)  # fmt: skip
+    (text,) = [t for t in best_cell_warnings(ds, {"b": 1.5, "zeta": 0.4}) if "zeta" in t]
+    top = float(text.split("--axis zeta=")[1].split(":")[1])
+    assert 0.4 < top < 1.0 and Law.ramsete(zeta=top).zeta == top
+    # b's suggestion toward 0 stays positive, as the law needs.
+    (text,) = [t for t in best_cell_warnings(ds, {"b": 1.0, "zeta": 0.3}) if "b = 1" in t]
+    assert Law.ramsete(b=float(text.split("--axis b=")[1].split(":")[0])).b > 0

@@ -452,8 +452,37 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
             low = v == axis[0]
             side = "lowest" if low else "highest"
             flag = f"--{name} " if names == DEFAULT_AXES else f"--axis {name}="
+            wider = _wider(axis, low)
+            beyond = _outside_law(ds, name, float(wider.split(":")[0 if low else 1]))
             out.append(
-                f"the best cell lies on the grid's edge ({name} = {v:.4g}, the {side} value): the "
-                f"best gains may lie outside; try a wider range, e.g. {flag}{_wider(axis, low)}"
+                f"the best cell lies on the grid's edge ({name} = {v:.4g}, the {side} value), "
+                f"next to the end of its range ({beyond}): the best lies at that end, not beyond"
+                if beyond
+                else f"the best cell lies on the grid's edge ({name} = {v:.4g}, the {side} "
+                f"value): the best gains may lie outside; try a wider range, e.g. {flag}{wider}"
             )
     return out
+
+
+def _outside_law(ds: xr.Dataset | MapData, name: str, value: float) -> str | None:
+    """Why the map's law does not take ``value`` for its constant ``name`` (an axis that is
+    one of :data:`~wmr_fast.config.LAW_PARAMETERS`, e.g. RAMSETE's ``zeta < 1``), or None."""
+    import json
+
+    from .config import LAW_PARAMETERS, Law
+
+    raw = ds.attrs.get("law")
+    spec = json.loads(raw) if isinstance(raw, str) else raw
+    try:
+        law = Law(**spec) if isinstance(spec, dict) else None
+    except (TypeError, ValueError):
+        law = None
+    if law is None:
+        return None
+    if name not in LAW_PARAMETERS[law.name]:
+        return None
+    try:
+        law.with_param(name, value)
+    except ValueError as exc:
+        return f"the {law.name} law's {str(exc).split(', got')[0]}"
+    return None
