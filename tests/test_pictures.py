@@ -81,6 +81,11 @@ def test_the_legend_explains_the_paper_s_rule() -> None:
         in text
     )
     assert "k11·Ts = 2" in text and "best cell:" in text
+    # A map of another law (RAMSETE's constants): the linear law's rule has no place on it.
+    ram = w.sweep(REF, axes={"b": [1.0, 4.0], "zeta": [0.3, 0.7]}, law=w.Law.ramsete(),
+                  samples=2)  # fmt: skip
+    text = _texts(map_figure(ram))
+    assert "the paper's k11 rule" not in text and "best cell:" in text
 
 
 def test_plot_map_writes_a_png(tmp_path: Path) -> None:

@@ -293,7 +293,10 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
                 },
             )
         )
-    paper = np.asarray(ds["paper_ok"]).T.astype(bool) if "paper_ok" in ds else None
+    # The paper's rule is about its own law's k11: on a map of another law it says nothing.
+    law = _attr(ds.attrs, "law")
+    linear = not isinstance(law, dict) or law.get("name", "linear") == "linear"
+    paper = np.asarray(ds["paper_ok"]).T.astype(bool) if "paper_ok" in ds and linear else None
     rule = "the paper's k11 rule (eqs. 15-17 as printed, k23 taken as 0; not a stability verdict)"
     paper_label = f"{rule}: its boundary"
     if paper is not None and not paper.any():
@@ -365,7 +368,7 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
                 "-",
                 "sampled spectral radius = 1 (blue side: the linearised loop contracts)",
             ),
-            ("gray", "--", paper_label),
+            *([("gray", "--", paper_label)] if paper is not None else []),
         )
     ]
     weight = float(ds.attrs.get("effort_weight", 0.0))
