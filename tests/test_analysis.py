@@ -388,6 +388,39 @@ def test_cli_analyze_prints_the_table_and_json(capsys: pytest.CaptureFixture[str
 
 
 @pytest.mark.parametrize(
+    ("argv", "law"),
+    [
+        (["--law", "ramsete", "--law-param", "zeta=0.9"], w.Law.ramsete(zeta=0.9)),
+        (["--law", "ltv"], w.Law.ltv()),
+        (["--law", "lqr", "--law-param", "r2=4"], w.Law.lqr(r=(1.0, 4.0))),
+    ],
+)
+def test_cli_analyze_takes_the_peer_laws(
+    argv: list[str], law: w.Law, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    from wmr_fast.cli import main
+
+    assert main(["analyze", "--speed", "0.15", *argv, "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    # --speed sets the period (the speed at t = 0 is (2 pi / P) hypot(ax, 2 ay)), one of it run
+    ref = w.Reference.figure_eight(period=2 * np.pi * np.hypot(0.7, 1.4) / 0.15)
+    zero = np.zeros((2, 3))
+    assert r["law"] == law.name and r["law_params"] == law.params()
+    assert r["sampled_spectral_radius"] == w.sampled_spectral_radius(zero, ref, law=law)
+    assert r["paper_rule"] is None  # a rule on the book's k11
+    if law.name == "ramsete":
+        z = w.floquet_multipliers(zero, ref, law=law)
+        assert [m["abs"] for m in r["floquet_multipliers"]] == [float(abs(x)) for x in z]
+    else:  # per-sample gains: no continuous-time multipliers
+        assert r["floquet_multipliers"] is None
+    assert main(["analyze", "--speed", "0.15", *argv]) == 0
+    out = capsys.readouterr().out
+    assert f"law              {law.name} (" in out and "paper's rule     n/a" in out
+
+
+@pytest.mark.parametrize(
     "argv",
     [
         ["analyze", "--k11", "nan"],

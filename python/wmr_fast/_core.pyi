@@ -61,26 +61,27 @@ class Reference:
     @staticmethod
     def figure_eight(
         ts: float = 0.033,
-        duration: float = 30.0,
+        duration: float | None = None,
         center: tuple[float, float] = ...,
         amplitude: tuple[float, float] = ...,
         period: float = 30.0,
         direction: int = 1,
     ) -> Reference:
         """The book's figure-eight, with analytic derivatives:
-        ``x = cx + ax sin(2 pi t / P)``, ``y = cy + ay sin(4 pi t / P)``."""
+        ``x = cx + ax sin(2 pi t / P)``, ``y = cy + ay sin(4 pi t / P)``; ``duration`` [s]
+        one period ``P`` unless given."""
 
     @staticmethod
     def circle(
         ts: float = 0.033,
-        duration: float = 20.0,
+        duration: float | None = None,
         center: tuple[float, float] = ...,
         radius: float = 1.0,
         period: float = 20.0,
         direction: int = 1,
     ) -> Reference:
         """A counter-clockwise circle from ``(cx + r, cy)``:
-        ``v_r = 2 pi r / P``, ``w_r = 2 pi / P``."""
+        ``v_r = 2 pi r / P``, ``w_r = 2 pi / P``; ``duration`` [s] one lap ``P`` unless given."""
 
     @staticmethod
     def line(

@@ -7,7 +7,7 @@ import numbers
 from dataclasses import dataclass, replace
 from typing import Any
 
-__all__ = ["LAW_PARAMETERS", "LTV_Q", "LTV_R", "Criteria", "Law", "Noise"]
+__all__ = ["BOOK_LAWS", "LAW_PARAMETERS", "LTV_Q", "LTV_R", "Criteria", "Law", "Noise"]
 
 _LAWS = ("linear", "scheduled", "nonlinear", "ramsete", "ltv", "lqr")
 #: WPILib's LTV defaults: tolerated errors (m, m, rad) and efforts (m/s, rad/s).
@@ -16,6 +16,9 @@ LTV_R = (1.0, 2.0)
 #: The book's zeta (the scheduled law) and WPILib's RAMSETE zeta.
 _ZETA = {"ramsete": 0.7}
 _BOOK_ZETA = 0.9
+#: The laws that take the book's gains ``K`` (the paper's own, its scheduled gains and the
+#: nonlinear law on k11, k23), as against WPILib's peers and the LQR.
+BOOK_LAWS = ("linear", "scheduled", "nonlinear")
 #: Each law's own constants, by the names a map's axis may give them.
 LAW_PARAMETERS = {
     "linear": (),

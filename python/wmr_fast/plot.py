@@ -9,6 +9,7 @@ import numpy as np
 
 from ._arrays import F64
 from ._format import percent
+from .config import BOOK_LAWS
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -293,10 +294,11 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
                 },
             )
         )
-    # The paper's rule is about its own law's k11: on a map of another law it says nothing.
+    # The paper's rule is about the k11 of the laws that take the book's gains: on a map of a
+    # peer law (RAMSETE's b and zeta, LTV's or LQR's weights) it says nothing.
     law = _attr(ds.attrs, "law")
-    linear = not isinstance(law, dict) or law.get("name", "linear") == "linear"
-    paper = np.asarray(ds["paper_ok"]).T.astype(bool) if "paper_ok" in ds and linear else None
+    book = not isinstance(law, dict) or law.get("name", "linear") in BOOK_LAWS
+    paper = np.asarray(ds["paper_ok"]).T.astype(bool) if "paper_ok" in ds and book else None
     rule = "the paper's k11 rule (eqs. 15-17 as printed, k23 taken as 0; not a stability verdict)"
     paper_label = f"{rule}: its boundary"
     if paper is not None and not paper.any():

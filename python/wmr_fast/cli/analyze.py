@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ..config import BOOK_LAWS
 from .options import (
     add_gain_options,
+    add_law_options,
     add_path_options,
     add_robot_options,
     command_options,
     gains_from,
+    law_from,
     reference_from,
 )
 from .parser import Parser, UsageError
@@ -34,11 +37,7 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         "robot (only for a TOML path with use_robot = true: the linear analysis has no limits)"
     )
     add_robot_options(g)
-    p.add_argument(
-        "--law",
-        choices=("linear", "scheduled", "nonlinear"),
-        help="control law (default linear)",
-    )
+    add_law_options(p.add_argument_group("law"))
     p.add_argument(
         "--json",
         action="store_true",
@@ -57,9 +56,7 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
     opts = command_options(args, args.config_keys)
     gains = gains_from(opts)
     ref = reference_from(opts)
-    law = opts["law"] or "linear"
-    if law not in ("linear", "scheduled", "nonlinear"):
-        raise UsageError(f"law: expected linear, scheduled or nonlinear, got {law!r}")
+    law = law_from(opts)
     delay = opts["delay"] if opts["delay"] is not None else 0
     if isinstance(delay, bool) or not isinstance(delay, int):
         raise UsageError(f"delay: expected a whole number of steps, got {delay!r}")
@@ -67,7 +64,13 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
     frozen = analysis.frozen_poles(gains, ref, law=law)
     paper = analysis.paper_criterion(gains, ref, law=law)
     sampled = analysis.sampled_spectral_radius(gains, ref, law=law, delay_steps=delay)
-    floquet = None if ref.period is None else analysis.floquet_multipliers(gains, ref, law=law)
+    # Floquet multipliers need gains continuous in time: not LTV's and LQR's per-sample ones.
+    per_sample = law.name in ("ltv", "lqr")
+    floquet = (
+        None
+        if ref.period is None or per_sample
+        else analysis.floquet_multipliers(gains, ref, law=law)
+    )
     worst_bound = int(np.argmax(paper.bound))
     return {
         "reference": {
@@ -76,7 +79,8 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
             "steps": ref.steps,
             "period": ref.period,
         },
-        "law": law,
+        "law": law.name,
+        "law_params": law.params(),
         "gains": gains,
         "controllability_rank": {"min": int(rank.min()), "max": int(rank.max())},
         "frozen": {
@@ -84,12 +88,15 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
             "worst_time": frozen.worst_time,
             "stable_samples": int(paper.frozen_ok.sum()),
         },
+        # The paper's rule is on the k11 of the laws that take the book's gains.
         "paper_rule": {
             "holds": paper.holds,
             "ok_samples": int(paper.ok.sum()),
             "max_bound": float(paper.bound[worst_bound]),
             "max_bound_time": float(ref.t[worst_bound]),
-        },
+        }
+        if law.name in BOOK_LAWS
+        else None,
         "samples": len(ref),
         "sampled_spectral_radius": sampled,
         "delay_steps": delay,
@@ -116,7 +123,12 @@ def run(args: argparse.Namespace) -> int:
     fr, pr = r["frozen"], r["paper_rule"]
     period = "not periodic" if ref["period"] is None else f"period {ref['period']:g} s"
     print(f"reference        {ref['kind']}, Ts={ref['ts']} s, N={ref['steps']}, {period}")
-    print(f"gains            K = {k}, law {r['law']}")
+    own = ", ".join(f"{n}={v:g}" for n, v in r["law_params"].items())
+    law = f"{r['law']} ({own})" if own else r["law"]
+    if r["law"] in ("linear", "nonlinear"):  # the laws that read the given gains
+        print(f"gains            K = {k}, law {law}")
+    else:
+        print(f"law              {law}")
     rank = r["controllability_rank"]
     print(
         f"controllability  rank of [B, AB, A^2B] along the reference: min {rank['min']}, "
@@ -126,11 +138,14 @@ def run(args: argparse.Namespace) -> int:
         f"frozen poles     worst real part {fr['worst_real']:.4g} 1/s at "
         f"t={fr['worst_time']:.3f} s; stable at {fr['stable_samples']} of {n} samples"
     )
-    print(
-        f"paper's rule     k11 > bound at {pr['ok_samples']} of {n} samples (largest bound "
-        f"{pr['max_bound']:.4g} at t={pr['max_bound_time']:.3f} s): "
-        f"{'holds' if pr['holds'] else 'fails'}"
-    )
+    if pr is None:
+        print(f"paper's rule     n/a (a rule on the book's k11; the {r['law']} law sets its own)")
+    else:
+        print(
+            f"paper's rule     k11 > bound at {pr['ok_samples']} of {n} samples (largest bound "
+            f"{pr['max_bound']:.4g} at t={pr['max_bound_time']:.3f} s): "
+            f"{'holds' if pr['holds'] else 'fails'}"
+        )
     rho, d = r["sampled_spectral_radius"], r["delay_steps"]
     delayed = f" with {d} step{'s' if d > 1 else ''} of delay" if d else ""
     print(
@@ -139,7 +154,12 @@ def run(args: argparse.Namespace) -> int:
     )
     fm = r["floquet_multipliers"]
     if fm is None:
-        print("Floquet          n/a (the reference is not periodic)")
+        why = (
+            "the reference is not periodic"
+            if ref["period"] is None
+            else f"the {r['law']} law's gains are per sample, not continuous in time"
+        )
+        print(f"Floquet          n/a ({why})")
     else:
         mult = ", ".join(f"{z['re']:.4g}{z['im']:+.3g}j" for z in fm)
         print(f"Floquet          multipliers {mult}: {_verdict(fm[0]['abs'] < 1)}")

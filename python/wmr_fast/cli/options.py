@@ -85,7 +85,11 @@ def add_path_options(g: Any) -> None:
     """The reference and its sampling."""
     add_reference_options(g)
     g.add_argument("--ts", type=float, help="sampling step Ts [s] (default 0.033)")
-    g.add_argument("--duration", type=float, help="duration [s] (default: the reference's)")
+    g.add_argument(
+        "--duration",
+        type=float,
+        help="duration [s] (default: one period of the figure-eight or circle, 10 s of the line)",
+    )
     g.add_argument("--direction", type=int, choices=(1, -1), help="1 forward, -1 reverse")
 
 

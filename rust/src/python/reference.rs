@@ -4,6 +4,7 @@
 use super::convert::{real_rows, real_vec, Direction, Real};
 use super::robot::PyRobot;
 use super::InputError;
+use crate::error::WmrError;
 use crate::reference::{LogOptions, PathLimits, Reference, Shape};
 use numpy::PyArray1;
 use pyo3::exceptions::PyUserWarning;
@@ -24,6 +25,28 @@ pub struct PyReference {
     pub(crate) inner: Arc<Reference>,
     /// Where the reference came from, as JSON (see the `origin` getter); not part of its value.
     pub(crate) origin: Option<String>,
+}
+
+/// A periodic shape run for `duration`, or for one period where none is given; then a period
+/// that makes no run is named as the period, not as the duration the user did not give.
+fn periodic(
+    duration: Option<Real>,
+    period: f64,
+    make: impl FnOnce(f64) -> crate::Result<Reference>,
+) -> PyResult<PyReference> {
+    let Some(duration) = duration else {
+        return wrap(make(period).map_err(|e| match e {
+            WmrError::Invalid {
+                name: "duration",
+                detail,
+            } => WmrError::Invalid {
+                name: "period",
+                detail: format!("{detail} (the run is one period when no duration is given)"),
+            },
+            e => e,
+        }));
+    };
+    wrap(make(duration.0))
 }
 
 fn wrap(r: crate::Result<Reference>) -> PyResult<PyReference> {
@@ -48,8 +71,8 @@ impl PyReference {
     /// ----------
     /// ts : float
     ///     Sampling step ``Ts`` [s] (default 0.033).
-    /// duration : float
-    ///     Length of the run [s]; ``N = round(duration / Ts)`` steps (default 30, one period).
+    /// duration : float or None
+    ///     Length of the run [s]; ``N = round(duration / Ts)`` steps (default: one period).
     /// center, amplitude : (float, float)
     ///     ``(cx, cy)`` and ``(ax, ay)`` [m] (default ``(1.1, 0.9)`` and ``(0.7, 0.7)``).
     /// period : float
@@ -62,25 +85,27 @@ impl PyReference {
     /// Reference
     #[staticmethod]
     #[pyo3(
-        signature = (ts=Real(0.033), duration=Real(30.0), center=(Real(1.1), Real(0.9)), amplitude=(Real(0.7), Real(0.7)), period=Real(30.0), direction=Direction(1)),
-        text_signature = "(ts=0.033, duration=30.0, center=..., amplitude=..., period=30.0, direction=1)"
+        signature = (ts=Real(0.033), duration=None, center=(Real(1.1), Real(0.9)), amplitude=(Real(0.7), Real(0.7)), period=Real(30.0), direction=Direction(1)),
+        text_signature = "(ts=0.033, duration=None, center=..., amplitude=..., period=30.0, direction=1)"
     )]
     fn figure_eight(
         ts: Real,
-        duration: Real,
+        duration: Option<Real>,
         center: (Real, Real),
         amplitude: (Real, Real),
         period: Real,
         direction: Direction,
     ) -> PyResult<Self> {
-        wrap(Reference::figure_eight(
-            ts.0,
-            duration.0,
-            [center.0 .0, center.1 .0],
-            [amplitude.0 .0, amplitude.1 .0],
-            period.0,
-            direction.0,
-        ))
+        periodic(duration, period.0, |duration| {
+            Reference::figure_eight(
+                ts.0,
+                duration,
+                [center.0 .0, center.1 .0],
+                [amplitude.0 .0, amplitude.1 .0],
+                period.0,
+                direction.0,
+            )
+        })
     }
 
     /// A counter-clockwise circle from ``(cx + r, cy)``, with analytic derivatives.
@@ -91,8 +116,8 @@ impl PyReference {
     /// ----------
     /// ts : float
     ///     Sampling step ``Ts`` [s] (default 0.033).
-    /// duration : float
-    ///     Length of the run [s] (default 20, one period).
+    /// duration : float or None
+    ///     Length of the run [s] (default: one period).
     /// center : (float, float)
     ///     ``(cx, cy)`` [m] (default the origin).
     /// radius : float
@@ -107,25 +132,27 @@ impl PyReference {
     /// Reference
     #[staticmethod]
     #[pyo3(
-        signature = (ts=Real(0.033), duration=Real(20.0), center=(Real(0.0), Real(0.0)), radius=Real(1.0), period=Real(20.0), direction=Direction(1)),
-        text_signature = "(ts=0.033, duration=20.0, center=..., radius=1.0, period=20.0, direction=1)"
+        signature = (ts=Real(0.033), duration=None, center=(Real(0.0), Real(0.0)), radius=Real(1.0), period=Real(20.0), direction=Direction(1)),
+        text_signature = "(ts=0.033, duration=None, center=..., radius=1.0, period=20.0, direction=1)"
     )]
     fn circle(
         ts: Real,
-        duration: Real,
+        duration: Option<Real>,
         center: (Real, Real),
         radius: Real,
         period: Real,
         direction: Direction,
     ) -> PyResult<Self> {
-        wrap(Reference::circle(
-            ts.0,
-            duration.0,
-            [center.0 .0, center.1 .0],
-            radius.0,
-            period.0,
-            direction.0,
-        ))
+        periodic(duration, period.0, |duration| {
+            Reference::circle(
+                ts.0,
+                duration,
+                [center.0 .0, center.1 .0],
+                radius.0,
+                period.0,
+                direction.0,
+            )
+        })
     }
 
     /// A straight line from ``start`` along ``heading`` at a constant ``speed``.
