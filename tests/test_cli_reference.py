@@ -37,6 +37,14 @@ def test_shape_flags() -> None:
     f8 = reference_from({"reference": "figure-eight", "radius": 0.5, "speed": 0.3})
     assert f8.v[0] == pytest.approx(0.3)
     assert dict(f8.params)["amplitude_x"] == 0.5
+    # --speed sets the period, and the run is one period of it (the whole path) unless
+    # --duration says otherwise; the same for Python's constructors.
+    for ref in (f8, c):
+        assert ref.period is not None and abs(ref.t[-1] - ref.period) <= ref.ts / 2
+    slow = reference_from({"reference": "figure-eight", "speed": 0.15, "duration": 12.0})
+    assert slow.period == pytest.approx(65.56, abs=0.01) and abs(slow.t[-1] - 12.0) <= slow.ts / 2
+    assert w.Reference.circle(period=40.0).steps == round(40.0 / 0.033)
+    assert w.Reference.figure_eight(period=60.0, duration=30.0).steps == round(30.0 / 0.033)
 
 
 def test_toml_and_csv_references(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
