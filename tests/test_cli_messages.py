@@ -43,6 +43,11 @@ def test_did_you_mean_for_flags_commands_and_toml_keys(
     assert "did you mean --wheel-base?" in err
     err = _one_line_error(*_run(capsys, "swep")[::2])
     assert "did you mean sweep?" in err
+    err = _one_line_error(*_run(capsys, "analyze", "--reference", "figure8")[::2])
+    assert "got 'figure8' (did you mean figure-eight?)" in err
+    # A negative value read as a flag: say how to give it.
+    err = _one_line_error(*_run(capsys, "sweep", "--k11", "-5:5:11:lin")[::2])
+    assert "--k11: expected one argument" in err and "must follow '=': --k11=-" in err
     cfg = tmp_path / "c.toml"
     cfg.write_text("smaples = 3\nk-11 = '1:2:2'\n")
     err = _one_line_error(*_run(capsys, "sweep", "--config", str(cfg))[::2])

@@ -266,7 +266,7 @@ def reference_from(opts: dict[str, Any]) -> Any:
             return reference_table(table, opts, path.parent, repr(spec))
         raise UsageError(
             f"reference: expected one of {', '.join(_REFERENCES)}, a .csv or a .toml file, "
-            f"got {spec!r}"
+            f"got {spec!r}{did_you_mean(spec, _REFERENCES)}"
         )
     if center is not None:
         xy = center if isinstance(center, list) else floats(center, 2, "center")

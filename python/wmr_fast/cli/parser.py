@@ -45,4 +45,8 @@ class Parser(argparse.ArgumentParser):
         if m and "did you mean" not in message:
             choices = re.findall(r"'([^']*)'", m.group(2)) or m.group(2).split(", ")
             message += did_you_mean(m.group(1), choices)
+        # argparse reads a value starting with "-" (a negative range) as the next flag.
+        m = re.match(r"argument (--[\w-]+)(?:/\S+)?: expected one argument$", message)
+        if m:
+            message += f" (a value starting with '-' must follow '=': {m.group(1)}=-...)"
         raise UsageError(message)
