@@ -18,7 +18,9 @@ def test_the_defaults_draw_no_warning() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot.small())
-        w.simulate(w.Reference.circle(direction=-1, duration=2.0), K, [1.0, 0.0, 1.5])
+        # Driven in reverse (headings past pi, no unit warning), with the k22 < 0 it needs.
+        back = [[2.0, 0.0, 0.0], [0.0, -5.0, 5.0]]
+        w.simulate(w.Reference.circle(direction=-1, duration=2.0), back, [1.0, 0.0, 1.5])
         w.run_sweep(REF, [1.0], [2.0], samples=2, robot=w.Robot.small())
 
 

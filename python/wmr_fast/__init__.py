@@ -7,6 +7,7 @@ typed Python face.
 
 from ._core import InputError, Reference, ReferenceStopError, Robot, TooLargeError
 from ._core import __version__ as __version__
+from ._signs import GainSignWarning
 from ._units import UnitWarning
 from .analysis import (
     FrozenPoles,
@@ -35,6 +36,7 @@ __all__ = [
     "Feasibility",
     "FeasibilityWarning",
     "FrozenPoles",
+    "GainSignWarning",
     "InputError",
     "Law",
     "MapData",

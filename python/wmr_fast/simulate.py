@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._signs import warn_if_wrong_sign
 from ._units import check_units
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .feasibility import warn_if_infeasible
@@ -212,6 +213,7 @@ def simulate(
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     check_units(reference=ref, robot=opts["robot"], poses=p, noise=opts, stacklevel=2)
     warn_if_infeasible(ref, opts["robot"])
+    warn_if_wrong_sign(ref, k[:, 4], law, stacklevel=2)  # k22 of each (B, 6) row
     table = plant_table(plant, ref, max(k.shape[0], p.shape[0]))
     out = _core.simulate(
         ref,

@@ -28,6 +28,7 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._signs import warn_if_wrong_sign
 from ._units import check_units
 from .checkpoint import Checkpoint
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
@@ -481,6 +482,8 @@ def run_sweep(
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     check_units(reference=reference, robot=robot, spread=spread, noise=opts, stacklevel=2)
     warn_if_infeasible(reference, opts["robot"])
+    k22 = g11 if names[0] == "k22" else g23 if names[1] == "k22" else base[1, 1]
+    warn_if_wrong_sign(reference, k22, law, stacklevel=2)
     n_cells = g11.size * g23.size
     steps = reference.steps
     if tile_cells is None:

@@ -1,0 +1,88 @@
+"""Gains that run but cannot work: the linear law's ``k22`` against the driving direction.
+
+Linearised about the reference, the lateral error and the heading error obey
+``e2' = v_r e3`` and ``e3' = -(k21 e1 + k22 e2 + k23 e3)``: with ``w_r = 0`` their characteristic
+polynomial is ``s^2 + k23 s + k22 v_r``, stable only for ``k22 v_r > 0``. A constant ``k22 > 0``
+(the sweep's default 5) therefore fails on a reference driven in reverse, and any constant
+``k22`` fails on one direction of a reference that drives both ways; the scheduled and nonlinear
+laws (``k22 = g v_r``) change sign with ``v_r`` themselves.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+
+__all__ = ["GainSignWarning", "warn_if_wrong_sign"]
+
+
+class GainSignWarning(UserWarning):
+    """A constant ``k22`` whose sign is against the reference's driving direction; the run goes
+    on (the map shows what it does)."""
+
+
+# Each reference's share of moving samples driven in reverse, by identity and a cheap
+# description (as _units caches its checks): a loop of small calls reads the samples once.
+_BACK: dict[int, tuple[tuple[Any, ...], float | None]] = {}
+
+
+def _back(reference: Any) -> float | None:
+    """The share of the reference's moving samples (``|v_r|`` over 1 % of its top) with
+    ``v_r < 0``, or None when it stands still."""
+    key = (reference.kind, reference.ts, reference.steps, reference.direction,
+           tuple(reference.params))  # fmt: skip
+    hit = _BACK.get(id(reference))
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    if len(_BACK) >= 64:
+        _BACK.clear()
+    v = np.asarray(reference.v)
+    top = float(np.abs(v).max()) if v.size else 0.0
+    back = float(np.mean(v[np.abs(v) > 0.01 * top] < 0.0)) if top > 0.0 else None
+    _BACK[id(reference)] = (key, back)
+    return back
+
+
+def _values(k: list[float]) -> str:
+    lo, hi = min(k), max(k)
+    return f"k22 = {lo:g}" if lo == hi else f"k22 = {lo:g} to {hi:g}"
+
+
+def warn_if_wrong_sign(reference: Any, k22: Any, law: Any, stacklevel: int = 2) -> None:
+    """Warn (:class:`GainSignWarning`) when the linear law's ``k22`` (any values: one per
+    rollout, or a map's) has the sign that destabilises the lateral loop on the reference
+    (see the module's documentation). ``stacklevel`` counts from the caller."""
+    if getattr(law, "name", law) != "linear":
+        return
+    a = np.asarray(k22, dtype=float).ravel()
+    if a.size > 16:  # many rollouts: each sign's extremes stand for them
+        k = [float(f(s)) for s in (a[a > 0], a[a < 0]) if s.size for f in (np.min, np.max)]
+    else:  # a few gains as Python floats: no NumPy reduction (tests/test_overhead.py)
+        k = a.tolist()
+    k = [x for x in k if x != 0.0 and abs(x) < 1e308]  # finite, nonzero
+    back = _back(reference) if k else None
+    if back is None:
+        return
+    pos, neg = [x for x in k if x > 0], [x for x in k if x < 0]
+    fix = "; the scheduled and nonlinear laws (k22 = g v_r) follow the direction themselves"
+    loop = "the lateral loop (s^2 + k23 s + k22 v_r, linearised) needs k22 v_r > 0"
+    if 0.1 < back < 0.9:
+        text = (
+            f"the reference drives both ways (v_r < 0 on {back:.0%} of its moving samples): a "
+            f"constant {_values(k)} has the wrong sign on one of them, as {loop}{fix}"
+        )
+    elif back >= 0.9 and pos:
+        text = (
+            f"{_values(pos)} with the reference driving in reverse (v_r < 0): {loop}, so "
+            f"use k22 < 0 there (e.g. k22 = {-max(pos):g}){fix}"
+        )
+    elif back <= 0.1 and neg:
+        text = (
+            f"{_values(neg)} with the reference driving forward (v_r > 0): {loop}, so use "
+            f"k22 > 0 there{fix}"
+        )
+    else:
+        return
+    warnings.warn(text, GainSignWarning, stacklevel=stacklevel + 1)

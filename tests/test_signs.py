@@ -1,0 +1,66 @@
+"""The linear law's k22 against the driving direction (``wmr_fast._signs``): the claim checked on
+the linearised loop (NumPy's eigenvalues) and on rollouts, and the warning given when it bites."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import wmr_fast as w
+
+FORWARD = w.Reference.from_waypoints([[0, 0, 0], [1.5, 0.5, 0.6], [2.0, 1.5, 1.5708]],
+                                     v_max=0.2, a_max=0.3)  # fmt: skip
+REVERSE = w.Reference.from_waypoints([[2.0, 0, 0], [0.5, 0.5, 0.6], [0, 1.5, 1.5708]],
+                                     v_max=0.2, a_max=0.3, reversed=True)  # fmt: skip
+
+
+def _k(k22: float) -> list[list[float]]:
+    return [[1.5, 0.0, 0.0], [0.0, k22, 6.0]]
+
+
+@pytest.mark.parametrize("v_r", [0.2, -0.2])
+@pytest.mark.parametrize("k22", [5.0, -5.0])
+def test_the_linearised_loop_is_stable_only_for_k22_v_r_positive(v_r: float, k22: float) -> None:
+    a = w.closed_loop_matrix(_k(k22), v_r, 0.0)
+    stable = bool(np.linalg.eigvals(a).real.max() < 0)
+    assert stable == (k22 * v_r > 0)
+
+
+@pytest.mark.parametrize(
+    "ref", [w.Reference.circle(direction=-1), w.Reference.line(direction=-1, duration=20.0)]
+)
+def test_driving_in_reverse_with_k22_positive_fails_and_is_warned(ref: w.Reference) -> None:
+    poses = [[ref.x[0] + 0.1, ref.y[0] - 0.1, ref.theta[0] + 0.2]]
+    with pytest.warns(w.GainSignWarning, match=r"k22 = 5 with the reference driving in reverse"):
+        bad = w.simulate(ref, _k(5.0), poses)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.GainSignWarning)
+        good = w.simulate(ref, _k(-5.0), poses)
+        # The laws whose k22 = g v_r follow the direction.
+        w.simulate(ref, _k(5.0), poses, law="scheduled")
+    assert good.converged[0] and not bad.converged[0]
+    assert np.hypot(*bad.final_error[0, :2]) > 1.0 > 1000 * np.hypot(*good.final_error[0, :2])
+
+
+def test_the_paths_and_gains_that_work_are_not_warned() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.GainSignWarning)
+        w.simulate(FORWARD, _k(5.0), [0.0, 0.05, 0.0])
+        w.simulate(REVERSE, _k(-5.0), [2.0, 0.05, 0.0])
+        w.simulate(REVERSE, _k(0.0), [2.0, 0.05, 0.0])  # no lateral feedback: nothing to say
+        w.simulate(REVERSE, _k(5.0), [2.0, 0.05, 0.0], law=w.Law.ramsete())
+
+
+def test_forward_with_k22_negative_and_a_path_both_ways_are_warned() -> None:
+    with pytest.warns(w.GainSignWarning, match=r"k22 = -5 with the reference driving forward"):
+        w.simulate(FORWARD, _k(-5.0), [0.0, 0.05, 0.0])
+    # Forward along +x until t = 1, then back facing +x: both ways.
+    t = np.linspace(0, 2, 101)
+    both = w.Reference.from_samples(t, t * (2 - t), 0 * t, theta=0 * t)
+    with pytest.warns(w.GainSignWarning, match=r"drives both ways \(v_r < 0 on 5\d%"):
+        w.simulate(both, _k(5.0), [0.0, 0.0, 0.0])
+    # A map's k22 axis: the values with the wrong sign are named.
+    with pytest.warns(w.GainSignWarning, match=r"k22 = -4 to -1 with the reference driving"):
+        w.sweep(FORWARD, axes={"k22": [-4.0, -1.0, 2.0], "k23": [1.0, 4.0]}, samples=2)
