@@ -134,6 +134,21 @@ def test_budget_caps_the_evaluations() -> None:
     assert r.evaluations <= 25
 
 
+def test_a_reference_driven_in_reverse_is_tuned_with_k22_negative() -> None:
+    # Its lateral loop needs k22 v_r > 0 (wmr_fast._signs): the map starts at k22 = -5, and the
+    # log-space search keeps the sign it starts from.
+    back = w.Reference.circle(direction=-1, duration=8.0)
+    r = tune(back, **{**SMALL, "plant_spread": None})
+    assert r.start[1, 1] == -5.0 and r.gains[1, 1] < 0
+    assert r.table[0].converged_fraction == 1.0
+    # A start of either sign is taken and keeps it; zero cannot be searched in log space. Here
+    # the sign is the wrong one (a forward path), and the one-gain search runs to its bound.
+    fwd = small_tune(params=["k22"], start=[[1.0, 0.0, 0.0], [0.0, -3.0, 4.0]])
+    assert -3.0 < fwd.gains[1, 1] < 0
+    with pytest.raises(ValueError, match=r"start: k22 must be nonzero .* got 0"):
+        small_tune(params=["k22"], start=[[1.0, 0.0, 0.0], [0.0, 0.0, 4.0]])
+
+
 def test_params_and_start_choose_what_moves() -> None:
     start = [[1.0, 0.0, 0.0], [0.0, 5.0, 4.0]]
     r = small_tune(params=["k23", "k11"], start=start)
@@ -234,7 +249,7 @@ def objective_of(gains: Any, r: w.TuneResult) -> float:
         (dict(init_spread=(0.1, -1.0, 0.0)), ValueError, "init_spread"),
         (dict(init_spread=(0.1, 0.1)), ValueError, "init_spread"),
         (dict(start=np.zeros(6)), ValueError, r"start: expected shape \(2, 3\)"),
-        (dict(start=[[1, 0, 0], [0, 0, 5]]), ValueError, "start: k22 must be > 0"),
+        (dict(start=[[1, 0, 0], [0, 0, 5]]), ValueError, "start: k22 must be nonzero"),
         (dict(start=[[1, 0, np.nan], [0, 5, 5]]), ValueError, "start: must be finite"),
         (dict(effort_weight=-1.0), ValueError, "effort_weight"),
         (dict(threads=0), ValueError, "threads"),

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["GainSignWarning", "warn_if_wrong_sign"]
+__all__ = ["GainSignWarning", "driving_sign", "warn_if_wrong_sign"]
 
 
 class GainSignWarning(UserWarning):
@@ -43,6 +43,15 @@ def _back(reference: Any) -> float | None:
     back = float(np.mean(v[np.abs(v) > 0.01 * top] < 0.0)) if top > 0.0 else None
     _BACK[id(reference)] = (key, back)
     return back
+
+
+def driving_sign(reference: Any) -> int:
+    """+1 for a reference driven forward, -1 in reverse (on at least 90 % of its moving
+    samples), 0 for one that drives both ways or stands still: the sign ``k22`` needs."""
+    back = _back(reference)
+    if back is None or 0.1 < back < 0.9:
+        return 0
+    return -1 if back >= 0.9 else 1
 
 
 def _values(k: list[float]) -> str:

@@ -22,6 +22,7 @@ import numpy as np
 from . import _core
 from ._arrays import F64, as_f64, check_threads
 from ._format import percent
+from ._signs import driving_sign
 from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import GAIN_NAMES, best_cell, best_cell_warnings, best_gains, check_effort_weight
@@ -44,8 +45,8 @@ __all__ = [
 #: The gains tuned by default: all six (the cross gains k12, k13, k21 buy a few percent of tail
 #: ISE on the figure-eight with delay; a tuner restricted to the map's axes would only redo it).
 DEFAULT_PARAMS = GAIN_NAMES
-#: Gains searched in log space (positive on every loop that converges here); the others, which
-#: may take either sign, linearly in their own units.
+#: Gains searched in log space of their magnitude, keeping their start's sign (k22 takes the
+#: sign of v_r); the others, which may take either sign, linearly in their own units.
 LOG_GAINS = ("k11", "k22", "k23")
 #: Bounds of the search: log gains within [1e-3, 1e3], the others within ±1e3.
 LOG_BOUNDS = (1e-3, 1e3)
@@ -321,7 +322,8 @@ def _budget(budget: Any) -> int:
 
 
 class _Space:
-    """The search space: log of the positive gains, the others as they are."""
+    """The search space: the log of the magnitude of k11, k22, k23, each keeping its start's
+    sign (k22 < 0 drives in reverse: wmr_fast._signs), the others as they are."""
 
     def __init__(self, params: tuple[str, ...], start: F64) -> None:
         self.names = params
@@ -330,24 +332,25 @@ class _Space:
         self.start = start.reshape(6)
         for p, i in zip(params, self.index, strict=True):
             lo, hi = LOG_BOUNDS if p in LOG_GAINS else (-LINEAR_BOUND, LINEAR_BOUND)
-            if not lo <= self.start[i] <= hi:
-                within = "> 0 (searched in log space) and " if p in LOG_GAINS else ""
+            if not lo <= (abs(self.start[i]) if p in LOG_GAINS else self.start[i]) <= hi:
+                within = "nonzero (searched in log space) with |value| " if p in LOG_GAINS else ""
                 raise ValueError(
                     f"start: {p} must be {within}within [{lo:g}, {hi:g}] to be tuned, got "
                     f"{self.start[i]:g}"
                 )
+        self.sign = np.where(self.log, np.sign(self.start[self.index]), 1.0)
         low = [math.log(LOG_BOUNDS[0]) if g else -LINEAR_BOUND for g in self.log]
         high = [math.log(LOG_BOUNDS[1]) if g else LINEAR_BOUND for g in self.log]
         self.bounds = [low, high]
 
     def encode(self) -> list[float]:
         x = self.start[self.index]
-        return [math.log(v) if g else float(v) for v, g in zip(x, self.log, strict=True)]
+        return [math.log(abs(v)) if g else float(v) for v, g in zip(x, self.log, strict=True)]
 
     def decode(self, xs: Any) -> F64:
         x = np.asarray(xs, dtype=np.float64).reshape(-1, len(self.index))
         g = np.repeat(self.start.reshape(1, 6), x.shape[0], axis=0)
-        g[:, self.index] = np.where(self.log, np.exp(x), x)
+        g[:, self.index] = np.where(self.log, self.sign * np.exp(x), x)
         return g
 
     def at_bounds(self, found: Any) -> list[str]:
@@ -357,7 +360,7 @@ class _Space:
             v = float(found[i])
             lo, hi = LOG_BOUNDS
             edge = (
-                not lo * (1 + 1e-6) < v < hi * (1 - 1e-6)
+                not lo * (1 + 1e-6) < abs(v) < hi * (1 - 1e-6)
                 if g
                 else abs(v) >= LINEAR_BOUND * (1 - 1e-6)
             )
@@ -477,9 +480,11 @@ def tune(
         cluster at once). ``"nonlinear"`` is not tunable.
     params
         The linear law's gains to tune, names from ``k11 k12 k13 k21 k22 k23`` (default all
-        six); ``k11, k22, k23`` are searched in log space (so must be > 0 in ``start``), the
-        others linearly. The rest keep ``start``'s values. For another law: a subset of its
-        constants (default all).
+        six); ``k11, k22, k23`` are searched in log space of their magnitude, keeping
+        ``start``'s sign (so must be nonzero there: ``k22 < 0`` for a reference driven in
+        reverse, which the default map's ``k22 = -5`` starts from), the others linearly. The
+        rest keep ``start``'s values. For another law: a subset of its constants (default
+        all).
     robot
         The robot's limits (``None``: no limits), as in :func:`wmr_fast.sweep`.
     plant, plant_spread
@@ -561,8 +566,11 @@ def tune(
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     vseed = (opts["seed"] + VALIDATION_SEED_OFFSET) % 2**64
 
+    # The map's k22 with the sign the reference's direction needs (wmr_fast._signs).
+    sign = driving_sign(reference) if isinstance(reference, _core.Reference) else 1
+    base = np.array(MAP_BASE) * [[1.0, 1.0, 1.0], [1.0, sign or 1.0, 1.0]]
     ds = run_sweep(
-        reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed, base_gains=MAP_BASE,
+        reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed, base_gains=base,
         robot=robot, law=Law("linear"), init_spread=spread, noise=noise, threads=threads,
         executor=executor, progress=progress, criteria=criteria, plant=plant,
         plant_spread=plant_spread, effort_weight=weight,
@@ -700,11 +708,16 @@ def _search(
     import cma
 
     rng = _cma_seed(int(job.options["seed"]))
+    x0 = space.encode()
     es = cma.CMAEvolutionStrategy(
-        space.encode(),
+        x0,
         SIGMA0,
         {
             "bounds": space.bounds,
+            # pycma caps a step at a third of the bounds' range, and in one dimension that cap
+            # raises ("not yet initialized (dimension needed)", cma 4.x) once a search runs
+            # toward a bound: one gain is searched without it, inside its bounds all the same.
+            **({"maxstd": math.inf} if len(x0) == 1 else {}),
             "tolx": TOLX,
             "randn": lambda *shape: rng.standard_normal(shape),
             "seed": math.nan,  # cma would otherwise seed (and use) NumPy's global generator
