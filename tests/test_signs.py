@@ -64,3 +64,20 @@ def test_forward_with_k22_negative_and_a_path_both_ways_are_warned() -> None:
     # A map's k22 axis: the values with the wrong sign are named.
     with pytest.warns(w.GainSignWarning, match=r"k22 = -4 to -1 with the reference driving"):
         w.sweep(FORWARD, axes={"k22": [-4.0, -1.0, 2.0], "k23": [1.0, 4.0]}, samples=2)
+
+
+def test_the_cli_sweep_s_default_k22_follows_the_direction(tmp_path) -> None:
+    import json
+
+    from wmr_fast.cli import main
+
+    for direction, want in (("-1", -5.0), ("1", 5.0)):
+        out = tmp_path / direction
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", w.GainSignWarning)
+            rc = main(["sweep", "--reference", "circle", "--direction", direction, "--k11",
+                       "1:2:2", "--k23", "1:2:2", "--samples", "2", "--out", str(out),
+                       "--no-progress"])  # fmt: skip
+        assert rc == 0
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["inputs"]["base_gains"][1][1] == want

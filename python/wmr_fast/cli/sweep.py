@@ -76,7 +76,10 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     )  # fmt: skip
     p.add_argument("--samples", type=int, help="scenarios per cell (default 128)")
     p.add_argument("--seed", type=int, help="scenario seed (default 0)")
-    p.add_argument("--base-gains", help="k11,k12,k13,k21,k22,k23 (default 0,0,0,0,5,0)")
+    p.add_argument(
+        "--base-gains",
+        help="k11,k12,k13,k21,k22,k23 (default 0,0,0,0,5,0; k22 = -5 on a path driven in reverse)",
+    )
     p.add_argument("--init-spread", help="along,across,heading half-widths (default 0.2,0.2,0.5)")
     add_noise_options(p)
     add_model_options(p)
@@ -138,10 +141,13 @@ def run(args: argparse.Namespace) -> int:
         k23 = grid(opts["k23"] or DEFAULT_RANGE, True, "k23")
     weight = effort_weight_from(opts)
     base = opts["base_gains"]
-    base = gain_rows([0, 0, 0, 0, 5, 0] if base is None else base, "base-gains")
-
     noise = noise_from(opts)
     ref = reference_from(opts)
+    if base is None:  # k22 with the sign the reference's direction needs (wmr_fast._signs)
+        from .._signs import driving_sign
+
+        base = [0, 0, 0, 0, 5 * (driving_sign(ref) or 1), 0]
+    base = gain_rows(base, "base-gains")
     robot = robot_from(opts)
     plant, spread = plant_from(opts)
     out = out_dir(opts["out"])
