@@ -45,6 +45,8 @@ def test_did_you_mean_for_flags_commands_and_toml_keys(
     assert "did you mean sweep?" in err
     err = _one_line_error(*_run(capsys, "analyze", "--reference", "figure8")[::2])
     assert "got 'figure8' (did you mean figure-eight?)" in err
+    err = _one_line_error(*_run(capsys, "sweep", "--scheduler", "notanaddress")[::2])
+    assert err.startswith("wmr-fast: error: scheduler: ") and "tcp://HOST:PORT" in err
     # A negative value read as a flag: say how to give it.
     err = _one_line_error(*_run(capsys, "sweep", "--k11", "-5:5:11:lin")[::2])
     assert "--k11: expected one argument" in err and "must follow '=': --k11=-" in err

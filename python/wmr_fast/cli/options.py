@@ -522,6 +522,8 @@ def client_from(address: Any) -> Any:
         return Client(address, timeout="10s")
     except OSError as exc:
         raise UsageError(f"scheduler: cannot reach {address!r}: {exc}") from None
+    except (ValueError, TypeError) as exc:  # a malformed address ("missing port number")
+        raise UsageError(f"scheduler: {exc}; expected tcp://HOST:PORT") from None
 
 
 def add_noise_options(p: argparse.ArgumentParser) -> None:
