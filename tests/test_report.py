@@ -137,7 +137,7 @@ def test_the_pasted_lines_rerun_the_worst_scenario(
     )
     robot = ["--wheel-base", "0.43", "--wheel-speed-max", "2", "--w-max", "4", "--a-max", "2"]
     noisy = ["--pose-noise", "0.01,0.01,0.01", "--slip", "0.02", "--lag", "0.05", "--delay", "0:1",
-             "--seed", "7"]  # fmt: skip
+             "--seed", "7", "--position-tol", "0.05", "--window", "0.5"]  # fmt: skip
     out = tmp_path / "o"
     grid = ["--k11", "0.5:20:3", "--k23", "1:20:3", "--samples", "6", "--threads", "1"]
     argv = ["sweep", "--reference", str(toml), *robot, *noisy, *grid, "--out", str(out),
@@ -149,6 +149,7 @@ def test_the_pasted_lines_rerun_the_worst_scenario(
     ref_toml = next(s for s in snippets if s.startswith("[reference]"))
     line = next(s for s in snippets if s.startswith("wmr-fast simulate"))
     assert "--reference reference.toml" in line and "# add" not in line
+    assert "--position-tol 0.05 --window 0.5" in line and "--heading-tol" not in line
     # The Python lines, run as pasted.
     space: dict[str, object] = {}
     exec(py, space)  # noqa: S102 (the report's own text)
@@ -172,6 +173,9 @@ def test_the_pasted_lines_rerun_the_worst_scenario(
     assert cli.main(shlex.split(line)[1:]) == 0
     printed = capsys.readouterr().out
     assert f"ise={r.ise[0]:.6g} " in printed, printed  # type: ignore[attr-defined]
+    # ... with the map's criteria: its settling time and verdict.
+    assert f"settling={r.settling_time[0]:.3f} s" in printed  # type: ignore[attr-defined]
+    assert f"converged={bool(r.converged[0])}" in printed  # type: ignore[attr-defined]
 
 
 def test_a_built_in_shape_and_noise_are_in_the_pasted_lines(sweep_dir: Path) -> None:

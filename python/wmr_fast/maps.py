@@ -432,15 +432,16 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
     conv = np.asarray(ds["converged_fraction"])
     out = []
     top = float(np.nanmax(conv)) if conv.size else 0.0
+    noisy = _noise_against_tolerance(ds, best)
     if top == 0.0:
         out.append(
             "no scenario converged in any cell: these gains are only the least bad of the grid; "
-            "change the range, the robot's limits or the reference"
+            + (noisy or "change the range, the robot's limits or the reference")
         )
     elif top < 1.0:
         out.append(
             f"no cell converged in every scenario (the best converged in {percent(top)}): "
-            "these gains are not robust to the scenarios' initial errors"
+            + (noisy or "these gains are not robust to the scenarios' initial errors")
         )
     names = axis_names(ds)
     for name in names:
@@ -462,6 +463,32 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
                 f"value): the best gains may lie outside; try a wider range, e.g. {flag}{wider}"
             )
     return out
+
+
+def _noise_against_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -> str | None:
+    """With pose noise or slip on, what a run must also do to converge, and the best cell's
+    median final errors against the tolerances, with how to loosen them; None without noise."""
+    import json
+
+    def attr(key: str) -> Any:
+        v = ds.attrs.get(key)
+        return json.loads(v) if isinstance(v, str) else v
+
+    noise, criteria = attr("noise"), attr("criteria")
+    if not isinstance(noise, dict) or not isinstance(criteria, dict):
+        return None
+    if not (any(float(x) > 0 for x in noise.get("pose_std", ())) or noise.get("slip_std")):
+        return None
+    pos, head = best.get("final_error_median"), best.get("final_heading_error_median")
+    if pos is None or head is None:
+        return None
+    return (
+        "with noise on, a run must also hold its last window within the tolerances through the "
+        f"jitter the noise leaves: the best cell's median final error is {pos:.3g} m and "
+        f"{head:.3g} rad against position_tol {float(criteria['position_tol']):g} m and "
+        f"heading_tol {float(criteria['heading_tol']):g} rad (where that jitter is acceptable, "
+        "loosen them: --position-tol, --heading-tol, Criteria(...))"
+    )
 
 
 def _outside_law(ds: xr.Dataset | MapData, name: str, value: float) -> str | None:

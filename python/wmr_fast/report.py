@@ -190,6 +190,13 @@ def _cli_snippet(
             parts.append(f"--lag {noise.lag_tau!r}")
         parts.append(f"--seed {inputs['seed']} --first-sample {sample}")
     parts += _plant_flags(plant)
+    from .cli.options import CRITERIA_KEYS
+    from .config import Criteria
+
+    for name in CRITERIA_KEYS:  # what counts as converged, where not the default
+        value = getattr(inputs["criteria"], name)
+        if value != getattr(Criteria(), name):
+            parts.append(f"--{name.replace('_', '-')} {float(value)!r}")
     line = " ".join(parts) + " --out run"
     if recipe is None:
         line += "  # add the sweep's --reference and robot flags: no flags rebuild this map's"

@@ -526,6 +526,34 @@ def client_from(address: Any) -> Any:
         raise UsageError(f"scheduler: {exc}; expected tcp://HOST:PORT") from None
 
 
+def add_criteria_options(p: argparse.ArgumentParser) -> None:
+    """What counts as converged and diverged (:class:`wmr_fast.Criteria`), alike in ``sweep``,
+    ``tune`` and ``simulate``."""
+    g = p.add_argument_group("what counts as converged (wmr_fast.Criteria)")
+    g.add_argument("--position-tol", type=float, help="position tolerance [m] (default 0.02)")
+    g.add_argument("--heading-tol", type=float, help="heading tolerance [rad] (default 0.05)")
+    g.add_argument(
+        "--window",
+        type=float,
+        help="converged: every sample of the last WINDOW seconds within both (default 1)",
+    )
+    g.add_argument(
+        "--divergence-bound",
+        type=float,
+        help="diverged: a position error past this [m] (default 10)",
+    )
+
+
+CRITERIA_KEYS = ("position_tol", "heading_tol", "window", "divergence_bound")
+
+
+def criteria_from(opts: dict[str, Any]) -> Any:
+    """:class:`wmr_fast.Criteria` from the flags given (its defaults for the others)."""
+    from ..config import Criteria
+
+    return Criteria(**{k: opts[k] for k in CRITERIA_KEYS if opts.get(k) is not None})
+
+
 def add_noise_options(p: argparse.ArgumentParser) -> None:
     """The disturbance flags, named alike in ``sweep`` and ``simulate``."""
     p.add_argument("--pose-noise", help="x,y,theta std of the measured pose (default off)")

@@ -6,10 +6,12 @@ import argparse
 from typing import Any
 
 from .options import (
+    add_criteria_options,
     add_gain_options,
     add_model_options,
     add_noise_options,
     command_options,
+    criteria_from,
     floats,
     gains_from,
     law_from,
@@ -41,6 +43,7 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         "1.1,0.8,0)",
     )
     add_noise_options(p)
+    add_criteria_options(p)
     p.add_argument("--seed", type=int, help="seed of the noise streams (default 0)")
     p.add_argument(
         "--first-sample",
@@ -93,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         plant = Plant.from_table(spread.draw(seed, poses.shape[0]))
     r = simulate(
         ref, gains, poses, robot=robot, law=law, record=True, noise=noise_from(opts), seed=seed,
+        criteria=criteria_from(opts),
         plant=plant, first_sample=opts.get("first_sample") or 0,
     )  # fmt: skip
     print(f"reference  {ref.kind}, Ts={ref.ts} s, N={ref.steps}; robot {robot}")

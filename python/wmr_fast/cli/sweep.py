@@ -8,11 +8,14 @@ import threading
 from typing import Any
 
 from .options import (
+    CRITERIA_KEYS,
+    add_criteria_options,
     add_model_options,
     add_noise_options,
     axes_from,
     client_from,
     command_options,
+    criteria_from,
     effort_weight_from,
     format_gains,
     gain_rows,
@@ -33,7 +36,7 @@ SWEEP_KEYS = {
     "direction", "no_limits", "wheel_base", "v_max", "w_max", "a_max", "law", "init_spread",
     "pose_noise", "slip", "lag", "out", "resume", "scheduler", "threads", "tile_cells",
     "progress", "radius", "center", "speed", "wheel_speed_max", "delay", "wheel_base_scale",
-    "wheel_scale", "axis", "effort_weight", "law_param",
+    "wheel_scale", "axis", "effort_weight", "law_param", *CRITERIA_KEYS,
 }  # fmt: skip
 
 
@@ -82,6 +85,7 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     )
     p.add_argument("--init-spread", help="along,across,heading half-widths (default 0.2,0.2,0.5)")
     add_noise_options(p)
+    add_criteria_options(p)
     add_model_options(p)
     p.add_argument("--out", help="output folder (default ./out)")
     p.add_argument("--resume", action="store_true", default=None, help="keep finished tiles")
@@ -171,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
             law=law_from(opts),
             init_spread=triple(opts, "init_spread", (0.2, 0.2, 0.5)),
             noise=noise,
+            criteria=criteria_from(opts),
             threads=opts["threads"],
             executor=client,
             checkpoint=str(out / "checkpoint"),

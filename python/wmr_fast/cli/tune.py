@@ -7,10 +7,12 @@ from typing import Any
 
 from .. import __version__
 from .options import (
+    add_criteria_options,
     add_model_options,
     add_noise_options,
     client_from,
     command_options,
+    criteria_from,
     effort_weight_from,
     format_gains,
     gain_rows,
@@ -65,6 +67,7 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     )
     p.add_argument("--init-spread", help="along,across,heading half-widths (default 0.2,0.2,0.5)")
     add_noise_options(p)
+    add_criteria_options(p)
     add_model_options(p)
     law = next(a for a in p._actions if a.dest == "law")
     law.help = (
@@ -106,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     robot = robot_from(opts)
     plant, spread = plant_from(opts)
     noise = noise_from(opts)
+    criteria = criteria_from(opts)
     init_spread = triple(opts, "init_spread", (0.2, 0.2, 0.5))
     law = law_from(opts)
     out = out_dir(opts["out"])
@@ -120,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
             plant=plant,
             plant_spread=spread,
             noise=noise,
+            criteria=criteria,
             init_spread=init_spread,
             samples=opts["samples"] if opts["samples"] is not None else 128,
             seed=seed,
@@ -142,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
         "plant": _plant_state(plant, spread),
         "reference": _reference_state(ref),
         "noise": asdict(noise),
+        "criteria": asdict(criteria),
         "init_spread": list(init_spread),
         "effort_weight": weight,
         "version": __version__,

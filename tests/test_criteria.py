@@ -1,0 +1,69 @@
+"""What counts as converged, from the command line (--position-tol, --heading-tol, --window,
+--divergence-bound), and the map's word when the tolerance is tighter than the pose noise."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import wmr_fast as w
+from wmr_fast.cli import main
+from wmr_fast.maps import best_cell_warnings
+
+REF = w.Reference.figure_eight(duration=8.0)
+K = [[2.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
+LOOSE = ["--position-tol", "0.1", "--heading-tol", "0.2", "--window", "0.5",
+         "--divergence-bound", "3"]  # fmt: skip
+
+
+def test_the_criteria_flags_reach_simulate_sweep_and_tune(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    crit = w.Criteria(position_tol=0.1, heading_tol=0.2, window=0.5, divergence_bound=3.0)
+    assert main(["simulate", "--duration", "8", "--pose=1.1,0.85,0.3", *LOOSE,
+                 "--out", str(tmp_path / "s")]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    want = w.simulate(REF, K, [1.1, 0.85, 0.3], robot=w.Robot.small(), criteria=crit)
+    assert f"settling={want.settling_time[0]:.3f} s" in out
+    default = w.simulate(REF, K, [1.1, 0.85, 0.3], robot=w.Robot.small())
+    assert want.settling_time[0] != default.settling_time[0]
+    for cmd, extra in (
+        ("sweep", ["--k11", "1:2:2", "--k23", "1:2:2"]),
+        ("tune", ["--budget", "8"]),
+    ):
+        folder = tmp_path / cmd
+        argv = [cmd, "--duration", "8", "--samples", "4", *extra, *LOOSE, "--out", str(folder),
+                "--no-progress"]  # fmt: skip
+        assert main(argv) == 0, capsys.readouterr().err
+        summary = folder / ("summary.json" if cmd == "sweep" else "tuned.json")
+        text = json.loads(summary.read_text())
+        got = text["inputs"]["criteria"] if cmd == "sweep" else text["criteria"]
+        assert got == {"position_tol": 0.1, "heading_tol": 0.2, "window": 0.5,
+                       "divergence_bound": 3.0}  # fmt: skip
+    capsys.readouterr()
+    assert main(["sweep", "--position-tol", "-1"]) == 2
+    assert "position_tol" in capsys.readouterr().err
+
+
+def test_a_noisy_map_that_does_not_converge_gives_its_final_errors_against_the_tolerances() -> None:
+    from wmr_fast.maps import best_cell
+
+    noise = w.Noise(pose_std=(0.1, 0.1, 0.01))
+    grid = np.array([1.0, 3.0])
+    tight = w.sweep(REF, grid, grid, samples=4, noise=noise, base_gains=K)
+    assert float(tight.converged_fraction.max()) < 1.0
+    best = best_cell(tight)
+    (text,) = [t for t in best_cell_warnings(tight) if "converged" in t]
+    assert "with noise on" in text and "--position-tol" in text
+    assert f"median final error is {best['final_error_median']:.3g} m" in text
+    loose = w.sweep(REF, grid, grid, samples=4, noise=noise, base_gains=K,
+                    criteria=w.Criteria(position_tol=0.3, heading_tol=0.5))  # fmt: skip
+    assert float(loose.converged_fraction.max()) == 1.0
+    assert not any("with noise on" in t for t in best_cell_warnings(loose))
+    # Without noise the usual advice.
+    plain = w.sweep(REF, np.array([0.01, 0.02]), grid, samples=4, base_gains=K)
+    assert float(plain.converged_fraction.max()) < 1.0
+    assert not any("with noise on" in t for t in best_cell_warnings(plain))
