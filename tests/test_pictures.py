@@ -60,7 +60,10 @@ def test_the_subtitle_says_reference_robot_fixed_gains_law_and_scenarios() -> No
                             noise=w.Noise(slip_std=0.1))  # fmt: skip
     sub = map_subtitle(no_limits.attrs)
     assert "robot without limits" in sub and "law nonlinear (g=85)" in sub
-    assert "noise slip_std 0.1" in sub
+    assert "noise slip_std 0.1" in sub and "converged:" not in sub  # the default criteria
+    loose = w.sweep(REF, [1.0, 2.0], [1.0, 2.0], samples=2,
+                    criteria=w.Criteria(position_tol=0.08, window=0.5))  # fmt: skip
+    assert "converged: within 0.08 m, 0.05 rad over the last 0.5 s" in map_subtitle(loose.attrs)
 
 
 def test_colour_bars_read_as_percent_and_as_the_radius_itself() -> None:

@@ -216,6 +216,16 @@ def scenario_text(attrs: Any) -> str:
             scen.append("noise " + ", ".join(on))
     if "seed" in attrs:
         scen.append(f"seed {attrs['seed']}")
+    criteria = _attr(attrs, "criteria")
+    if isinstance(criteria, dict):  # what "converged" means, where it is not the default
+        from .config import Criteria
+
+        if Criteria(**criteria) != Criteria():
+            c = criteria
+            scen.append(
+                f"converged: within {_g(c['position_tol'])} m, {_g(c['heading_tol'])} rad over "
+                f"the last {_g(c['window'])} s (diverged past {_g(c['divergence_bound'])} m)"
+            )
     return ", ".join(scen)
 
 

@@ -156,7 +156,8 @@ def run(args: argparse.Namespace) -> int:
     }
     try:
         atomic_write_bytes(out / "tuned.json", json.dumps(json_safe(doc), indent=2).encode())
-        scenarios = {"init_spread": doc["init_spread"], "noise": doc["noise"], "seed": seed}
+        scenarios = {"init_spread": doc["init_spread"], "noise": doc["noise"], "seed": seed,
+                     "criteria": doc["criteria"]}  # fmt: skip
         text = subtitle(ref, robot, plant, spread, scenarios)
         plot_tune(r, out / ".tune.tmp.png", subtitle=text)
         (out / ".tune.tmp.png").replace(out / "tune.png")
