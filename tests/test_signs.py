@@ -81,3 +81,22 @@ def test_the_cli_sweep_s_default_k22_follows_the_direction(tmp_path) -> None:
         assert rc == 0
         summary = json.loads((out / "summary.json").read_text())
         assert summary["inputs"]["base_gains"][1][1] == want
+
+
+def test_simulate_and_analyze_default_k22_follows_the_direction(tmp_path, capsys) -> None:
+    import json
+
+    from wmr_fast.cli import main
+
+    back = ["--reference", "circle", "--direction", "-1"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.GainSignWarning)
+        assert main(["simulate", *back, "--pose=1.05,0,-1.5", "--out", str(tmp_path)]) == 0
+    assert "converged=True" in capsys.readouterr().out
+    assert main(["analyze", *back, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["gains"][1][1] == -5.0
+    # Given, it is taken as given, and warned about on stderr.
+    assert main(["simulate", *back, "--k22", "5", "--pose=1.05,0,-1.5", "--out",
+                 str(tmp_path)]) == 0  # fmt: skip
+    out, err = capsys.readouterr()
+    assert "converged=False" in out and "wmr-fast: warning: k22 = 5 with the reference" in err

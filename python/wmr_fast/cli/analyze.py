@@ -54,8 +54,8 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
     from .. import analysis
 
     opts = command_options(args, args.config_keys)
-    gains = gains_from(opts)
     ref = reference_from(opts)
+    gains = gains_from(opts, ref)
     law = law_from(opts)
     delay = opts["delay"] if opts["delay"] is not None else 0
     if isinstance(delay, bool) or not isinstance(delay, int):

@@ -30,7 +30,8 @@ GAIN_DEFAULTS = {"k11": 2.0, "k12": 0.0, "k13": 0.0, "k21": 0.0, "k22": 5.0, "k2
 
 def add_gain_options(p: Any) -> None:
     for name, default in GAIN_DEFAULTS.items():
-        p.add_argument(f"--{name}", type=float, help=f"gain (default {default:g})")
+        reverse = "; -5 on a path driven in reverse" if name == "k22" else ""
+        p.add_argument(f"--{name}", type=float, help=f"gain (default {default:g}{reverse})")
     p.add_argument(
         "--gains",
         help="all six gains K11,K12,K13,K21,K22,K23, row by row; also as sweep and tune print "
@@ -38,14 +39,20 @@ def add_gain_options(p: Any) -> None:
     )
 
 
-def gains_from(opts: dict[str, Any]) -> list[list[float]]:
+def gains_from(opts: dict[str, Any], reference: Any = None) -> list[list[float]]:
     """``--gains`` (or ``gains`` in a config), else ``--k11``..``--k23`` over their defaults, as
-    two rows."""
+    two rows; the default ``k22`` with the sign ``reference``'s direction needs (-5 driven in
+    reverse: wmr_fast._signs)."""
+    from .._signs import driving_sign
+
     names = [f"k{i}{j}" for i in (1, 2) for j in (1, 2, 3)]
     value = opts.get("gains")
     if value is None:
+        defaults = dict(GAIN_DEFAULTS)
+        if reference is not None and driving_sign(reference) < 0:
+            defaults["k22"] = -defaults["k22"]
         try:
-            k = [float(v if (v := opts.get(n)) is not None else GAIN_DEFAULTS[n]) for n in names]
+            k = [float(v if (v := opts.get(n)) is not None else defaults[n]) for n in names]
         except (TypeError, ValueError):
             raise UsageError("gains: k11..k23 must be numbers") from None
         return [k[:3], k[3:]]

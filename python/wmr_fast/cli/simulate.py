@@ -82,9 +82,9 @@ def run(args: argparse.Namespace) -> int:
     from .._format import percent
 
     opts = command_options(args, args.config_keys)
-    gains = gains_from(opts)
     opts = {k: (v if v is not None else _SIMULATE_DEFAULTS.get(k)) for k, v in opts.items()}
     ref = reference_from(opts)
+    gains = gains_from(opts, ref)
     robot = robot_from(opts)
     poses = _poses(opts["pose"])
     law = law_from(opts)
