@@ -87,6 +87,22 @@ def test_noise_in_the_wrong_unit() -> None:
         w.simulate(REF, K, [1.1, 0.8, 0.0], noise=w.Noise((0.01, 0.01, 0.02), 0.05, 0.05))
 
 
+def test_a_latency_in_milliseconds_given_as_steps(capsys: pytest.CaptureFixture[str]) -> None:
+    # 40 "steps" meant as 40 ms: 1.32 s at Ts = 0.033 s. A real 2-step delay draws nothing.
+    with pytest.warns(w.UnitWarning, match=r"delay_steps = 40 is 1.32 s at Ts = 0.033 s"):
+        w.simulate(REF, K, [1.1, 0.8, 0.0], plant=w.Plant(delay_steps=40))
+    with pytest.warns(w.UnitWarning, match=r"delay_steps = 30 is 0.99 s"):
+        w.run_sweep(REF, [1.0], [2.0], samples=2, plant_spread=w.PlantSpread(delay_steps=(0, 30)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.UnitWarning)
+        w.simulate(REF, K, [1.1, 0.8, 0.0], plant=w.Plant(delay_steps=2))
+    # A delay given as a time on the command line: told that it counts steps.
+    for text in ("0.04", "40ms"):
+        assert cli.main(["simulate", "--delay", text]) == 2
+        err = capsys.readouterr().err
+        assert f"got '{text}' (a time? the delay counts control steps" in err, err
+
+
 def test_unit_warning_is_a_user_warning_and_can_be_silenced() -> None:
     assert issubclass(w.UnitWarning, UserWarning)
     with warnings.catch_warnings():

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["UnitWarning", "check_units", "LIMITS"]
+__all__ = ["UnitWarning", "check_delay", "check_units", "LIMITS"]
 
 
 class UnitWarning(UserWarning):
@@ -34,6 +34,7 @@ LIMITS = {
     "heading_noise": 1.0,  # rad: a measured heading's std over 1 rad (57 deg) looks like degrees
     "slip": 1.0,  # a relative slip std over 1 (100 %) looks like a percentage
     "lag": 1.0,  # s: a wheel time constant over 1 s looks like milliseconds
+    "delay": 0.5,  # s: an actuation delay over 0.5 s looks like milliseconds given as steps
 }
 
 # The references already checked, by identity and a cheap description (not kept alive: a big
@@ -91,6 +92,17 @@ def _reference(ref: Any, stacklevel: int) -> None:
             f"reference: heading theta_r reaches {th:g} rad, beyond 2 pi; angles are in radians "
             "(degrees? an unwrapped heading over several turns is fine)",
             stacklevel,
+        )
+
+
+def check_delay(steps: int, ts: float, stacklevel: int = 2) -> None:
+    """Warn (:class:`UnitWarning`) when ``steps`` of delay at ``ts`` last over
+    ``LIMITS["delay"]``: a latency in milliseconds given as the number of steps."""
+    if steps * ts > LIMITS["delay"]:
+        _warn(
+            f"plant: delay_steps = {steps} is {steps * ts:.3g} s at Ts = {ts:g} s; the delay "
+            "counts control steps, round(latency / Ts) (milliseconds?)",
+            stacklevel + 1,
         )
 
 

@@ -149,6 +149,21 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
+def _as_time(text: Any) -> str:
+    """A hint where a delay looks like a time (``0.04``, ``40ms``, ``0.04s``): it counts steps."""
+    t = str(text).strip().lower()
+    for unit in ("ms", "s"):
+        t = t.removesuffix(unit)
+    try:
+        float(t)
+    except ValueError:
+        return ""
+    return (
+        " (a time? the delay counts control steps, round(latency / Ts): 40 ms at Ts = 0.02 s is "
+        "--delay 2)"
+    )
+
+
 def plant_value(key: str, value: Any, whole: bool) -> Any:
     """A plant option: a number (fixed), ``"LO:HI"`` (a range, as a tuple) or, for
     ``wheel_scale``, ``"R,L"`` / ``[R, L]`` (a fixed pair, as a list)."""
@@ -166,7 +181,7 @@ def plant_value(key: str, value: Any, whole: bool) -> Any:
             try:
                 return int(str(text).strip())
             except ValueError:
-                raise UsageError(f"{flag}: expected {kind}, got {text!r}") from None
+                raise UsageError(f"{flag}: expected {kind}, got {text!r}{_as_time(text)}") from None
         if isinstance(text, (int, float)):
             return float(text)
         try:
