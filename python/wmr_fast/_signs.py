@@ -15,7 +15,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["GainSignWarning", "driving_sign", "warn_if_wrong_sign"]
+from ._units import per_reference
+
+__all__ = ["GainSignWarning", "directed", "driving_sign", "warn_if_wrong_sign"]
 
 
 class GainSignWarning(UserWarning):
@@ -23,25 +25,20 @@ class GainSignWarning(UserWarning):
     on (the map shows what it does)."""
 
 
-# Each reference's share of moving samples driven in reverse, by identity and a cheap
-# description (as _units caches its checks): a loop of small calls reads the samples once.
-_BACK: dict[int, tuple[tuple[Any, ...], float | None]] = {}
+# Each reference's share of moving samples driven in reverse (see _units.per_reference).
+_BACK: dict[int, tuple[tuple[Any, ...], Any]] = {}
 
 
 def _back(reference: Any) -> float | None:
     """The share of the reference's moving samples (``|v_r|`` over 1 % of its top) with
     ``v_r < 0``, or None when it stands still."""
-    key = (reference.kind, reference.ts, reference.steps, reference.direction,
-           tuple(reference.params))  # fmt: skip
-    hit = _BACK.get(id(reference))
-    if hit is not None and hit[0] == key:
-        return hit[1]
-    if len(_BACK) >= 64:
-        _BACK.clear()
-    v = np.asarray(reference.v)
-    top = float(np.abs(v).max()) if v.size else 0.0
-    back = float(np.mean(v[np.abs(v) > 0.01 * top] < 0.0)) if top > 0.0 else None
-    _BACK[id(reference)] = (key, back)
+
+    def share() -> float | None:
+        v = np.asarray(reference.v)
+        top = float(np.abs(v).max()) if v.size else 0.0
+        return float(np.mean(v[np.abs(v) > 0.01 * top] < 0.0)) if top > 0.0 else None
+
+    back: float | None = per_reference(_BACK, reference, share)
     return back
 
 
@@ -52,6 +49,17 @@ def driving_sign(reference: Any) -> int:
     if back is None or 0.1 < back < 0.9:
         return 0
     return -1 if back >= 0.9 else 1
+
+
+def directed(k22: float, reference: Any) -> float:
+    """A default ``k22`` with the sign ``reference``'s direction needs: negated for a reference
+    driven in reverse, as it is otherwise (and for anything that is not a Reference, which its
+    caller's checks refuse)."""
+    from . import _core
+
+    if isinstance(reference, _core.Reference) and driving_sign(reference) < 0:
+        return -k22
+    return k22
 
 
 def _values(k: list[float]) -> str:
@@ -77,17 +85,18 @@ def warn_if_wrong_sign(reference: Any, k22: Any, law: Any, stacklevel: int = 2) 
     pos, neg = [x for x in k if x > 0], [x for x in k if x < 0]
     fix = "; the scheduled and nonlinear laws (k22 = g v_r) follow the direction themselves"
     loop = "the lateral loop (s^2 + k23 s + k22 v_r, linearised) needs k22 v_r > 0"
-    if 0.1 < back < 0.9:
+    sign = driving_sign(reference)
+    if sign == 0:
         text = (
             f"the reference drives both ways (v_r < 0 on {back:.0%} of its moving samples): a "
             f"constant {_values(k)} has the wrong sign on one of them, as {loop}{fix}"
         )
-    elif back >= 0.9 and pos:
+    elif sign < 0 and pos:
         text = (
             f"{_values(pos)} with the reference driving in reverse (v_r < 0): {loop}, so "
             f"use k22 < 0 there (e.g. k22 = {-max(pos):g}){fix}"
         )
-    elif back <= 0.1 and neg:
+    elif sign > 0 and neg:
         text = (
             f"{_values(neg)} with the reference driving forward (v_r > 0): {loop}, so use "
             f"k22 > 0 there{fix}"

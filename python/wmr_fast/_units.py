@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -39,7 +40,25 @@ LIMITS = {
 
 # The references already checked, by identity and a cheap description (not kept alive: a big
 # reference's arrays must not outlive it; a reused id with the same description skips a check).
-_CHECKED: dict[int, tuple[Any, ...]] = {}
+_CHECKED: dict[int, tuple[tuple[Any, ...], Any]] = {}
+
+
+def per_reference(
+    cache: dict[int, tuple[tuple[Any, ...], Any]], ref: Any, compute: Callable[[], Any]
+) -> Any:
+    """``compute()`` once per reference: its value kept in ``cache`` by the reference's identity
+    and a cheap description (at most 64 references), so that a loop of small calls on one
+    reference reads its samples once."""
+    key = (ref.kind, ref.ts, ref.steps, ref.direction, tuple(ref.params))
+    hit = cache.get(id(ref))
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    if len(cache) >= 64:
+        cache.clear()
+    cache[id(ref)] = (key, None)  # checked from now on, even if a warning raises
+    value = compute()
+    cache[id(ref)] = (key, value)
+    return value
 
 
 def _warn(message: str, stacklevel: int) -> None:
@@ -47,12 +66,11 @@ def _warn(message: str, stacklevel: int) -> None:
 
 
 def _reference(ref: Any, stacklevel: int) -> None:
-    key = (ref.kind, ref.ts, ref.steps, ref.direction, tuple(ref.params))
-    if _CHECKED.get(id(ref)) == key:
-        return
-    if len(_CHECKED) >= 64:
-        _CHECKED.clear()
-    _CHECKED[id(ref)] = key
+    # Three frames deeper than a direct check: the lambda, per_reference and this one.
+    per_reference(_CHECKED, ref, lambda: _check_reference(ref, stacklevel + 3))
+
+
+def _check_reference(ref: Any, stacklevel: int) -> None:
     if ref.ts > LIMITS["ts"]:
         _warn(
             f"reference: Ts = {ref.ts:g} s is over 1 s; Ts is in seconds (milliseconds?)",

@@ -4,6 +4,7 @@ the robustness ranking that picks the best gains."""
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -311,15 +312,17 @@ def axis_names(ds: xr.Dataset | MapData) -> tuple[str, str]:
     return (dims[0], dims[1])
 
 
-def effort_weight_of(ds: xr.Dataset | MapData) -> float:
-    """The effort weight a map was made with (its ``effort_weight`` attribute; 0 without)."""
-    v = ds.attrs.get("effort_weight", 0.0)
+def effort_weight_of(ds: xr.Dataset | MapData | Mapping[str, Any]) -> float:
+    """The effort weight a map was made with (its ``effort_weight`` attribute; 0 without, as
+    for a plain mapping of statistics)."""
+    v = getattr(ds, "attrs", {}).get("effort_weight", 0.0)
     return float(v)
 
 
-def scores(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> F64:
+def scores(ds: xr.Dataset | MapData | Mapping[str, Any], effort_weight: float | None = None) -> F64:
     """The secondary score of every cell, flattened row-major: ``ise_p95 + effort_weight *
-    saturated_fraction_mean`` (just ``ise_p95`` for a weight of 0)."""
+    saturated_fraction_mean`` (just ``ise_p95`` for a weight of 0). ``ds`` may also be a
+    mapping of those variables (a table's rows), with ``effort_weight`` given."""
     w = effort_weight_of(ds) if effort_weight is None else check_effort_weight(effort_weight)
     ise: F64 = np.asarray(ds["ise_p95"], dtype=float).ravel()
     if w == 0.0:
@@ -344,7 +347,9 @@ def check_effort_weight(effort_weight: Any) -> float:
     return w
 
 
-def score_order(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> npt.NDArray[Any]:
+def score_order(
+    ds: xr.Dataset | MapData | Mapping[str, Any], effort_weight: float | None = None
+) -> npt.NDArray[Any]:
     """Flat cell indices from the best to the worst by the robustness score of
     :func:`best_cell`."""
     conv = np.asarray(ds["converged_fraction"]).ravel()
@@ -392,13 +397,24 @@ def best_cell(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> d
     return out
 
 
+def map_attr(attrs: Any, key: str) -> Any:
+    """A map's attribute ``key``: the value its JSON text holds (a string that is not JSON as
+    it is), None where it is absent."""
+    import json
+
+    v = attrs.get(key)
+    if isinstance(v, str):
+        try:
+            return json.loads(v)
+        except ValueError:
+            return v
+    return v
+
+
 def best_gains(ds: xr.Dataset | MapData, best: dict[str, float]) -> list[list[float]]:
     """The full ``K`` of a best cell: the map's ``base_gains`` with the gain axes' values (an
     axis over a law's own parameter is in ``best`` alone)."""
-    import json
-
-    base = ds.attrs.get("base_gains")
-    base = json.loads(base) if isinstance(base, str) else base
+    base = map_attr(ds.attrs, "base_gains")
     flat = [0.0] * 6 if base is None else [float(v) for row in base for v in row]
     for name in axis_names(ds):
         if name in GAIN_NAMES:
@@ -468,13 +484,7 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
 def _noise_against_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -> str | None:
     """With pose noise or slip on, what a run must also do to converge, and the best cell's
     median final errors against the tolerances, with how to loosen them; None without noise."""
-    import json
-
-    def attr(key: str) -> Any:
-        v = ds.attrs.get(key)
-        return json.loads(v) if isinstance(v, str) else v
-
-    noise, criteria = attr("noise"), attr("criteria")
+    noise, criteria = map_attr(ds.attrs, "noise"), map_attr(ds.attrs, "criteria")
     if not isinstance(noise, dict) or not isinstance(criteria, dict):
         return None
     if not (any(float(x) > 0 for x in noise.get("pose_std", ())) or noise.get("slip_std")):
@@ -494,12 +504,9 @@ def _noise_against_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -
 def _outside_law(ds: xr.Dataset | MapData, name: str, value: float) -> str | None:
     """Why the map's law does not take ``value`` for its constant ``name`` (an axis that is
     one of :data:`~wmr_fast.config.LAW_PARAMETERS`, e.g. RAMSETE's ``zeta < 1``), or None."""
-    import json
-
     from .config import LAW_PARAMETERS, Law
 
-    raw = ds.attrs.get("law")
-    spec = json.loads(raw) if isinstance(raw, str) else raw
+    spec = map_attr(ds.attrs, "law")
     try:
         law = Law(**spec) if isinstance(spec, dict) else None
     except (TypeError, ValueError):

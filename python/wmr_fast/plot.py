@@ -10,6 +10,7 @@ import numpy as np
 from ._arrays import F64
 from ._format import percent
 from .config import BOOK_LAWS
+from .maps import map_attr
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -67,18 +68,6 @@ def _is_log(c: F64) -> bool:
     return bool(np.allclose(r, r[0], rtol=1e-6)) and not np.allclose(np.diff(c), c[1] - c[0])
 
 
-def _attr(attrs: Any, key: str) -> Any:
-    import json
-
-    v = attrs.get(key)
-    if isinstance(v, str):
-        try:
-            return json.loads(v)
-        except ValueError:
-            return v
-    return v
-
-
 def _g(x: Any) -> str:
     return f"{float(x):.3g}"
 
@@ -92,7 +81,7 @@ def _range(x: Any, unit: str = "") -> str:
 def plant_text(attrs: Any) -> str:
     """The plant of a map in a few words (``""`` for the ideal robot), with the delay the linear
     panel was computed with."""
-    plant = _attr(attrs, "plant")
+    plant = map_attr(attrs, "plant")
     if not isinstance(plant, dict):
         return ""
     kind = plant.get("kind")
@@ -116,7 +105,7 @@ def plant_text(attrs: Any) -> str:
         text = ("robots drawn per scenario: " if kind == "spread" else "plant ") + (
             ", ".join(bits) or "ideal"
         )
-    lin = _attr(attrs, "linear_delay_steps")
+    lin = map_attr(attrs, "linear_delay_steps")
     if isinstance(lin, int) and lin > 0:
         d = plant.get("delay_steps")
         varies = kind not in ("fixed", "spread") or (isinstance(d, list) and d[0] != d[1])
@@ -158,18 +147,18 @@ def map_subtitle(attrs: Any) -> str:
     limits, the fixed gains, the law and the scenarios (from the map's attributes; missing ones
     are left out)."""
     parts = []
-    ref = _attr(attrs, "reference")
+    ref = map_attr(attrs, "reference")
     if isinstance(ref, dict):
-        speed = _attr(attrs, "reference_speed")  # absent in maps of earlier versions
+        speed = map_attr(attrs, "reference_speed")  # absent in maps of earlier versions
         parts.append(reference_text(ref, speed if isinstance(speed, (int, float)) else None))
     if "robot" in attrs:
-        parts.append(robot_text(_attr(attrs, "robot")))
+        parts.append(robot_text(map_attr(attrs, "robot")))
     plant = plant_text(attrs)  # a line of its own: it can be long
-    base = _attr(attrs, "base_gains")
-    law = _attr(attrs, "law")
+    base = map_attr(attrs, "base_gains")
+    law = map_attr(attrs, "law")
     reads_gains = not isinstance(law, dict) or law.get("name") in (None, "linear", "nonlinear")
     if isinstance(base, list) and len(base) == 2 and reads_gains:
-        axes = _attr(attrs, "axes")
+        axes = map_attr(attrs, "axes")
         swept = axes if isinstance(axes, list) else ["k11", "k23"]
         all_names = ("k11", "k12", "k13", "k21", "k22", "k23")
         flat = [v for row in base for v in row]
@@ -187,7 +176,7 @@ def map_subtitle(attrs: Any) -> str:
             own = Law(**law).params()
         except (TypeError, ValueError):
             own = {}
-        axes = _attr(attrs, "axes")
+        axes = map_attr(attrs, "axes")
         fixed = {k: v for k, v in own.items() if not (isinstance(axes, list) and k in axes)}
         extra = f" ({', '.join(f'{k}={_g(v)}' for k, v in fixed.items())})" if fixed else ""
         parts.append(f"law {law.get('name')}{extra}")
@@ -200,11 +189,11 @@ def scenario_text(attrs: Any) -> str:
     """``initial errors within ±.., noise .., seed ..`` from a map's (or a tune's) attributes
     ``init_spread``, ``noise`` and ``seed``; the noise only where some of it is on."""
     scen = []
-    spread = _attr(attrs, "init_spread")
+    spread = map_attr(attrs, "init_spread")
     if isinstance(spread, list) and len(spread) == 3:
         scen.append(f"initial errors within ±{_g(spread[0])} m, ±{_g(spread[1])} m, "
                     f"±{_g(spread[2])} rad")  # fmt: skip
-    noise = _attr(attrs, "noise")
+    noise = map_attr(attrs, "noise")
     if isinstance(noise, dict):
         # Lists from a map's JSON, tuples from a Noise's asdict (tune).
         on = [
@@ -216,7 +205,7 @@ def scenario_text(attrs: Any) -> str:
             scen.append("noise " + ", ".join(on))
     if "seed" in attrs:
         scen.append(f"seed {attrs['seed']}")
-    criteria = _attr(attrs, "criteria")
+    criteria = map_attr(attrs, "criteria")
     if isinstance(criteria, dict):  # what "converged" means, where it is not the default
         from .config import Criteria
 
@@ -263,7 +252,7 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     ts = float(ds.attrs.get("ts", np.nan))
     # The e1 channel's sampled bound k11 Ts < 2 sin(pi / (2 (2d + 1))) under d steps of delay
     # (SPEC §9): 2 for d = 0, 1 for d = 1, 0.618, 0.445, ...
-    delay = _attr(ds.attrs, "linear_delay_steps")
+    delay = map_attr(ds.attrs, "linear_delay_steps")
     delay = delay if isinstance(delay, int) and delay > 0 else 0
     bound = 2.0 * np.sin(np.pi / (2 * (2 * delay + 1)))
     bound_text = f"k11·Ts = {bound:.3g}"
@@ -306,7 +295,7 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         )
     # The paper's rule is about the k11 of the laws that take the book's gains: on a map of a
     # peer law (RAMSETE's b and zeta, LTV's or LQR's weights) it says nothing.
-    law = _attr(ds.attrs, "law")
+    law = map_attr(ds.attrs, "law")
     book = not isinstance(law, dict) or law.get("name", "linear") in BOOK_LAWS
     paper = np.asarray(ds["paper_ok"]).T.astype(bool) if "paper_ok" in ds and book else None
     rule = "the paper's k11 rule (eqs. 15-17 as printed, k23 taken as 0; not a stability verdict)"

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ._format import percent
+from .maps import map_attr
 
 __all__ = ["ReportError", "build_report", "write_report", "TOP_CELLS", "WORST_SCENARIOS"]
 
@@ -33,18 +34,13 @@ class ReportError(ValueError):
     """The folder is not a sweep's output (a file is missing or unreadable)."""
 
 
-def _attr(attrs: dict[str, Any], key: str) -> Any:
-    v = attrs.get(key)
-    return json.loads(v) if isinstance(v, str) else v
-
-
 def _inputs(m: Any) -> dict[str, Any]:
     """The reference, robot, law, criteria, noise and seed a map was made with."""
     from . import _core
     from .config import Criteria, Law, Noise
 
     a = m.attrs
-    ref = _attr(a, "reference")
+    ref = map_attr(a, "reference")
     arrays = tuple(
         np.ascontiguousarray(x, dtype=float)
         for x in (m.time, *(m.reference[k] for k in ("reference_x", "reference_y",
@@ -56,15 +52,15 @@ def _inputs(m: Any) -> dict[str, Any]:
         float(ref["direction"]), arrays,  # type: ignore[arg-type]
         None if ref.get("origin") is None else json.dumps(ref["origin"]),
     )  # fmt: skip
-    robot = _attr(a, "robot")
-    noise = _attr(a, "noise")
+    robot = map_attr(a, "robot")
+    noise = map_attr(a, "noise")
     return {
         "reference": reference,
         "robot": None if robot is None else _core.Robot(**robot),
-        "law": Law(**_attr(a, "law")),
-        "criteria": Criteria(**_attr(a, "criteria")),
+        "law": Law(**map_attr(a, "law")),
+        "criteria": Criteria(**map_attr(a, "criteria")),
         "noise": Noise(**{**noise, "pose_std": tuple(noise["pose_std"])}),
-        "seed": int(_attr(a, "seed")),
+        "seed": int(map_attr(a, "seed")),
     }
 
 
@@ -190,13 +186,14 @@ def _cli_snippet(
             parts.append(f"--lag {noise.lag_tau!r}")
         parts.append(f"--seed {inputs['seed']} --first-sample {sample}")
     parts += _plant_flags(plant)
-    from .cli.options import CRITERIA_KEYS
+    from dataclasses import fields
+
     from .config import Criteria
 
-    for name in CRITERIA_KEYS:  # what counts as converged, where not the default
-        value = getattr(inputs["criteria"], name)
-        if value != getattr(Criteria(), name):
-            parts.append(f"--{name.replace('_', '-')} {float(value)!r}")
+    for f in fields(Criteria):  # what counts as converged, where not the default
+        value = getattr(inputs["criteria"], f.name)
+        if value != f.default:
+            parts.append(f"--{f.name.replace('_', '-')} {float(value)!r}")
     line = " ".join(parts) + " --out run"
     if recipe is None:
         line += "  # add the sweep's --reference and robot flags: no flags rebuild this map's"
@@ -370,7 +367,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         parts.append(
             f'<p class="sub">Sweep: {_num(timings.get("robot_steps", 0))} robot-steps in '
             f"{_num(timings.get('tiles_s', 0), 3)} s; wmr_fast "
-            f"{html.escape(str(_attr(m.attrs, 'version')))}.</p>"
+            f"{html.escape(str(map_attr(m.attrs, 'version')))}.</p>"
         )
     parts.append("</body></html>")
     return "\n".join(parts).replace("<tr><td>1</td>", '<tr class="best"><td>1</td>', 1)

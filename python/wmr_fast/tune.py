@@ -22,10 +22,17 @@ import numpy as np
 from . import _core
 from ._arrays import F64, as_f64, check_threads
 from ._format import percent
-from ._signs import driving_sign
+from ._signs import directed
 from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
-from .maps import GAIN_NAMES, best_cell, best_cell_warnings, best_gains, check_effort_weight
+from .maps import (
+    GAIN_NAMES,
+    best_cell,
+    best_cell_warnings,
+    best_gains,
+    check_effort_weight,
+    score_order,
+)
 from .plant import Plant, PlantSpread
 from .signature import engine_signature
 from .simulate import core_options
@@ -566,9 +573,8 @@ def tune(
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     vseed = (opts["seed"] + VALIDATION_SEED_OFFSET) % 2**64
 
-    # The map's k22 with the sign the reference's direction needs (wmr_fast._signs).
-    sign = driving_sign(reference) if isinstance(reference, _core.Reference) else 1
-    base = np.array(MAP_BASE) * [[1.0, 1.0, 1.0], [1.0, sign or 1.0, 1.0]]
+    base = np.array(MAP_BASE)
+    base[1, 1] = directed(base[1, 1], reference)  # the sign the reference's direction needs
     ds = run_sweep(
         reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed, base_gains=base,
         robot=robot, law=Law("linear"), init_spread=spread, noise=noise, threads=threads,
@@ -671,14 +677,14 @@ def ahead_caution(table: list[Row], scenarios: int, weight: float = 0.0) -> str 
     ``ise_p95 + weight * saturated_fraction_mean``); ``None`` when none does. The search fits
     its training scenarios, and on ``scenarios`` fresh ones another row may come out ahead."""
 
-    def rank(r: Row) -> tuple[float, float]:
-        return (-r.converged_fraction, r.ise_p95 + weight * r.saturated_fraction_mean)
-
-    t = table[0]
-    ahead = [r for r in table[1:] if rank(r) < rank(t)]
-    if not ahead:
+    stats = {
+        name: np.array([getattr(r, name) for r in table])
+        for name in ("converged_fraction", "ise_p95", "saturated_fraction_mean")
+    }
+    first = int(score_order(stats, weight)[0])  # a stable sort: the tuned row wins a tie
+    if first == 0:
         return None
-    b = min(ahead, key=rank)
+    t, b = table[0], table[first]
     trade = b.converged_fraction > t.converged_fraction and t.ise_p95 < b.ise_p95
     return (
         f"on the held-out scenarios '{b.name}' ranks ahead of the tuned gains (converged in "

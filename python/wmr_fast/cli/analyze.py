@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..config import BOOK_LAWS
+from ..config import BOOK_LAWS, Law
 from .options import (
     add_gain_options,
     add_law_options,
@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"reference        {ref['kind']}, Ts={ref['ts']} s, N={ref['steps']}, {period}")
     own = ", ".join(f"{n}={v:g}" for n, v in r["law_params"].items())
     law = f"{r['law']} ({own})" if own else r["law"]
-    if r["law"] in ("linear", "nonlinear"):  # the laws that read the given gains
+    if Law(r["law"]).uses_gains:
         print(f"gains            K = {k}, law {law}")
     else:
         print(f"law              {law}")

@@ -7,8 +7,10 @@ import argparse
 import math
 import sys
 from collections.abc import Callable, Iterable
+from dataclasses import fields
 from typing import Any
 
+from ..config import Criteria
 from .parser import UsageError, did_you_mean
 
 _REFERENCES = ("figure-eight", "circle", "line")
@@ -43,14 +45,12 @@ def gains_from(opts: dict[str, Any], reference: Any = None) -> list[list[float]]
     """``--gains`` (or ``gains`` in a config), else ``--k11``..``--k23`` over their defaults, as
     two rows; the default ``k22`` with the sign ``reference``'s direction needs (-5 driven in
     reverse: wmr_fast._signs)."""
-    from .._signs import driving_sign
+    from .._signs import directed
 
     names = [f"k{i}{j}" for i in (1, 2) for j in (1, 2, 3)]
     value = opts.get("gains")
     if value is None:
-        defaults = dict(GAIN_DEFAULTS)
-        if reference is not None and driving_sign(reference) < 0:
-            defaults["k22"] = -defaults["k22"]
+        defaults = {**GAIN_DEFAULTS, "k22": directed(GAIN_DEFAULTS["k22"], reference)}
         try:
             k = [float(v if (v := opts.get(n)) is not None else defaults[n]) for n in names]
         except (TypeError, ValueError):
@@ -566,13 +566,12 @@ def add_criteria_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-CRITERIA_KEYS = ("position_tol", "heading_tol", "window", "divergence_bound")
+#: The options of :func:`add_criteria_options`: :class:`wmr_fast.Criteria`'s fields.
+CRITERIA_KEYS = tuple(f.name for f in fields(Criteria))
 
 
 def criteria_from(opts: dict[str, Any]) -> Any:
     """:class:`wmr_fast.Criteria` from the flags given (its defaults for the others)."""
-    from ..config import Criteria
-
     return Criteria(**{k: opts[k] for k in CRITERIA_KEYS if opts.get(k) is not None})
 
 

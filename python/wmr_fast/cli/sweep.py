@@ -110,13 +110,6 @@ def _import_writers() -> None:
     Image.preinit()
 
 
-def _attr(ds: Any, key: str) -> Any:
-    import json
-
-    v = ds.attrs[key]
-    return json.loads(v) if isinstance(v, str) else v
-
-
 def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast sweep``: 0, or an exception that :func:`main` reports in one line."""
     import json
@@ -126,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     from .._format import percent
     from ..checkpoint import atomic_write_bytes
     from ..config import Law
-    from ..maps import best_cell, best_cell_warnings, best_gains, score_text
+    from ..maps import best_cell, best_cell_warnings, best_gains, map_attr, score_text
     from ..plot import plot_map
     from ..sweep import run_sweep
 
@@ -148,9 +141,9 @@ def run(args: argparse.Namespace) -> int:
     noise = noise_from(opts)
     ref = reference_from(opts)
     if base is None:  # k22 with the sign the reference's direction needs (wmr_fast._signs)
-        from .._signs import driving_sign
+        from .._signs import directed
 
-        base = [0, 0, 0, 0, 5 * (driving_sign(ref) or 1), 0]
+        base = [0, 0, 0, 0, directed(5.0, ref), 0]
     base = gain_rows(base, "base-gains")
     robot = robot_from(opts)
     plant, spread = plant_from(opts)
@@ -210,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     gains = best_gains(ds, best)
     xn, yn = ds.names
     # The best cell's law: the map's, with the best values of any of its own parameters.
-    law = Law(**_attr(ds, "law"))
+    law = Law(**map_attr(ds.attrs, "law"))
     law = law.with_params({n: float(best[n]) for n in (xn, yn) if n in law.params()})
     law_out = {"name": law.name, **law.params()}
     best_out: dict[str, Any] = {
@@ -226,9 +219,9 @@ def run(args: argparse.Namespace) -> int:
         "effort_weight": weight,
         "axes": [xn, yn],
         "timings": timings,
-        "inputs": {k: _attr(ds, k) for k in ("reference", "robot", "law", "criteria", "noise",
-                   "seed", "samples", "init_spread", "base_gains", "plant", "linear_delay_steps",
-                   "version", "engine")},
+        "inputs": {k: map_attr(ds.attrs, k) for k in ("reference", "robot", "law", "criteria",
+                   "noise", "seed", "samples", "init_spread", "base_gains", "plant",
+                   "linear_delay_steps", "version", "engine")},
         "grid": {xn: ds.x.tolist(), yn: ds.y.tolist()},
         "files": {"map": "map.nc", "picture": "map.png"},
     }  # fmt: skip
