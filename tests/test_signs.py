@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import wmr_fast as w
+from wmr_fast.maps import map_attr
 
 FORWARD = w.Reference.from_waypoints([[0, 0, 0], [1.5, 0.5, 0.6], [2.0, 1.5, 1.5708]],
                                      v_max=0.2, a_max=0.3)  # fmt: skip
@@ -81,6 +82,22 @@ def test_the_cli_sweep_s_default_k22_follows_the_direction(tmp_path) -> None:
         assert rc == 0
         summary = json.loads((out / "summary.json").read_text())
         assert summary["inputs"]["base_gains"][1][1] == want
+
+
+def test_python_sweep_s_default_k22_is_the_cli_s_and_follows_the_direction() -> None:
+    """``w.sweep`` without ``base_gains`` keeps a sideways offset dying out: ``k22 = 5`` (-5 in
+    reverse), as the CLI's, not 0 (the lateral loop's pole at 0, so no cell of a line converges)."""
+    grid = np.geomspace(0.5, 20.0, 4)
+    for direction, want in ((1, 5.0), (-1, -5.0)):
+        ref = w.Reference.line(speed=0.22, duration=20.0, direction=direction)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", w.GainSignWarning)
+            ds = w.sweep(ref, grid, grid, samples=16, robot=w.Robot.small())
+        assert map_attr(ds.attrs, "base_gains") == [[0.0, 0.0, 0.0], [0.0, want, 0.0]]
+        assert float(ds.converged_fraction.max()) == 1.0
+    # k22 = 0, given: no cell converges in half its scenarios on the line.
+    zero = w.sweep(ref, grid, grid, samples=16, base_gains=np.zeros((2, 3)), robot=w.Robot.small())
+    assert float(zero.converged_fraction.max()) < 0.5
 
 
 def test_simulate_and_analyze_default_k22_follows_the_direction(tmp_path, capsys) -> None:

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
-from ._signs import warn_if_wrong_sign
+from ._signs import directed, warn_if_wrong_sign
 from ._units import check_units
 from .checkpoint import Checkpoint
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
@@ -65,6 +65,10 @@ _P = ParamSpec("_P")
 #: Robot-steps a tile aims at when no tile size is given (~0.1 s): big enough to amortise the call,
 #: small enough that a checkpoint loses little and a progress bar moves.
 TILE_STEPS = 1 << 24
+#: The gains a map does not sweep, by default: the paper's ``k22 = 5`` (with the sign the
+#: reference's direction needs, -5 in reverse), the others 0. ``k22 = 0`` would leave the
+#: lateral loop ``s^2 + k23 s + k22 v_r`` with a pole at 0: no sideways offset dies out on a line.
+DEFAULT_BASE_GAINS = ((0.0, 0.0, 0.0), (0.0, 5.0, 0.0))
 
 #: Gain rows per call of the linear analysis (~1 s on one core). The analysis is O(cells), a few
 #: percent of the rollouts, so it runs once over the whole grid where the sweep runs, after the
@@ -406,7 +410,9 @@ def run_sweep(
     seed
         Key of the counter-based scenario streams.
     base_gains
-        ``(2, 3)`` gains for the entries not swept (default zeros); the axes overwrite theirs.
+        ``(2, 3)`` gains for the entries not swept; the axes overwrite theirs. Default
+        :data:`DEFAULT_BASE_GAINS`: ``k22 = 5`` (``-5`` on a reference driven in reverse), the
+        others 0, as ``wmr-fast sweep``.
     robot
         The robot's limits; ``None`` means no limits, as in :func:`wmr_fast.simulate`.
     law
@@ -474,7 +480,11 @@ def run_sweep(
             f"law: {law.name!r} sets its own gains, so a {over} map means nothing; map its own "
             f"parameters {LAW_PARAMETERS[law.name]} instead (axes=...)"
         )
-    base = np.zeros((2, 3)) if base_gains is None else as_f64("base_gains", base_gains)
+    if base_gains is None:
+        base = np.array(DEFAULT_BASE_GAINS)
+        base[1, 1] = directed(base[1, 1], reference)
+    else:
+        base = as_f64("base_gains", base_gains)
     if base.shape != (2, 3):
         raise ValueError(f"base_gains: expected shape (2, 3), got {base.shape}")
     spread = _spread(init_spread)

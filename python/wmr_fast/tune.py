@@ -22,7 +22,6 @@ import numpy as np
 from . import _core
 from ._arrays import F64, as_f64, check_threads
 from ._format import percent
-from ._signs import directed
 from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import (
@@ -72,9 +71,9 @@ TAIL = 0.10
 VALIDATION_SEED_OFFSET = 1
 #: Held-out scenarios per training scenario, by default.
 VALIDATION_FACTOR = 8
-#: The map of the table's "map best cell" row: ``wmr-fast sweep``'s default grid and gains.
+#: The map of the table's "map best cell" row: ``wmr-fast sweep``'s default grid (and gains:
+#: :data:`wmr_fast.sweep.DEFAULT_BASE_GAINS`).
 MAP_AXIS = np.geomspace(0.5, 80.0, 48)
-MAP_BASE = ((0.0, 0.0, 0.0), (0.0, 5.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -573,10 +572,8 @@ def tune(
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     vseed = (opts["seed"] + VALIDATION_SEED_OFFSET) % 2**64
 
-    base = np.array(MAP_BASE)
-    base[1, 1] = directed(base[1, 1], reference)  # the sign the reference's direction needs
     ds = run_sweep(
-        reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed, base_gains=base,
+        reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed,
         robot=robot, law=Law("linear"), init_spread=spread, noise=noise, threads=threads,
         executor=executor, progress=progress, criteria=criteria, plant=plant,
         plant_spread=plant_spread, effort_weight=weight,

@@ -137,14 +137,10 @@ def run(args: argparse.Namespace) -> int:
         k11 = grid(opts["k11"] or DEFAULT_RANGE, True, "k11")
         k23 = grid(opts["k23"] or DEFAULT_RANGE, True, "k23")
     weight = effort_weight_from(opts)
-    base = opts["base_gains"]
+    # None: run_sweep's default (k22 = 5 with the sign the reference's direction needs).
+    base = None if opts["base_gains"] is None else gain_rows(opts["base_gains"], "base-gains")
     noise = noise_from(opts)
     ref = reference_from(opts)
-    if base is None:  # k22 with the sign the reference's direction needs (wmr_fast._signs)
-        from .._signs import directed
-
-        base = [0, 0, 0, 0, directed(5.0, ref), 0]
-    base = gain_rows(base, "base-gains")
     robot = robot_from(opts)
     plant, spread = plant_from(opts)
     out = out_dir(opts["out"])
