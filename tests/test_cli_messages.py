@@ -34,6 +34,26 @@ def test_flags_are_never_abbreviated(capsys: pytest.CaptureFixture[str], tmp_pat
     assert "--po" in err
 
 
+def test_a_misspelt_or_missing_reference_file_is_named(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    (tmp_path / "tb3.toml").write_text("[reference]\nwaypoints = [[0, 0], [1, 1]]\n")
+    (tmp_path / "log.csv").write_text("t,x,y\n0,0,0\n")
+    for given, near in (("tb3.tom", "tb3.toml"), ("log.cvs", "log.csv"), ("tb.toml", "tb3.toml"),
+                        ("lg.csv", "log.csv")):  # fmt: skip
+        err = _one_line_error(*_run(capsys, "simulate", "--reference", str(tmp_path / given))[::2])
+        assert err.startswith("wmr-fast: error: reference: ") and given in err, err
+        assert f"(did you mean {tmp_path / near}?)" in err, err
+    err = _one_line_error(*_run(capsys, "simulate", "--reference", str(tmp_path / "x.csv"))[::2])
+    assert "reference: cannot read" in err and "no such file" in err and "mean" not in err
+    err = _one_line_error(*_run(capsys, "simulate", "--reference", "line", "--speed=-0.2")[::2])
+    assert "got -0.2; --direction -1 drives in reverse" in err
+    import wmr_fast as w
+
+    with pytest.raises(ValueError, match=r"got -0.2; direction = -1 drives in reverse"):
+        w.Reference.line(speed=-0.2)
+
+
 def test_did_you_mean_for_flags_commands_and_toml_keys(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:

@@ -274,6 +274,8 @@ def reference_from(opts: dict[str, Any]) -> Any:
             if value is not None:
                 raise UsageError(f"{name}: only for the built-in shapes {_REFERENCES}")
         path = Path(spec)
+        if path.suffix.lower() in (".csv", ".toml") and not path.is_file():
+            raise UsageError(f"reference: cannot read {spec!r}: no such file{_nearby_file(path)}")
         if path.suffix.lower() == ".csv":
             return Reference.from_csv(
                 path,
@@ -288,7 +290,7 @@ def reference_from(opts: dict[str, Any]) -> Any:
             return reference_table(table, opts, path.parent, repr(spec))
         raise UsageError(
             f"reference: expected one of {', '.join(_REFERENCES)}, a .csv or a .toml file, "
-            f"got {spec!r}{did_you_mean(spec, _REFERENCES)}"
+            f"got {spec!r}{did_you_mean(spec, _REFERENCES) or _nearby_file(path)}"
         )
     if center is not None:
         xy = center if isinstance(center, list) else floats(center, 2, "center")
@@ -303,7 +305,8 @@ def reference_from(opts: dict[str, Any]) -> Any:
         )
     if speed is not None:
         if not (math.isfinite(speed) and speed > 0):
-            raise UsageError(f"speed: must be finite and > 0, got {speed}")
+            back = "; --direction -1 drives in reverse" if speed < 0 else ""
+            raise UsageError(f"speed: must be finite and > 0, got {speed}{back}")
         if spec == "line":
             kw["speed"] = float(speed)
         elif spec == "circle":
@@ -317,6 +320,20 @@ def reference_from(opts: dict[str, Any]) -> Any:
         "line": Reference.line,
     }
     return make[spec](**kw)
+
+
+def _nearby_file(path: Any) -> str:
+    """`` (did you mean DIR/NAME?)`` for the .csv or .toml file in ``path``'s folder whose name
+    is closest to ``path``'s (a typo: ``tb3.tom``, ``log.cvs``), or ``""``."""
+    import difflib
+
+    try:
+        names = [p.name for p in path.parent.iterdir() if p.suffix.lower() in (".csv", ".toml")]
+    except OSError:
+        return ""
+    # 0.75, not 0.6: a shared suffix alone (x.csv, log.csv) is no resemblance.
+    close = difflib.get_close_matches(path.name, names, n=1, cutoff=0.75)
+    return f" (did you mean {path.with_name(close[0])}?)" if close else ""
 
 
 def _heading_column(path: Any, name: str) -> str | None:

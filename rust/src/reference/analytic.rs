@@ -139,9 +139,14 @@ impl Reference {
         all_finite("start", &start)?;
         finite("heading", heading)?;
         if !(speed.is_finite() && speed >= 0.0) {
+            let back = if speed < 0.0 {
+                "; direction = -1 drives in reverse"
+            } else {
+                ""
+            };
             return Err(invalid(
                 "speed",
-                format!("must be finite and >= 0, got {speed}"),
+                format!("must be finite and >= 0, got {speed}{back}"),
             ));
         }
         let (s, c) = heading.sin_cos();
