@@ -54,6 +54,10 @@ def test_law_axes_refuse_what_means_nothing(ref) -> None:
         w.sweep(ref, axes={"q1": [1, 2], "zeta": [0.1, 0.2]}, law=Law.ltv(), samples=2)
     with pytest.raises(ValueError, match="did you mean b"):
         w.sweep(ref, axes={"bb": [1, 2], "zeta": [0.1, 0.2]}, law=Law.ramsete(), samples=2)
+    with pytest.raises(ValueError, match=r"unknown law 'ramset' \(did you mean ramsete\?\)"):
+        w.simulate(ref, [[1, 0, 0], [0, 5, 5]], [0, 0, 0], law="ramset")
+    with pytest.raises(ValueError, match=r"'zetta' \(did you mean zeta\?\) is not a parameter"):
+        Law.ramsete().with_param("zetta", 0.5)
     with pytest.raises(ValueError, match="sets its own gains"):
         w.sweep(ref, axes={"b": [1, 2], "k11": [1, 2]}, law=Law.ramsete(), samples=2)
     with pytest.raises(ValueError, match="sets its own gains"):

@@ -1,11 +1,21 @@
-"""Fractions as percentages for people: "100%" and "0%" only when they are exact, so that a
-cell that lost one scenario of 1024 never reads as converging in all of them."""
+"""Text for people: fractions as percentages, "100%" and "0%" only when they are exact (a cell
+that lost one scenario of 1024 never reads as converging in all of them), and the "did you
+mean" of an error about a misspelt name."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
-__all__ = ["percent"]
+__all__ = ["did_you_mean", "percent"]
+
+
+def did_you_mean(word: object, candidates: Iterable[str]) -> str:
+    """`` (did you mean X?)`` for the candidate closest to a misspelt ``word``, or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(str(word), list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""
 
 
 def percent(fraction: float, decimals: int = 0, width: int = 0) -> str:

@@ -7,6 +7,8 @@ import numbers
 from dataclasses import dataclass, replace
 from typing import Any
 
+from ._format import did_you_mean
+
 __all__ = ["BOOK_LAWS", "LAW_PARAMETERS", "LTV_Q", "LTV_R", "Criteria", "Law", "Noise"]
 
 _LAWS = ("linear", "scheduled", "nonlinear", "ramsete", "ltv", "lqr")
@@ -82,7 +84,10 @@ class Law:
         if not isinstance(self.name, str):
             raise TypeError(f"law: expected a str or Law, got {type(self.name).__name__}")
         if self.name not in _LAWS:
-            raise ValueError(f"law: unknown law {self.name!r}; expected one of {_LAWS}")
+            raise ValueError(
+                f"law: unknown law {self.name!r}{did_you_mean(self.name, _LAWS)}; expected one "
+                f"of {_LAWS}"
+            )
         zeta = _ZETA.get(self.name, _BOOK_ZETA) if self.zeta is None else self.zeta
         object.__setattr__(self, "zeta", _nonneg("zeta", zeta))
         object.__setattr__(self, "g", _nonneg("g", self.g))
@@ -135,13 +140,9 @@ class Law:
         """This law with one constant (a name of :data:`LAW_PARAMETERS`) changed."""
         own = LAW_PARAMETERS[self.name]
         if name not in own:
-            import difflib
-
-            close = difflib.get_close_matches(str(name), own, n=1, cutoff=0.6)
-            hint = f"; did you mean {close[0]}?" if close else ""
             raise ValueError(
-                f"law: {name!r} is not a parameter of the {self.name!r} law "
-                f"(its parameters: {', '.join(own) or 'none'}){hint}"
+                f"law: {name!r}{did_you_mean(name, own)} is not a parameter of the "
+                f"{self.name!r} law (its parameters: {', '.join(own) or 'none'})"
             )
         if name[0] in "qr":
             i = int(name[1:]) - 1

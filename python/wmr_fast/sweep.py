@@ -28,6 +28,7 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._format import did_you_mean
 from ._signs import directed, warn_if_wrong_sign
 from ._units import check_units
 from .checkpoint import Checkpoint
@@ -190,7 +191,6 @@ def sweep_axes(
 ) -> tuple[tuple[str, str], F64, F64]:
     """The two axes of a sweep, ``((name_x, name_y), x, y)``: the positional ``k11, k23`` or
     ``axes``, a mapping (or sequence of pairs) of two gain names to their values."""
-    import difflib
     from collections.abc import Mapping
 
     if axes is None:
@@ -233,10 +233,9 @@ def sweep_axes(
                 f"(e.g. {example}); the axes available are {available}"
             )
         if name not in every:
-            close = difflib.get_close_matches(name, every, n=1, cutoff=0.6)
-            hint = f" (did you mean {close[0]}?)" if close else ""
             raise ValueError(
-                f"axes: unknown name {name!r}{hint}; the axes available are {available}"
+                f"axes: unknown name {name!r}{did_you_mean(name, every)}; the axes available "
+                f"are {available}"
             )
         if name in names:
             raise ValueError(f"axes: {name!r} given twice; the two axes must be different")

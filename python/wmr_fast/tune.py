@@ -10,7 +10,6 @@ seeded from ``seed``: the same inputs give the same result.
 
 from __future__ import annotations
 
-import difflib
 import math
 import time
 import uuid
@@ -21,7 +20,7 @@ import numpy as np
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads
-from ._format import percent
+from ._format import did_you_mean, percent
 from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import (
@@ -306,9 +305,7 @@ def _names(
         if not isinstance(name, str):
             raise TypeError(f"params: a name must be a str, got {type(name).__name__} {name!r}")
         if name not in allowed:
-            close = difflib.get_close_matches(name, allowed, n=1, cutoff=0.6)
-            hint = f" (did you mean {close[0]}?)" if close else ""
-            raise ValueError(f"params: {unknown(name, hint)}")
+            raise ValueError(f"params: {unknown(name, did_you_mean(name, allowed))}")
         if name in out:
             raise ValueError(f"params: {name!r} given twice")
         out.append(name)

@@ -3,20 +3,16 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
+
+from .._format import did_you_mean
+
+__all__ = ["Parser", "UsageError", "did_you_mean"]
 
 
 class UsageError(Exception):
     """Bad command-line input: reported on one line, exit status 2."""
-
-
-def did_you_mean(word: str, candidates: Iterable[str]) -> str:
-    """`` (did you mean X?)`` for the closest candidate to a misspelt word, or ``""``."""
-    import difflib
-
-    close = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]}?)" if close else ""
 
 
 class Parser(argparse.ArgumentParser):
