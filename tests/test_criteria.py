@@ -63,7 +63,14 @@ def test_a_noisy_map_that_does_not_converge_gives_its_final_errors_against_the_t
                     criteria=w.Criteria(position_tol=0.3, heading_tol=0.5))  # fmt: skip
     assert float(loose.converged_fraction.max()) == 1.0
     assert not any("with noise on" in t for t in best_cell_warnings(loose))
-    # Without noise the usual advice.
+    # Without noise the usual advice, with the best cell's medians against the tolerances.
     plain = w.sweep(REF, np.array([0.01, 0.02]), grid, samples=4, base_gains=K)
     assert float(plain.converged_fraction.max()) < 1.0
     assert not any("with noise on" in t for t in best_cell_warnings(plain))
+    (text,) = [t for t in best_cell_warnings(plain) if "converged" in t]
+    best = best_cell(plain)
+    assert text.endswith(
+        f" (the best cell's median final error is {best['final_error_median']:.3g} m and "
+        f"{best['final_heading_error_median']:.3g} rad against position_tol 0.02 m and "
+        "heading_tol 0.05 rad)"
+    )

@@ -452,12 +452,20 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
     if top == 0.0:
         out.append(
             "no scenario converged in any cell: these gains are only the least bad of the grid; "
-            + (noisy or "change the range, the robot's limits or the reference")
+            + (
+                noisy
+                or "change the range, the robot's limits or the reference"
+                + _final_against_tolerance(ds, best, " (", ")")
+            )
         )
     elif top < 1.0:
         out.append(
             f"no cell converged in every scenario (the best converged in {percent(top)}): "
-            + (noisy or "these gains are not robust to the scenarios' initial errors")
+            + (
+                noisy
+                or "these gains are not robust to the scenarios' initial errors"
+                + _final_against_tolerance(ds, best, " (", ")")
+            )
         )
     names = axis_names(ds)
     for name in names:
@@ -484,20 +492,34 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
 def _noise_against_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -> str | None:
     """With pose noise or slip on, what a run must also do to converge, and the best cell's
     median final errors against the tolerances, with how to loosen them; None without noise."""
-    noise, criteria = map_attr(ds.attrs, "noise"), map_attr(ds.attrs, "criteria")
-    if not isinstance(noise, dict) or not isinstance(criteria, dict):
+    noise = map_attr(ds.attrs, "noise")
+    if not isinstance(noise, dict):
         return None
     if not (any(float(x) > 0 for x in noise.get("pose_std", ())) or noise.get("slip_std")):
         return None
-    pos, head = best.get("final_error_median"), best.get("final_heading_error_median")
-    if pos is None or head is None:
+    medians = _final_against_tolerance(ds, best, ": ", "")
+    if not medians:
         return None
     return (
         "with noise on, a run must also hold its last window within the tolerances through the "
-        f"jitter the noise leaves: the best cell's median final error is {pos:.3g} m and "
-        f"{head:.3g} rad against position_tol {float(criteria['position_tol']):g} m and "
-        f"heading_tol {float(criteria['heading_tol']):g} rad (where that jitter is acceptable, "
-        "loosen them: --position-tol, --heading-tol, Criteria(...))"
+        f"jitter the noise leaves{medians} (where that jitter is acceptable, loosen them: "
+        "--position-tol, --heading-tol, Criteria(...))"
+    )
+
+
+def _final_against_tolerance(
+    ds: xr.Dataset | MapData, best: dict[str, float], before: str, after: str
+) -> str:
+    """``before`` + the best cell's median final errors against the map's tolerances + ``after``
+    (which of the two criteria its runs miss), or "" where the map does not record them."""
+    criteria = map_attr(ds.attrs, "criteria")
+    pos, head = best.get("final_error_median"), best.get("final_heading_error_median")
+    if not isinstance(criteria, dict) or pos is None or head is None:
+        return ""
+    return (
+        f"{before}the best cell's median final error is {pos:.3g} m and {head:.3g} rad against "
+        f"position_tol {float(criteria['position_tol']):g} m and heading_tol "
+        f"{float(criteria['heading_tol']):g} rad{after}"
     )
 
 
