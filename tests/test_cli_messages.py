@@ -45,7 +45,7 @@ def test_a_misspelt_or_missing_reference_file_is_named(
         assert err.startswith("wmr-fast: error: reference: ") and given in err, err
         assert f"(did you mean {tmp_path / near}?)" in err, err
     err = _one_line_error(*_run(capsys, "simulate", "--reference", str(tmp_path / "x.csv"))[::2])
-    assert "reference: cannot read" in err and "no such file" in err and "mean" not in err
+    assert "reference: cannot read" in err and "No such file" in err and "mean" not in err
     err = _one_line_error(*_run(capsys, "simulate", "--reference", "line", "--speed=-0.2")[::2])
     assert "got -0.2; --direction -1 drives in reverse" in err
     import wmr_fast as w

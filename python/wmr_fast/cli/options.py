@@ -275,7 +275,9 @@ def reference_from(opts: dict[str, Any]) -> Any:
                 raise UsageError(f"{name}: only for the built-in shapes {_REFERENCES}")
         path = Path(spec)
         if path.suffix.lower() in (".csv", ".toml") and not path.is_file():
-            raise UsageError(f"reference: cannot read {spec!r}: no such file{_nearby_file(path)}")
+            raise UsageError(
+                f"reference: cannot read {spec!r}: No such file or directory{_nearby_file(path)}"
+            )
         if path.suffix.lower() == ".csv":
             return Reference.from_csv(
                 path,
