@@ -49,6 +49,15 @@ def test_degrees_in_a_waypoint_heading() -> None:
         w.simulate(ok, K, [0.0, 0.0, 0.0])
 
 
+def test_millimetre_waypoints_are_refused_with_their_length() -> None:
+    # 1.7 km in one segment is beyond WPILib's sampling too (5000 pieces of 5 in): say why.
+    with pytest.raises(ValueError, match=r"waypoints 0 and 1: it is 1703 m long.*(millimetres?)"):
+        w.Reference.from_waypoints([[0, 0], [1500, 800], [2500, 2000]], v_max=0.2, a_max=0.3)
+    # A fold, not a length: the other reason.
+    with pytest.raises(ValueError, match=r"tangent vanishes.*opposing headings"):
+        w.Reference.from_waypoints([[0, 0, 0], [0.01, 0, 3.14159]], v_max=0.2, a_max=0.3)
+
+
 def test_millimetres_for_the_wheel_base() -> None:
     with pytest.warns(w.UnitWarning, match=r"wheel_base = 160 m is over 5 m.*millimetres"):
         w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot(wheel_base=160.0))

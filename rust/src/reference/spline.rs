@@ -326,6 +326,18 @@ pub(crate) fn knots(segments: &[Segment]) -> Result<Vec<Knot>> {
             ),
         )
     };
+    let too_long = |i: usize, len: f64| {
+        invalid(
+            "waypoints",
+            format!(
+                "cannot sample the spline between waypoints {i} and {}: it is {len:.0} m long, \
+                 and {MAX_ITERATIONS} pieces of at most 5 in (WPILib's) cover about {:.0} m; \
+                 positions are in metres (millimetres?)",
+                i + 1,
+                MAX_ITERATIONS as f64 * MAX_DX
+            ),
+        )
+    };
     let pose = |seg: &Segment, u: f64, i: usize| -> Result<([f64; 3], Point)> {
         let p = seg.eval(u);
         if p.speed().is_nan() || p.speed() < MIN_TANGENT {
@@ -358,6 +370,11 @@ pub(crate) fn knots(segments: &[Segment]) -> Result<Vec<Knot>> {
             }
             iterations += 1;
             if iterations >= MAX_ITERATIONS {
+                let len = seg.arc_length(0.0, 1.0);
+                // WPILib's pieces are at most 5 in long: 5000 of them cover about 635 m.
+                if len > 0.5 * MAX_ITERATIONS as f64 * MAX_DX {
+                    return Err(too_long(i, len));
+                }
                 return Err(malformed(i));
             }
         }
