@@ -99,6 +99,27 @@ def test_a_logs_heading_column_is_used(tmp_path: Path) -> None:
     np.testing.assert_array_equal(reference_from({"reference": str(log)}).w, without.w)
 
 
+def test_a_toml_table_gives_a_logs_units(tmp_path: Path) -> None:
+    t = np.arange(0, 6, 0.02)
+    x, y = np.sin(0.3 * t), 0.5 * np.sin(0.6 * t)
+    si = np.column_stack([t, x, y])
+    np.savetxt(tmp_path / "si.csv", si, delimiter=",", header="t,x,y", comments="", fmt="%.17g")
+    ms = np.column_stack([t * 1000, x * 100, y * 100])
+    np.savetxt(tmp_path / "ms.csv", ms, delimiter=",", header="t,x,y", comments="", fmt="%.17g")
+    (tmp_path / "ms.toml").write_text(
+        '[reference]\ncsv = "ms.csv"\ntime_unit = "ms"\nlength_unit = "cm"\n'
+    )
+    got = reference_from({"reference": str(tmp_path / "ms.toml")})
+    want = w.Reference.from_csv(tmp_path / "si.csv")
+    assert got.ts == pytest.approx(0.02) and got.origin is not None
+    assert got.origin["time_unit"] == "ms" and got.origin["length_unit"] == "cm"
+    np.testing.assert_allclose(got.x, want.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.w, want.w, rtol=0, atol=1e-9)
+    (tmp_path / "bad.toml").write_text('[reference]\ncsv = "ms.csv"\ntime_unit = "msec"\n')
+    with pytest.raises(ValueError, match=r"time_unit: .*got 'msec' \(did you mean ms\?\)"):
+        reference_from({"reference": str(tmp_path / "bad.toml")})
+
+
 def test_sweep_on_a_waypoint_path(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = tmp_path / "cfg.toml"
     cfg.write_text('k11 = "1:10:2"\nk23 = "1:10:2"\nsamples = 4\n' + TOML)

@@ -269,3 +269,54 @@ def test_fuzz_csv_text(tmp_path: Path, text: str) -> None:
             w.Reference.from_csv(log, smooth=0.0)
     except (ValueError, TypeError):
         pass
+
+
+def test_a_log_in_ms_mm_and_degrees_is_read_in_its_units(tmp_path: Path) -> None:
+    """A log in other units, told by time_unit/length_unit/angle_unit, gives the reference of
+    the same log in s, m and rad; an epoch in nanoseconds keeps its 20 ms step."""
+    t, x, y = fig8_log(noise=0.0)
+    theta = np.unwrap(np.arctan2(np.gradient(y, t), np.gradient(x, t)))
+    si, other = tmp_path / "si.csv", tmp_path / "other.csv"
+    write_csv(si, {"t": t, "x": x, "y": y, "theta": theta})
+    stamps = 1_700_000_000_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    other.write_text(
+        "stamp,x,y,yaw\n"
+        + "".join(
+            f"{s},{float(a) * 1000!r},{float(b) * 1000!r},{math.degrees(c)!r}\n"
+            for s, a, b, c in zip(stamps, x, y, theta, strict=True)
+        )  # fmt: skip
+    )
+    want = w.Reference.from_csv(si, theta="theta")
+    got = w.Reference.from_csv(other, t="stamp", theta="yaw", time_unit="ns", length_unit="mm",
+                               angle_unit="deg")  # fmt: skip
+    assert got.ts == pytest.approx(0.02, rel=1e-12) and len(got) == len(want)
+    for name in ("x", "y", "theta", "v", "w"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-9)
+    # The origin names the units, so the recipe rebuilds the reference to the bit.
+    from wmr_fast.recipe import reference_python
+
+    text = reference_python(got)
+    assert text is not None and "time_unit='ns', length_unit='mm', angle_unit='deg'" in text
+    # Milliseconds not said: the log's own advice, not from_samples's "t / 1000".
+    ms = tmp_path / "ms.csv"
+    write_csv(ms, {"t": t * 1000, "x": x, "y": y})
+    with pytest.warns(UserWarning, match=r"step is 20 s in time_unit='s'.*time_unit='ms'") as rec:
+        w.Reference.from_csv(ms)
+    assert not any("t / 1000" in str(r.message) for r in rec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        w.Reference.from_csv(ms, time_unit="ms")
+
+
+@pytest.mark.parametrize(
+    ("kw", "err", "match"),
+    [({"time_unit": "msec"}, ValueError, r"time_unit: expected one of s, ms, us, ns, got 'msec' "
+                                         r"\(did you mean ms\?\)"),
+     ({"angle_unit": "degrees"}, ValueError, r"angle_unit: .*\(did you mean deg\?\)"),
+     ({"length_unit": 1e-3}, TypeError, r"length_unit: expected a str")],
+)  # fmt: skip
+def test_a_unit_not_known_is_refused(tmp_path: Path, kw: dict, err: type, match: str) -> None:
+    log = tmp_path / "log.csv"
+    log.write_text("t,x,y\n0,0,0\n0.1,0.1,0\n0.2,0.2,0\n0.3,0.3,0\n")
+    with pytest.raises(err, match=match):
+        w.Reference.from_csv(log, **kw)

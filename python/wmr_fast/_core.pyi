@@ -157,6 +157,9 @@ class Reference:
         smooth: float = 0.2,
         direction: int = 1,
         delimiter: str = ",",
+        time_unit: str = "s",
+        length_unit: str = "m",
+        angle_unit: str = "rad",
     ) -> Reference:
         """A reference from a CSV log with a header line, read by :meth:`from_samples`.
 

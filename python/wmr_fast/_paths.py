@@ -7,14 +7,34 @@ import json
 import math
 import os
 import re
+import warnings
 from typing import Any
 
 import numpy as np
 
 from ._core import InputError, Reference
+from ._format import did_you_mean
 
 #: Default half-width [s] of the local cubic regression of a CSV log (see ``from_csv``).
 CSV_SMOOTH = 0.2
+#: The units ``from_csv`` reads a log's columns in, by argument: each name's factor to SI.
+UNITS = {
+    "time_unit": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9},
+    "length_unit": {"m": 1.0, "cm": 1e-2, "mm": 1e-3},
+    "angle_unit": {"rad": 1.0, "deg": math.pi / 180.0},
+}
+
+
+def _factor(name: str, unit: Any) -> float:
+    """The factor to SI of ``unit`` for argument ``name`` (a key of :data:`UNITS`)."""
+    table = UNITS[name]
+    if not isinstance(unit, str):
+        raise TypeError(f"{name}: expected a str, one of {', '.join(table)}, got {unit!r}")
+    if unit not in table:
+        raise ValueError(
+            f"{name}: expected one of {', '.join(table)}, got {unit!r}{did_you_mean(unit, table)}"
+        )
+    return table[unit]
 
 
 def _num(text: str, name: str, where: str) -> float:
@@ -53,7 +73,12 @@ def from_csv(
     smooth: float = CSV_SMOOTH,
     direction: int = 1,
     delimiter: str = ",",
+    time_unit: str = "s",
+    length_unit: str = "m",
+    angle_unit: str = "rad",
 ) -> Reference:
+    units = {"time_unit": time_unit, "length_unit": length_unit, "angle_unit": angle_unit}
+    to_s, to_m, to_rad = (_factor(k, v) for k, v in units.items())
     name = os.fspath(path)
     rows = _rows(name, delimiter)
     header_line, header = rows[0]
@@ -87,23 +112,30 @@ def from_csv(
                 raise InputError(f"{where}: column {c!r} is not finite: {v}")
             cols[c].append(v)
         lines.append(line)
+    # Time from the first stamp before scaling: an epoch in ns keeps its steps' digits.
     tt = np.asarray(cols[t])
+    tt = (tt - tt[0]) * to_s if to_s != 1.0 else tt
+    given_ts = ts is not None
     if ts is None and tt.size >= 3:
         steps = np.diff(tt)
         if steps.size and np.all(steps > 0):
             med = float(np.median(steps))
             if np.any(np.abs(steps - med) > 1e-6 * med):
                 ts = med  # a jittered log: resample at its median step
+    step = float(np.median(np.diff(tt))) if tt.size >= 2 else 0.0
     try:
-        ref = Reference.from_samples(
-            tt,
-            np.asarray(cols[x]),
-            np.asarray(cols[y]),
-            None if theta is None else np.asarray(cols[theta]),
-            direction,
-            ts=ts,
-            smooth=smooth,
-        )
+        with warnings.catch_warnings():
+            # from_samples's advice is for arrays ("pass t / 1000"); a log's is time_unit.
+            warnings.filterwarnings("ignore", message="t: the sampling step is")
+            ref = Reference.from_samples(
+                tt,
+                np.asarray(cols[x]) * to_m,
+                np.asarray(cols[y]) * to_m,
+                None if theta is None else np.asarray(cols[theta]) * to_rad,
+                direction,
+                ts=ts,
+                smooth=smooth,
+            )
     except ValueError as exc:
         # Name the file's line where the core names a sample's index.
         msg = re.sub(
@@ -116,6 +148,14 @@ def from_csv(
             str(exc),
         )
         raise type(exc)(msg) from None
+    if not given_ts and step > 1.0:
+        warnings.warn(
+            f"{t}: the log's step is {step:g} s in time_unit={time_unit!r}; if its stamps are in "
+            "milliseconds (or us, ns), say so: time_unit='ms' (in a TOML [reference] table, "
+            'time_unit = "ms")',
+            UserWarning,
+            stacklevel=2,
+        )
     origin = {
         "from": "csv",
         "path": os.path.abspath(name),
@@ -124,6 +164,8 @@ def from_csv(
         "ts": ts,
         "smooth": smooth,
         "direction": direction,
+        # Only the units not SI: an SI log's origin is as it always was.
+        **{k: v for k, v in units.items() if UNITS[k][v] != 1.0},
     }
     return ref._with_origin(json.dumps(origin))
 

@@ -251,7 +251,7 @@ def add_reference_options(g: Any) -> None:
 _TABLE_KEYS = {
     "waypoints", "v_max", "a_max", "centripetal_max", "start_speed", "end_speed", "reversed", "ts",
     "wheel_speed_max", "use_robot", "continuous_curvature",
-    "csv", "t", "x", "y", "theta", "smooth",
+    "csv", "t", "x", "y", "theta", "smooth", "time_unit", "length_unit", "angle_unit",
 }  # fmt: skip
 
 
@@ -360,7 +360,8 @@ def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, wher
     ts = t.pop("ts", opts.get("ts"))
     if "csv" in t:
         csv = base / str(t.pop("csv"))
-        cols = {k: t.pop(k) for k in ("t", "x", "y", "theta", "smooth") if k in t}
+        keys = ("t", "x", "y", "theta", "smooth", "time_unit", "length_unit", "angle_unit")
+        cols = {k: t.pop(k) for k in keys if k in t}
         if t:
             raise UsageError(f"reference: {', '.join(sorted(t))} not used with csv in {where}")
         cols.setdefault("theta", _heading_column(csv, "theta"))

@@ -279,7 +279,11 @@ impl PyReference {
     /// path : str or os.PathLike
     ///     The file; blank lines and lines starting with ``#`` are skipped.
     /// t, x, y, theta : str
-    ///     Column names of the time [s], positions [m] and (optional) heading [rad].
+    ///     Column names of the time, positions and (optional) heading.
+    /// time_unit, length_unit, angle_unit : str
+    ///     The columns' units: ``"s"`` (default), ``"ms"``, ``"us"``, ``"ns"``; ``"m"``
+    ///     (default), ``"cm"``, ``"mm"``; ``"rad"`` (default), ``"deg"``. ``ts`` and ``smooth``
+    ///     stay in seconds.
     /// ts : float, optional
     ///     Output step [s]; None: the log's own step, or, for a jittered log, its median step.
     /// smooth : float
@@ -296,7 +300,7 @@ impl PyReference {
     #[staticmethod]
     #[pyo3(
         signature = (*args, **kwargs),
-        text_signature = "(path, *, t='t', x='x', y='y', theta=None, ts=None, smooth=0.2, direction=1, delimiter=',')"
+        text_signature = "(path, *, t='t', x='x', y='y', theta=None, ts=None, smooth=0.2, direction=1, delimiter=',', time_unit='s', length_unit='m', angle_unit='rad')"
     )]
     fn from_csv<'py>(
         py: Python<'py>,
