@@ -115,6 +115,16 @@ def test_a_toml_table_gives_a_logs_units(tmp_path: Path) -> None:
     assert got.origin["time_unit"] == "ms" and got.origin["length_unit"] == "cm"
     np.testing.assert_allclose(got.x, want.x, rtol=0, atol=1e-12)
     np.testing.assert_allclose(got.w, want.w, rtol=0, atol=1e-9)
+    # A quaternion's columns instead of a heading (ROS odometry); a 'theta' column is then not
+    # taken by default.
+    yaw = np.arctan2(np.gradient(y, t), np.gradient(x, t))
+    q = np.column_stack([t, x, y, np.sin(yaw / 2), np.cos(yaw / 2), 0 * t, yaw])
+    np.savetxt(tmp_path / "q.csv", q, delimiter=",", header="t,x,y,qz,qw,theta,yaw",
+               comments="", fmt="%.17g")  # fmt: skip
+    (tmp_path / "q.toml").write_text('[reference]\ncsv = "q.csv"\nquaternion = ["qz", "qw"]\n')
+    got = reference_from({"reference": str(tmp_path / "q.toml")})
+    want = w.Reference.from_csv(tmp_path / "q.csv", theta="yaw")
+    np.testing.assert_allclose(got.w, want.w, rtol=0, atol=1e-9)
     (tmp_path / "bad.toml").write_text('[reference]\ncsv = "ms.csv"\ntime_unit = "msec"\n')
     with pytest.raises(ValueError, match=r"time_unit: .*got 'msec' \(did you mean ms\?\)"):
         reference_from({"reference": str(tmp_path / "bad.toml")})

@@ -320,3 +320,32 @@ def test_a_unit_not_known_is_refused(tmp_path: Path, kw: dict, err: type, match:
     log.write_text("t,x,y\n0,0,0\n0.1,0.1,0\n0.2,0.2,0\n0.3,0.3,0\n")
     with pytest.raises(err, match=match):
         w.Reference.from_csv(log, **kw)
+
+
+def test_a_ros_log_s_orientation_quaternion_gives_the_heading(tmp_path: Path) -> None:
+    """ROS odometry's ``orientation.{x,y,z,w}`` (a planar yaw, wrapped, not unit-scaled) gives
+    the reference of its heading column."""
+    t, x, y = fig8_log(noise=0.0)
+    yaw = np.unwrap(np.arctan2(np.gradient(y, t), np.gradient(x, t)))
+    scale = 1.0 + 1e-3 * np.sin(t)  # quaternions written with a few digits are not unit
+    cols = {"t": t, "x": x, "y": y, "yaw": yaw, "qx": 0 * t, "qy": 0 * t,
+            "qz": scale * np.sin(yaw / 2), "qw": scale * np.cos(yaw / 2)}  # fmt: skip
+    log = tmp_path / "odom.csv"
+    write_csv(log, cols)
+    want = w.Reference.from_csv(log, theta="yaw")
+    for names in (("qz", "qw"), ("qx", "qy", "qz", "qw")):
+        got = w.Reference.from_csv(log, quaternion=names)
+        np.testing.assert_allclose(got.w, want.w, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(np.cos(got.theta - want.theta), 1.0, rtol=0, atol=1e-12)
+        assert got.origin is not None and got.origin["quaternion"] == list(names)
+        from wmr_fast.recipe import reference_python
+
+        assert reference_python(got) is not None
+    with pytest.raises(ValueError, match="give theta='yaw' or quaternion"):
+        w.Reference.from_csv(log, theta="yaw", quaternion=("qz", "qw"))
+    with pytest.raises(ValueError, match="expected 2 column names"):
+        w.Reference.from_csv(log, quaternion=("qz",))
+    with pytest.raises(TypeError, match="quaternion: expected the column names"):
+        w.Reference.from_csv(log, quaternion="qz")
+    with pytest.raises(w.InputError, match=r"missing column\(s\) 'oz'"):
+        w.Reference.from_csv(log, quaternion=("oz", "qw"))

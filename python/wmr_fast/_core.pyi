@@ -1,6 +1,7 @@
 """Types of the compiled core ``wmr_fast._core`` (Rust, pyo3)."""
 
 import os
+from collections.abc import Sequence
 from typing import Any, final
 
 import numpy as np
@@ -160,6 +161,7 @@ class Reference:
         time_unit: str = "s",
         length_unit: str = "m",
         angle_unit: str = "rad",
+        quaternion: Sequence[str] | None = None,
     ) -> Reference:
         """A reference from a CSV log with a header line, read by :meth:`from_samples`.
 

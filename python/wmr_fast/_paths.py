@@ -8,6 +8,7 @@ import math
 import os
 import re
 import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -62,6 +63,38 @@ def csv_columns(path: str | os.PathLike[str], delimiter: str = ",") -> list[str]
     return [h.strip() for h in _rows(os.fspath(path), delimiter)[0][1]]
 
 
+def _quaternion_columns(quaternion: Any, theta: str | None) -> tuple[str, ...]:
+    """``quaternion``'s column names, ``(z, w)`` or ``(x, y, z, w)``, checked; () for None."""
+    if quaternion is None:
+        return ()
+    if theta is not None:
+        raise ValueError(f"quaternion: give theta={theta!r} or quaternion={quaternion!r}, not both")
+    if isinstance(quaternion, str) or not all(isinstance(c, str) for c in quaternion):
+        raise TypeError(
+            f"quaternion: expected the column names (z, w) or (x, y, z, w), got {quaternion!r}"
+        )
+    names = tuple(quaternion)
+    if len(names) not in (2, 4):
+        raise ValueError(
+            f"quaternion: expected 2 column names (z, w) or 4 (x, y, z, w), got {len(names)}"
+        )
+    return names
+
+
+def _heading(
+    cols: dict[str, list[float]], theta: str | None, quat: tuple[str, ...], to_rad: float
+) -> Any:
+    """The log's heading [rad]: its theta column, or the yaw of its orientation quaternion
+    (ROS's ``orientation.{x,y,z,w}``; with only ``(z, w)``, a rotation about the vertical)."""
+    if quat:
+        q = {k: np.asarray(cols[c]) for k, c in zip("xyzw"[-len(quat) :], quat, strict=True)}
+        qx, qy = q.get("x", 0.0), q.get("y", 0.0)
+        # w^2 + x^2 - y^2 - z^2, not 1 - 2 (y^2 + z^2): a log's quaternion is not always unit.
+        cos = q["w"] ** 2 + qx * qx - qy * qy - q["z"] ** 2
+        return np.arctan2(2.0 * (q["w"] * q["z"] + qx * qy), cos)
+    return None if theta is None else np.asarray(cols[theta]) * to_rad
+
+
 def from_csv(
     path: str | os.PathLike[str],
     *,
@@ -76,15 +109,17 @@ def from_csv(
     time_unit: str = "s",
     length_unit: str = "m",
     angle_unit: str = "rad",
+    quaternion: Sequence[str] | None = None,
 ) -> Reference:
     units = {"time_unit": time_unit, "length_unit": length_unit, "angle_unit": angle_unit}
+    quat = _quaternion_columns(quaternion, theta)
     to_s, to_m, to_rad = (_factor(k, v) for k, v in units.items())
     name = os.fspath(path)
     rows = _rows(name, delimiter)
     header_line, header = rows[0]
     header = [h.strip() for h in header]
     # Each column once: two arguments may name the same one.
-    wanted = list(dict.fromkeys(c for c in (t, x, y, theta) if c is not None))
+    wanted = list(dict.fromkeys(c for c in (t, x, y, theta, *quat) if c is not None))
     missing = [c for c in wanted if c not in header]
     if missing:
         # Say how to name the log's own columns: from Python the column arguments, from the CLI
@@ -131,7 +166,7 @@ def from_csv(
                 tt,
                 np.asarray(cols[x]) * to_m,
                 np.asarray(cols[y]) * to_m,
-                None if theta is None else np.asarray(cols[theta]) * to_rad,
+                _heading(cols, theta, quat, to_rad),
                 direction,
                 ts=ts,
                 smooth=smooth,
@@ -160,6 +195,7 @@ def from_csv(
         "from": "csv",
         "path": os.path.abspath(name),
         "columns": {"t": t, "x": x, "y": y, "theta": theta},
+        **({"quaternion": list(quat)} if quat else {}),
         "rows": len(lines),
         "ts": ts,
         "smooth": smooth,

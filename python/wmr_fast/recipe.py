@@ -71,7 +71,8 @@ def _python_text(ref: Any) -> str | None:
         return call.replace("(waypoints=", "(", 1)
     if origin.get("from") == "csv":
         cols = {k: v for k, v in origin["columns"].items() if v is not None}
-        units = {k: origin[k] for k in ("time_unit", "length_unit", "angle_unit") if k in origin}
+        keys = ("time_unit", "length_unit", "angle_unit", "quaternion")
+        units = {k: origin[k] for k in keys if k in origin}
         kw = {"path": origin["path"], **cols, "ts": origin["ts"], "smooth": origin["smooth"],
               "direction": origin["direction"], **units}  # fmt: skip
         return _call("w.Reference.from_csv", kw).replace("(path=", "(", 1)

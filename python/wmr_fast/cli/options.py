@@ -252,6 +252,7 @@ _TABLE_KEYS = {
     "waypoints", "v_max", "a_max", "centripetal_max", "start_speed", "end_speed", "reversed", "ts",
     "wheel_speed_max", "use_robot", "continuous_curvature",
     "csv", "t", "x", "y", "theta", "smooth", "time_unit", "length_unit", "angle_unit",
+    "quaternion",
 }  # fmt: skip
 
 
@@ -360,11 +361,13 @@ def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, wher
     ts = t.pop("ts", opts.get("ts"))
     if "csv" in t:
         csv = base / str(t.pop("csv"))
-        keys = ("t", "x", "y", "theta", "smooth", "time_unit", "length_unit", "angle_unit")
+        keys = ("t", "x", "y", "theta", "smooth", "time_unit", "length_unit", "angle_unit",
+                "quaternion")  # fmt: skip
         cols = {k: t.pop(k) for k in keys if k in t}
         if t:
             raise UsageError(f"reference: {', '.join(sorted(t))} not used with csv in {where}")
-        cols.setdefault("theta", _heading_column(csv, "theta"))
+        if "quaternion" not in cols:
+            cols.setdefault("theta", _heading_column(csv, "theta"))
         return Reference.from_csv(csv, ts=ts, **cols)
     if "waypoints" not in t:
         raise UsageError(f"reference: {where} needs waypoints = [[x, y, theta], ...] or csv")

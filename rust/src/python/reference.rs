@@ -284,6 +284,9 @@ impl PyReference {
     ///     The columns' units: ``"s"`` (default), ``"ms"``, ``"us"``, ``"ns"``; ``"m"``
     ///     (default), ``"cm"``, ``"mm"``; ``"rad"`` (default), ``"deg"``. ``ts`` and ``smooth``
     ///     stay in seconds.
+    /// quaternion : (str, str) or (str, str, str, str), optional
+    ///     Instead of ``theta``: the columns of an orientation quaternion, ``(z, w)`` or
+    ///     ``(x, y, z, w)`` (ROS's ``orientation``); the heading is its yaw.
     /// ts : float, optional
     ///     Output step [s]; None: the log's own step, or, for a jittered log, its median step.
     /// smooth : float
@@ -300,7 +303,7 @@ impl PyReference {
     #[staticmethod]
     #[pyo3(
         signature = (*args, **kwargs),
-        text_signature = "(path, *, t='t', x='x', y='y', theta=None, ts=None, smooth=0.2, direction=1, delimiter=',', time_unit='s', length_unit='m', angle_unit='rad')"
+        text_signature = "(path, *, t='t', x='x', y='y', theta=None, ts=None, smooth=0.2, direction=1, delimiter=',', time_unit='s', length_unit='m', angle_unit='rad', quaternion=None)"
     )]
     fn from_csv<'py>(
         py: Python<'py>,
