@@ -207,7 +207,22 @@ def _run_cli(out: Path, *extra: str) -> subprocess.Popen[bytes]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         preexec_fn=_default_sigint,
+        # Where a run hangs, SIGABRT (_wait) prints every thread's stack on stderr.
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
     )  # fmt: skip
+
+
+def _wait(p: subprocess.Popen[bytes], timeout: float) -> int:
+    """``p``'s exit status; if it is still running after ``timeout`` s, a failure that shows
+    what its threads were doing (faulthandler's dump on SIGABRT) and what it wrote."""
+    try:
+        return p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGABRT)
+        _, err = p.communicate(timeout=30)
+        raise AssertionError(
+            f"still running after {timeout} s; its stderr:\n{err.decode()}"
+        ) from None
 
 
 def test_kill_9_then_resume_gives_the_same_map(tmp_path: Path) -> None:
@@ -237,7 +252,7 @@ def test_ctrl_c_exits_130_and_keeps_finished_tiles(tmp_path: Path) -> None:
     while time.time() < deadline and not list((tmp_path / "o" / "checkpoint").glob("tile-*")):
         time.sleep(0.05)
     p.send_signal(signal.SIGINT)
-    assert p.wait(timeout=60) == 130
+    assert _wait(p, 60) == 130
     assert list((tmp_path / "o" / "checkpoint").glob("tile-*.npz"))
 
 

@@ -148,7 +148,8 @@ def run(args: argparse.Namespace) -> int:
     # Rust without the GIL; a short switch interval hands the GIL back to the sweep between its
     # Rust calls at once rather than after up to 5 ms of importing.
     sys.setswitchinterval(0.0005)
-    threading.Thread(target=_import_writers, daemon=True).start()
+    writers = threading.Thread(target=_import_writers, daemon=True)
+    writers.start()
     client = client_from(opts["scheduler"])
     try:
         ds = run_sweep(
@@ -177,6 +178,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
+        # Not left inside a C library's import at exit (Ctrl-C, an error): a daemon thread
+        # stopped there can hold a lock the library's exit handler waits for.
+        writers.join(timeout=60)
     t_map = time.perf_counter()
     best = best_cell(ds)
     tmp = out / ".map.nc.tmp"
