@@ -13,7 +13,7 @@ from wmr_fast.maps import map_attr
 
 FORWARD = w.Reference.from_waypoints([[0, 0, 0], [1.5, 0.5, 0.6], [2.0, 1.5, 1.5708]],
                                      v_max=0.2, a_max=0.3)  # fmt: skip
-REVERSE = w.Reference.from_waypoints([[2.0, 0, 0], [0.5, 0.5, 0.6], [0, 1.5, 1.5708]],
+REVERSE = w.Reference.from_waypoints([[2.0, 0, 0], [0.5, 0.5, 0.3], [0, 1.5, -1.5708]],
                                      v_max=0.2, a_max=0.3, reversed=True)  # fmt: skip
 
 

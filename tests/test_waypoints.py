@@ -512,3 +512,36 @@ def test_feasibility_of_a_log_reference(tmp_path: Any) -> None:
     for k in ("speed", "turn_rate", "wheel_speed"):
         assert theirs[k] == pytest.approx(mine[k], abs=0.03), (k, mine, theirs)
     assert w.feasibility(log, None).feasible
+
+
+def test_a_heading_that_turns_the_path_back_is_warned() -> None:
+    """reversed=True with the headings of travel (a robot's headings are the other way): the
+    spline loops at the last pose, and the warning says so and which heading follows the path;
+    that heading gives a path whose headings and speeds agree with its positions."""
+    bad = [[2.0, 0.0, 0.0], [0.5, 0.5, 0.3], [0.0, 1.5, 1.5708]]
+    with pytest.warns(
+        UserWarning,
+        match=r"waypoint 2's heading 1.5708 rad \(driving backwards"
+        r".* 153 degrees away .*loop.*\(a heading of -1.1071 rad follows",
+    ) as rec:
+        looped = w.Reference.from_waypoints(bad, v_max=0.2, a_max=0.3, reversed=True)
+    assert len([r for r in rec if "turns back in a loop" in str(r.message)]) == 1
+    good = [row[:2] + [h] for row, h in zip(bad, (0.0, 0.3, -1.1071), strict=True)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fine = w.Reference.from_waypoints(good, v_max=0.2, a_max=0.3, reversed=True)
+        # Forward paths and points: nothing to say.
+        w.Reference.from_waypoints([[0, 0, 0], [1.5, 0.8, 0.8], [2.5, 2.0, 1.57]], v_max=0.4,
+                                   a_max=0.5)  # fmt: skip
+        w.Reference.from_waypoints([[0, 0], [1, 1], [2, 0]], v_max=0.4, a_max=0.5)
+
+    def drift(r: w.Reference) -> float:  # |d(x, y)/dt - v_r (cos, sin) theta_r|
+        dx, dy = np.gradient(r.x, r.t), np.gradient(r.y, r.t)
+        return float(np.hypot(dx - r.v * np.cos(r.theta), dy - r.v * np.sin(r.theta)).max())
+
+    assert drift(looped) > 0.1 > 0.005 > drift(fine)
+    # Forward with the first heading backwards: the other advice.
+    with pytest.warns(UserWarning, match=r"waypoint 0's heading 3.1416 rad points 162 degrees"
+                      r".*reversed=True"):  # fmt: skip
+        w.Reference.from_waypoints([[0, 0, 3.14159], [1.5, 0.5, 0.6], [2, 1.5, 1.5708]],
+                                   v_max=0.2, a_max=0.3)  # fmt: skip

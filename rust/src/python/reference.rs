@@ -61,6 +61,30 @@ fn to_json(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<String> {
     py.import("json")?.call_method1("dumps", (obj,))?.extract()
 }
 
+/// A UserWarning for each pose whose direction of travel points back against its chords
+/// ([`crate::reference::backward_poses`]): the spline loops there, silently otherwise.
+fn warn_backward_poses(py: Python<'_>, flat: &[f64], cols: usize, reversed: bool) -> PyResult<()> {
+    for (i, ang, along) in crate::reference::backward_poses(flat, cols, reversed) {
+        let h = flat[3 * i + 2];
+        let why = if reversed {
+            "; with reversed=True a heading is the robot's, which faces away from its motion"
+        } else {
+            "; a path driven backwards takes reversed=True"
+        };
+        let msg =
+            format!(
+            "waypoints: waypoint {i}'s heading {h:.4} rad{} points {:.0} degrees away from the \
+             path beside it, so the spline turns back in a loop there{why} (a heading of \
+             {along:.4} rad follows the path)",
+            if reversed { " (driving backwards: its travel is heading + pi)" } else { "" },
+            ang.to_degrees(),
+        );
+        let msg = std::ffi::CString::new(msg).expect("no NUL in the message");
+        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)?;
+    }
+    Ok(())
+}
+
 #[pymethods]
 impl PyReference {
     /// The book's figure-eight, with analytic derivatives.
@@ -396,6 +420,7 @@ impl PyReference {
         }
         let r = py.detach(|| Reference::from_waypoints(&flat, cols, ts.0, &lim));
         let mut r = wrap(r)?;
+        warn_backward_poses(py, &flat, cols, reversed)?;
         let o = PyDict::new(py);
         o.set_item("from", "waypoints")?;
         let rows: Vec<&[f64]> = flat.chunks(cols).collect();

@@ -10,7 +10,7 @@ mod timing;
 mod waypoints;
 
 pub use samples::{gradient, unwrap, LogOptions};
-pub use waypoints::PathLimits;
+pub use waypoints::{backward_poses, PathLimits};
 
 use crate::error::{invalid, positive, Result};
 use crate::math::wrap_angle;

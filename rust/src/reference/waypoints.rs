@@ -214,6 +214,39 @@ fn check_waypoints(flat: &[f64], cols: usize) -> Result<usize> {
     Ok(m)
 }
 
+/// The poses whose direction of travel (the heading, or the heading + π with `reversed`) points
+/// back against the chords beside them — the first and last pose against their one chord, an
+/// interior pose against both — with the angle [rad] between them (the smaller for an interior
+/// pose) and the heading that would follow the chords (the mean chord direction, less π with
+/// `reversed`). The spline then turns back in a loop there: a heading given as the direction of travel
+/// with `reversed` (its headings are the robot's, which faces away from its motion), or in
+/// degrees. Points (`cols = 2`) have no heading and give none. For a warning, not an error: a
+/// path may mean to loop. `flat` as [`Reference::from_waypoints`] takes it, checked.
+pub fn backward_poses(flat: &[f64], cols: usize, reversed: bool) -> Vec<(usize, f64, f64)> {
+    if cols != 3 {
+        return Vec::new();
+    }
+    let m = flat.len() / 3;
+    let flip = if reversed { PI } else { 0.0 };
+    let chord = |a: usize| (flat[3 * a + 4] - flat[3 * a + 1]).atan2(flat[3 * a + 3] - flat[3 * a]);
+    // The angle between pose i's direction of travel and chord a (from pose a to a + 1).
+    let off = |i: usize, a: usize| wrap_angle(flat[3 * i + 2] + flip - chord(a)).abs();
+    (0..m)
+        .filter_map(|i| {
+            let (ang, along) = match i {
+                0 => (off(0, 0), chord(0)),
+                _ if i == m - 1 => (off(i, i - 1), chord(i - 1)),
+                _ => {
+                    let (a, b) = (chord(i - 1), chord(i));
+                    let mean = (a.sin() + b.sin()).atan2(a.cos() + b.cos());
+                    (off(i, i - 1).min(off(i, i)), mean)
+                }
+            };
+            (ang > 0.5 * PI).then(|| (i, ang, wrap_angle(along - flip)))
+        })
+        .collect()
+}
+
 impl Reference {
     /// A reference through waypoints (SPEC §11): `flat` holds `M` rows of `cols` numbers, `(x, y, θ)`
     /// poses (`cols = 3`, θ the robot's heading, quintic segments) or `(x, y)` points (`cols = 2`,
@@ -362,6 +395,37 @@ mod tests {
         assert!(r.w.iter().all(|w| w.abs() < 1e-9));
         assert_eq!(r.v[0], 0.0);
         assert!((r.x.last().unwrap() - 4.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_heading_against_its_chords_is_found() {
+        use std::f64::consts::FRAC_PI_2;
+        // Reversed: the robot faces +x while backing to -x; the end pose faces +y (its travel
+        // -y) after backing up along +y: that one points back.
+        let wp = [2.0, 0.0, 0.0, 0.5, 0.5, 0.6, 0.0, 1.5, FRAC_PI_2];
+        let got = backward_poses(&wp, 3, true);
+        assert_eq!(got.iter().map(|p| p.0).collect::<Vec<_>>(), vec![2]);
+        let chord = (1.0f64).atan2(-0.5);
+        assert!((got[0].1 - (FRAC_PI_2 + PI - chord).abs()).abs() < 1e-12);
+        assert!((got[0].2 - (chord - PI)).abs() < 1e-12, "{}", got[0].2);
+        assert!(backward_poses(
+            &[2.0, 0.0, 0.0, 0.5, 0.5, 0.3, 0.0, 1.5, -FRAC_PI_2],
+            3,
+            true
+        )
+        .is_empty());
+        // Forward, the first pose faces away from its chord; points have no heading.
+        assert_eq!(
+            backward_poses(&wp, 3, false)
+                .iter()
+                .map(|p| p.0)
+                .collect::<Vec<_>>(),
+            vec![0]
+        );
+        assert!(backward_poses(&[0.0, 0.0, 1.0, 1.0], 2, false).is_empty());
+        // An interior pose is flagged only against both chords: a tight turn's tip is not.
+        let tip = [0.0, 0.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.5, PI];
+        assert!(backward_poses(&tip, 3, false).is_empty());
     }
 
     #[test]
