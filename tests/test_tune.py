@@ -460,3 +460,91 @@ def test_fuzz_tune_flags(
     assert rc in (0, 2), (rc, err)
     if rc == 2:
         assert err.startswith("wmr-fast: error:") and err.count("\n") == 1, err
+
+
+def test_an_interrupted_search_resumes_to_the_same_result(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Killed after some generations (the state saved after each one here), a rerun with the
+    checkpoint goes on from the last saved generation, not from the start, and gives the
+    uninterrupted run's result to the bit; other inputs in the same folder start afresh."""
+    t = sys.modules["wmr_fast.tune"]  # the package's ``tune`` is the function
+    kw = dict(budget=120, checkpoint=str(tmp_path / "ck"))
+    clean = small_tune(budget=120)
+    monkeypatch.setattr(t, "STATE_INTERVAL", 0.0)
+    saves = []
+    real_save = t._SearchState.save
+
+    def save_then_die(self: Any, values: dict[str, Any], *, last: bool) -> None:
+        real_save(self, values, last=last)
+        saves.append(values["evals"])
+        if len(saves) == 4:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(t._SearchState, "save", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        small_tune(**kw)
+    monkeypatch.setattr(t._SearchState, "save", real_save)
+    assert (tmp_path / "ck" / "search.pkl").is_file() and list(
+        (tmp_path / "ck" / "map").glob("tile-*")
+    )
+    calls = []
+    real_run = t._Space.run
+
+    def counted(self: Any, *a: Any, **k: Any) -> Any:
+        calls.append(1)
+        return real_run(self, *a, **k)
+
+    monkeypatch.setattr(t._Space, "run", counted)
+    resumed = small_tune(**kw)
+    assert_same_result(resumed, clean)
+    assert len(calls) == len(clean.history) - 4  # the four saved generations are not re-run
+    # Done: a rerun only reads it back; no resume, another seed: the search runs again.
+    calls.clear()
+    assert_same_result(small_tune(**kw), clean)
+    assert not calls
+    assert_same_result(small_tune(**kw, resume=False), clean)
+    assert len(calls) == len(clean.history)
+    # Other inputs: refused with resume, as a sweep's checkpoint is; afresh without it. Only
+    # the search's inputs changed (the budget): the map's tiles are kept, the search reruns.
+    with pytest.raises(ValueError, match="holds a different sweep"):
+        small_tune(**kw, seed=3)
+    other = small_tune(**kw, seed=3, resume=False)
+    assert_same_result(other, small_tune(budget=120, seed=3))
+    calls.clear()
+    assert_same_result(small_tune(**{**kw, "budget": 60}, seed=3), small_tune(budget=60, seed=3))
+    assert len(calls) > 0
+
+
+def test_a_damaged_search_state_is_not_trusted(tmp_path: Path) -> None:
+    ck = tmp_path / "ck"
+    clean = small_tune(budget=60, checkpoint=str(ck))
+    (ck / "search.pkl").write_bytes(b"not a pickle")
+    assert_same_result(small_tune(budget=60, checkpoint=str(ck)), clean)
+
+
+def test_cli_tune_killed_then_resumed_gives_the_clean_run_s_gains(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    def args(out: str) -> list[str]:
+        return ["--params", "k11,k22,k23", "--budget", "600", "--samples", "8", "--duration",
+                "8", "--validation-samples", "12", "--out", str(tmp_path / out)]  # fmt: skip
+
+    clean = run_cli(*args("clean"))
+    assert clean.returncode == 0, clean.stderr
+    want = json.loads((tmp_path / "clean" / "tuned.json").read_text())
+    assert (tmp_path / "clean" / "checkpoint" / "search.pkl").is_file()
+    p = subprocess.Popen([sys.executable, "-m", "wmr_fast", "tune", *args("killed")],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    state = tmp_path / "killed" / "checkpoint" / "search.pkl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not state.is_file() and p.poll() is None:
+        time.sleep(0.01)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=60)
+    again = run_cli(*args("killed"), "--resume")
+    assert again.returncode == 0, again.stderr
+    got = json.loads((tmp_path / "killed" / "tuned.json").read_text())
+    assert got["gains"] == want["gains"] and got["history"] == want["history"]
+    assert got["table"] == want["table"]

@@ -10,10 +10,14 @@ seeded from ``seed``: the same inputs give the same result.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import pickle
 import time
 import uuid
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,6 +25,7 @@ import numpy as np
 from . import _core
 from ._arrays import F64, as_f64, check_threads
 from ._format import did_you_mean, percent
+from .checkpoint import atomic_write_bytes
 from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import (
@@ -70,6 +75,10 @@ TAIL = 0.10
 VALIDATION_SEED_OFFSET = 1
 #: Held-out scenarios per training scenario, by default.
 VALIDATION_FACTOR = 8
+#: With a checkpoint, the search's state is written at most this often [s] (and after its last
+#: generation): a kill loses at most this much of the search, and a fast search is not slowed
+#: by a write (an fsync) per generation.
+STATE_INTERVAL = 0.5
 #: The map of the table's "map best cell" row: ``wmr-fast sweep``'s default grid (and gains:
 #: :data:`wmr_fast.sweep.DEFAULT_BASE_GAINS`).
 MAP_AXIS = np.geomspace(0.5, 80.0, 48)
@@ -455,6 +464,8 @@ def tune(
     criteria: Criteria | None = None,
     threads: int | None = None,
     validation_samples: int | None = None,
+    checkpoint: str | None = None,
+    resume: bool = True,
 ) -> TuneResult:
     """Robust gains for the linear law by CMA-ES against Monte-Carlo scenarios, and a table
     comparing them with the baselines on fresh scenarios.
@@ -524,6 +535,15 @@ def tune(
     validation_samples
         Held-out scenarios (default 8 x ``samples``): enough that the table's differences are
         the gains', not the draw's.
+    checkpoint
+        A folder for what a run has finished: the starting map's tiles (``map/``) and the
+        search's state (``search.pkl``, at most :data:`STATE_INTERVAL` s old). A rerun with the
+        same inputs and folder goes on from them and gives the same result to the bit. A map
+        of other inputs is refused, as by :func:`wmr_fast.run_sweep` (``resume=False`` starts
+        afresh); a search of other inputs (budget, params, start) over the same map starts
+        afresh. The state is a pickle: load no folder you did not write.
+    resume
+        With a checkpoint: keep what it holds (``False`` starts afresh).
 
     Returns
     -------
@@ -569,11 +589,13 @@ def tune(
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     vseed = (opts["seed"] + VALIDATION_SEED_OFFSET) % 2**64
 
+    folder = None if checkpoint is None else Path(checkpoint)
     ds = run_sweep(
         reference, MAP_AXIS, MAP_AXIS, samples=n_samples, seed=seed,
         robot=robot, law=Law("linear"), init_spread=spread, noise=noise, threads=threads,
         executor=executor, progress=progress, criteria=criteria, plant=plant,
         plant_spread=plant_spread, effort_weight=weight,
+        checkpoint=None if folder is None else str(folder / "map"), resume=resume,
     )  # fmt: skip
     best = best_cell(ds)
     map_gains = best_gains(ds, best)
@@ -596,7 +618,16 @@ def tune(
         plant=_sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"]),
         engine=engine_signature(),
     )
-    found, score, history, evals = _search(job, space, evals_max, weight, executor, progress)
+    state = None
+    if folder is not None:
+        # What the search depends on: the map (its recorded inputs), the space and the budget.
+        attrs = {k: v for k, v in ds.attrs.items() if k != "timings"}
+        key = {"map": attrs, "law": asdict(law), "names": list(names), "x0": space.encode(),
+               "bounds": space.bounds, "budget": evals_max, "weight": weight,
+               "engine": engine_signature(), "version": _core.__version__}  # fmt: skip
+        fp = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
+        state = _SearchState(folder / "search.pkl", fp, resume)
+    found, score, history, evals = _search(job, space, evals_max, weight, executor, progress, state)
     t_search = time.perf_counter()
 
     if isinstance(found, Law):  # a law's constants: no gains of its own to paste
@@ -695,6 +726,44 @@ def ahead_caution(table: list[Row], scenarios: int, weight: float = 0.0) -> str 
     )
 
 
+class _Normals:
+    """CMA-ES's normals, from a Generator of the search's own (``seed``): a picklable callable,
+    where a lambda is not, so that a checkpoint can hold the whole search."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+
+    def __call__(self, *shape: int) -> Any:
+        return self.rng.standard_normal(shape)
+
+
+class _SearchState:
+    """The search's state in a checkpoint folder: CMA-ES (its generator inside) and the
+    bookkeeping after a generation, written atomically, under the search's fingerprint."""
+
+    def __init__(self, path: Path, fingerprint: str, resume: bool) -> None:
+        self.path, self.fingerprint, self.resume = path, fingerprint, resume
+        self._written = -math.inf
+
+    def load(self) -> dict[str, Any] | None:
+        """The saved state of this search, or None (absent, another search's, unreadable)."""
+        if not self.resume:
+            return None
+        try:
+            saved = pickle.loads(self.path.read_bytes())  # noqa: S301 (the run's own file)
+        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+            return None
+        ok = isinstance(saved, dict) and saved.get("fingerprint") == self.fingerprint
+        return saved if ok else None
+
+    def save(self, values: dict[str, Any], *, last: bool) -> None:
+        now = time.monotonic()
+        if last or now - self._written >= STATE_INTERVAL:
+            data = pickle.dumps({"fingerprint": self.fingerprint, **values})
+            atomic_write_bytes(self.path, data)
+            self._written = now
+
+
 def _search(
     job: TileJob,
     space: _Space | _LawSpace,
@@ -702,36 +771,47 @@ def _search(
     weight: float,
     executor: Any,
     progress: bool | None,
+    state: _SearchState | None = None,
 ) -> tuple[Any, float, list[Generation], int]:
     """CMA-ES from the space's start: the best candidate evaluated (a gains row, or a law),
-    its objective, the history and the evaluations spent."""
+    its objective, the history and the evaluations spent. With ``state``, from where a
+    killed run of the same search stopped, and saved as it goes."""
     import cma
 
-    rng = _cma_seed(int(job.options["seed"]))
-    x0 = space.encode()
-    es = cma.CMAEvolutionStrategy(
-        x0,
-        SIGMA0,
-        {
-            "bounds": space.bounds,
-            # pycma caps a step at a third of the bounds' range, and in one dimension that cap
-            # raises ("not yet initialized (dimension needed)", cma 4.x) once a search runs
-            # toward a bound: one gain is searched without it, inside its bounds all the same.
-            **({"maxstd": math.inf} if len(x0) == 1 else {}),
-            "tolx": TOLX,
-            "randn": lambda *shape: rng.standard_normal(shape),
-            "seed": math.nan,  # cma would otherwise seed (and use) NumPy's global generator
-            "verbose": -9,
-            "verb_log": 0,
-            "verb_disp": 0,
-        },
-    )
+    saved = None if state is None else state.load()
+    if saved is None:
+        x0 = space.encode()
+        es = cma.CMAEvolutionStrategy(
+            x0,
+            SIGMA0,
+            {
+                "bounds": space.bounds,
+                # pycma caps a step at a third of the bounds' range, and in one dimension that
+                # cap raises ("not yet initialized (dimension needed)", cma 4.x) once a search
+                # runs toward a bound: one gain is searched without it, inside its bounds.
+                **({"maxstd": math.inf} if len(x0) == 1 else {}),
+                "tolx": TOLX,
+                "randn": _Normals(_cma_seed(int(job.options["seed"]))),
+                "seed": math.nan,  # cma would otherwise seed (and use) NumPy's global generator
+                "verbose": -9,
+                "verb_log": 0,
+                "verb_disp": 0,
+            },
+        )
+        history: list[Generation] = []
+        best: Any = None
+        best_f, best_stats = math.inf, (0, math.inf, 0.0)
+        evals = 0
+    else:
+        es, history, best = saved["es"], saved["history"], saved["best"]
+        best_f, best_stats, evals = saved["best_f"], saved["best_stats"], saved["evals"]
     key = f"wmr-fast-tune-{uuid.uuid4().hex}"
-    history: list[Generation] = []
-    best: Any = None
-    best_f, best_stats = math.inf, (0, math.inf, 0.0)
-    evals = 0
-    with _progress(progress, budget, 0, "tune", "evaluations") as advance:
+
+    def locals_state() -> dict[str, Any]:
+        return {"es": es, "history": history, "best": best, "best_f": best_f,
+                "best_stats": best_stats, "evals": evals}  # fmt: skip
+
+    with _progress(progress, budget, evals, "tune", "evaluations") as advance:
         while True:
             first = not evals  # the start rides along in the first call
             room = evals + first + es.popsize <= budget
@@ -757,6 +837,10 @@ def _search(
             history.append(
                 Generation(evals, float(f.min()), best_f, *best_stats, sigma=float(es.sigma))
             )
+            if state is not None:
+                state.save(locals_state(), last=False)
             if not xs:
                 break
+    if state is not None:
+        state.save(locals_state(), last=True)
     return best, best_f, history, evals

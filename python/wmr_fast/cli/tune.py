@@ -75,6 +75,10 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         "(their constants, from --law-param's values or the defaults); nonlinear is refused"
     )
     p.add_argument("--out", help="output folder (default ./out)")
+    p.add_argument(
+        "--resume", action="store_true", default=None,
+        help="go on from what an interrupted run with the same inputs left in OUT/checkpoint",
+    )  # fmt: skip
     p.add_argument("--scheduler", help="address of a Dask scheduler to evaluate generations on")
     p.add_argument("--threads", type=int, help="threads per call (default: every core)")
     p.add_argument(
@@ -135,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
             start=start,
             threads=opts["threads"],
             validation_samples=opts["validation_samples"],
+            checkpoint=str(out / "checkpoint"),
+            resume=bool(opts["resume"]),
         )
     finally:
         if client is not None:
