@@ -250,3 +250,25 @@ def test_a_bad_wheel_base_is_named_not_divided_by(capsys: pytest.CaptureFixture[
     for bad in ("0", "-0.16", "nan"):
         rc, _, err = _run(capsys, "sweep", "--wheel-base", bad, "--k11", "1:2:2", "--k23", "1:2:2")
         assert "wheel_base" in _one_line_error(rc, err).replace("-", "_"), err
+
+
+@pytest.mark.parametrize("command", ["sweep", "tune"])
+def test_ctrl_c_says_where_the_finished_work_is(
+    command: str,
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import sys
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    module = sys.modules[f"wmr_fast.{command}"]  # the package's names are the functions
+    monkeypatch.setattr(module, "run_sweep", interrupted)
+    rc, _, err = _run(capsys, command, *SMALL, "--out", str(tmp_path / "o"))
+    assert rc == 130
+    assert err == (
+        f"wmr-fast: interrupted; what it finished is in {tmp_path / 'o' / 'checkpoint'}; the "
+        "same command with --resume goes on\n"
+    )

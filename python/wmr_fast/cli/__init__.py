@@ -65,6 +65,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = " ".join([str(exc), *(f"({n})" for n in notes)])
         print("wmr-fast: error: " + " ".join(text.split()), file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("wmr-fast: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print("wmr-fast: interrupted" + (f"; {exc}" if str(exc) else ""), file=sys.stderr)
         return 130

@@ -385,6 +385,11 @@ def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, wher
                                     robot=robot, **t)  # fmt: skip
 
 
+def resume_hint(out: Any) -> str:
+    """What an interrupted sweep or tune says: where its finished work is, and how to go on."""
+    return f"what it finished is in {out / 'checkpoint'}; the same command with --resume goes on"
+
+
 def robot_from(opts: dict[str, Any]) -> Any:
     from .. import Robot
 

@@ -26,6 +26,7 @@ from .options import (
     out_dir,
     plant_from,
     reference_from,
+    resume_hint,
     robot_from,
     triple,
 )
@@ -175,6 +176,8 @@ def run(args: argparse.Namespace) -> int:
             plant=plant,
             plant_spread=spread,
         )
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(resume_hint(out)) from None
     finally:
         if client is not None:
             client.close()

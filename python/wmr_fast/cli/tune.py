@@ -22,6 +22,7 @@ from .options import (
     out_dir,
     plant_from,
     reference_from,
+    resume_hint,
     robot_from,
     triple,
 )
@@ -142,6 +143,8 @@ def run(args: argparse.Namespace) -> int:
             checkpoint=str(out / "checkpoint"),
             resume=bool(opts["resume"]),
         )
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(resume_hint(out)) from None
     finally:
         if client is not None:
             client.close()
