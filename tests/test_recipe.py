@@ -22,7 +22,16 @@ def _cases(tmp: Path) -> dict[str, w.Reference]:
     log = tmp / "log.csv"
     np.savetxt(log, np.column_stack([FIG.t, FIG.x, FIG.y]), delimiter=",", header="t,x,y",
                comments="", fmt="%.17g")  # fmt: skip
+    # The same log in ms, mm and degrees, with its heading as a quaternion too.
+    other = tmp / "other.csv"
+    yaw = np.unwrap(FIG.theta)
+    np.savetxt(other, np.column_stack([FIG.t * 1000, FIG.x * 1000, FIG.y * 1000, np.degrees(yaw),
+               np.sin(yaw / 2), np.cos(yaw / 2)]), delimiter=",", header="t,x,y,deg,qz,qw",
+               comments="", fmt="%.17g")  # fmt: skip
+    units = {"time_unit": "ms", "length_unit": "mm"}
     return {
+        "csv_in_units": w.Reference.from_csv(other, theta="deg", angle_unit="deg", **units),
+        "csv_quaternion": w.Reference.from_csv(other, quaternion=("qz", "qw"), **units),
         "figure_eight": w.Reference.figure_eight(),
         "reversed_at_another_ts": w.Reference.figure_eight(ts=0.02, direction=-1),
         "circle_by_speed": reference_from({"reference": "circle", "radius": 0.5, "speed": 0.3}),

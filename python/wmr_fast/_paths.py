@@ -26,6 +26,11 @@ UNITS = {
 }
 
 
+#: ``from_csv``'s arguments that its origin records only when given (units not SI, a
+#: quaternion), by name: what a recipe passes on.
+CSV_EXTRA_KEYS = (*UNITS, "quaternion")
+
+
 def _factor(name: str, unit: Any) -> float:
     """The factor to SI of ``unit`` for argument ``name`` (a key of :data:`UNITS`)."""
     table = UNITS[name]

@@ -13,6 +13,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from ._paths import CSV_EXTRA_KEYS
+
 __all__ = [
     "law_flags", "law_python", "reference_cli", "reference_python", "robot_flags", "robot_python",
 ]  # fmt: skip
@@ -71,8 +73,7 @@ def _python_text(ref: Any) -> str | None:
         return call.replace("(waypoints=", "(", 1)
     if origin.get("from") == "csv":
         cols = {k: v for k, v in origin["columns"].items() if v is not None}
-        keys = ("time_unit", "length_unit", "angle_unit", "quaternion")
-        units = {k: origin[k] for k in keys if k in origin}
+        units = {k: origin[k] for k in CSV_EXTRA_KEYS if k in origin}
         kw = {"path": origin["path"], **cols, "ts": origin["ts"], "smooth": origin["smooth"],
               "direction": origin["direction"], **units}  # fmt: skip
         return _call("w.Reference.from_csv", kw).replace("(path=", "(", 1)
@@ -148,7 +149,8 @@ def _toml_text(ref: Any, robot: Any) -> str | None:
         if origin.get("direction", 1) != 1:
             return None  # the table has no direction
         table = {"csv": origin["path"], **{k: v for k, v in origin["columns"].items() if v},
-                 "smooth": origin["smooth"]}  # fmt: skip
+                 "smooth": origin["smooth"],
+                 **{k: origin[k] for k in CSV_EXTRA_KEYS if k in origin}}  # fmt: skip
         if origin.get("ts") is not None:
             table["ts"] = origin["ts"]
     else:

@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import fields
 from typing import Any
 
+from .._paths import CSV_EXTRA_KEYS
 from ..config import Criteria
 from .parser import UsageError, did_you_mean
 
@@ -251,8 +252,7 @@ def add_reference_options(g: Any) -> None:
 _TABLE_KEYS = {
     "waypoints", "v_max", "a_max", "centripetal_max", "start_speed", "end_speed", "reversed", "ts",
     "wheel_speed_max", "use_robot", "continuous_curvature",
-    "csv", "t", "x", "y", "theta", "smooth", "time_unit", "length_unit", "angle_unit",
-    "quaternion",
+    "csv", "t", "x", "y", "theta", "smooth", *CSV_EXTRA_KEYS,
 }  # fmt: skip
 
 
@@ -361,9 +361,7 @@ def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, wher
     ts = t.pop("ts", opts.get("ts"))
     if "csv" in t:
         csv = base / str(t.pop("csv"))
-        keys = ("t", "x", "y", "theta", "smooth", "time_unit", "length_unit", "angle_unit",
-                "quaternion")  # fmt: skip
-        cols = {k: t.pop(k) for k in keys if k in t}
+        cols = {k: t.pop(k) for k in ("t", "x", "y", "theta", "smooth", *CSV_EXTRA_KEYS) if k in t}
         if t:
             raise UsageError(f"reference: {', '.join(sorted(t))} not used with csv in {where}")
         if "quaternion" not in cols:
