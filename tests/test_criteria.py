@@ -74,3 +74,31 @@ def test_a_noisy_map_that_does_not_converge_gives_its_final_errors_against_the_t
         f"{best['final_heading_error_median']:.3g} rad against position_tol 0.02 m and "
         "heading_tol 0.05 rad)"
     )
+
+
+def test_a_map_whose_robot_cannot_drive_the_reference_says_so_first(tmp_path) -> None:
+    """The FeasibilityWarning of the sweep is also the map's first caution, so the report and
+    summary.json say it; the CLI prints it once (on stderr, as the warning)."""
+    import warnings
+
+    from wmr_fast.feasibility import INFEASIBLE
+
+    grid = np.array([1.0, 3.0])
+    tb3 = w.Robot(0.16, v_max=0.22, w_max=2.84)  # the figure-eight needs 0.328 m/s
+    with pytest.warns(w.FeasibilityWarning) as rec:
+        ds = w.sweep(REF, grid, grid, samples=4, robot=tb3)
+    texts = best_cell_warnings(ds)
+    assert texts[0] == str(rec[0].message) and texts[0].startswith(INFEASIBLE)
+    assert "speed |v_r| 0.328 m/s at t=0.00 s is 1.49x v_max=0.22" in texts[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.FeasibilityWarning)
+        fine = w.sweep(REF, grid, grid, samples=4, robot=w.Robot.small())
+    assert not any(t.startswith(INFEASIBLE) for t in best_cell_warnings(fine))
+    # Read back from its NetCDF (by xarray, and as the report reads it), it still says it.
+    import xarray as xr
+
+    from wmr_fast.maps import MapData
+
+    ds.to_netcdf(tmp_path / "map.nc")
+    assert best_cell_warnings(xr.load_dataset(tmp_path / "map.nc"))[0] == texts[0]
+    assert best_cell_warnings(MapData.from_netcdf(tmp_path / "map.nc"))[0] == texts[0]

@@ -383,7 +383,10 @@ def test_warns_when_the_tuned_gains_do_not_bring_every_scenario_home() -> None:
     with pytest.warns(w.FeasibilityWarning):
         r = small_tune(robot=slow, budget=10)
     assert r.table[0].converged_fraction == 0.0
-    assert r.warnings[0].startswith("no held-out scenario converged")
+    # The cause first: the problem's infeasibility, said once and not as the map's.
+    assert r.warnings[0].startswith("the reference needs more than the robot has: speed")
+    assert r.warnings[1].startswith("no held-out scenario converged")
+    assert not any(t.startswith("the starting map: the reference needs") for t in r.warnings)
     assert any(t.startswith("the starting map: no scenario converged") for t in r.warnings)
 
 

@@ -22,11 +22,21 @@ from typing import Any
 
 from . import _core
 
-__all__ = ["WARN_TOLERANCE", "Feasibility", "FeasibilityWarning", "Peak", "feasibility"]
+__all__ = [
+    "INFEASIBLE",
+    "WARN_TOLERANCE",
+    "Feasibility",
+    "FeasibilityWarning",
+    "Peak",
+    "feasibility",
+]
 
 #: Ratios up to ``1 + WARN_TOLERANCE`` are not warned about (a waypoint path's between-knot
 #: overshoot; see the module's documentation).
 WARN_TOLERANCE = 0.02
+#: How the warning's text begins (the CLI, which prints it on stderr, leaves it out of a
+#: command's own list of cautions).
+INFEASIBLE = "the reference needs more than the robot has"
 
 
 class FeasibilityWarning(UserWarning):
@@ -96,7 +106,7 @@ class Feasibility:
         if not parts:
             return "the robot can drive the reference within every limit"
         cause = f" ({self.cause})" if self.cause and "wheel_acceleration" in self.exceeded else ""
-        return "the reference needs more than the robot has: " + "; ".join(parts) + cause
+        return f"{INFEASIBLE}: " + "; ".join(parts) + cause
 
 
 def _waypoint_step(reference: _core.Reference, peak: Peak) -> str | None:
@@ -151,17 +161,26 @@ def _from_core(reference: _core.Reference, peaks: Any) -> Feasibility:
 _feasible: tuple[object, object] = (None, None)
 
 
-def warn_if_infeasible(
-    reference: _core.Reference, robot: _core.Robot | None, stacklevel: int = 3
-) -> None:
-    """A :class:`FeasibilityWarning` (one line) when some ratio exceeds ``1 + WARN_TOLERANCE``."""
+def infeasibility(reference: _core.Reference, robot: _core.Robot | None) -> str | None:
+    """The :class:`FeasibilityWarning`'s one line when some ratio exceeds
+    ``1 + WARN_TOLERANCE``, else None (also without a robot)."""
     global _feasible
     last = _feasible
     if robot is None or (last[0] is reference and (last[1] is robot or last[1] == robot)):
-        return
+        return None
     peaks = _core.feasibility(reference, robot)
     if any(ratio > 1.0 + WARN_TOLERANCE for _, ratio, *_ in peaks):
-        f = _from_core(reference, peaks)
-        warnings.warn(f.message(), FeasibilityWarning, stacklevel=stacklevel)
-    else:
-        _feasible = (reference, robot)
+        return _from_core(reference, peaks).message()
+    _feasible = (reference, robot)
+    return None
+
+
+def warn_if_infeasible(
+    reference: _core.Reference, robot: _core.Robot | None, stacklevel: int = 3
+) -> str | None:
+    """A :class:`FeasibilityWarning` (one line) when some ratio exceeds ``1 + WARN_TOLERANCE``;
+    returns its text (None when there is none)."""
+    text = infeasibility(reference, robot)
+    if text is not None:
+        warnings.warn(text, FeasibilityWarning, stacklevel=stacklevel)
+    return text

@@ -30,6 +30,7 @@ __all__ = [
     "best_cell",
     "best_cell_warnings",
     "best_gains",
+    "feasibility_caution",
     "score_order",
 ]
 
@@ -439,6 +440,7 @@ def _wider(axis: F64, low: bool) -> str:
 def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None = None) -> list[str]:
     """What a user must know before trusting :func:`best_cell`'s gains, one sentence each.
 
+    - the reference needs more than the map's robot has (:func:`feasibility_caution`);
     - no scenario converged in any cell (the "best" cell is only the least bad);
     - no cell converged in every scenario;
     - the best cell lies on the grid's edge along either axis (the optimum may lie outside: a
@@ -446,7 +448,7 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
     """
     best = best_cell(ds) if best is None else best
     conv = np.asarray(ds["converged_fraction"])
-    out = []
+    out = [text] if (text := feasibility_caution(ds)) else []
     top = float(np.nanmax(conv)) if conv.size else 0.0
     noisy = _noise_against_tolerance(ds, best)
     if top == 0.0:
@@ -487,6 +489,14 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
                 f"value): the best gains may lie outside; try a wider range, e.g. {flag}{wider}"
             )
     return out
+
+
+def feasibility_caution(ds: xr.Dataset | MapData) -> str | None:
+    """The sweep's :class:`~wmr_fast.FeasibilityWarning` (the map's ``infeasible`` attribute)
+    where the reference needs more than the map's robot has: a map read later (the report,
+    ``summary.json``) says so too. None where it does not, or without a robot."""
+    text = ds.attrs.get("infeasible")
+    return str(text) if text else None
 
 
 def _noise_against_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -> str | None:

@@ -490,7 +490,7 @@ def run_sweep(
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
     check_units(reference=reference, robot=robot, spread=spread, noise=opts, stacklevel=2)
-    warn_if_infeasible(reference, opts["robot"])
+    infeasible = warn_if_infeasible(reference, opts["robot"])
     k22 = g11 if names[0] == "k22" else g23 if names[1] == "k22" else base[1, 1]
     warn_if_wrong_sign(reference, k22, law, stacklevel=2)
     n_cells = g11.size * g23.size
@@ -609,6 +609,8 @@ def run_sweep(
         # For the picture's subtitle: what a map of the same path at another speed differs by.
         reference_speed=float(np.abs(reference.v).max()),
     )
+    if infeasible:  # for the map's cautions when it is read later (report, summary.json)
+        attrs["infeasible"] = infeasible
     if lin_delay:
         worst = (
             " (the largest of the scenarios' delays: the worst case)"

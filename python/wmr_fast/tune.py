@@ -34,6 +34,7 @@ from .maps import (
     best_cell_warnings,
     best_gains,
     check_effort_weight,
+    feasibility_caution,
     score_order,
 )
 from .plant import Plant, PlantSpread
@@ -601,9 +602,11 @@ def tune(
     map_gains = best_gains(ds, best)
     # The map's own cautions, without its advice to widen a sweep's flags: the search below is
     # not bounded by the map's grid.
+    infeasible = feasibility_caution(ds)  # the problem's, not the map's: said apart, first
     cautions = [
         f"the starting map: {text.split('; try a wider range')[0]}"
         for text in best_cell_warnings(ds, best)
+        if text != infeasible
     ]
     t_map = time.perf_counter()
 
@@ -673,6 +676,8 @@ def tune(
     ahead = ahead_caution(table, n_valid, weight)
     if ahead:
         cautions.append(ahead)
+    if infeasible:
+        cautions.insert(0, infeasible)
     return TuneResult(
         gains=tuned,
         law=tuned_law,

@@ -120,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     from .._format import percent
     from ..checkpoint import atomic_write_bytes
     from ..config import Law
+    from ..feasibility import INFEASIBLE
     from ..maps import best_cell, best_cell_warnings, best_gains, map_attr, score_text
     from ..plot import plot_map
     from ..sweep import run_sweep
@@ -254,7 +255,8 @@ def run(args: argparse.Namespace) -> int:
         )
     )
     for text in cautions:
-        print(f"warning: {text}")
+        if not text.startswith(INFEASIBLE):  # the FeasibilityWarning says it on stderr
+            print(f"warning: {text}")
     if "rollouts_s" in timings:
         parts = {k: timings[f"{k}_s"] for k in ("total", "rollouts", "analysis", "files")}
         rest = parts["total"] - parts["rollouts"] - parts["analysis"] - parts["files"]

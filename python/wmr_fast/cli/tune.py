@@ -102,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from ..checkpoint import atomic_write_bytes
+    from ..feasibility import INFEASIBLE
     from ..plot import plot_tune
     from ..signature import engine_signature
     from ..sweep import _plant_state, _reference_state, _robot_state
@@ -186,7 +187,8 @@ def run(args: argparse.Namespace) -> int:
         consts = ", ".join(f"{k}={v:.6g}" for k, v in r.law.params().items())
         print(f"law {r.law.name}: {consts}")
     for text in r.warnings:
-        print(f"warning: {text}")
+        if not text.startswith(INFEASIBLE):  # the FeasibilityWarning says it on stderr
+            print(f"warning: {text}")
     print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}")
     return 0
 
