@@ -185,3 +185,15 @@ def test_a_built_in_shape_and_noise_are_in_the_pasted_lines(sweep_dir: Path) -> 
     assert "--slip 0.02 --seed 0" in line and "--wheel-base 0.16" in line
     py = next(s for s in snippets if s.startswith("import wmr_fast"))
     assert "w.Reference.figure_eight(" in py and "noise=w.Noise(" in py
+
+
+def test_a_resumed_sweep_s_page_says_what_it_ran(sweep_dir: Path, tmp_path: Path) -> None:
+    """A sweep whose tiles came from its checkpoint: the page says how many robot-steps this run
+    computed, not only the map's."""
+    out = tmp_path / "o"
+    assert cli.main(["sweep", "--out", str(out), *SWEEP, "--slip", "0.02"]) == 0
+    assert "of them in this run" not in build_report(out)
+    assert cli.main(["sweep", "--out", str(out), *SWEEP, "--slip", "0.02", "--resume"]) == 0
+    page = build_report(out)
+    assert re.search(r"Sweep: [\d.e+]+ robot-steps \(0 of them in this run, the rest from its "
+                     r"checkpoint\)", page), page[-600:]  # fmt: skip

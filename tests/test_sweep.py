@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -241,9 +242,17 @@ def test_kill_9_then_resume_gives_the_same_map(tmp_path: Path) -> None:
             np.load(f)
         assert not (out / "map.nc").exists() or xr.load_dataset(out / "map.nc").equals(want)
     done = _run_cli(out, "--resume")
-    assert done.wait(timeout=120) == 0, done.stderr.read()  # type: ignore[union-attr]
+    stdout, stderr = done.communicate(timeout=120)
+    assert done.returncode == 0, stderr
     got = xr.load_dataset(out / "map.nc")
     assert_same_map(want, got)
+    # The speed is that of the tiles it ran, and it says the rest came from the checkpoint.
+    first = stdout.decode().splitlines()[0]
+    assert first.endswith("(every tile from the checkpoint)") or re.search(
+        r"\(\d+ M robot-steps/s; \d+ of 24 tiles from the checkpoint\)$", first
+    ), first
+    summary = json.loads((out / "summary.json").read_text())["timings"]
+    assert summary["robot_steps_run"] < summary["robot_steps"]
 
 
 def test_ctrl_c_exits_130_and_keeps_finished_tiles(tmp_path: Path) -> None:

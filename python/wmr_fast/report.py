@@ -365,8 +365,14 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     ]
     if timings:
         parts.append(
-            f'<p class="sub">Sweep: {_num(timings.get("robot_steps", 0))} robot-steps in '
-            f"{_num(timings.get('tiles_s', 0), 3)} s; wmr_fast "
+            f'<p class="sub">Sweep: {_num(timings.get("robot_steps", 0))} robot-steps'
+            + (
+                f" ({_num(ran)} of them in this run, the rest from its checkpoint)"
+                if (ran := timings.get("robot_steps_run")) is not None
+                and ran != timings.get("robot_steps")
+                else ""
+            )
+            + f" in {_num(timings.get('tiles_s', 0), 3)} s; wmr_fast "
             f"{html.escape(str(map_attr(m.attrs, 'version')))}.</p>"
         )
     parts.append("</body></html>")

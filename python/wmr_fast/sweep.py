@@ -628,6 +628,8 @@ def run_sweep(
             "tiles_run": len(pending),
             "tiles_total": len(tiles),
             "robot_steps": n_cells * n_samples * steps,
+            # Those this run computed (the rest came from the checkpoint).
+            "robot_steps_run": sum(b - a for _, a, b in pending) * n_samples * steps,
             "analysis_s": t_lin - t_done,
             "sweep_s": t_lin - t_start,
             **parts,

@@ -199,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
     timings = json.loads(ds.attrs["timings"])
     timings.update(
         {"files_s": t_end - t_map, "total_s": t_end - t0,
-         "robot_steps_per_s": timings["robot_steps"] / max(timings["tiles_s"], 1e-9)}
+         "robot_steps_per_s": timings["robot_steps_run"] / max(timings["tiles_s"], 1e-9)}
     )  # fmt: skip
     if "rollouts_s" in timings:  # tiles run here (not on a cluster)
         timings["non_rollout_share_of_sweep"] = 1.0 - timings["rollouts_s"] / timings["sweep_s"]
@@ -231,10 +231,17 @@ def run(args: argparse.Namespace) -> int:
     }  # fmt: skip
     atomic_write_bytes(out / "summary.json", json.dumps(json_safe(summary), indent=2).encode())
     b = best_out
+    run, total = timings["tiles_run"], timings["tiles_total"]
     print(
         f"map of {ds.x.size}x{ds.y.size} cells over ({xn}, {yn}) x {ds.initial_pose.shape[0]} "
-        f"scenarios in "
-        f"{timings['tiles_s']:.2f} s ({timings['robot_steps_per_s'] / 1e6:.0f} M robot-steps/s)"
+        f"scenarios in {timings['tiles_s']:.2f} s ("
+        + (
+            "every tile from the checkpoint"
+            if run == 0
+            else f"{timings['robot_steps_per_s'] / 1e6:.0f} M robot-steps/s"
+            + ("" if run == total else f"; {total - run} of {total} tiles from the checkpoint")
+        )
+        + ")"
     )
     what = "best gains" if b["converged_fraction"] > 0 else "least bad gains (none converged)"
     print(
