@@ -282,3 +282,25 @@ def test_peer_laws_refuse_bad_constants() -> None:
         w._core.law_gains(ref, np.zeros(6), law="ramsete", zeta=1.5)
     with pytest.raises(ValueError, match="q1"):
         w._core.law_gains(ref, np.zeros(6), law="lqr", q=(-1.0, 1.0, 1.0))
+
+
+def test_ramsete_keeps_its_error_where_the_reference_stops() -> None:
+    """RAMSETE's k = 2 zeta sqrt(w_r^2 + b v_r^2) vanishes at rest: on a line from rest to rest
+    it keeps the error it has when the reference stops, where a constant K and LTV take it out
+    (docs/MODEL.md, "Laws"). The numbers are the ones the doc gives."""
+    from pathlib import Path
+
+    from wmr_fast.cli.options import reference_from
+
+    ref = reference_from({"reference": str(Path(__file__).parent.parent / "docs/line-stop.toml")})
+    assert ref.v[-1] == 0.0
+    p0 = [[ref.x[0] - 0.1, ref.y[0] + 0.1, ref.theta[0] + 0.3]]
+    k = [[1.0, 0.0, 0.0], [0.0, 5.0, 5.0]]
+    run = {law: w.simulate(ref, k, p0, law=law, robot=w.Robot.small())
+           for law in ("ramsete", "linear", "ltv")}  # fmt: skip
+    e = run["ramsete"].final_error[0]
+    assert not run["ramsete"].converged[0]
+    assert 0.035 < math.hypot(e[0], e[1]) < 0.045 and 0.07 < abs(e[2]) < 0.08
+    for law in ("linear", "ltv"):
+        f = run[law].final_error[0]
+        assert run[law].converged[0] and math.hypot(f[0], f[1]) < 0.013 and abs(f[2]) < 0.013
