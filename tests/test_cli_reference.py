@@ -1,4 +1,5 @@
-"""``--reference figure-eight|circle|line|PATH.csv|PATH.toml`` and the shape flags (issue 12)."""
+"""``--reference figure-eight|circle|line|PATH.csv|PATH.toml|PATH.json`` and the shape flags
+(issue 12)."""
 
 from __future__ import annotations
 

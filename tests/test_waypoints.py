@@ -216,6 +216,60 @@ def test_from_wpilib_bad_arguments() -> None:
         w.Reference.from_wpilib(traj, ts=0.0)
 
 
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_a_wpilib_json_samples_as_wpilib_does(case: Case, tmp_path: Any) -> None:
+    """A trajectory saved by WPILib's TrajectoryUtil (PathWeaver's *.wpilib.json), read with no
+    robotpy, gives what from_wpilib gives on the trajectory robotpy reads back: WPILib's own
+    sample (constant acceleration, its Pose2d lerp), to a few ulp."""
+    from wpimath.trajectory import TrajectoryUtil
+
+    path = tmp_path / "path.wpilib.json"
+    TrajectoryUtil.toPathweaverJson(wpilib_trajectory(case), str(path))
+    ts = 0.0137  # not a divisor of the states' times: interpolation everywhere
+    want = w.Reference.from_wpilib(TrajectoryUtil.fromPathweaverJson(str(path)), ts=ts)
+    got = w.Reference.from_wpilib_json(path, ts=ts)
+    assert len(got) == len(want) and got.ts == want.ts
+    for name in ("x", "y", "theta", "v", "w"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-12)
+    assert got.origin is not None and got.origin["from"] == "wpilib_json"
+
+
+def test_a_wpilib_json_from_the_command_line_and_its_recipes(tmp_path: Any) -> None:
+    from wpimath.trajectory import TrajectoryUtil
+
+    from wmr_fast.cli.options import reference_from
+    from wmr_fast.recipe import reference_cli, reference_python
+
+    path = tmp_path / "auto.wpilib.json"
+    TrajectoryUtil.toPathweaverJson(wpilib_trajectory(CASES[2]), str(path))
+    ref = reference_from({"reference": str(path), "ts": 0.02})
+    assert ref == w.Reference.from_wpilib_json(path, ts=0.02)
+    assert eval(reference_python(ref) or "None", {"w": w}) == ref  # noqa: S307
+    assert reference_cli(ref, w.Robot.small()) == ([f"--reference {path}", "--ts 0.02"], None)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [("{", "is not JSON"), ("[]", "holds no trajectory states"), ('{"a": 1}', "no trajectory"),
+     ('[{"time": 0}]', "state 0 is not a WPILib trajectory state"),
+     ('[{"time": 0, "velocity": 0, "acceleration": 0, "curvature": 0, "pose": {"translation": '
+      '{"x": 0, "y": "a"}, "rotation": {"radians": 0}}}]', "state 0 is not"),
+     ('[{"time": 1, "velocity": 0, "acceleration": 0, "curvature": 0, "pose": {"translation": '
+      '{"x": 0, "y": 0}, "rotation": {"radians": 0}}}, {"time": 0, "velocity": 0, '
+      '"acceleration": 0, "curvature": 0, "pose": {"translation": {"x": 1, "y": 0}, '
+      '"rotation": {"radians": 0}}}]', "state 1's time comes before")],
+)  # fmt: skip
+def test_a_file_that_is_not_a_wpilib_trajectory_is_named(
+    tmp_path: Any, text: str, match: str
+) -> None:
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    with pytest.raises(w.InputError, match=match):
+        w.Reference.from_wpilib_json(path)
+    with pytest.raises(TypeError, match="ts"):
+        w.Reference.from_wpilib_json(path, ts="0.02")  # type: ignore[arg-type]
+
+
 def test_runs_in_the_loop() -> None:
     """A waypoint reference drives simulate and the linear analysis like any other."""
     ref = ours(CASES[2], 0.033)

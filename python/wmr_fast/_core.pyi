@@ -269,6 +269,13 @@ class Reference:
         """
 
     @staticmethod
+    def from_wpilib_json(path: str | os.PathLike[str], ts: float = 0.033) -> Reference:
+        """A WPILib trajectory saved as JSON (PathWeaver's ``*.wpilib.json``, or
+        ``TrajectoryUtil.toPathweaverJson``), sampled at ``t_k = k ts`` as WPILib's
+        ``Trajectory.sample`` interpolates its states (the last held past its end): ``v_r`` its
+        velocity, ``w_r = velocity x curvature``, as :meth:`from_wpilib`. Needs no robotpy."""
+
+    @staticmethod
     def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
         """Samples a robotpy-wpimath ``Trajectory`` at ``t_k = k ts`` (its ``sample``; the last
         state held past its end): ``v_r`` its velocity, ``w_r = velocity x curvature``. Needs

@@ -1,4 +1,5 @@
-"""Readers behind ``Reference.from_csv`` and ``Reference.from_wpilib`` (the core does the maths)."""
+"""Readers behind ``Reference.from_csv``, ``Reference.from_wpilib`` and
+``Reference.from_wpilib_json`` (the core does the maths)."""
 
 from __future__ import annotations
 
@@ -244,3 +245,98 @@ def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
         )
     origin = {"from": "wpilib", "ts": ts, "total_time": total, "states": len(trajectory.states())}
     return Reference.from_arrays(t, *out)._with_origin(json.dumps(origin))
+
+
+def _wpilib_states(name: str) -> np.ndarray:
+    """The states of a WPILib trajectory's JSON (PathWeaver's ``*.wpilib.json``,
+    ``TrajectoryUtil.serializeTrajectory``) as rows ``t, v, a, x, y, theta, curvature``."""
+    try:
+        with open(name) as f:
+            doc = json.load(f)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"path: {name!r} is not JSON: {exc}") from None
+    if not isinstance(doc, list) or not doc:
+        raise InputError(
+            f"path: {name!r} holds no trajectory states (a WPILib trajectory's JSON is a list of "
+            "states: time, velocity, acceleration, pose, curvature)"
+        )
+    rows = []
+    for i, st in enumerate(doc):
+        try:
+            pose = st["pose"]
+            xy = pose["translation"]
+            row = [st["time"], st["velocity"], st["acceleration"], xy["x"], xy["y"],
+                   pose["rotation"]["radians"], st["curvature"]]  # fmt: skip
+            vals = [float(v) for v in row if not isinstance(v, bool)]
+        except (KeyError, TypeError, ValueError):
+            raise InputError(
+                f"path: {name!r} state {i} is not a WPILib trajectory state (time, velocity, "
+                "acceleration, pose.translation.x/y, pose.rotation.radians, curvature)"
+            ) from None
+        if len(vals) != 7 or not all(math.isfinite(v) for v in vals):
+            raise InputError(f"path: {name!r} state {i} has a value that is not a finite number")
+        rows.append(vals)
+    out = np.array(rows)
+    if np.any(np.diff(out[:, 0]) < 0):
+        i = int(np.argmax(np.diff(out[:, 0]) < 0)) + 1
+        raise InputError(f"path: {name!r} state {i}'s time comes before the state before it")
+    return out
+
+
+def _sample_states(st: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """WPILib's ``Trajectory.Sample`` at the times ``t``: constant acceleration from the state
+    before, the pose interpolated along the chord in its frame by the distance travelled (its
+    ``Pose2d`` lerp), the curvature linearly; rows ``x, y, theta, v, curvature``."""
+    times = st[:, 0]
+    j = np.clip(np.searchsorted(times, t, side="left"), 1, len(times) - 1)
+    a, b = st[j - 1], st[j]
+    t0, v0, acc, x0, y0, th0, k0 = a.T
+    t1, x1, y1, th1, k1 = b[:, 0], b[:, 3], b[:, 4], b[:, 5], b[:, 6]
+    span = t1 - t0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        i = (t - t0) / span
+        dt = (t0 + span * i) - t0
+        back = (v0 < 0) | ((np.abs(v0) < 1e-9) & (acc < 0))
+        v = v0 + acc * dt
+        ds = (v0 * dt + 0.5 * acc * dt * dt) * np.where(back, -1.0, 1.0)
+        frac = np.nan_to_num(ds / np.hypot(x1 - x0, y1 - y0), nan=0.0)
+    c0, s0 = np.cos(th0), np.sin(th0)
+    # end - start, as a Transform2d in the start's frame; scaled by frac; start + that.
+    ex, ey = x1 - x0, y1 - y0
+    tx, ty = (c0 * ex + s0 * ey) * frac, (-s0 * ex + c0 * ey) * frac
+    c1, s1 = np.cos(th1), np.sin(th1)
+    rot = np.arctan2(s1 * c0 - c1 * s0, c1 * c0 + s1 * s0) * frac
+    cr, sr = np.cos(rot), np.sin(rot)
+    theta = np.arctan2(s0 * cr + c0 * sr, c0 * cr - s0 * sr)
+    out = np.stack(
+        [x0 + c0 * tx - s0 * ty, y0 + s0 * tx + c0 * ty, theta, v, k0 + (k1 - k0) * frac]
+    )
+    # Before the first state, past the last, and at a pair of states less than 1e-9 s apart:
+    # a state as it is (its heading as WPILib's Rotation2d gives it, in (-pi, pi]).
+    for mask, row in ((t <= times[0], st[0]), (t >= times[-1], st[-1])):
+        out[:, mask] = np.array([row[3], row[4], math.atan2(math.sin(row[5]), math.cos(row[5])),
+                                 row[1], row[6]])[:, None]  # fmt: skip
+    spot = (np.abs(span) < 1e-9) & (t > times[0]) & (t < times[-1])
+    if spot.any():
+        out[:, spot] = np.stack([b[spot, 3], b[spot, 4], np.arctan2(np.sin(b[spot, 5]),
+                                 np.cos(b[spot, 5])), b[spot, 1], b[spot, 6]])  # fmt: skip
+    return out
+
+
+def from_wpilib_json(path: str | os.PathLike[str], ts: float = 0.033) -> Reference:
+    name = os.fspath(path)
+    if isinstance(ts, bool) or not isinstance(ts, (int, float)):
+        raise TypeError(f"ts: expected a real number, got {type(ts).__name__}")
+    if not (math.isfinite(ts) and ts > 0):
+        raise InputError(f"ts: must be finite and > 0, got {ts}")
+    st = _wpilib_states(name)
+    total = float(st[-1, 0] - st[0, 0])
+    n = max(1, math.ceil(total / ts - 1e-9))
+    if n > 10_000_000:
+        raise InputError(f"ts: gives {n} steps; at most 10000000 are allowed")
+    t = np.arange(n + 1) * ts
+    # As from_wpilib samples a Trajectory: at min(t_k, total), times from the first state's.
+    x, y, th, v, k = _sample_states(st, np.minimum(t, total) + st[0, 0])
+    origin = {"from": "wpilib_json", "path": os.path.abspath(name), "ts": ts,
+              "total_time": total, "states": len(st)}  # fmt: skip
+    return Reference.from_arrays(t, x, y, th, v, v * k)._with_origin(json.dumps(origin))

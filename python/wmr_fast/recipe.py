@@ -71,6 +71,9 @@ def _python_text(ref: Any) -> str | None:
         if origin.get("robot") is not None:
             call = call[:-1] + f", robot={robot_python(Robot(**origin['robot']))})"
         return call.replace("(waypoints=", "(", 1)
+    if origin.get("from") == "wpilib_json":
+        call = _call("w.Reference.from_wpilib_json", {"path": origin["path"], "ts": origin["ts"]})
+        return call.replace("(path=", "(", 1)
     if origin.get("from") == "csv":
         cols = {k: v for k, v in origin["columns"].items() if v is not None}
         units = {k: origin[k] for k in CSV_EXTRA_KEYS if k in origin}
@@ -207,6 +210,13 @@ def reference_cli(ref: Any, robot: Any) -> tuple[list[str], str | None] | None:
             except Exception:
                 continue
         return None
+    origin = ref.origin or {}
+    if origin.get("from") == "wpilib_json":
+        flags = [f"--reference {origin['path']}", f"--ts {_num(origin['ts'])}"]
+        try:
+            return (flags, None) if reference_from(_opts(flags + rflags)) == ref else None
+        except Exception:
+            return None
     toml = _toml_text(ref, robot)
     if toml is None:
         return None

@@ -239,9 +239,10 @@ def plant_from(opts: dict[str, Any]) -> tuple[Any, Any]:
 def add_reference_options(g: Any) -> None:
     g.add_argument(
         "--reference",
-        metavar="figure-eight|circle|line|PATH.csv|PATH.toml",
-        help="a built-in shape, a CSV log (columns t,x,y[,theta]) or a TOML file with a "
-        "[reference] table of waypoints and limits (default figure-eight)",
+        metavar="figure-eight|circle|line|PATH.csv|PATH.toml|PATH.json",
+        help="a built-in shape, a CSV log (columns t,x,y[,theta]), a TOML file with a "
+        "[reference] table of waypoints and limits, or a WPILib trajectory's JSON (PathWeaver's "
+        "*.wpilib.json; sampled every --ts) (default figure-eight)",
     )
     g.add_argument("--radius", type=float, help="circle radius, figure-eight amplitude [m]")
     g.add_argument("--center", help="X,Y of the circle or figure-eight, start of the line [m]")
@@ -254,6 +255,10 @@ _TABLE_KEYS = {
     "wheel_speed_max", "use_robot", "continuous_curvature",
     "csv", "t", "x", "y", "theta", "smooth", *CSV_EXTRA_KEYS,
 }  # fmt: skip
+
+
+#: The reference files the command line reads, by suffix.
+_FILES = (".csv", ".toml", ".json")
 
 
 def reference_from(opts: dict[str, Any]) -> Any:
@@ -275,7 +280,7 @@ def reference_from(opts: dict[str, Any]) -> Any:
             if value is not None:
                 raise UsageError(f"{name}: only for the built-in shapes {_REFERENCES}")
         path = Path(spec)
-        if path.suffix.lower() in (".csv", ".toml") and not path.is_file():
+        if path.suffix.lower() in _FILES and not path.is_file():
             raise UsageError(
                 f"reference: cannot read {spec!r}: No such file or directory{_nearby_file(path)}"
             )
@@ -286,13 +291,15 @@ def reference_from(opts: dict[str, Any]) -> Any:
                 ts=opts.get("ts"),
                 direction=opts.get("direction") or 1,
             )
+        if path.suffix.lower() == ".json":  # a WPILib trajectory (PathWeaver's *.wpilib.json)
+            return Reference.from_wpilib_json(path, ts=opts.get("ts") or 0.033)
         if path.suffix.lower() == ".toml":
             table = load_toml(path, "reference").get("reference")
             if not isinstance(table, dict):
                 raise UsageError(f"reference: {spec!r} has no [reference] table")
             return reference_table(table, opts, path.parent, repr(spec))
         raise UsageError(
-            f"reference: expected one of {', '.join(_REFERENCES)}, a .csv or a .toml file, "
+            f"reference: expected one of {', '.join(_REFERENCES)}, a .csv, .toml or .json file, "
             f"got {spec!r}{did_you_mean(spec, _REFERENCES) or _nearby_file(path)}"
         )
     if center is not None:
@@ -326,12 +333,12 @@ def reference_from(opts: dict[str, Any]) -> Any:
 
 
 def _nearby_file(path: Any) -> str:
-    """`` (did you mean DIR/NAME?)`` for the .csv or .toml file in ``path``'s folder whose name
+    """`` (did you mean DIR/NAME?)`` for the reference file in ``path``'s folder whose name
     is closest to ``path``'s (a typo: ``tb3.tom``, ``log.cvs``), or ``""``."""
     import difflib
 
     try:
-        names = [p.name for p in path.parent.iterdir() if p.suffix.lower() in (".csv", ".toml")]
+        names = [p.name for p in path.parent.iterdir() if p.suffix.lower() in _FILES]
     except OSError:
         return ""
     # 0.75, not 0.6: a shared suffix alone (x.csv, log.csv) is no resemblance.

@@ -339,6 +339,27 @@ impl PyReference {
             .call(args, kwargs)
     }
 
+    /// A WPILib trajectory saved as JSON (PathWeaver's ``*.wpilib.json``, or
+    /// ``TrajectoryUtil.toPathweaverJson``), sampled at ``t_k = k ts`` as WPILib's
+    /// ``Trajectory.sample`` interpolates its states (the last held past its end): ``v_r`` its
+    /// velocity, ``w_r = velocity x curvature``, as :meth:`from_wpilib`. Needs no robotpy.
+    ///
+    /// Raises
+    /// ------
+    /// InputError
+    ///     A file that is not such a list of states, naming the state.
+    #[staticmethod]
+    #[pyo3(signature = (*args, **kwargs), text_signature = "(path, ts=0.033)")]
+    fn from_wpilib_json<'py>(
+        py: Python<'py>,
+        args: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        py.import("wmr_fast._paths")?
+            .getattr("from_wpilib_json")?
+            .call(args, kwargs)
+    }
+
     /// Samples a robotpy-wpimath ``Trajectory`` at ``t_k = k ts`` (its ``sample``; the last
     /// state held past its end): ``v_r`` its velocity, ``w_r = velocity x curvature``. Needs
     /// ``robotpy-wpimath`` (an ImportError naming it otherwise).
