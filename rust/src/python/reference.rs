@@ -85,6 +85,19 @@ fn warn_backward_poses(py: Python<'_>, flat: &[f64], cols: usize, reversed: bool
     Ok(())
 }
 
+/// A reader written in Python (``wmr_fast._paths``: files and robotpy objects), called with
+/// the method's own arguments.
+fn python_reader<'py>(
+    py: Python<'py>,
+    name: &str,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    py.import("wmr_fast._paths")?
+        .getattr(name)?
+        .call(args, kwargs)
+}
+
 #[pymethods]
 impl PyReference {
     /// The book's figure-eight, with analytic derivatives.
@@ -334,9 +347,7 @@ impl PyReference {
         args: &Bound<'py, PyTuple>,
         kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        py.import("wmr_fast._paths")?
-            .getattr("from_csv")?
-            .call(args, kwargs)
+        python_reader(py, "from_csv", args, kwargs)
     }
 
     /// A WPILib trajectory saved as JSON (PathWeaver's ``*.wpilib.json``, or
@@ -355,9 +366,7 @@ impl PyReference {
         args: &Bound<'py, PyTuple>,
         kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        py.import("wmr_fast._paths")?
-            .getattr("from_wpilib_json")?
-            .call(args, kwargs)
+        python_reader(py, "from_wpilib_json", args, kwargs)
     }
 
     /// Samples a robotpy-wpimath ``Trajectory`` at ``t_k = k ts`` (its ``sample``; the last
@@ -370,9 +379,7 @@ impl PyReference {
         args: &Bound<'py, PyTuple>,
         kwargs: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        py.import("wmr_fast._paths")?
-            .getattr("from_wpilib")?
-            .call(args, kwargs)
+        python_reader(py, "from_wpilib", args, kwargs)
     }
 
     /// A time-parameterised path through waypoints, as WPILib's ``TrajectoryGenerator``.
