@@ -63,6 +63,17 @@ def test_millimetres_for_the_wheel_base() -> None:
         w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot(wheel_base=160.0))
 
 
+def test_a_ground_speed_given_to_from_wheels_as_rad_per_s() -> None:
+    # A TurtleBot3's 0.22 m/s passed as the wheels' angular speed: v_max = 0.22 * 0.033 m/s.
+    slow = w.Robot.from_wheels(wheel_radius=0.033, wheel_speed_max=0.22, wheel_base=0.16)
+    with pytest.warns(w.UnitWarning, match=r"v_max = 0.00726 m/s is under 1 cm/s.*rad/s"):
+        w.simulate(REF, K, [1.1, 0.8, 0.0], robot=slow)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.UnitWarning)
+        ok = w.Robot.from_wheels(wheel_radius=0.033, wheel_speed_max=6.67, wheel_base=0.16)
+        w.simulate(REF, K, [1.1, 0.8, 0.0], robot=ok)
+
+
 def test_a_step_over_a_second() -> None:
     with pytest.warns(w.UnitWarning, match=r"Ts = 33 s is over 1 s"):
         w.simulate(w.Reference.circle(ts=33.0, duration=660.0, period=660.0), K, [1, 0, 1.5])

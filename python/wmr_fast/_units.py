@@ -28,6 +28,7 @@ LIMITS = {
     "wheel_base": 5.0,  # m: a wheel base over 5 m looks like millimetres
     "ts": 1.0,  # s: a control step over 1 s looks like milliseconds
     "speed": 20.0,  # m/s: a speed over 20 m/s looks like rpm (or mm/s)
+    "slow_speed": 0.01,  # m/s: a robot's top speed under 1 cm/s looks like a unit slip
     "turn_rate": 100.0,  # rad/s: a turn rate over 100 rad/s looks like rpm or deg/s
     "acceleration": 100.0,  # m/s^2: over 100 m/s^2 looks like mm/s^2
     "position": 1000.0,  # m: a reference beyond 1 km from the origin looks like millimetres
@@ -134,6 +135,13 @@ def _robot(robot: Any, stacklevel: int) -> None:
     if math.isfinite(robot.v_max) and robot.v_max > LIMITS["speed"]:
         _warn(
             f"robot: v_max = {robot.v_max:g} m/s is over 20 m/s; speeds are in m/s (rpm, mm/s?)",
+            stacklevel,
+        )
+    if robot.v_max < LIMITS["slow_speed"]:
+        _warn(
+            f"robot: v_max = {robot.v_max:g} m/s is under 1 cm/s; speeds are in m/s "
+            "(Robot.from_wheels takes wheel_speed_max as the wheels' angular speed in rad/s, "
+            "not their ground speed in m/s)",
             stacklevel,
         )
     if math.isfinite(robot.w_max) and robot.w_max > LIMITS["turn_rate"]:
