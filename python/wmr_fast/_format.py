@@ -7,15 +7,22 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-__all__ = ["did_you_mean", "percent"]
+__all__ = ["closest", "did_you_mean", "percent"]
+
+
+def closest(word: object, candidates: Iterable[str], cutoff: float = 0.6) -> str | None:
+    """The candidate closest to a misspelt ``word`` (difflib's ratio at least ``cutoff``), or
+    None."""
+    import difflib
+
+    close = difflib.get_close_matches(str(word), list(candidates), n=1, cutoff=cutoff)
+    return close[0] if close else None
 
 
 def did_you_mean(word: object, candidates: Iterable[str]) -> str:
     """`` (did you mean X?)`` for the candidate closest to a misspelt ``word``, or ``""``."""
-    import difflib
-
-    close = difflib.get_close_matches(str(word), list(candidates), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]}?)" if close else ""
+    close = closest(word, candidates)
+    return f" (did you mean {close}?)" if close else ""
 
 
 def percent(fraction: float, decimals: int = 0, width: int = 0) -> str:

@@ -212,6 +212,22 @@ def from_csv(
     return ref._with_origin(json.dumps(origin))
 
 
+def _check_ts(ts: Any) -> None:
+    """A trajectory's sampling step, checked (before any file is read)."""
+    if isinstance(ts, bool) or not isinstance(ts, (int, float)):
+        raise TypeError(f"ts: expected a real number, got {type(ts).__name__}")
+    if not (math.isfinite(ts) and ts > 0):
+        raise InputError(f"ts: must be finite and > 0, got {ts}")
+
+
+def _sample_times(ts: float, total: float) -> np.ndarray:
+    """``t_k = k ts`` covering a trajectory of ``total`` seconds (the last at or past its end)."""
+    n = max(1, math.ceil(total / ts - 1e-9))
+    if n > 10_000_000:
+        raise InputError(f"ts: gives {n} steps; at most 10000000 are allowed")
+    return np.arange(n + 1) * ts
+
+
 def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
     try:
         from wpimath.trajectory import Trajectory
@@ -223,16 +239,10 @@ def from_wpilib(trajectory: Any, ts: float = 0.033) -> Reference:
         raise TypeError(
             f"trajectory: expected a wpimath.trajectory.Trajectory, got {type(trajectory).__name__}"
         )
-    if isinstance(ts, bool) or not isinstance(ts, (int, float)):
-        raise TypeError(f"ts: expected a real number, got {type(ts).__name__}")
-    if not (math.isfinite(ts) and ts > 0):
-        raise InputError(f"ts: must be finite and > 0, got {ts}")
+    _check_ts(ts)
     total = float(trajectory.totalTime())
-    n = max(1, math.ceil(total / ts - 1e-9))
-    if n > 10_000_000:
-        raise InputError(f"ts: gives {n} steps; at most 10000000 are allowed")
-    t = np.arange(n + 1) * ts
-    out = np.empty((5, n + 1))
+    t = _sample_times(ts, total)
+    out = np.empty((5, t.size))
     for k, tk in enumerate(t):
         s = trajectory.sample(min(float(tk), total))
         pose = s.pose
@@ -313,28 +323,20 @@ def _sample_states(st: np.ndarray, t: np.ndarray) -> np.ndarray:
     )
     # Before the first state, past the last, and at a pair of states less than 1e-9 s apart:
     # a state as it is (its heading as WPILib's Rotation2d gives it, in (-pi, pi]).
-    for mask, row in ((t <= times[0], st[0]), (t >= times[-1], st[-1])):
-        out[:, mask] = np.array([row[3], row[4], math.atan2(math.sin(row[5]), math.cos(row[5])),
-                                 row[1], row[6]])[:, None]  # fmt: skip
-    spot = (np.abs(span) < 1e-9) & (t > times[0]) & (t < times[-1])
-    if spot.any():
-        out[:, spot] = np.stack([b[spot, 3], b[spot, 4], np.arctan2(np.sin(b[spot, 5]),
-                                 np.cos(b[spot, 5])), b[spot, 1], b[spot, 6]])  # fmt: skip
+    first, last = t <= times[0], t >= times[-1]
+    spot = (np.abs(span) < 1e-9) & ~first & ~last
+    for mask, rows in ((first, st[:1]), (last, st[-1:]), (spot, b[spot])):
+        out[:, mask] = np.stack([rows[:, 3], rows[:, 4], np.arctan2(np.sin(rows[:, 5]),
+                                 np.cos(rows[:, 5])), rows[:, 1], rows[:, 6]])  # fmt: skip
     return out
 
 
 def from_wpilib_json(path: str | os.PathLike[str], ts: float = 0.033) -> Reference:
     name = os.fspath(path)
-    if isinstance(ts, bool) or not isinstance(ts, (int, float)):
-        raise TypeError(f"ts: expected a real number, got {type(ts).__name__}")
-    if not (math.isfinite(ts) and ts > 0):
-        raise InputError(f"ts: must be finite and > 0, got {ts}")
+    _check_ts(ts)
     st = _wpilib_states(name)
     total = float(st[-1, 0] - st[0, 0])
-    n = max(1, math.ceil(total / ts - 1e-9))
-    if n > 10_000_000:
-        raise InputError(f"ts: gives {n} steps; at most 10000000 are allowed")
-    t = np.arange(n + 1) * ts
+    t = _sample_times(ts, total)
     # As from_wpilib samples a Trajectory: at min(t_k, total), times from the first state's.
     x, y, th, v, k = _sample_states(st, np.minimum(t, total) + st[0, 0])
     origin = {"from": "wpilib_json", "path": os.path.abspath(name), "ts": ts,

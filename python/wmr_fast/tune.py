@@ -10,8 +10,6 @@ seeded from ``seed``: the same inputs give the same result.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import pickle
 import time
@@ -40,7 +38,7 @@ from .maps import (
 from .plant import Plant, PlantSpread
 from .signature import engine_signature
 from .simulate import core_options
-from .sweep import TileJob, _int, _progress, _spread, _sweep_plant, run_sweep
+from .sweep import TileJob, _fingerprint, _int, _progress, _spread, _sweep_plant, run_sweep
 
 __all__ = [
     "DEFAULT_BUDGET",
@@ -628,8 +626,7 @@ def tune(
         key = {"map": attrs, "law": asdict(law), "names": list(names), "x0": space.encode(),
                "bounds": space.bounds, "budget": evals_max, "weight": weight,
                "engine": engine_signature(), "version": _core.__version__}  # fmt: skip
-        fp = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
-        state = _SearchState(folder / "search.pkl", fp, resume)
+        state = _SearchState(folder / "search.pkl", _fingerprint(key, []), resume)
     found, score, history, evals = _search(job, space, evals_max, weight, executor, progress, state)
     t_search = time.perf_counter()
 

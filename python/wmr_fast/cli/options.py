@@ -335,15 +335,15 @@ def reference_from(opts: dict[str, Any]) -> Any:
 def _nearby_file(path: Any) -> str:
     """`` (did you mean DIR/NAME?)`` for the reference file in ``path``'s folder whose name
     is closest to ``path``'s (a typo: ``tb3.tom``, ``log.cvs``), or ``""``."""
-    import difflib
+    from .._format import closest
 
     try:
         names = [p.name for p in path.parent.iterdir() if p.suffix.lower() in _FILES]
     except OSError:
         return ""
     # 0.75, not 0.6: a shared suffix alone (x.csv, log.csv) is no resemblance.
-    close = difflib.get_close_matches(path.name, names, n=1, cutoff=0.75)
-    return f" (did you mean {path.with_name(close[0])}?)" if close else ""
+    close = closest(path.name, names, cutoff=0.75)
+    return f" (did you mean {path.with_name(close)}?)" if close else ""
 
 
 def _heading_column(path: Any, name: str) -> str | None:
