@@ -157,3 +157,44 @@ def test_warnings_point_at_the_caller() -> None:
         with pytest.warns(w.UnitWarning) as rec:
             call()
         assert rec[0].filename == __file__, rec[0].filename
+
+
+def test_a_calibration_scale_given_as_a_percentage_or_an_error() -> None:
+    p = [1.1, 0.8, 0.0]
+    with pytest.warns(w.UnitWarning, match=r"wheel_scale = 97 is over 2;.*a percentage\?"):
+        w.simulate(REF, K, p, plant=w.Plant(wheel_scale=97.0))
+    with pytest.warns(w.UnitWarning, match=r"wheel_scale = 0.03 is under 1/2;.*an error\?"):
+        w.simulate(REF, K, p, plant=w.Plant(wheel_scale=(1.0, 0.03)))
+    spread = w.PlantSpread(wheel_base_scale=(95.0, 105.0))
+    with pytest.warns(w.UnitWarning, match=r"wheel_base_scale = 105 is over 2"):
+        w.run_sweep(REF, [1.0], [2.0], samples=2, plant_spread=spread)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", w.UnitWarning)
+        w.simulate(REF, K, p, plant=w.Plant(wheel_base_scale=1.05, wheel_scale=(0.97, 1.03)))
+        spread = w.PlantSpread(wheel_base_scale=(0.9, 1.1), wheel_scale=(0.95, 1.05))
+        w.run_sweep(REF, [1.0], [2.0], samples=2, plant_spread=spread)
+
+
+@pytest.mark.parametrize(
+    ("criteria", "message"),
+    [
+        (w.Criteria(heading_tol=5.0), r"heading_tol = 5 rad is over pi, so every heading passes"),
+        (w.Criteria(position_tol=20.0), r"position_tol = 20 m is over 1 m.*millimetres"),
+        (w.Criteria(window=1000.0), r"window = 1000 s is not shorter than the run \(2.01 s\)"),
+    ],
+)
+def test_criteria_in_the_wrong_unit(criteria: w.Criteria, message: str) -> None:
+    with pytest.warns(w.UnitWarning, match=message):
+        w.simulate(REF, K, [1.1, 0.8, 0.0], criteria=criteria)
+    with pytest.warns(w.UnitWarning, match=message):
+        w.run_sweep(REF, [1.0], [2.0], samples=2, criteria=criteria)
+
+
+def test_a_window_over_the_whole_run_is_named_where_nothing_converges() -> None:
+    # The runs end within the tolerances, yet none converges: the caution says why.
+    ref = w.Reference.figure_eight(duration=10.0)
+    with pytest.warns(w.UnitWarning, match="window = 1000 s"):
+        ds = w.sweep(ref, [2.0, 4.0], [4.0, 8.0], samples=4, criteria=w.Criteria(window=1000.0))
+    text = " ".join(w.maps.best_cell_warnings(ds, w.maps.best_cell(ds)))
+    assert "they end within both but leave them during the last window = 1000 s" in text, text
+    assert "covers the whole 10 s run, its start included" in text, text

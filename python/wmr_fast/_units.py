@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["UnitWarning", "check_delay", "check_units", "LIMITS"]
+__all__ = ["UnitWarning", "check_delay", "check_scales", "check_units", "LIMITS"]
 
 
 class UnitWarning(UserWarning):
@@ -37,6 +37,9 @@ LIMITS = {
     "slip": 1.0,  # a relative slip std over 1 (100 %) looks like a percentage
     "lag": 1.0,  # s: a wheel time constant over 1 s looks like milliseconds
     "delay": 0.5,  # s: an actuation delay over 0.5 s looks like milliseconds given as steps
+    "scale": 2.0,  # a calibration scale beyond 2 (or under 1/2) looks like a percentage
+    "position_tol": 1.0,  # m: a position tolerance over 1 m looks like millimetres
+    "window": 60.0,  # s: a convergence window over a minute, longer than the run, looks like ms
 }
 
 # The references already checked, by identity and a cheap description (not kept alive: a big
@@ -125,6 +128,52 @@ def check_delay(steps: int, ts: float, stacklevel: int = 2) -> None:
         )
 
 
+def check_scales(table: Any, stacklevel: int = 2) -> None:
+    """Warn (:class:`UnitWarning`) when a plant's calibration scale (the columns
+    ``wheel_base_scale, wheel_scale_right, wheel_scale_left`` of its ``(P, 4)`` table) lies
+    beyond ``LIMITS["scale"]`` or under its inverse: a percentage (97 for 0.97) or an error
+    (0.03 for 1.03) given as the ratio."""
+    top = LIMITS["scale"]
+    for col, name in ((1, "wheel_base_scale"), (2, "wheel_scale"), (3, "wheel_scale")):
+        a = np.asarray(table)[:, col]
+        worst = float(a[np.argmax(np.abs(np.log(a)))])
+        if worst > top or worst < 1.0 / top:
+            _warn(
+                f"plant: {name} = {worst:g} is {'over ' if worst > top else 'under 1/'}{top:g}; "
+                "a scale is the real value over the controller's, 1 when calibrated "
+                "(a percentage? 97 % is 0.97; an error? 3 % too large is 1.03)",
+                stacklevel + 1,
+            )
+            return
+
+
+def _criteria(opts: Any, reference: Any, stacklevel: int) -> None:
+    if opts["heading_tol"] > math.pi:
+        _warn(
+            f"criteria: heading_tol = {opts['heading_tol']:g} rad is over pi, so every heading "
+            "passes; angles are in radians (degrees?)",
+            stacklevel,
+        )
+    if opts["position_tol"] > LIMITS["position_tol"]:
+        _warn(
+            f"criteria: position_tol = {opts['position_tol']:g} m is over 1 m; lengths are in "
+            "metres (millimetres?)",
+            stacklevel,
+        )
+    if reference is not None:
+        run = reference.steps * reference.ts
+        # A window as long as the run holds its start to the tolerances too (the maps' caution
+        # says so); only one past a minute looks like milliseconds.
+        window = opts["window"]
+        if window >= run and window > LIMITS["window"]:
+            _warn(
+                f"criteria: window = {window:g} s is not shorter than the run ({run:.3g} s), "
+                "so a rollout converges only if it starts within the tolerances; the window "
+                "is in seconds (milliseconds?)",
+                stacklevel,
+            )
+
+
 def _robot(robot: Any, stacklevel: int) -> None:
     if robot.wheel_base > LIMITS["wheel_base"]:
         _warn(
@@ -192,16 +241,21 @@ def check_units(
     poses: Any = None,
     spread: Any = None,
     noise: Any = None,
+    criteria: Any = None,
     stacklevel: int = 2,
 ) -> None:
     """Warn (:class:`UnitWarning`) about inputs that look like the wrong unit; see :data:`LIMITS`.
 
     ``poses`` is ``(B, 3)`` (x, y, theta), ``spread`` the sweep's initial-error half-widths
     (along, across, heading), ``noise`` the converted options' ``pose_std``, ``slip_std`` and
-    ``lag_tau``. ``stacklevel`` counts from the caller of ``check_units``.
+    ``lag_tau``, ``criteria`` its ``position_tol``, ``heading_tol`` and ``window`` (checked
+    against the run's length when a ``reference`` is given). ``stacklevel`` counts from the
+    caller of ``check_units``.
     """
     if noise is not None:
         _noise(noise, stacklevel + 2)
+    if criteria is not None:
+        _criteria(criteria, reference, stacklevel + 2)
     if reference is not None:
         _reference(reference, stacklevel + 2)
     if robot is not None:

@@ -3,6 +3,7 @@ the robustness ranking that picks the best gains."""
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -526,10 +527,20 @@ def _final_against_tolerance(
     pos, head = best.get("final_error_median"), best.get("final_heading_error_median")
     if not isinstance(criteria, dict) or pos is None or head is None:
         return ""
+    pos_tol, head_tol = float(criteria["position_tol"]), float(criteria["heading_tol"])
+    within = ""
+    if pos <= pos_tol and head <= head_tol:
+        # They end inside: it is the window that they miss.
+        window = float(criteria["window"])
+        steps, ts = ds.attrs.get("steps"), ds.attrs.get("ts")
+        run = int(steps) * float(ts) if steps is not None and ts is not None else math.inf
+        whole = f", which covers the whole {run:.3g} s run, its start included"
+        within = f"; they end within both but leave them during the last window = {window:g} s" + (
+            whole if window >= run else ""
+        )
     return (
         f"{before}the best cell's median final error is {pos:.3g} m and {head:.3g} rad against "
-        f"position_tol {float(criteria['position_tol']):g} m and heading_tol "
-        f"{float(criteria['heading_tol']):g} rad{after}"
+        f"position_tol {pos_tol:g} m and heading_tol {head_tol:g} rad{within}{after}"
     )
 
 

@@ -265,15 +265,17 @@ class PlantSpread:
 
 def delay_limit(table: F64, reference: _core.Reference) -> None:
     """A ValueError naming ``delay_steps`` when a delay is not below the reference's steps (and
-    a :class:`~wmr_fast.UnitWarning` when it lasts over half a second)."""
+    a :class:`~wmr_fast.UnitWarning` when it lasts over half a second or a scale looks like a
+    percentage)."""
     d = int(table[:, 0].max())
     if d >= reference.steps:
         raise ValueError(
             f"delay_steps: must be < {reference.steps} (the reference's steps), got {d}"
         )
-    from ._units import check_delay
+    from ._units import check_delay, check_scales
 
     check_delay(d, reference.ts, stacklevel=4)
+    check_scales(table, stacklevel=4)
 
 
 def plant_table(plant: object, reference: _core.Reference, batch: int) -> F64 | None:

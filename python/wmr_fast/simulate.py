@@ -211,7 +211,9 @@ def simulate(
         raise TypeError(f"record: expected a bool, got {type(record).__name__}")
     k, p = normalize_batch(gains, initial_poses)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
-    check_units(reference=ref, robot=opts["robot"], poses=p, noise=opts, stacklevel=2)
+    check_units(
+        reference=ref, robot=opts["robot"], poses=p, noise=opts, criteria=opts, stacklevel=2
+    )
     warn_if_infeasible(ref, opts["robot"])
     warn_if_wrong_sign(ref, k[:, 4], law, stacklevel=2)  # k22 of each (B, 6) row
     table = plant_table(plant, ref, max(k.shape[0], p.shape[0]))

@@ -321,7 +321,15 @@ def _sweep_plant(
         raise TypeError(
             f"plant_spread: expected a wmr_fast.PlantSpread or None, got {type(spread).__name__}"
         )
-    delay_limit(np.array([[spread.delay_steps[1], 1.0, 1.0, 1.0]]), reference)
+    # The spread's bounds, low and high: its largest delay and each scale's extremes.
+    bounds = np.array(
+        [
+            [spread.delay_steps[i], spread.wheel_base_scale[i], *(spread.wheel_scale[i],) * 2]
+            for i in (0, 1)
+        ],
+        dtype=np.float64,
+    )
+    delay_limit(bounds, reference)
     return spread.draw(seed, samples)
 
 
@@ -489,7 +497,9 @@ def run_sweep(
     spread = _spread(init_spread)
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
-    check_units(reference=reference, robot=robot, spread=spread, noise=opts, stacklevel=2)
+    check_units(
+        reference=reference, robot=robot, spread=spread, noise=opts, criteria=opts, stacklevel=2
+    )
     infeasible = warn_if_infeasible(reference, opts["robot"])
     k22 = g11 if names[0] == "k22" else g23 if names[1] == "k22" else base[1, 1]
     warn_if_wrong_sign(reference, k22, law, stacklevel=2)
