@@ -202,6 +202,14 @@ def test_analyze_sees_the_reference_sweep_and_simulate_see(
     cfg.write_text("json = true\n")
     rc, _, err = run(capsys, "analyze", "--config", str(cfg))
     assert rc == 2 and "unknown key(s) json" in err
+    # A [robot] table around top-level options, and a misspelt key of the [reference] table.
+    cfg.write_text("samples = 8\n[robot]\nwheel_base = 0.16\nv_max = 0.22\n")
+    rc, _, err = run(capsys, "sweep", "--config", str(cfg))
+    assert rc == 2 and "robot (a [robot] table: the options are top-level keys" in err, err
+    assert "v_max = ... above every table" in err, err
+    cfg.write_text("[reference]\nwaypoints = [[0, 0], [1, 1]]\nvmax = 1\na_max = 1\n")
+    rc, _, err = run(capsys, "analyze", "--reference", str(cfg))
+    assert rc == 2 and "unknown key(s) vmax (did you mean v_max?)" in err, err
 
 
 def test_origin_of_csv_and_pickled_references(tmp_path: Path) -> None:

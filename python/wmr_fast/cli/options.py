@@ -363,7 +363,8 @@ def reference_table(table: dict[str, Any], opts: dict[str, Any], base: Any, wher
 
     unknown = sorted(set(table) - _TABLE_KEYS)
     if unknown:
-        raise UsageError(f"reference: unknown key(s) {', '.join(unknown)} in {where}")
+        named = ", ".join(f"{k}{did_you_mean(k, _TABLE_KEYS)}" for k in unknown)
+        raise UsageError(f"reference: unknown key(s) {named} in {where}")
     t = dict(table)
     ts = t.pop("ts", opts.get("ts"))
     if "csv" in t:
@@ -419,6 +420,19 @@ def robot_from(opts: dict[str, Any]) -> Any:
     )
 
 
+def _unknown_hint(key: str, value: Any, known: set[str]) -> str:
+    """Why a config key is unknown: a misspelling, or a table (``[robot]``) around options that
+    belong at the top level."""
+    if isinstance(value, dict):
+        inside = sorted(k.replace("-", "_") for k in value if k.replace("-", "_") in known)
+        if inside:
+            return (
+                f" (a [{key}] table: the options are top-level keys named like the flags, "
+                f"{inside[0]} = ... above every table)"
+            )
+    return did_you_mean(key, known)
+
+
 def command_options(args: argparse.Namespace, keys: Iterable[str]) -> dict[str, Any]:
     """A command's options by key: each flag given, else the ``--config`` TOML file's value,
     else None; the file's keys checked against ``keys``."""
@@ -430,7 +444,7 @@ def command_options(args: argparse.Namespace, keys: Iterable[str]) -> dict[str, 
         known = set(keys)
         unknown = sorted(set(cfg) - known)
         if unknown:
-            named = ", ".join(f"{k}{did_you_mean(k, known)}" for k in unknown)
+            named = ", ".join(f"{k}{_unknown_hint(k, cfg[k], known)}" for k in unknown)
             raise UsageError(f"config: unknown key(s) {named} in {path!r}")
     flags = {k: getattr(args, k, None) for k in keys}
     return {k: v if v is not None else cfg.get(k) for k, v in flags.items()}
