@@ -349,3 +349,25 @@ def test_a_ros_log_s_orientation_quaternion_gives_the_heading(tmp_path: Path) ->
         w.Reference.from_csv(log, quaternion="qz")
     with pytest.raises(w.InputError, match=r"missing column\(s\) 'oz'"):
         w.Reference.from_csv(log, quaternion=("oz", "qw"))
+
+
+def test_a_gap_in_a_log_is_named_with_its_sample_and_line(tmp_path: Path) -> None:
+    # 50 Hz with 2 ms of jitter, and one second of dropped messages after t = 8 s: bridged by
+    # one cubic fit, which a turn during the gap would not follow. Said, with where.
+    t, x, y = fig8_log(jitter=0.002, noise=0.0)
+    keep = ~((t > 8.01) & (t < 9.0))
+    t, x, y = t[keep], x[keep], y[keep]
+    with pytest.warns(
+        UserWarning, match=r"no sample for 1.0\d s \(5\d median steps\) after sample"
+    ):
+        w.Reference.from_samples(t, x, y, ts=0.02, smooth=0.2)
+    log = tmp_path / "gap.csv"
+    np.savetxt(log, np.column_stack([t, x, y]), delimiter=",", header="t,x,y", comments="")
+    with pytest.warns(UserWarning, match=r"after line 402 of .*gap.csv.*\(t = 8.00 s from its"):
+        w.Reference.from_csv(log)
+    # The same log without the gap, and a window wider than the gap: nothing to say.
+    t, x, y = fig8_log(jitter=0.002, noise=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        w.Reference.from_samples(t, x, y, ts=0.02, smooth=0.2)
+        w.Reference.from_samples(t[keep], x[keep], y[keep], ts=0.02, smooth=1.5)

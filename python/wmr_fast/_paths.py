@@ -165,7 +165,8 @@ def from_csv(
                 ts = med  # a jittered log: resample at its median step
     step = float(np.median(np.diff(tt))) if tt.size >= 2 else 0.0
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
             # from_samples's advice is for arrays ("pass t / 1000"); a log's is time_unit.
             warnings.filterwarnings("ignore", message="t: the sampling step is")
             ref = Reference.from_samples(
@@ -189,6 +190,14 @@ def from_csv(
             str(exc),
         )
         raise type(exc)(msg) from None
+    for m in caught:
+        # A gap's sample named by its line of the file, and by the log's own column.
+        text = re.sub(
+            r"^t: (.*) after sample (\d+) ",
+            lambda g: f"{t}: {g[1]} after line {lines[int(g[2])]} of {name!r} ",
+            str(m.message),
+        )
+        warnings.warn(text, m.category, stacklevel=2)
     if not given_ts and step > 1.0:
         warnings.warn(
             f"{t}: the log's step is {step:g} s in time_unit={time_unit!r}; if its stamps are in "

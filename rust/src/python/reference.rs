@@ -287,14 +287,27 @@ impl PyReference {
             ts: ts.map(|x| x.0),
             smooth: smooth.0,
         };
+        let t = real_vec("t", t)?;
         let r = Reference::from_log(
-            &real_vec("t", t)?,
+            &t,
             &real_vec("x", x)?,
             &real_vec("y", y)?,
             th.as_deref(),
             direction.0,
             opts,
         )?;
+        // Only a resampled log can have a gap (a log read as it is must be uniform).
+        if let Some((k, gap, median)) = crate::reference::largest_gap(&t, opts.smooth) {
+            let msg = format!(
+                "t: the log has no sample for {gap:.2} s ({:.0} median steps) after sample {k} \
+                 (t = {:.2} s from its start); the reference bridges the gap with one cubic fit, \
+                 which need not be the path driven there",
+                gap / median,
+                t[k] - t[0]
+            );
+            let msg = std::ffi::CString::new(msg).expect("no NUL in the message");
+            PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)?;
+        }
         if r.ts > 1.0 && opts.ts.is_none() {
             let msg = format!(
                 "t: the sampling step is {} s; if t is in milliseconds, pass t / 1000",

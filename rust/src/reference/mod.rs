@@ -9,7 +9,7 @@ mod spline;
 mod timing;
 mod waypoints;
 
-pub use samples::{gradient, unwrap, LogOptions};
+pub use samples::{gradient, largest_gap, unwrap, LogOptions, GAP_STEPS};
 pub use waypoints::{backward_poses, PathLimits};
 
 use crate::error::{invalid, positive, Result};

@@ -62,7 +62,8 @@ impl Reference {
     ///   local cubic regression: at each `t_k` a cubic in `t − t_k` is fitted by least squares to
     ///   the samples within `±h` with tricube weights `(1 − |Δt/h|³)³`, `h = max(smooth, 1.5 ×
     ///   the distance to the 6th nearest sample)`; its value and first two derivatives give the
-    ///   pose and `ẋ, ẍ`. Non-uniform samples without `ts` are an error.
+    ///   pose and `ẋ, ẍ`. Non-uniform samples without `ts` are an error; a gap wider than the
+    ///   window is bridged by the one fit that reaches across it ([`largest_gap`] names it).
     /// - Then `v_r, θ_r, w_r` follow SPEC §2. With `theta`, `θ_r` is `theta` (wrapped), `w_r` its
     ///   derivative (same rule, unwrapped), and the driving direction is taken from it: where
     ///   `theta` points against the motion (`cos(θ − atan2(ẏ, ẋ)) < 0`) `v_r < 0`, so a cusp passes
@@ -279,6 +280,30 @@ pub struct LogOptions {
     pub smooth: f64,
 }
 
+/// How many median steps a log's step may span before [`largest_gap`] names it.
+pub const GAP_STEPS: f64 = 5.0;
+
+/// The widest step of a log's times `t` (strictly increasing) where it exceeds both
+/// [`GAP_STEPS`] median steps and the regression's half-width `smooth`: `(k, t[k + 1] − t[k],
+/// the median step)`, or None. [`Reference::from_log`] bridges such a gap with one cubic fit (its window widens to
+/// reach the samples beyond), which need not be the path driven there: dropped messages, a
+/// paused recorder.
+pub fn largest_gap(t: &[f64], smooth: f64) -> Option<(usize, f64, f64)> {
+    if t.len() < 3 {
+        return None;
+    }
+    let steps: Vec<f64> = t.windows(2).map(|p| p[1] - p[0]).collect();
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let (k, gap) = steps
+        .iter()
+        .copied()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    (gap > GAP_STEPS * median && gap > smooth).then_some((k, gap, median))
+}
+
 /// At least `min_len` finite, strictly increasing times; the error names the first bad index.
 fn check_times(t: &[f64], min_len: usize) -> Result<()> {
     if t.len() < min_len {
@@ -449,6 +474,24 @@ pub fn unwrap(a: &[f64]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn largest_gap_names_a_dropped_stretch_only() {
+        let mut t: Vec<f64> = (0..100).map(|k| k as f64 * 0.02).collect();
+        // Jitter of half a step and a smoothing window wider than any step: no gap.
+        t[40] += 0.01;
+        assert_eq!(largest_gap(&t, 0.2), None);
+        assert_eq!(largest_gap(&t, 0.0), None);
+        // One second of samples dropped after index 49.
+        t.drain(50..100).count();
+        t.extend((100..150).map(|k| k as f64 * 0.02));
+        let (k, gap, median) = largest_gap(&t, 0.2).expect("the gap");
+        assert_eq!(k, 49);
+        assert!((median - 0.02).abs() < 1e-12, "{median}");
+        assert!((gap - 1.02).abs() < 1e-12, "{gap}");
+        // A window wider than the gap bridges it as it bridges any step.
+        assert_eq!(largest_gap(&t, 1.5), None);
+    }
 
     fn circle_log(n: usize, dt: f64, t0: f64, jitter: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let t: Vec<f64> = (0..n)
