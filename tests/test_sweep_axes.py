@@ -17,7 +17,14 @@ from hypothesis import strategies as st
 
 import wmr_fast as w
 from wmr_fast import cli
-from wmr_fast.maps import GAIN_NAMES, LAW_PARAMETERS, MapData, best_cell, best_cell_warnings
+from wmr_fast.maps import (
+    GAIN_NAMES,
+    LAW_PARAMETERS,
+    PLANT_AXES,
+    MapData,
+    best_cell,
+    best_cell_warnings,
+)
 from wmr_fast.sweep import run_sweep, sweep
 
 REF = w.Reference.figure_eight(duration=6.0)
@@ -200,7 +207,7 @@ def test_bad_effort_weights_raise(weight: Any) -> None:
         sweep(REF, K22, K23, samples=2, effort_weight=weight)
 
 
-NAMES = st.sampled_from([*GAIN_NAMES, *LAW_PARAMETERS, "k32", "K22", "", "b2"])
+NAMES = st.sampled_from([*GAIN_NAMES, *LAW_PARAMETERS, *PLANT_AXES, "k32", "K22", "", "b2"])
 VALUES = st.lists(
     st.one_of(st.floats(-1e3, 1e3), st.sampled_from([np.nan, np.inf, -np.inf])), max_size=3
 )
@@ -214,11 +221,11 @@ def test_fuzz_axes(pairs: list[tuple[str, list[float]]], weight: float) -> None:
         m = run_sweep(ref, axes=pairs, samples=1, effort_weight=weight, threads=1)
     except (ValueError, TypeError) as exc:
         text = str(exc)
-        assert text.startswith(("axes", "effort_weight")), text
+        assert text.startswith(("axes", "effort_weight", "delay_steps")), text
         assert "\n" not in text
         return
     names = tuple(p[0] for p in pairs)
-    assert m.names == names and set(names) <= set(GAIN_NAMES)
+    assert m.names == names and set(names) <= {*GAIN_NAMES, *PLANT_AXES}
     assert m.cells["converged_fraction"].shape == (len(pairs[0][1]), len(pairs[1][1]))
     assert m.attrs["effort_weight"] == weight
 

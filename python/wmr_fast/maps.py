@@ -40,6 +40,15 @@ __all__ = [
 GAIN_NAMES = ("k11", "k12", "k13", "k21", "k22", "k23")
 #: The laws' own parameters a map's axes may name (each law's: ``config.LAW_PARAMETERS``).
 LAW_PARAMETERS = ("b", "zeta", "g", "q1", "q2", "q3", "r1", "r2")
+#: The robot's parameters a map's axes may name (docs/MODEL.md, "The real robot"), each with the
+#: columns of the plant table ``[delay_steps, wheel_base_scale, s_R, s_L]`` it sets.
+PLANT_AXES: dict[str, tuple[int, ...]] = {
+    "delay_steps": (0,),
+    "wheel_base_scale": (1,),
+    "wheel_scale": (2, 3),
+    "wheel_scale_right": (2,),
+    "wheel_scale_left": (3,),
+}
 #: The classic map's axes (the positional ``sweep(reference, k11, k23)``).
 DEFAULT_AXES = ("k11", "k23")
 
@@ -110,6 +119,12 @@ _GAIN_ATTRS = {
     "q3": {"units": "rad", "long_name": "tolerated heading error q3"},
     "r1": {"units": "m/s", "long_name": "tolerated speed effort r1"},
     "r2": {"units": "rad/s", "long_name": "tolerated turn-rate effort r2"},
+    # The robot's (PLANT_AXES): not a choice, what the gains must survive.
+    "delay_steps": {"units": "steps", "long_name": "actuation delay [control steps]"},
+    "wheel_base_scale": {"units": "1", "long_name": "real wheel base / the controller's"},
+    "wheel_scale": {"units": "1", "long_name": "both wheels' ground speed / command"},
+    "wheel_scale_right": {"units": "1", "long_name": "right wheel's ground speed / command"},
+    "wheel_scale_left": {"units": "1", "long_name": "left wheel's ground speed / command"},
 }
 
 
@@ -375,6 +390,53 @@ def score_text(effort_weight: float) -> str:
     )
 
 
+def ranked_cells(
+    ds: xr.Dataset | MapData, effort_weight: float | None = None
+) -> npt.NDArray[np.int64]:
+    """Flat cell indices, the best first: :func:`score_order`'s on a map of choices; on a map
+    over the robot (:data:`PLANT_AXES`) one cell per value of the other axis, its worst robot,
+    ordered as those worst cells rank (a map of two robot axes: every cell, the worst first)."""
+    xn, yn = axis_names(ds)
+    order = score_order(ds, effort_weight)
+    robot = [n in PLANT_AXES for n in (xn, yn)]
+    if not any(robot):
+        return np.asarray(order, dtype=np.int64)
+    if all(robot):
+        return np.asarray(order[::-1], dtype=np.int64)
+    # Each choice is as good as its worst robot; the choices ranked by those.
+    shape = (np.asarray(ds[xn]).size, np.asarray(ds[yn]).size)
+    rank = np.empty(order.size, np.int64)
+    rank[order] = np.arange(order.size)
+    worst = rank.reshape(shape).max(axis=0 if robot[0] else 1)
+    return np.asarray(order[np.sort(worst)], dtype=np.int64)
+
+
+def cell_plant(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> F64 | None:
+    """The plant table a cell ran with: on a map over the robot, one row, the map's fixed plant
+    (or the ideal robot) with the cell's values of the robot's axes; otherwise the map's
+    scenarios' ``(sample, 4)`` plants, or None for the ideal robot."""
+    names = axis_names(ds)
+    if not any(n in PLANT_AXES for n in names):
+        if isinstance(ds, MapData):
+            return ds.plant
+        if "delay_steps" not in ds:
+            return None
+        return np.column_stack(
+            [np.asarray(ds["delay_steps"], dtype=float), np.asarray(ds["wheel_base_scale"]),
+             np.asarray(ds["wheel_scale"])]
+        )  # fmt: skip
+    plant = map_attr(ds.attrs, "plant")
+    row = np.array([[0.0, 1.0, 1.0, 1.0]])
+    if isinstance(plant, dict) and plant.get("kind") == "fixed":
+        row = np.array(
+            [[plant["delay_steps"], plant["wheel_base_scale"], *plant["wheel_scale"]]], float
+        )
+    for n in names:
+        if n in PLANT_AXES:
+            row[0, list(PLANT_AXES[n])] = float(best[n])
+    return row
+
+
 def best_cell(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> dict[str, float]:
     """The most robust cell of a map.
 
@@ -384,12 +446,16 @@ def best_cell(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> d
     mean fraction of steps at a limit as the effort term; with the default weight 0, just
     ``ise_p95``), then the smallest ``sampled_spectral_radius`` (the largest linear margin).
     ``effort_weight`` defaults to the one the map was made with (its attribute, else 0).
-    Returns the cell's gains on the two axes (by name), its statistics and its ``score``.
+    On a map over the robot (an axis of :data:`PLANT_AXES`: delay, calibration) the robot is not
+    a choice: each value of the other axis is ranked by its worst cell along the robot's axis,
+    and the best is returned at that worst robot (on a map of two robot axes: the map's worst
+    cell, the robot its fixed gains fare worst on).
+    Returns the cell's values on the two axes (by name), its statistics and its ``score``.
     """
     xn, yn = axis_names(ds)
     x, y = np.asarray(ds[xn]), np.asarray(ds[yn])
     score = scores(ds, effort_weight)
-    flat = int(score_order(ds, effort_weight)[0])
+    flat = int(ranked_cells(ds, effort_weight)[0])
     i, j = np.unravel_index(flat, (x.size, y.size))
     out = {xn: float(x[i]), yn: float(y[j])}
     for name in (*ROLLOUT_VARS, *LINEAR_VARS):
@@ -445,14 +511,37 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
     - no scenario converged in any cell (the "best" cell is only the least bad);
     - no cell converged in every scenario;
     - the best cell lies on the grid's edge along either axis (the optimum may lie outside: a
-      wider range is suggested, as the CLI's ``--k11``/``--k23`` or ``--axis NAME=...``).
+      wider range is suggested, as the CLI's ``--k11``/``--k23`` or ``--axis NAME=...``);
+    - on a map over the robot (:data:`PLANT_AXES`): that the star is the best choice at its
+      worst robot, and whether the choice holds for every robot on the map (no edge advice
+      along a robot's axis: the robot is not a choice).
     """
     best = best_cell(ds) if best is None else best
     conv = np.asarray(ds["converged_fraction"])
     out = [text] if (text := feasibility_caution(ds)) else []
     top = float(np.nanmax(conv)) if conv.size else 0.0
     noisy = _noise_against_tolerance(ds, best)
-    if top == 0.0:
+    names = axis_names(ds)
+    robot = [n for n in names if n in PLANT_AXES]
+    at = ", ".join(f"{n} = {best[n]:.4g}" for n in robot)
+    if len(robot) == 2:
+        out.append(
+            f"both axes are the robot's: the star marks the robot these gains fare worst on ({at})"
+        )
+    elif robot:
+        choice = next(n for n in names if n not in PLANT_AXES)
+        out.append(
+            f"{robot[0]} is the robot's, not a choice: each {choice} is ranked by its worst robot "
+            f"on the map, and the star shows the best {choice} there ({at})"
+        )
+    if robot and 0.0 < top and best["converged_fraction"] < 1.0:
+        out.append(
+            f"at that robot the {'gains' if len(robot) == 2 else 'best gains'} converge in "
+            f"{percent(best['converged_fraction'])} of the scenarios: "
+            + ("they do not" if len(robot) == 2 else "no gains of the grid")
+            + " hold for every robot on the map"
+        )
+    elif top == 0.0:
         out.append(
             "no scenario converged in any cell: these gains are only the least bad of the grid; "
             + (
@@ -470,10 +559,9 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
                 + _final_against_tolerance(ds, best, " (", ")")
             )
         )
-    names = axis_names(ds)
     for name in names:
         axis = np.asarray(ds[name], dtype=float)
-        if axis.size < 2:
+        if axis.size < 2 or name in PLANT_AXES:
             continue
         v = best[name]
         if v in (axis[0], axis[-1]):

@@ -81,6 +81,19 @@ def _range(x: Any, unit: str = "") -> str:
 def plant_text(attrs: Any) -> str:
     """The plant of a map in a few words (``""`` for the ideal robot), with the delay the linear
     panel was computed with."""
+    from .maps import PLANT_AXES
+
+    axes = map_attr(attrs, "axes")
+    on_axes = [a for a in axes if a in PLANT_AXES] if isinstance(axes, list) else []
+    if on_axes:
+        lin = "each cell's delay" if "delay_steps" in on_axes else ""
+        rest = plant_text({k: v for k, v in attrs.items() if k not in ("axes",)})
+        rest = rest.split("; linear panel")[0] if lin else rest
+        return (
+            f"the robot's {' and '.join(on_axes)} on the axes"
+            + (f"; otherwise {rest}" if rest else "")
+            + (f"; linear panel with {lin}" if lin else "")
+        )
     plant = map_attr(attrs, "plant")
     if not isinstance(plant, dict):
         return ""
@@ -234,13 +247,53 @@ def plot_map(
     fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
 
 
+def _delay_crossings(
+    ax: Any,
+    rho: F64,
+    values: tuple[F64, F64],
+    edges: tuple[F64, F64],
+    logs: tuple[bool, bool],
+    delay_first: bool,
+) -> None:
+    """The sampled radius = 1 line on a map with a delay axis: for each delay, a segment across
+    its row at every crossing along the other axis (interpolated in log radius, on that axis's
+    scale), and the edges between neighbouring delays where the radius crosses 1."""
+    d = 0 if delay_first else 1
+    o = 1 - d
+    other, log = values[o], logs[o]
+    pos = np.log(other) if log else other
+    lr = np.log(np.clip(np.nan_to_num(rho, nan=np.inf), 1e-300, 1e300))
+    for j, (lo, hi) in enumerate(zip(edges[d][:-1], edges[d][1:], strict=True)):
+        row = lr[j, :] if delay_first else lr[:, j]
+        for i in np.flatnonzero(np.sign(row[:-1]) * np.sign(row[1:]) < 0):
+            t = row[i] / (row[i] - row[i + 1])
+            at = pos[i] + t * (pos[i + 1] - pos[i])
+            at = float(np.exp(at)) if log else float(at)
+            xs, ys = ([lo, hi], [at, at]) if delay_first else ([at, at], [lo, hi])
+            ax.plot(xs, ys, color="c", lw=1.0)
+    # And between neighbouring delays, on the edge of the cells whose sides differ.
+    for j in range(len(edges[d]) - 2):
+        a, b = (lr[j, :], lr[j + 1, :]) if delay_first else (lr[:, j], lr[:, j + 1])
+        at = float(edges[d][j + 1])
+        for i in np.flatnonzero(np.sign(a) * np.sign(b) < 0):
+            span = [float(edges[o][i]), float(edges[o][i + 1])]
+            xs, ys = ([at, at], span) if delay_first else (span, [at, at])
+            ax.plot(xs, ys, color="c", lw=1.0)
+
+
+def _e1_bound(delay: int) -> float:
+    """The e1 channel's sampled bound on ``k11 Ts`` under ``delay`` steps of actuation delay,
+    ``2 sin(pi / (2 (2d + 1)))`` (docs/MODEL.md): 2, 1, 0.618, 0.445, ..."""
+    return float(2.0 * np.sin(np.pi / (2 * (2 * delay + 1))))
+
+
 def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) -> Any:
     """The :class:`matplotlib.figure.Figure` that :func:`plot_map` saves."""
     from matplotlib.colors import LogNorm, TwoSlopeNorm
     from matplotlib.lines import Line2D
-    from matplotlib.ticker import FuncFormatter, PercentFormatter
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, PercentFormatter
 
-    from .maps import axis_names, best_cell, gain_unit
+    from .maps import PLANT_AXES, axis_names, best_cell, gain_unit
 
     best = best_cell(ds) if best is None else best
 
@@ -254,7 +307,7 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     # (SPEC §9): 2 for d = 0, 1 for d = 1, 0.618, 0.445, ...
     delay = map_attr(ds.attrs, "linear_delay_steps")
     delay = delay if isinstance(delay, int) and delay > 0 else 0
-    bound = 2.0 * np.sin(np.pi / (2 * (2 * delay + 1)))
+    bound = _e1_bound(delay)
     bound_text = f"k11·Ts = {bound:.3g}"
     # A fixed layout: constrained layout and tight bounding boxes cost most of the drawing time.
     fig, axes = _figure(1, 3, figsize=(17, 6.4))
@@ -325,10 +378,24 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         if log23:
             ax.set_yscale("log")
             _plain_log_ticks(ax.yaxis)
-        # The e1 channel's bound is a line of k11 alone: drawn only on a k11 axis.
-        if xn == "k11" and np.isfinite(ts) and e11[0] < bound / ts < e11[-1]:
+        for name, axis in ((xn, ax.xaxis), (yn, ax.yaxis)):
+            if name == "delay_steps":  # whole steps: no tick between two delays
+                axis.set_major_locator(MaxNLocator(integer=True))
+        # The e1 channel's bound is a line of k11 alone: drawn only on a k11 axis; against a
+        # delay axis, a step at each delay's own bound.
+        if "k11" in (xn, yn) and "delay_steps" in (xn, yn) and np.isfinite(ts):
+            k_first = xn == "k11"
+            d_axis, d_edges = (k23, e23) if k_first else (k11, e11)
+            for d, lo, hi in zip(d_axis, d_edges[:-1], d_edges[1:], strict=True):
+                at = _e1_bound(int(d)) / ts
+                if k_first:
+                    ax.plot([at, at], [lo, hi], color="k", ls=":", lw=1.5)
+                else:
+                    ax.plot([lo, hi], [at, at], color="k", ls=":", lw=1.5)
+            (ax.set_xlim if k_first else ax.set_ylim)((e11 if k_first else e23)[[0, -1]])
+        elif xn == "k11" and np.isfinite(ts) and e11[0] < bound / ts < e11[-1]:
             ax.axvline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
-        if yn == "k11" and np.isfinite(ts) and e23[0] < bound / ts < e23[-1]:
+        elif yn == "k11" and np.isfinite(ts) and e23[0] < bound / ts < e23[-1]:
             ax.axhline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
         if paper is not None and k11.size > 1 and k23.size > 1 and 0 < paper.sum() < paper.size:
             ax.contour(
@@ -340,7 +407,12 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
                 linestyles="--",
                 linewidths=1.5,
             )
-        if "sampled_spectral_radius" in ds and k11.size > 1 and k23.size > 1:
+        if "sampled_spectral_radius" in ds and "delay_steps" in (xn, yn):
+            # Across whole delays a contour would interpolate between robots that do not
+            # exist: each delay's own crossings of radius 1, as steps.
+            rho = np.asarray(ds["sampled_spectral_radius"], dtype=float)
+            _delay_crossings(ax, rho, (k11, k23), (e11, e23), (log11, log23), xn == "delay_steps")
+        elif "sampled_spectral_radius" in ds and k11.size > 1 and k23.size > 1:
             ax.contour(
                 k11,
                 k23,
@@ -351,7 +423,12 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
             )
         ax.plot([best[xn]], [best[yn]], marker="*", ms=15, mfc="w", mec="k", mew=1.2, ls="none")
     lines = []
-    if "k11" in (xn, yn):
+    if "k11" in (xn, yn) and "delay_steps" in (xn, yn):
+        lines.append(
+            ("k", ":", "k11·Ts = 2 sin(π / (2 (2d + 1))) (sampled-loop bound of the e1 channel "
+             "at each delay d: 2, 1, 0.618, 0.445, ...)")
+        )  # fmt: skip
+    elif "k11" in (xn, yn):
         lines.append(
             (
                 "k",
@@ -378,11 +455,22 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         if weight and "saturated_fraction_mean" in best
         else ""
     )
+
+    def named(n: str) -> str:
+        return f"{n} = {best[n]:.3g} {gain_unit(n)}".rstrip()
+
+    robot = [n for n in (xn, yn) if n in PLANT_AXES]
+    choice = [n for n in (xn, yn) if n not in PLANT_AXES]
+    star = (
+        f"best cell: {named(xn)}, {named(yn)}"
+        if not robot
+        else (f"best {named(choice[0])} at its worst robot, " if choice else "the worst robot, ")
+        + ", ".join(named(n) for n in robot)
+    )
     handles.append(
         Line2D(
             [], [], marker="*", ms=12, mfc="w", mec="k", ls="none",
-            label=f"best cell: {xn} = {best[xn]:.3g} {gain_unit(xn)}, {yn} = {best[yn]:.3g} "
-            f"{gain_unit(yn)} (converged {percent(best['converged_fraction'])}, ISE p95 "
+            label=f"{star} (converged {percent(best['converged_fraction'])}, ISE p95 "
             f"{best['ise_p95']:.3g} m² s{effort})",
         )
     )  # fmt: skip

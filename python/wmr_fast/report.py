@@ -86,9 +86,9 @@ def _table(headers: list[str], rows: list[list[str]], cls: str = "") -> str:
 
 
 def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[str]]:
-    from .maps import score_order, scores
+    from .maps import ranked_cells, scores
 
-    order = score_order(m, effort_weight)[:n]
+    order = ranked_cells(m, effort_weight)[:n]
     score = scores(m, effort_weight)
     rows = []
     for rank, flat in enumerate(order, 1):
@@ -110,6 +110,29 @@ def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[
             ]
         )
     return rows
+
+
+def _star_noun(xn: str, yn: str) -> str:
+    """What the map's star is, as the subject of a sentence."""
+    from .maps import PLANT_AXES
+
+    robot = [a for a in (xn, yn) if a in PLANT_AXES]
+    if len(robot) == 2:
+        return "At the robot they fare worst on, these gains"
+    return "At its worst robot, the best cell" if robot else "The best cell"
+
+
+def _top_title(n: int, xn: str, yn: str) -> str:
+    """The heading of the table of :func:`~wmr_fast.maps.ranked_cells`."""
+    from .maps import PLANT_AXES
+
+    robot = [a for a in (xn, yn) if a in PLANT_AXES]
+    if len(robot) == 2:
+        return f"The {n} robots these gains fare worst on"
+    if robot:
+        choice = xn if yn in PLANT_AXES else yn
+        return f"The {n} best values of {choice}, each at its worst robot"
+    return f"The {n} best cells"
 
 
 def _python_snippet(
@@ -218,7 +241,7 @@ th { background: #eef1f5; } tr.best td { font-weight: bold; }
 def build_report(folder: str | os.PathLike[str]) -> str:
     """The HTML page of the sweep written to ``folder`` (``map.nc`` and ``summary.json``;
     ``map.png`` if present, else it is drawn)."""
-    from .maps import MapData, best_gains, gain_unit
+    from .maps import MapData, best_gains, cell_plant, gain_unit
     from .plot import map_figure, map_subtitle, rollout_figure
     from .simulate import simulate
 
@@ -247,7 +270,13 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     from .plant import Plant
 
     poses = m.initial_pose
-    plant = None if m.plant is None else Plant.from_table(m.plant)
+    table = cell_plant(m, best)  # on a map over the robot: the best cell's robot
+    plant = None if table is None else Plant.from_table(table)
+    # The best cell's law: the map's, with the best values of any of its own parameters.
+    law = inputs["law"].with_params(
+        {n: float(best[n]) for n in (xn, yn) if n in inputs["law"].params()}
+    )
+    inputs = {**inputs, "law": law}
     r = simulate(
         inputs["reference"], gains, poses, robot=inputs["robot"], law=inputs["law"],
         record=True, criteria=inputs["criteria"], noise=inputs["noise"], seed=inputs["seed"],
@@ -260,7 +289,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     fig = rollout_figure(
         inputs["reference"], r.poses[worst], r.inputs[worst], inputs["robot"],
         labels=[f"scenario {s} (ISE {_num(r.ise[s], 3)})" for s in worst],
-        wheel_base_scale=1.0 if plant is None else float(plant.table[worst[0], 1]),
+        wheel_base_scale=1.0 if table is None else float(table[min(worst[0], len(table) - 1), 1]),
     )  # fmt: skip
     rollout_png = _png(fig)
     scen_rows = [
@@ -285,7 +314,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     # The worst scenario: its pose, its robot when the map has a plant, its noise streams.
     sample0 = int(worst[0]) if len(worst) else 0
     pose0 = poses[sample0]
-    plant0 = None if m.plant is None else m.plant[sample0]
+    plant0 = None if table is None else table[min(sample0, len(table) - 1)]
     k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
     cli_line, toml = _cli_snippet(inputs, gains, pose0, plant0, sample0)
     cli_html = (
@@ -310,7 +339,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         f"{html.escape(gain_unit(yn))} · from {html.escape(str(folder))}</p>",
         "<h2>Best gains</h2>",
         # The summary's score reads "lexicographic: max converged_fraction, then ...".
-        f"<p>Score, {html.escape(summary.get('score', ''))}. The best cell "
+        f"<p>Score, {html.escape(summary.get('score', ''))}. {_star_noun(xn, yn)} "
         f"converged in <b>{percent(best['converged_fraction'])}</b> of its scenarios "
         f"(ISE median {_num(best['ise_median'])}, p95 {_num(best['ise_p95'])} m² s; settling "
         f"median {_num(best['settling_time_median'])} s; saturated in "
@@ -340,12 +369,11 @@ def build_report(folder: str | os.PathLike[str]) -> str:
             scen_rows,
         ),  # fmt: skip
         f'<img alt="rollouts of the worst scenarios" src="data:image/png;base64,{rollout_png}">',
-        f"<h2>The {len(top)} best cells</h2>",
+        f"<h2>{html.escape(_top_title(len(top), xn, yn))}</h2>",
         _table(
             [
                 "rank",
-                f"{xn} [{gain_unit(xn)}]",
-                f"{yn} [{gain_unit(yn)}]",
+                *(f"{n} [{gain_unit(n)}]" if gain_unit(n) else n for n in (xn, yn)),
                 "converged",
                 "diverged",
                 "ISE median",

@@ -38,6 +38,7 @@ from .maps import (
     DEFAULT_AXES,
     GAIN_NAMES,
     LINEAR_VARS,
+    PLANT_AXES,
     ROLLOUT_VARS,
     STATISTICS,
     MapData,
@@ -79,12 +80,25 @@ LINEAR_ROWS = 1 << 15
 
 
 @dataclass(frozen=True)
+class Group:
+    """Cells of a tile that share a law and a robot: the core's options, the cells' indices,
+    their plant table and the delay of their linear verdicts."""
+
+    options: dict[str, Any]
+    cells: np.ndarray
+    plant: F64 | None
+    delay_steps: int
+
+
+@dataclass(frozen=True)
 class TileJob:
     """What every tile of one sweep shares (pickled with each Dask task).
 
     ``plant`` is the core's ``(P, 4)`` plant table (P 1 or the scenarios; None: the ideal
     robot), ``delay_steps`` the delay of the linear verdicts. With ``law_axes`` (names of the
-    law's own parameters) a cell's row holds their values after its six gains."""
+    law's own parameters) a cell's row holds their values after its six gains, then with
+    ``plant_axes`` (names of :data:`~wmr_fast.maps.PLANT_AXES`) the robot's: the cell's plant
+    is ``plant``'s one row with those set, and its linear verdicts take its own delay."""
 
     reference: _core.Reference
     poses: F64
@@ -94,6 +108,7 @@ class TileJob:
     delay_steps: int = 0
     law: Law | None = None
     law_axes: tuple[str, ...] = ()
+    plant_axes: tuple[str, ...] = ()
     #: The client's :func:`wmr_fast.signature.engine_signature`: a worker whose engine gives
     #: other numbers refuses the tile rather than mix them into the map ("" skips the check).
     engine: str = ""
@@ -108,18 +123,30 @@ class TileJob:
                 " install the same wheel wherever its tiles run"
             )
 
-    def groups(self, rows: F64) -> list[tuple[dict[str, Any], np.ndarray]]:
-        """The cells of ``rows`` by law: ``(options, indices)`` per distinct law, in order."""
-        if not self.law_axes:
-            return [(self.options, np.arange(rows.shape[0]))]
-        assert self.law is not None
+    def groups(self, rows: F64) -> list[Group]:
+        """The cells of ``rows`` by law and robot: one :class:`Group` per distinct pair, in the
+        order they first appear."""
+        if not (self.law_axes or self.plant_axes):
+            return [Group(self.options, np.arange(rows.shape[0]), self.plant, self.delay_steps)]
         params = rows[:, 6:]
         keys, first, inverse = np.unique(params, axis=0, return_index=True, return_inverse=True)
         out = []
-        for g in np.argsort(first):  # in the order the laws first appear
-            key = keys[g]
-            law = self.law.with_params(dict(zip(self.law_axes, map(float, key), strict=True)))
-            out.append(({**self.options, **law.core_kwargs()}, np.flatnonzero(inverse == g)))
+        n_law = len(self.law_axes)
+        for g in np.argsort(first):
+            key = [float(v) for v in keys[g]]
+            opts = self.options
+            if self.law_axes:
+                assert self.law is not None
+                law = self.law.with_params(dict(zip(self.law_axes, key[:n_law], strict=True)))
+                opts = {**opts, **law.core_kwargs()}
+            plant, delay = self.plant, self.delay_steps
+            if self.plant_axes:
+                assert plant is not None and plant.shape[0] == 1
+                plant = plant.copy()
+                for name, value in zip(self.plant_axes, key[n_law:], strict=True):
+                    plant[0, list(PLANT_AXES[name])] = value
+                delay = int(plant[0, 0])
+            out.append(Group(opts, np.flatnonzero(inverse.ravel() == g), plant, delay))
         return out
 
 
@@ -129,14 +156,15 @@ def run_tile(job: TileJob, gains: F64, timings: dict[str, float] | None = None) 
     t0 = time.perf_counter()
     job.check_engine()
     cells: dict[str, F64] = {}
-    for opts, idx in job.groups(gains):
+    for group in job.groups(gains):
+        idx = group.cells
         part = _core.grid_stats(
             job.reference,
             np.ascontiguousarray(gains[idx, :6]),
             job.poses,
             threads=job.threads,
-            plant=job.plant,
-            **opts,
+            plant=group.plant,
+            **group.options,
         )
         for k, v in part.items():
             cells.setdefault(k, np.empty(gains.shape[0], np.asarray(v).dtype))[idx] = v
@@ -149,7 +177,8 @@ def linear_cells(job: TileJob, gains: F64) -> dict[str, F64]:
     """The linear verdicts (:data:`wmr_fast.maps.LINEAR_VARS`) for gain rows ``(C, 6)``, in calls
     of at most :data:`LINEAR_ROWS` rows (Ctrl-C is seen between them)."""
     out: dict[str, F64] = {}
-    for opts, idx in job.groups(gains):
+    for group in job.groups(gains):
+        idx, opts = group.cells, group.options
         rows = gains[idx, :6]
         parts = [
             _core.linear_map(
@@ -157,7 +186,7 @@ def linear_cells(job: TileJob, gains: F64) -> dict[str, F64]:
                 np.ascontiguousarray(rows[a : a + LINEAR_ROWS]),
                 **{k: opts[k] for k in ("law", "zeta", "g", "b", "q", "r")},
                 threads=job.threads,
-                delay_steps=job.delay_steps,
+                delay_steps=group.delay_steps,
             )
             for a in range(0, rows.shape[0], LINEAR_ROWS)
         ]
@@ -214,12 +243,14 @@ def sweep_axes(
     if len(pairs) != 2:
         got = ", ".join(repr(p[0]) for p in pairs)
         raise ValueError(f"axes: expected two axes, got {len(pairs)} ({got})")
-    names = []
+    names: list[str] = []
     law = Law() if law is None else law
     own = LAW_PARAMETERS[law.name]
-    every = GAIN_NAMES + own
-    available = ", ".join(GAIN_NAMES) + (
-        f" and the {law.name!r} law's {', '.join(own)}" if own else ""
+    every = GAIN_NAMES + own + tuple(PLANT_AXES)
+    available = (
+        ", ".join(GAIN_NAMES)
+        + (f", the {law.name!r} law's {', '.join(own)}" if own else "")
+        + f" and the robot's {', '.join(PLANT_AXES)}"
     )
     for name, _ in pairs:
         if not isinstance(name, str):
@@ -239,10 +270,27 @@ def sweep_axes(
             )
         if name in names:
             raise ValueError(f"axes: {name!r} given twice; the two axes must be different")
+        wheels = set(PLANT_AXES.get(name, ()))
+        if any(wheels & set(PLANT_AXES[n]) for n in names if n in PLANT_AXES):
+            raise ValueError(
+                f"axes: {names[0]!r} and {name!r} both set a wheel's scale; map wheel_scale_right "
+                "against wheel_scale_left for the two wheels apart"
+            )
         names.append(name)
-    x = grid_values(f"axes[{pairs[0][0]!r}]", pairs[0][1])
-    y = grid_values(f"axes[{pairs[1][0]!r}]", pairs[1][1])
+    x, y = (_axis_values(name, values) for name, values in pairs)
     return (names[0], names[1]), x, y
+
+
+def _axis_values(name: str, values: Any) -> F64:
+    """An axis's values, checked for what it names: a robot's delay in whole steps >= 0, its
+    scales > 0."""
+    a = grid_values(f"axes[{name!r}]", values)
+    if name == "delay_steps" and ((a < 0).any() or (a != np.round(a)).any()):
+        bad = float(a[(a < 0) | (a != np.round(a))][0])
+        raise ValueError(f"axes['delay_steps']: must be whole numbers of steps >= 0, got {bad:g}")
+    if name in PLANT_AXES and name != "delay_steps" and (a <= 0).any():
+        raise ValueError(f"axes[{name!r}]: a scale must be > 0, got {float(a[a <= 0][0]):g}")
+    return a
 
 
 def _int(name: str, x: Any, lo: int, hi: int) -> int:
@@ -333,6 +381,37 @@ def _sweep_plant(
     return spread.draw(seed, samples)
 
 
+def _axes_plant(
+    plant: Any,
+    spread: Any,
+    plant_axes: tuple[str, ...],
+    values: tuple[F64, F64],
+    names: tuple[str, str],
+    reference: _core.Reference,
+) -> F64:
+    """The one-row plant table a map over the robot starts each cell from: ``plant``'s (one
+    fixed robot) or the ideal one, checked with the axes' extremes (a delay below the
+    reference's steps; the unit warnings)."""
+    if spread is not None:
+        raise ValueError(
+            f"plant_spread: a map over the robot's {' and '.join(plant_axes)} takes one fixed "
+            "plant=Plant(...) for the robot's other parameters, not a spread"
+        )
+    if isinstance(plant, Plant) and len(plant) != 1:
+        raise ValueError(
+            "plant: a map over the robot takes one Plant for every scenario, not one per scenario"
+        )
+    given = plant_table(plant, reference, 1)
+    base = np.array([[0.0, 1.0, 1.0, 1.0]]) if given is None else given
+    lo, hi = base.copy(), base.copy()
+    for name, axis in zip(names, values, strict=True):
+        if name in PLANT_AXES:
+            lo[0, list(PLANT_AXES[name])] = axis[0]
+            hi[0, list(PLANT_AXES[name])] = axis[-1]
+    delay_limit(np.vstack([lo, hi]), reference)
+    return np.ascontiguousarray(base, dtype=np.float64)
+
+
 def _fingerprint(inputs: dict[str, Any], arrays: list[F64]) -> str:
     h = hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode())
     for a in arrays:
@@ -411,7 +490,12 @@ def run_sweep(
     axes
         Instead of ``k11, k23``: two gains and their grids, ``{"k22": values, "k23": values}``
         (names from ``k11 k12 k13 k21 k22 k23``; the first is the map's first dimension). The
-        other four gains come from ``base_gains``.
+        other four gains come from ``base_gains``. A name may also be one of the law's own
+        constants (``b``, ``zeta``, ...) or the robot's (:data:`wmr_fast.maps.PLANT_AXES`):
+        ``delay_steps`` (whole steps), ``wheel_base_scale``, ``wheel_scale`` (both wheels),
+        ``wheel_scale_right``, ``wheel_scale_left``; each cell then runs that robot (the rest
+        from ``plant``, one fixed Plant), its linear verdicts take its delay, and the best cell
+        is the best choice at its worst robot (:func:`wmr_fast.maps.best_cell`).
     samples
         Scenarios per cell ``S``; every cell runs the same ones (common random numbers).
     seed
@@ -481,8 +565,9 @@ def run_sweep(
     weight = check_effort_weight(effort_weight)
     over = f"({names[0]}, {names[1]})"
     n_samples = _int("samples", samples, 1, 10_000_000)
-    law_axes = tuple(n for n in names if n not in GAIN_NAMES)
-    if not law.uses_gains and len(law_axes) < 2:
+    law_axes = tuple(n for n in names if n not in GAIN_NAMES and n not in PLANT_AXES)
+    plant_axes = tuple(n for n in names if n in PLANT_AXES)
+    if not law.uses_gains and any(n in GAIN_NAMES for n in names):
         raise ValueError(
             f"law: {law.name!r} sets its own gains, so a {over} map means nothing; map its own "
             f"parameters {LAW_PARAMETERS[law.name]} instead (axes=...)"
@@ -521,11 +606,18 @@ def run_sweep(
         )
 
     poses = _core.initial_poses(reference, spread, opts["seed"], n_samples)
-    table = _sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"])
-    lin_delay = 0 if table is None else int(table[:, 0].max())
-    # A cell's six gains, then the values of the law's parameters on the axes.
-    gains = np.tile(np.append(base.reshape(6), np.zeros(len(law_axes))), (n_cells, 1))
-    column = {n: GAIN_NAMES.index(n) if n in GAIN_NAMES else 6 + law_axes.index(n) for n in names}
+    table: F64 | None
+    if plant_axes:
+        table = _axes_plant(plant, plant_spread, plant_axes, (g11, g23), names, reference)
+        delays = [a.max() for n, a in zip(names, (g11, g23), strict=True) if n == "delay_steps"]
+        lin_delay = int(max([table[0, 0], *delays]))  # the attribute: the largest
+    else:
+        table = _sweep_plant(plant, plant_spread, reference, n_samples, opts["seed"])
+        lin_delay = 0 if table is None else int(table[:, 0].max())
+    # A cell's six gains, then the values of the law's parameters and the robot's on the axes.
+    extra = (*law_axes, *plant_axes)
+    gains = np.tile(np.append(base.reshape(6), np.zeros(len(extra))), (n_cells, 1))
+    column = {n: GAIN_NAMES.index(n) if n in GAIN_NAMES else 6 + extra.index(n) for n in names}
     gains[:, column[names[0]]] = np.repeat(g11, g23.size)
     gains[:, column[names[1]]] = np.tile(g23, g11.size)
 
@@ -575,6 +667,7 @@ def run_sweep(
         delay_steps=lin_delay,
         law=law,
         law_axes=law_axes,
+        plant_axes=plant_axes,
         engine=inputs["engine"],
     )
 
@@ -621,7 +714,12 @@ def run_sweep(
     )
     if infeasible:  # for the map's cautions when it is read later (report, summary.json)
         attrs["infeasible"] = infeasible
-    if lin_delay:
+    if "delay_steps" in names:
+        attrs["linear_delay_comment"] = (
+            "the linear verdicts are computed with each cell's delay_steps; they do not see the "
+            "wheel-base or wheel-radius scales"
+        )
+    elif lin_delay:
         worst = (
             " (the largest of the scenarios' delays: the worst case)"
             if (table is not None and table.shape[0] > 1 and (table[:, 0] != lin_delay).any())
@@ -652,7 +750,10 @@ def run_sweep(
         "reference_v": reference.v,
         "reference_w": reference.w,
     }
-    scenario_plant = None if table is None else np.broadcast_to(table, (n_samples, 4)).copy()
+    # On a map over the robot the plant is the cell's (the axes and the "plant" attribute).
+    scenario_plant = (
+        None if table is None or plant_axes else np.broadcast_to(table, (n_samples, 4)).copy()
+    )
     return MapData.from_cells(
         g11, g23, cells, poses, reference.t, samples_of, attrs, plant=scenario_plant, names=names
     )

@@ -233,10 +233,11 @@ def run_population(job: TileJob, gains: F64) -> dict[str, F64]:
     job.check_engine()
     keys = ("converged", "ise", "saturated_fraction")
     res: dict[str, F64] = {}
-    for opts, idx in job.groups(gains):
+    for group in job.groups(gains):
+        idx = group.cells
         out = _core.simulate(
             job.reference, np.ascontiguousarray(gains[idx, :6]), job.poses, grid=True,
-            threads=job.threads, plant=job.plant, **opts,
+            threads=job.threads, plant=group.plant, **group.options,
         )  # fmt: skip
         for k in keys:
             v = np.asarray(out[k]).reshape(idx.size, job.poses.shape[0])

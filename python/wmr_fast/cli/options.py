@@ -536,8 +536,27 @@ def axes_from(value: Any, log: bool) -> dict[str, Any]:
         name, rng = (t.strip() for t in item.split("=", 1))
         if name in out:
             raise UsageError(f"axis: {name!r} given twice; the two axes must be different gains")
-        out[name] = grid(rng, log, f"axis {name}")
+        out[name] = _delays(rng) if name == "delay_steps" else grid(rng, log, f"axis {name}")
     return out
+
+
+def _delays(text: str) -> Any:
+    """A delay axis: ``LO:HI`` (every whole delay from LO to HI) or ``START:STOP:COUNT``,
+    linearly spaced (whole numbers of steps, checked by the sweep)."""
+    import numpy as np
+
+    parts = text.split(":")
+    if len(parts) == 2:
+        try:
+            lo, hi = int(parts[0]), int(parts[1])
+        except ValueError:
+            raise UsageError(
+                f"axis delay_steps: expected LO:HI in whole steps, got {text!r}"
+            ) from None
+        if not 0 <= lo <= hi:
+            raise UsageError(f"axis delay_steps: need 0 <= LO <= HI, got {text!r}")
+        return np.arange(lo, hi + 1, dtype=float)
+    return grid(text, False, "axis delay_steps")
 
 
 def json_safe(x: Any) -> Any:

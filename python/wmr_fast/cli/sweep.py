@@ -65,9 +65,11 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     p.add_argument("--k23", help=_RANGE_HELP.format(default=DEFAULT_RANGE))
     p.add_argument(
         "--axis", action="append", metavar="NAME=START:STOP:COUNT[:lin|:log]",
-        help="instead of --k11/--k23: an axis over any gain k11 k12 k13 k21 k22 k23, given "
-        "twice (the first is the map's x); log-spaced unless :lin, the other gains from "
-        '--base-gains; in a TOML config axis = ["k22=1:40:24", "k23=0.5:80:24"]',
+        help="instead of --k11/--k23: an axis over any gain k11 k12 k13 k21 k22 k23, a law's "
+        "constant (--law-param's names) or the robot's delay_steps (LO:HI: every delay from LO "
+        "to HI), wheel_base_scale, wheel_scale, wheel_scale_right or wheel_scale_left, given "
+        "twice (the first is the map's x); log-spaced unless :lin (a delay: linear), the other "
+        'gains from --base-gains; in a TOML config axis = ["k22=1:40:24", "k23=0.5:80:24"]',
     )  # fmt: skip
     p.add_argument(
         "--effort-weight", type=float, metavar="W",
@@ -121,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     from ..checkpoint import atomic_write_bytes
     from ..config import Law
     from ..feasibility import INFEASIBLE
-    from ..maps import best_cell, best_cell_warnings, best_gains, map_attr, score_text
+    from ..maps import PLANT_AXES, best_cell, best_cell_warnings, best_gains, map_attr, score_text
     from ..plot import plot_map
     from ..sweep import run_sweep
 
@@ -244,8 +246,14 @@ def run(args: argparse.Namespace) -> int:
         + ")"
     )
     what = "best gains" if b["converged_fraction"] > 0 else "least bad gains (none converged)"
+    robot = [n for n in (xn, yn) if n in PLANT_AXES]
+    what = "the map's gains" if len(robot) == 2 else what
+    cell = " ".join(f"{n}={b[n]:.4g}" for n in (xn, yn) if n not in PLANT_AXES)
+    if robot:  # the robot is not a choice: its worst on the map, where the choice is shown
+        worst = " ".join(f"{n}={b[n]:.4g}" for n in robot)
+        cell = (f"{cell} at their worst robot " if cell else "at the worst robot ") + worst
     print(
-        f"{what}: {xn}={b[xn]:.4g} {yn}={b[yn]:.4g} "
+        f"{what}: {cell} "
         f"(converged {percent(b['converged_fraction'])}, ISE p95 {b['ise_p95']:.3g}"
         + (
             f", saturated {percent(b['saturated_fraction_mean'])}, score {b['score']:.3g}"
