@@ -182,8 +182,10 @@ class MapData:
         (:attr:`wmr_fast.Plant.table`), or None for the ideal robot; stored as the variables of
         :data:`PLANT_VARS`.
     names
-        The axes' names: two of :data:`GAIN_NAMES` (default ``("k11", "k23")``), the names of
-        the dimensions and coordinates.
+        The axes' names: two of :data:`GAIN_NAMES`, the law's :data:`LAW_PARAMETERS` and the
+        robot's :data:`PLANT_AXES` (default ``("k11", "k23")``), the names of the dimensions and
+        coordinates. On a map over the robot ``plant`` is None: the cell's robot is the
+        ``plant`` attribute with the axes' values (:func:`cell_plant`).
     """
 
     x: F64
