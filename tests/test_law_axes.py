@@ -83,3 +83,22 @@ def test_an_edge_at_the_end_of_a_constant_s_range_suggests_nothing_beyond_it(ref
     # b's suggestion toward 0 stays positive, as the law needs.
     (text,) = [t for t in best_cell_warnings(ds, {"b": 1.0, "zeta": 0.3}) if "b = 1" in t]
     assert Law.ramsete(b=float(text.split("--axis b=")[1].split(":")[0])).b > 0
+
+
+def test_the_report_reruns_and_pastes_the_best_cell_s_constants(tmp_path) -> None:
+    # The map's law attribute holds the base constants (b = 2, zeta = 0.7); the report's
+    # rollouts and pasted lines must be the best cell's, which lies elsewhere on this grid.
+    import json
+
+    from wmr_fast import cli
+    from wmr_fast.report import build_report
+
+    out = tmp_path / "m"
+    argv = ["sweep", "--law", "ramsete", "--axis", "b=0.5:20:4", "--axis", "zeta=0.1:0.9:3:lin",
+            "--samples", "8", "--duration", "8", "--out", str(out)]  # fmt: skip
+    assert cli.main(argv) == 0
+    best = json.loads((out / "summary.json").read_text())["best"]
+    assert (best["b"], best["zeta"]) != (2.0, 0.7)
+    page = build_report(out)
+    assert f"--law-param b={best['b']!r} --law-param zeta={best['zeta']!r}" in page, page[:2000]
+    assert f"zeta={best['zeta']!r}, g=85.0, b={best['b']!r}" in page
