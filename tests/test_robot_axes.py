@@ -14,7 +14,15 @@ import pytest
 
 import wmr_fast as w
 from wmr_fast import cli
-from wmr_fast.maps import ROLLOUT_VARS, best_cell, best_cell_warnings, cell_plant, ranked_cells
+from wmr_fast.maps import (
+    ROLLOUT_VARS,
+    best_cell,
+    best_cell_warnings,
+    cell_plant,
+    holds_for,
+    holds_text,
+    ranked_cells,
+)
 
 LINE = w.Reference.line(speed=0.5, duration=10.0)
 FIG = w.Reference.figure_eight(duration=8.0)
@@ -88,6 +96,9 @@ def test_the_best_cell_is_the_best_choice_at_its_worst_robot() -> None:
     two = w.sweep(FIG, axes={"delay_steps": [0, 3], "wheel_base_scale": [0.9, 1.1]}, samples=4,
                   robot=w.Robot.small(), base_gains=BASE)  # fmt: skip
     b = best_cell(two)
+    full = two["converged_fraction"].values == 1.0
+    assert len(holds_for(two, b)) == full.sum()
+    assert holds_text(two, b).endswith(f"for {full.sum()} of the map's 4 robots")
     flat = np.argsort(two["ise_p95"].values, axis=None)[-1]
     assert two["converged_fraction"].values.min() == b["converged_fraction"]
     assert "both axes are the robot's" in best_cell_warnings(two, b)[0]
@@ -127,10 +138,12 @@ def test_the_cli_maps_the_robot_and_the_report_reruns_its_worst_robot(
 
     out = tmp_path / "m"
     argv = ["sweep", "--axis", "k11=0.5:40:6", "--axis", "delay_steps=0:3", "--samples", "6",
-            "--duration", "8", "--wheel-scale", "1.0,0.98", "--out", str(out)]  # fmt: skip
+            "--duration", "8", "--wheel-scale", "1.0,0.98", "--base-gains", "0,0,0,0,5,6",
+            "--out", str(out)]  # fmt: skip
     assert cli.main(argv) == 0
     text = capsys.readouterr().out
     assert "at their worst robot delay_steps=" in text, text
+    assert "converges in every scenario for delay_steps = " in text, text
     m = MapData.from_netcdf(out / "map.nc")
     assert m.names == ("k11", "delay_steps") and m.y.tolist() == [0.0, 1.0, 2.0, 3.0]
     summary = json.loads((out / "summary.json").read_text())
@@ -143,7 +156,12 @@ def test_the_cli_maps_the_robot_and_the_report_reruns_its_worst_robot(
     r = w.simulate(FIG, best["gains"], m.initial_pose, robot=w.Robot.small(),
                    plant=w.Plant.from_table(table))  # fmt: skip
     assert np.median(r.ise) == best["ise_median"]
+    # The robots the best k11 holds for: every delay whose cell converged in every scenario.
+    i = int(np.flatnonzero(m.x == best["k11"])[0])
+    held = [d for d, c in zip(m.y, m.cells["converged_fraction"][i], strict=True) if c == 1.0]
+    assert [h["delay_steps"] for h in best["holds_for"]] == held and held
     page = build_report(out)
+    assert "converges in every scenario for delay_steps = " in page
     assert f"plant = w.Plant(delay_steps={int(best['delay_steps'])}" in page
     assert "best values of k11, each at its worst robot" in page
     # A delay axis written as a time, or as a range the CLI cannot read: one line, exit 2.

@@ -439,6 +439,46 @@ def cell_plant(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> F64 | Non
     return row
 
 
+def holds_for(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> list[dict[str, float]] | None:
+    """On a map over the robot (:data:`PLANT_AXES`), the robots for which the best cell's choice
+    (its value of the other axis; the map's fixed gains when both axes are the robot's)
+    converges in every scenario, each as its values of the robot's axes; None on a map of
+    choices."""
+    xn, yn = axis_names(ds)
+    robot = [n for n in (xn, yn) if n in PLANT_AXES]
+    if not robot:
+        return None
+    x, y = np.asarray(ds[xn]), np.asarray(ds[yn])
+    conv = np.asarray(ds["converged_fraction"])
+    out = []
+    for i, j in zip(*np.nonzero(conv == 1.0), strict=True):
+        cell = {xn: float(x[i]), yn: float(y[j])}
+        if all(cell[n] == float(best[n]) for n in (xn, yn) if n not in PLANT_AXES):
+            out.append({n: cell[n] for n in robot})
+    return out
+
+
+def holds_text(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> str | None:
+    """:func:`holds_for` in words (what the command line prints), or None on a map of choices."""
+    held = holds_for(ds, best)
+    if held is None:
+        return None
+    xn, yn = axis_names(ds)
+    robot = [n for n in (xn, yn) if n in PLANT_AXES]
+    if len(robot) == 2:
+        who = "these gains converge"
+    else:
+        choice = next(n for n in (xn, yn) if n not in PLANT_AXES)
+        who = f"the best {choice} = {best[choice]:.4g} converges"
+    if not held:
+        return f"{who} in every scenario for none of the map's robots"
+    if len(robot) == 1:
+        values = ", ".join(f"{h[robot[0]]:g}" for h in held)
+        return f"{who} in every scenario for {robot[0]} = {values}"
+    total = np.asarray(ds[xn]).size * np.asarray(ds[yn]).size
+    return f"{who} in every scenario for {len(held)} of the map's {total} robots"
+
+
 def best_cell(ds: xr.Dataset | MapData, effort_weight: float | None = None) -> dict[str, float]:
     """The most robust cell of a map.
 

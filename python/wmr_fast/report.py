@@ -241,7 +241,7 @@ th { background: #eef1f5; } tr.best td { font-weight: bold; }
 def build_report(folder: str | os.PathLike[str]) -> str:
     """The HTML page of the sweep written to ``folder`` (``map.nc`` and ``summary.json``;
     ``map.png`` if present, else it is drawn)."""
-    from .maps import MapData, best_gains, cell_plant, gain_unit
+    from .maps import MapData, best_gains, cell_plant, gain_unit, holds_text
     from .plot import map_figure, map_subtitle, rollout_figure
     from .simulate import simulate
 
@@ -347,6 +347,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         f"{weight:g}), law "
         f"<b>{html.escape(inputs['law'].name)}</b>.</p>",
         f"<pre>K = {k_text}</pre>",
+        *([f"<p>{html.escape(held)}.</p>"] if (held := holds_text(m, best)) else []),
         warn_html,
         f"<p>Ready to paste (Python): the worst scenario, {sample0}, as the map ran it.</p>",
         f"<pre>{html.escape(_python_snippet(inputs, gains, pose0, plant0, sample0))}</pre>",

@@ -123,7 +123,16 @@ def run(args: argparse.Namespace) -> int:
     from ..checkpoint import atomic_write_bytes
     from ..config import Law
     from ..feasibility import INFEASIBLE
-    from ..maps import PLANT_AXES, best_cell, best_cell_warnings, best_gains, map_attr, score_text
+    from ..maps import (
+        PLANT_AXES,
+        best_cell,
+        best_cell_warnings,
+        best_gains,
+        holds_for,
+        holds_text,
+        map_attr,
+        score_text,
+    )
     from ..plot import plot_map
     from ..sweep import run_sweep
 
@@ -217,6 +226,9 @@ def run(args: argparse.Namespace) -> int:
         "gains": gains if law.uses_gains else None,
         "law": law_out,
     }
+    held = holds_for(ds, best)
+    if held is not None:  # a map over the robot: the robots the star's choice holds for
+        best_out["holds_for"] = held
     cautions = best_cell_warnings(ds, best)
     summary = {
         "best": best_out,
@@ -269,6 +281,8 @@ def run(args: argparse.Namespace) -> int:
             + ")"
         )
     )
+    if (held_text := holds_text(ds, best)) is not None:
+        print(held_text)
     for text in cautions:
         if not text.startswith(INFEASIBLE):  # the FeasibilityWarning says it on stderr
             print(f"warning: {text}")
