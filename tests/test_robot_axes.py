@@ -123,6 +123,10 @@ def test_the_best_cell_is_the_best_choice_at_its_worst_robot() -> None:
                  plant=w.Plant(wheel_base_scale=[1.0, 1.1])),
             r"plant: a map over the robot takes one Plant",
         ),
+        (
+            dict(axes={"k11": [1.0], "delay_steps": [0.0]}, plant=w.Plant(delay_steps=1)),
+            r"plant: it sets delay_steps \(1\), which the axis 'delay_steps' varies",
+        ),
     ],
 )  # fmt: skip
 def test_bad_robot_axes_raise(kw: dict[str, Any], match: str) -> None:
@@ -165,6 +169,13 @@ def test_the_cli_maps_the_robot_and_the_report_reruns_its_worst_robot(
     assert f"plant = w.Plant(delay_steps={int(best['delay_steps'])}" in page
     assert "best values of k11, each at its worst robot" in page
     # A delay axis written as a time, or as a range the CLI cannot read: one line, exit 2.
-    for bad in ("delay_steps=0:40ms", "delay_steps=3:1"):
-        assert cli.main(["sweep", "--axis", "k11=1:2:2", "--axis", bad, "--out", str(out)]) == 2
-        assert capsys.readouterr().err.count("\n") == 1
+    for bad, why in (
+        (["--axis", "delay_steps=0:40ms"], "(a time? the delay counts control steps"),
+        (["--axis", "delay_steps=3:1"], "need 0 <= LO <= HI"),
+        (["--axis", "delay=0:3"], "unknown name 'delay' (did you mean delay_steps?)"),
+        (["--axis", "delay_steps=0:3", "--delay", "1:2"], "not LO:HI ranges"),
+        (["--axis", "delay_steps=0:3", "--delay", "1"], "which the axis 'delay_steps' varies"),
+    ):
+        assert cli.main(["sweep", "--axis", "k11=1:2:2", *bad, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and why in err, err

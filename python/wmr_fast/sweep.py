@@ -402,7 +402,16 @@ def _axes_plant(
             "plant: a map over the robot takes one Plant for every scenario, not one per scenario"
         )
     given = plant_table(plant, reference, 1)
-    base = np.array([[0.0, 1.0, 1.0, 1.0]]) if given is None else given
+    ideal = np.array([[0.0, 1.0, 1.0, 1.0]])
+    base = ideal if given is None else given
+    for name in plant_axes:  # an axis and the fixed plant must not both set one parameter
+        cols = list(PLANT_AXES[name])
+        if (base[0, cols] != ideal[0, cols]).any():
+            raise ValueError(
+                f"plant: it sets {name.removesuffix('_right').removesuffix('_left')} "
+                f"({', '.join(f'{v:g}' for v in base[0, cols])}), which the axis {name!r} "
+                "varies; give it once"
+            )
     lo, hi = base.copy(), base.copy()
     for name, axis in zip(names, values, strict=True):
         if name in PLANT_AXES:

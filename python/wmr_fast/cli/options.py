@@ -536,7 +536,19 @@ def axes_from(value: Any, log: bool) -> dict[str, Any]:
         name, rng = (t.strip() for t in item.split("=", 1))
         if name in out:
             raise UsageError(f"axis: {name!r} given twice; the two axes must be different gains")
-        out[name] = _delays(rng) if name == "delay_steps" else grid(rng, log, f"axis {name}")
+        try:
+            out[name] = _delays(rng) if name == "delay_steps" else grid(rng, log, f"axis {name}")
+        except UsageError:
+            # A misspelt name first: its range may be meant for the right one (delay=0:3).
+            from ..maps import GAIN_NAMES, LAW_PARAMETERS, PLANT_AXES
+
+            known = (*GAIN_NAMES, *LAW_PARAMETERS, *PLANT_AXES)
+            if name not in known:
+                raise UsageError(
+                    f"axis: unknown name {name!r}{did_you_mean(name, known)}; the names are "
+                    f"{', '.join(known)}"
+                ) from None
+            raise
     return out
 
 
@@ -552,6 +564,7 @@ def _delays(text: str) -> Any:
         except ValueError:
             raise UsageError(
                 f"axis delay_steps: expected LO:HI in whole steps, got {text!r}"
+                + _as_time(parts[1]).replace("--delay 2", "delay_steps=0:2")
             ) from None
         if not 0 <= lo <= hi:
             raise UsageError(f"axis delay_steps: need 0 <= LO <= HI, got {text!r}")

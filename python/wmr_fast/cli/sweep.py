@@ -156,6 +156,12 @@ def run(args: argparse.Namespace) -> int:
     ref = reference_from(opts)
     robot = robot_from(opts)
     plant, spread = plant_from(opts)
+    robot_axes = [n for n in (axes or {}) if n in PLANT_AXES]
+    if robot_axes and spread is not None:
+        raise UsageError(
+            f"axis: a map over the robot's {' and '.join(robot_axes)} takes single values of "
+            "--delay, --wheel-base-scale and --wheel-scale for the rest, not LO:HI ranges"
+        )
     out = out_dir(opts["out"])
     # The writers' imports (matplotlib ~0.4 s, netCDF4 ~0.1 s) overlap the tiles, which run in
     # Rust without the GIL; a short switch interval hands the GIL back to the sweep between its
