@@ -142,7 +142,13 @@ def test_bit_identical_across_threads_tiles_and_dask() -> None:
         distributed.Client(cluster) as client,
     ):
         got = plant_map(plant_spread=SPREAD, executor=client, tile_cells=2)
+        # A map over the robot: each tile's cells carry their robot to the workers.
+        axes = {"k11": [1.0, 4.0], "delay_steps": [0, 2, 3]}
+        over = w.run_sweep(REF, axes=axes, samples=6, tile_cells=2, executor=client)
     assert_same_map(a, got)
+    here = w.run_sweep(REF, axes=axes, samples=6, tile_cells=5, threads=1)
+    for name, cells in here.cells.items():
+        np.testing.assert_array_equal(over.cells[name], cells, err_msg=name)
 
 
 def test_checkpoint_fingerprint_includes_the_plant(tmp_path: Path) -> None:

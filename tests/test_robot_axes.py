@@ -179,3 +179,16 @@ def test_the_cli_maps_the_robot_and_the_report_reruns_its_worst_robot(
         assert cli.main(["sweep", "--axis", "k11=1:2:2", *bad, "--out", str(out)]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and why in err, err
+
+
+def test_a_checkpointed_map_over_the_robot_resumes_to_the_bit(tmp_path: Path) -> None:
+    c = str(tmp_path / "c")
+    kw: dict[str, Any] = dict(samples=4, robot=w.Robot.small(), base_gains=BASE, tile_cells=3)
+    axes = {"k11": [1.0, 3.0], "delay_steps": [0, 1, 2]}
+    first = w.run_sweep(FIG, axes=axes, checkpoint=c, **kw)
+    again = w.run_sweep(FIG, axes=axes, checkpoint=c, **kw)
+    assert json.loads(again.attrs["timings"])["tiles_run"] == 0
+    for name, cells in first.cells.items():
+        np.testing.assert_array_equal(again.cells[name], cells, err_msg=name)
+    with pytest.raises(ValueError, match="checkpoint"):  # other robots: not this map's tiles
+        w.run_sweep(FIG, axes={"k11": [1.0, 3.0], "delay_steps": [0, 1, 3]}, checkpoint=c, **kw)
