@@ -347,7 +347,11 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         f"{weight:g}), law "
         f"<b>{html.escape(inputs['law'].name)}</b>.</p>",
         f"<pre>K = {k_text}</pre>",
-        *([f"<p>{html.escape(held)}.</p>"] if (held := holds_text(m, best)) else []),
+        *(
+            [f"<p>{html.escape(held[0].upper() + held[1:])}.</p>"]
+            if (held := holds_text(m, best))
+            else []
+        ),  # fmt: skip
         warn_html,
         f"<p>Ready to paste (Python): the worst scenario, {sample0}, as the map ran it.</p>",
         f"<pre>{html.escape(_python_snippet(inputs, gains, pose0, plant0, sample0))}</pre>",
