@@ -18,6 +18,8 @@ from ._format import percent
 if TYPE_CHECKING:
     import xarray as xr
 
+    from .config import Law
+
 __all__ = [
     "ROLLOUT_VARS",
     "LINEAR_VARS",
@@ -27,11 +29,19 @@ __all__ = [
     "MapData",
     "GAIN_NAMES",
     "LAW_PARAMETERS",
+    "PLANT_AXES",
     "axis_names",
     "best_cell",
     "best_cell_warnings",
     "best_gains",
+    "best_law",
+    "cell_plant",
     "feasibility_caution",
+    "holds_for",
+    "holds_text",
+    "ranked_cells",
+    "robot_axes",
+    "robot_row",
     "score_order",
 ]
 
@@ -283,12 +293,7 @@ class MapData:
 
             cells = {n: arr(n) for n in (*ROLLOUT_VARS, *LINEAR_VARS) if n in nc.variables}
             attrs = {k: _plain(nc.getncattr(k)) for k in nc.ncattrs()}
-            plant = None
-            if all(n in nc.variables for n in PLANT_VARS):
-                plant = np.column_stack(
-                    [arr("delay_steps").astype(np.float64), arr("wheel_base_scale"),
-                     arr("wheel_scale")]
-                )  # fmt: skip
+            plant = _plant_columns(arr) if all(n in nc.variables for n in PLANT_VARS) else None
             xn, yn = (str(d) for d in nc.variables["converged_fraction"].dimensions)
             return cls(
                 arr(xn),
@@ -321,6 +326,29 @@ class MapData:
                 v.setncatts(attrs)
                 v[:] = a
             nc.setncatts(self.attrs)
+
+
+def _plant_columns(get: Any) -> F64:
+    """The ``(sample, 4)`` plant table from a map's :data:`PLANT_VARS` (``get(name)``)."""
+    return np.column_stack(
+        [np.asarray(get("delay_steps"), dtype=np.float64), np.asarray(get("wheel_base_scale")),
+         np.asarray(get("wheel_scale"))]
+    )  # fmt: skip
+
+
+def robot_axes(names: Any) -> list[str]:
+    """Those of ``names`` (a map's axes) that are the robot's (:data:`PLANT_AXES`), in order."""
+    return [n for n in names if n in PLANT_AXES]
+
+
+def robot_row(base: F64, values: Mapping[str, float]) -> F64:
+    """A copy of the one-row plant table ``base`` with the columns of each robot axis in
+    ``values`` (names of :data:`PLANT_AXES`; other names are ignored) set to its value."""
+    row = np.array(base, dtype=np.float64, copy=True)
+    for name, value in values.items():
+        if name in PLANT_AXES:
+            row[0, list(PLANT_AXES[name])] = float(value)
+    return row
 
 
 def axis_names(ds: xr.Dataset | MapData) -> tuple[str, str]:
@@ -400,7 +428,7 @@ def ranked_cells(
     ordered as those worst cells rank (a map of two robot axes: every cell, the worst first)."""
     xn, yn = axis_names(ds)
     order = score_order(ds, effort_weight)
-    robot = [n in PLANT_AXES for n in (xn, yn)]
+    robot = [n in PLANT_AXES for n in (xn, yn)]  # per axis
     if not any(robot):
         return np.asarray(order, dtype=np.int64)
     if all(robot):
@@ -417,26 +445,34 @@ def cell_plant(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> F64 | Non
     """The plant table a cell ran with: on a map over the robot, one row, the map's fixed plant
     (or the ideal robot) with the cell's values of the robot's axes; otherwise the map's
     scenarios' ``(sample, 4)`` plants, or None for the ideal robot."""
+    from .plant import Plant
+
     names = axis_names(ds)
-    if not any(n in PLANT_AXES for n in names):
+    if not robot_axes(names):
         if isinstance(ds, MapData):
             return ds.plant
-        if "delay_steps" not in ds:
-            return None
-        return np.column_stack(
-            [np.asarray(ds["delay_steps"], dtype=float), np.asarray(ds["wheel_base_scale"]),
-             np.asarray(ds["wheel_scale"])]
-        )  # fmt: skip
+        return _plant_columns(ds.__getitem__) if "delay_steps" in ds else None
     plant = map_attr(ds.attrs, "plant")
-    row = np.array([[0.0, 1.0, 1.0, 1.0]])
-    if isinstance(plant, dict) and plant.get("kind") == "fixed":
-        row = np.array(
-            [[plant["delay_steps"], plant["wheel_base_scale"], *plant["wheel_scale"]]], float
+    fixed = isinstance(plant, dict) and plant.get("kind") == "fixed"
+    base = (
+        Plant(
+            delay_steps=plant["delay_steps"],
+            wheel_base_scale=plant["wheel_base_scale"],
+            wheel_scale=tuple(plant["wheel_scale"]),
         )
-    for n in names:
-        if n in PLANT_AXES:
-            row[0, list(PLANT_AXES[n])] = float(best[n])
-    return row
+        if fixed
+        else Plant()
+    )
+    return robot_row(base.table, {n: best[n] for n in robot_axes(names)})
+
+
+def best_law(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> Law:
+    """The best cell's law: the map's, with the cell's values of any of its own constants on
+    the axes (RAMSETE's ``b`` and ``zeta``, ...)."""
+    from .config import Law as _Law
+
+    law = _Law(**map_attr(ds.attrs, "law"))
+    return law.with_params({n: float(best[n]) for n in axis_names(ds) if n in law.params()})
 
 
 def holds_for(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> list[dict[str, float]] | None:
@@ -445,7 +481,7 @@ def holds_for(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> list[dict[
     converges in every scenario, each as its values of the robot's axes; None on a map of
     choices."""
     xn, yn = axis_names(ds)
-    robot = [n for n in (xn, yn) if n in PLANT_AXES]
+    robot = robot_axes((xn, yn))
     if not robot:
         return None
     x, y = np.asarray(ds[xn]), np.asarray(ds[yn])
@@ -464,7 +500,7 @@ def holds_text(ds: xr.Dataset | MapData, best: Mapping[str, float]) -> str | Non
     if held is None:
         return None
     xn, yn = axis_names(ds)
-    robot = [n for n in (xn, yn) if n in PLANT_AXES]
+    robot = robot_axes((xn, yn))
     if len(robot) == 2:
         who = "these gains converge"
     else:
@@ -564,7 +600,7 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
     top = float(np.nanmax(conv)) if conv.size else 0.0
     noisy = _noise_against_tolerance(ds, best)
     names = axis_names(ds)
-    robot = [n for n in names if n in PLANT_AXES]
+    robot = robot_axes(names)
     at = ", ".join(f"{n} = {best[n]:.4g}" for n in robot)
     if len(robot) == 2:
         out.append(

@@ -80,51 +80,50 @@ def _range(x: Any, unit: str = "") -> str:
 
 def plant_text(attrs: Any) -> str:
     """The plant of a map in a few words (``""`` for the ideal robot), with the delay the linear
-    panel was computed with."""
-    from .maps import PLANT_AXES
+    panel was computed with; on a map over the robot, which of its parameters are the axes."""
+    from .maps import robot_axes
 
     axes = map_attr(attrs, "axes")
-    on_axes = [a for a in axes if a in PLANT_AXES] if isinstance(axes, list) else []
-    if on_axes:
-        lin = "each cell's delay" if "delay_steps" in on_axes else ""
-        rest = plant_text({k: v for k, v in attrs.items() if k not in ("axes",)})
-        rest = rest.split("; linear panel")[0] if lin else rest
-        return (
-            f"the robot's {' and '.join(on_axes)} on the axes"
-            + (f"; otherwise {rest}" if rest else "")
-            + (f"; linear panel with {lin}" if lin else "")
-        )
+    on_axes = robot_axes(axes) if isinstance(axes, list) else []
     plant = map_attr(attrs, "plant")
-    if not isinstance(plant, dict):
-        return ""
-    kind = plant.get("kind")
-    if kind not in ("fixed", "spread"):
-        text = "plant per scenario"
-    else:
-        bits = []
-        d = plant.get("delay_steps", 0)
-        if d not in (0, [0, 0]):
-            one = d in (1, [1, 1])
-            bits.append(f"delay {_range(d)} step{'' if one else 's'}")
-        b = plant.get("wheel_base_scale", 1.0)
-        if b not in (1.0, [1.0, 1.0]):
-            bits.append(f"wheel base ×{_range(b)}")
-        ws = plant.get("wheel_scale", [1.0, 1.0])
-        if ws != [1.0, 1.0]:
-            if kind == "spread":
-                bits.append(f"each wheel ×{_range(ws)}")
-            else:
-                bits.append(f"wheels ×{_g(ws[0])} (R), ×{_g(ws[1])} (L)")
-        text = ("robots drawn per scenario: " if kind == "spread" else "plant ") + (
-            ", ".join(bits) or "ideal"
-        )
+    words = _plant_words(plant) if isinstance(plant, dict) else ""
     lin = map_attr(attrs, "linear_delay_steps")
-    if isinstance(lin, int) and lin > 0:
-        d = plant.get("delay_steps")
+    lin_text = ""
+    if "delay_steps" in on_axes:
+        lin_text = "; linear panel with each cell's delay"
+    elif words and isinstance(lin, int) and lin > 0:
+        kind, d = plant.get("kind"), plant.get("delay_steps")
         varies = kind not in ("fixed", "spread") or (isinstance(d, list) and d[0] != d[1])
         worst = " (the largest of the scenarios': the worst case)" if varies else ""
-        text += f"; linear panel with {lin} step{'' if lin == 1 else 's'} of delay{worst}"
-    return text
+        lin_text = f"; linear panel with {lin} step{'' if lin == 1 else 's'} of delay{worst}"
+    if on_axes:
+        axes_text = f"the robot's {' and '.join(on_axes)} on the axes"
+        return axes_text + (f"; otherwise {words}" if words else "") + lin_text
+    return words + lin_text
+
+
+def _plant_words(plant: dict[str, Any]) -> str:
+    """A map's ``plant`` attribute (fixed, a spread, or per scenario) in a few words."""
+    kind = plant.get("kind")
+    if kind not in ("fixed", "spread"):
+        return "plant per scenario"
+    bits = []
+    d = plant.get("delay_steps", 0)
+    if d not in (0, [0, 0]):
+        one = d in (1, [1, 1])
+        bits.append(f"delay {_range(d)} step{'' if one else 's'}")
+    b = plant.get("wheel_base_scale", 1.0)
+    if b not in (1.0, [1.0, 1.0]):
+        bits.append(f"wheel base ×{_range(b)}")
+    ws = plant.get("wheel_scale", [1.0, 1.0])
+    if ws != [1.0, 1.0]:
+        if kind == "spread":
+            bits.append(f"each wheel ×{_range(ws)}")
+        else:
+            bits.append(f"wheels ×{_g(ws[0])} (R), ×{_g(ws[1])} (L)")
+    return ("robots drawn per scenario: " if kind == "spread" else "plant ") + (
+        ", ".join(bits) or "ideal"
+    )
 
 
 def reference_text(ref: dict[str, Any], speed: float | None = None) -> str:
@@ -293,7 +292,7 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FuncFormatter, MaxNLocator, PercentFormatter
 
-    from .maps import PLANT_AXES, axis_names, best_cell, gain_unit
+    from .maps import axis_names, best_cell, gain_unit, robot_axes
 
     best = best_cell(ds) if best is None else best
 
@@ -385,14 +384,12 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
         # delay axis, a step at each delay's own bound.
         if "k11" in (xn, yn) and "delay_steps" in (xn, yn) and np.isfinite(ts):
             k_first = xn == "k11"
-            d_axis, d_edges = (k23, e23) if k_first else (k11, e11)
+            (d_axis, d_edges), k_edges = ((k23, e23), e11) if k_first else ((k11, e11), e23)
             for d, lo, hi in zip(d_axis, d_edges[:-1], d_edges[1:], strict=True):
                 at = _e1_bound(int(d)) / ts
-                if k_first:
-                    ax.plot([at, at], [lo, hi], color="k", ls=":", lw=1.5)
-                else:
-                    ax.plot([lo, hi], [at, at], color="k", ls=":", lw=1.5)
-            (ax.set_xlim if k_first else ax.set_ylim)((e11 if k_first else e23)[[0, -1]])
+                if k_edges[0] < at < k_edges[-1]:  # as the single line: only within the grid
+                    xs, ys = ([at, at], [lo, hi]) if k_first else ([lo, hi], [at, at])
+                    ax.plot(xs, ys, color="k", ls=":", lw=1.5)
         elif xn == "k11" and np.isfinite(ts) and e11[0] < bound / ts < e11[-1]:
             ax.axvline(bound / ts, color="k", ls=":", lw=1.5, label=bound_text)
         elif yn == "k11" and np.isfinite(ts) and e23[0] < bound / ts < e23[-1]:
@@ -459,8 +456,8 @@ def map_figure(ds: xr.Dataset | MapData, *, best: dict[str, Any] | None = None) 
     def named(n: str) -> str:
         return f"{n} = {best[n]:.3g} {gain_unit(n)}".rstrip()
 
-    robot = [n for n in (xn, yn) if n in PLANT_AXES]
-    choice = [n for n in (xn, yn) if n not in PLANT_AXES]
+    robot = robot_axes((xn, yn))
+    choice = [n for n in (xn, yn) if n not in robot]
     star = (
         f"best cell: {named(xn)}, {named(yn)}"
         if not robot

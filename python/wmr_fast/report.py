@@ -114,9 +114,9 @@ def _top_cells(m: Any, n: int, effort_weight: float | None = None) -> list[list[
 
 def _star_noun(xn: str, yn: str) -> str:
     """What the map's star is, as the subject of a sentence."""
-    from .maps import PLANT_AXES
+    from .maps import robot_axes
 
-    robot = [a for a in (xn, yn) if a in PLANT_AXES]
+    robot = robot_axes((xn, yn))
     if len(robot) == 2:
         return "At the robot they fare worst on, these gains"
     return "At its worst robot, the best cell" if robot else "The best cell"
@@ -124,13 +124,13 @@ def _star_noun(xn: str, yn: str) -> str:
 
 def _top_title(n: int, xn: str, yn: str) -> str:
     """The heading of the table of :func:`~wmr_fast.maps.ranked_cells`."""
-    from .maps import PLANT_AXES
+    from .maps import robot_axes
 
-    robot = [a for a in (xn, yn) if a in PLANT_AXES]
+    robot = robot_axes((xn, yn))
     if len(robot) == 2:
         return f"The {n} robots these gains fare worst on"
     if robot:
-        choice = xn if yn in PLANT_AXES else yn
+        choice = xn if yn in robot else yn
         return f"The {n} best values of {choice}, each at its worst robot"
     return f"The {n} best cells"
 
@@ -241,7 +241,7 @@ th { background: #eef1f5; } tr.best td { font-weight: bold; }
 def build_report(folder: str | os.PathLike[str]) -> str:
     """The HTML page of the sweep written to ``folder`` (``map.nc`` and ``summary.json``;
     ``map.png`` if present, else it is drawn)."""
-    from .maps import MapData, best_gains, cell_plant, gain_unit, holds_text
+    from .maps import MapData, best_gains, best_law, cell_plant, gain_unit, holds_text
     from .plot import map_figure, map_subtitle, rollout_figure
     from .simulate import simulate
 
@@ -272,11 +272,11 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     poses = m.initial_pose
     table = cell_plant(m, best)  # on a map over the robot: the best cell's robot
     plant = None if table is None else Plant.from_table(table)
-    # The best cell's law: the map's, with the best values of any of its own parameters.
-    law = inputs["law"].with_params(
-        {n: float(best[n]) for n in (xn, yn) if n in inputs["law"].params()}
-    )
-    inputs = {**inputs, "law": law}
+
+    def plant_of(sample: int) -> Any:  # a scenario's row: its own, or the one shared
+        return None if table is None else table[min(sample, len(table) - 1)]
+
+    inputs = {**inputs, "law": best_law(m, best)}
     r = simulate(
         inputs["reference"], gains, poses, robot=inputs["robot"], law=inputs["law"],
         record=True, criteria=inputs["criteria"], noise=inputs["noise"], seed=inputs["seed"],
@@ -289,7 +289,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     fig = rollout_figure(
         inputs["reference"], r.poses[worst], r.inputs[worst], inputs["robot"],
         labels=[f"scenario {s} (ISE {_num(r.ise[s], 3)})" for s in worst],
-        wheel_base_scale=1.0 if table is None else float(table[min(worst[0], len(table) - 1), 1]),
+        wheel_base_scale=1.0 if table is None else float(plant_of(int(worst[0]))[1]),
     )  # fmt: skip
     rollout_png = _png(fig)
     scen_rows = [
@@ -314,7 +314,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     # The worst scenario: its pose, its robot when the map has a plant, its noise streams.
     sample0 = int(worst[0]) if len(worst) else 0
     pose0 = poses[sample0]
-    plant0 = None if table is None else table[min(sample0, len(table) - 1)]
+    plant0 = plant_of(sample0)
     k_text = "[" + ", ".join("[" + ", ".join(f"{x:.6g}" for x in row) + "]" for row in gains) + "]"
     cli_line, toml = _cli_snippet(inputs, gains, pose0, plant0, sample0)
     cli_html = (

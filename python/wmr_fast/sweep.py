@@ -43,6 +43,8 @@ from .maps import (
     STATISTICS,
     MapData,
     check_effort_weight,
+    robot_axes,
+    robot_row,
 )
 from .maps import LAW_PARAMETERS as ALL_LAW_PARAMETERS
 from .plant import Plant, PlantSpread, delay_limit, plant_table
@@ -142,9 +144,7 @@ class TileJob:
             plant, delay = self.plant, self.delay_steps
             if self.plant_axes:
                 assert plant is not None and plant.shape[0] == 1
-                plant = plant.copy()
-                for name, value in zip(self.plant_axes, key[n_law:], strict=True):
-                    plant[0, list(PLANT_AXES[name])] = value
+                plant = robot_row(plant, dict(zip(self.plant_axes, key[n_law:], strict=True)))
                 delay = int(plant[0, 0])
             out.append(Group(opts, np.flatnonzero(inverse.ravel() == g), plant, delay))
         return out
@@ -271,7 +271,7 @@ def sweep_axes(
         if name in names:
             raise ValueError(f"axes: {name!r} given twice; the two axes must be different")
         wheels = set(PLANT_AXES.get(name, ()))
-        if any(wheels & set(PLANT_AXES[n]) for n in names if n in PLANT_AXES):
+        if any(wheels & set(PLANT_AXES[n]) for n in robot_axes(names)):
             raise ValueError(
                 f"axes: {names[0]!r} and {name!r} both set a wheel's scale; map wheel_scale_right "
                 "against wheel_scale_left for the two wheels apart"
@@ -402,7 +402,7 @@ def _axes_plant(
             "plant: a map over the robot takes one Plant for every scenario, not one per scenario"
         )
     given = plant_table(plant, reference, 1)
-    ideal = np.array([[0.0, 1.0, 1.0, 1.0]])
+    ideal = Plant().table
     base = ideal if given is None else given
     for name in plant_axes:  # an axis and the fixed plant must not both set one parameter
         cols = list(PLANT_AXES[name])
@@ -412,11 +412,8 @@ def _axes_plant(
                 f"({', '.join(f'{v:g}' for v in base[0, cols])}), which the axis {name!r} "
                 "varies; give it once"
             )
-    lo, hi = base.copy(), base.copy()
-    for name, axis in zip(names, values, strict=True):
-        if name in PLANT_AXES:
-            lo[0, list(PLANT_AXES[name])] = axis[0]
-            hi[0, list(PLANT_AXES[name])] = axis[-1]
+    lo = robot_row(base, {n: a[0] for n, a in zip(names, values, strict=True)})
+    hi = robot_row(base, {n: a[-1] for n, a in zip(names, values, strict=True)})
     delay_limit(np.vstack([lo, hi]), reference)
     return np.ascontiguousarray(base, dtype=np.float64)
 
@@ -575,7 +572,7 @@ def run_sweep(
     over = f"({names[0]}, {names[1]})"
     n_samples = _int("samples", samples, 1, 10_000_000)
     law_axes = tuple(n for n in names if n not in GAIN_NAMES and n not in PLANT_AXES)
-    plant_axes = tuple(n for n in names if n in PLANT_AXES)
+    plant_axes = tuple(robot_axes(names))
     if not law.uses_gains and any(n in GAIN_NAMES for n in names):
         raise ValueError(
             f"law: {law.name!r} sets its own gains, so a {over} map means nothing; map its own "

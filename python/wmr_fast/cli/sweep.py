@@ -121,16 +121,16 @@ def run(args: argparse.Namespace) -> int:
 
     from .._format import percent
     from ..checkpoint import atomic_write_bytes
-    from ..config import Law
     from ..feasibility import INFEASIBLE
     from ..maps import (
-        PLANT_AXES,
         best_cell,
         best_cell_warnings,
         best_gains,
+        best_law,
         holds_for,
         holds_text,
         map_attr,
+        robot_axes,
         score_text,
     )
     from ..plot import plot_map
@@ -156,10 +156,10 @@ def run(args: argparse.Namespace) -> int:
     ref = reference_from(opts)
     robot = robot_from(opts)
     plant, spread = plant_from(opts)
-    robot_axes = [n for n in (axes or {}) if n in PLANT_AXES]
-    if robot_axes and spread is not None:
+    on_axes = robot_axes(axes or ())
+    if on_axes and spread is not None:
         raise UsageError(
-            f"axis: a map over the robot's {' and '.join(robot_axes)} takes single values of "
+            f"axis: a map over the robot's {' and '.join(on_axes)} takes single values of "
             "--delay, --wheel-base-scale and --wheel-scale for the rest, not LO:HI ranges"
         )
     out = out_dir(opts["out"])
@@ -223,9 +223,7 @@ def run(args: argparse.Namespace) -> int:
         timings["non_rollout_share_of_total"] = 1.0 - timings["rollouts_s"] / timings["total_s"]
     gains = best_gains(ds, best)
     xn, yn = ds.names
-    # The best cell's law: the map's, with the best values of any of its own parameters.
-    law = Law(**map_attr(ds.attrs, "law"))
-    law = law.with_params({n: float(best[n]) for n in (xn, yn) if n in law.params()})
+    law = best_law(ds, best)
     law_out = {"name": law.name, **law.params()}
     best_out: dict[str, Any] = {
         **best,
@@ -264,9 +262,9 @@ def run(args: argparse.Namespace) -> int:
         + ")"
     )
     what = "best gains" if b["converged_fraction"] > 0 else "least bad gains (none converged)"
-    robot = [n for n in (xn, yn) if n in PLANT_AXES]
+    robot = robot_axes((xn, yn))
     what = "the map's gains" if len(robot) == 2 else what
-    cell = " ".join(f"{n}={b[n]:.4g}" for n in (xn, yn) if n not in PLANT_AXES)
+    cell = " ".join(f"{n}={b[n]:.4g}" for n in (xn, yn) if n not in robot)
     if robot:  # the robot is not a choice: its worst on the map, where the choice is shown
         worst = " ".join(f"{n}={b[n]:.4g}" for n in robot)
         cell = (f"{cell} at their worst robot " if cell else "at the worst robot ") + worst

@@ -61,6 +61,15 @@ fn to_json(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<String> {
     py.import("json")?.call_method1("dumps", (obj,))?.extract()
 }
 
+/// A UserWarning with `msg`, pointing at the caller's line.
+fn warn_user(py: Python<'_>, msg: String) -> PyResult<()> {
+    // The messages are the crate's own formatting of numbers: a NUL cannot occur, but would
+    // be a ValueError rather than a panic.
+    let msg = std::ffi::CString::new(msg)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+    PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)
+}
+
 /// A UserWarning for each pose whose direction of travel points back against its chords
 /// ([`crate::reference::backward_poses`]): the spline loops there, silently otherwise.
 fn warn_backward_poses(py: Python<'_>, flat: &[f64], cols: usize, reversed: bool) -> PyResult<()> {
@@ -79,8 +88,7 @@ fn warn_backward_poses(py: Python<'_>, flat: &[f64], cols: usize, reversed: bool
             if reversed { " (driving backwards: its travel is heading + pi)" } else { "" },
             ang.to_degrees(),
         );
-        let msg = std::ffi::CString::new(msg).expect("no NUL in the message");
-        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)?;
+        warn_user(py, msg)?;
     }
     Ok(())
 }
@@ -305,16 +313,14 @@ impl PyReference {
                 gap / median,
                 t[k] - t[0]
             );
-            let msg = std::ffi::CString::new(msg).expect("no NUL in the message");
-            PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)?;
+            warn_user(py, msg)?;
         }
         if r.ts > 1.0 && opts.ts.is_none() {
             let msg = format!(
                 "t: the sampling step is {} s; if t is in milliseconds, pass t / 1000",
                 r.ts
             );
-            let msg = std::ffi::CString::new(msg).expect("no NUL in the message");
-            PyErr::warn(py, &py.get_type::<PyUserWarning>(), &msg, 1)?;
+            warn_user(py, msg)?;
         }
         Ok(Self {
             inner: Arc::new(r),
