@@ -102,3 +102,27 @@ def test_a_map_whose_robot_cannot_drive_the_reference_says_so_first(tmp_path) ->
     ds.to_netcdf(tmp_path / "map.nc")
     assert best_cell_warnings(xr.load_dataset(tmp_path / "map.nc"))[0] == texts[0]
     assert best_cell_warnings(MapData.from_netcdf(tmp_path / "map.nc"))[0] == texts[0]
+
+
+def test_a_best_cell_that_converges_only_just_says_its_final_errors_are_the_tolerance() -> None:
+    """A path that ends at rest, tracked with one step of delay: every scenario ends with the
+    same few centimetres of error, whatever its initial one. With a tolerance just above it
+    the map converges everywhere, and the caution says how little room there is."""
+    robot = w.Robot(0.69, v_max=4.0, w_max=10.0, a_max=20.0)
+    ref = w.Reference.from_waypoints([[0, 0], [2, 1], [4, -1], [6, 0]], v_max=3.0, a_max=2.5,
+                                     ts=0.02)  # fmt: skip
+    gains, plant = [[5.47, 0.0, 0.0], [0.0, 5.0, 10.84]], w.Plant(delay_steps=1)
+    own = float(np.hypot(*w.simulate(ref, gains, [0, 0, 0], robot=robot, plant=plant)
+                         .final_error[0][:2]))  # fmt: skip
+    assert 0.01 < own < 0.05
+
+    def cautions(tol: float) -> list[str]:
+        ds = w.sweep(ref, np.array([5.47]), np.array([10.84]), samples=8, robot=robot,
+                     plant=plant, criteria=w.Criteria(position_tol=tol, window=0.5))  # fmt: skip
+        assert float(ds.converged_fraction.min()) == 1.0
+        return [t for t in best_cell_warnings(ds) if "only just" in t]
+
+    (text,) = cautions(1.1 * own)
+    assert "of position_tol" in text and "the loop's own error on this path" in text
+    assert f"the median is {own:.3g} m" in text
+    assert cautions(3.0 * own) == []

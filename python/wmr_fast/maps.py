@@ -588,6 +588,8 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
     - the reference needs more than the map's robot has (:func:`feasibility_caution`);
     - no scenario converged in any cell (the "best" cell is only the least bad);
     - no cell converged in every scenario;
+    - the best cell converges only just: its final errors near the tolerances, so that the
+      verdict is the tolerances' (:func:`_close_to_tolerance`);
     - the best cell lies on the grid's edge along either axis (the optimum may lie outside: a
       wider range is suggested, as the CLI's ``--k11``/``--k23`` or ``--axis NAME=...``);
     - on a map over the robot (:data:`PLANT_AXES`): that the star is the best choice at its
@@ -637,6 +639,8 @@ def best_cell_warnings(ds: xr.Dataset | MapData, best: dict[str, float] | None =
                 + _final_against_tolerance(ds, best, " (", ")")
             )
         )
+    if best.get("converged_fraction") == 1.0 and (text := _close_to_tolerance(ds, best)):
+        out.append(text)
     for name in names:
         axis = np.asarray(ds[name], dtype=float)
         if axis.size < 2 or name in PLANT_AXES:
@@ -707,6 +711,49 @@ def _final_against_tolerance(
     return (
         f"{before}the best cell's median final error is {pos:.3g} m and {head:.3g} rad against "
         f"position_tol {pos_tol:g} m and heading_tol {head_tol:g} rad{within}{after}"
+    )
+
+
+#: A converged cell whose final errors reach this share of a tolerance converges only just.
+CLOSE_TO_TOLERANCE = 0.8
+
+
+def _close_to_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -> str | None:
+    """Where the best cell converges only just: its final errors near the tolerances, so that
+    the map's verdict is the tolerance's. When the scenarios' final position errors hardly
+    differ (median within 80 % of the 95th percentile), the initial errors are forgotten and
+    what is left is the loop's own error on the path. None where there is room."""
+    criteria = map_attr(ds.attrs, "criteria")
+    if not isinstance(criteria, dict):
+        return None
+    pos_tol, head_tol = float(criteria["position_tol"]), float(criteria["heading_tol"])
+    pos_med, pos_p95 = best.get("final_error_median"), best.get("final_error_p95")
+    head = best.get("final_heading_error_median")
+    parts = []
+    if pos_p95 is not None and pos_p95 >= CLOSE_TO_TOLERANCE * pos_tol:
+        parts.append(
+            f"its 95th-percentile final position error is {pos_p95:.3g} m, "
+            f"{percent(pos_p95 / pos_tol)} of position_tol {pos_tol:g} m"
+        )
+    if head is not None and head >= CLOSE_TO_TOLERANCE * head_tol:
+        parts.append(
+            f"its median final heading error is {head:.3g} rad, "
+            f"{percent(head / head_tol)} of heading_tol {head_tol:g} rad"
+        )
+    if not parts:
+        return None
+    same = ""
+    if parts[0].startswith("its 95th") and pos_med is not None and pos_med >= 0.8 * pos_p95:
+        same = (
+            f"; the median is {pos_med:.3g} m: every scenario ends about there whatever its "
+            "initial error, so that is the loop's own error on this path (the delay, the "
+            "limits or the reference's own steps), and a tighter position_tol fails them all"
+        )
+    return (
+        "the best cell converges only just: "
+        + " and ".join(parts)
+        + same
+        + " (the verdict is the tolerances'; check them against what the robot must do)"
     )
 
 
