@@ -729,11 +729,18 @@ def _close_to_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -> str
     pos_tol, head_tol = float(criteria["position_tol"]), float(criteria["heading_tol"])
     pos_med, pos_p95 = best.get("final_error_median"), best.get("final_error_p95")
     head = best.get("final_heading_error_median")
-    parts = []
+    parts: list[str] = []
     if pos_p95 is not None and pos_p95 >= CLOSE_TO_TOLERANCE * pos_tol:
+        same = ""
+        if pos_med is not None and pos_med >= 0.8 * pos_p95:
+            same = (
+                f" (the median is {pos_med:.3g} m: every scenario ends about there whatever its "
+                "initial error: it is the loop's own error on this path, from the delay, the "
+                "limits or the reference itself, and a tighter position_tol fails them all)"
+            )
         parts.append(
             f"its 95th-percentile final position error is {pos_p95:.3g} m, "
-            f"{percent(pos_p95 / pos_tol)} of position_tol {pos_tol:g} m"
+            f"{percent(pos_p95 / pos_tol)} of position_tol {pos_tol:g} m{same}"
         )
     if head is not None and head >= CLOSE_TO_TOLERANCE * head_tol:
         parts.append(
@@ -742,18 +749,10 @@ def _close_to_tolerance(ds: xr.Dataset | MapData, best: dict[str, float]) -> str
         )
     if not parts:
         return None
-    same = ""
-    if parts[0].startswith("its 95th") and pos_med is not None and pos_med >= 0.8 * pos_p95:
-        same = (
-            f"; the median is {pos_med:.3g} m: every scenario ends about there whatever its "
-            "initial error, so that is the loop's own error on this path (the delay, the "
-            "limits or the reference's own steps), and a tighter position_tol fails them all"
-        )
     return (
         "the best cell converges only just: "
         + " and ".join(parts)
-        + same
-        + " (the verdict is the tolerances'; check them against what the robot must do)"
+        + "; the verdict is the tolerances': check them against what the robot must do"
     )
 
 
