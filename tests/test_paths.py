@@ -67,7 +67,12 @@ def test_noisy_50hz_log_gives_a_small_w_error() -> None:
 def test_epoch_stamps_start_at_zero_and_stay_uniform() -> None:
     t, x, y = fig8_log(noise=0.0, t0=1.7e9)
     r = w.Reference.from_samples(t, x, y)
-    assert r.t[0] == 0.0 and r.ts == pytest.approx(0.02, rel=1e-6)
+    # The stamps' mean step is 0.02 only to ~1e-10 s at 1.7e9 s; the step meant is 0.02.
+    assert r.t[0] == 0.0 and r.ts == 0.02
+    for ts in (0.01, 0.005, 0.033, 0.02):
+        for n in (999, 1000, 1234, 1500):
+            t = np.arange(n + 1) * ts + 1.7e9
+            assert w.Reference.from_samples(t, np.cos(t - 1.7e9), np.sin(t - 1.7e9)).ts == ts
     fig = w.Reference.figure_eight(ts=0.02)
     assert np.max(np.abs(r.w - fig.w)) < 2e-3
 

@@ -228,7 +228,7 @@ def test_a_wpilib_json_samples_as_wpilib_does(case: Case, tmp_path: Any) -> None
     ts = 0.0137  # not a divisor of the states' times: interpolation everywhere
     want = w.Reference.from_wpilib(TrajectoryUtil.fromPathweaverJson(str(path)), ts=ts)
     got = w.Reference.from_wpilib_json(path, ts=ts)
-    assert len(got) == len(want) and got.ts == want.ts
+    assert len(got) == len(want) and got.ts == want.ts == ts  # the step given, not a mean's
     for name in ("x", "y", "theta", "v", "w"):
         np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-12)
     assert got.origin is not None and got.origin["from"] == "wpilib_json"

@@ -12,7 +12,7 @@ impl Reference {
     pub(super) fn uniform_step(t: &[f64], min_len: usize) -> Result<f64> {
         check_times(t, min_len)?;
         let n = t.len() - 1;
-        let ts = (t[n] - t[0]) / n as f64;
+        let ts = decimal_step((t[n] - t[0]) / n as f64, t, n);
         match first_uneven_step(t, ts) {
             None => Ok(ts),
             Some(k) => Err(invalid(
@@ -100,7 +100,7 @@ impl Reference {
         let t0 = t[0];
         let tau: Vec<f64> = t.iter().map(|&s| s - t0).collect();
         let n = t.len() - 1;
-        let mean = tau[n] / n as f64;
+        let mean = decimal_step(tau[n] / n as f64, t, n);
         let uniform = first_uneven_step(t, mean).is_none();
         let th_unwrapped = theta.map(unwrap);
         let same_ts = opts.ts.is_none_or(|ts| (ts - mean).abs() <= 1e-9 * mean);
@@ -340,6 +340,18 @@ fn check_times(t: &[f64], min_len: usize) -> Result<()> {
 }
 
 /// The first step off the mean `ts` by more than `1e-6·ts` and the timestamps' own rounding.
+/// The mean step `ts`, or the shortest decimal (at most 12 digits) within the mean's own
+/// rounding error: `t_k = k·0.02` in binary has the mean step 0.019999999999999997, and the
+/// step that was meant, and that the user reads back, is 0.02.
+fn decimal_step(ts: f64, t: &[f64], n: usize) -> f64 {
+    let big = t.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let tol = 4.0 * f64::EPSILON * ts.max(big / n as f64);
+    (0..12)
+        .filter_map(|digits| format!("{ts:.digits$e}").parse::<f64>().ok())
+        .find(|c| (c - ts).abs() <= tol)
+        .unwrap_or(ts)
+}
+
 fn first_uneven_step(t: &[f64], ts: f64) -> Option<usize> {
     let big = t.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let tol = (1e-6 * ts).max(4.0 * f64::EPSILON * big);
@@ -474,6 +486,28 @@ pub fn unwrap(a: &[f64]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_decimal_step_reads_back_as_written() {
+        let steps = |ts: f64, t0: f64, n: usize| -> f64 {
+            let t: Vec<f64> = (0..=n).map(|k| t0 + k as f64 * ts).collect();
+            Reference::uniform_step(&t, 2).expect("uniform")
+        };
+        // The mean of 209 steps of 0.02 is 0.019999999999999997 in binary.
+        let t: Vec<f64> = (0..=209).map(|k| k as f64 * 0.02).collect();
+        assert_ne!((t[209] - t[0]) / 209.0, 0.02);
+        assert_eq!(steps(0.02, 0.0, 209), 0.02);
+        assert_eq!(steps(0.033, 0.0, 909), 0.033);
+        assert_eq!(steps(0.005, 12.5, 4000), 0.005);
+        // Epoch stamps: the mean is known only to ~1e-7 s there; it rounds to the decimal.
+        assert_eq!(steps(0.02, 1.7e9, 500), 0.02);
+        // A step that is no short decimal keeps its mean.
+        let third = steps(1.0 / 3.0, 0.0, 30);
+        assert!(
+            (third - 1.0 / 3.0).abs() < 1e-15 && third != 0.333333333333,
+            "{third}"
+        );
+    }
 
     #[test]
     fn largest_gap_names_a_dropped_stretch_only() {
