@@ -741,3 +741,42 @@ def test_fuzz_options(name, x, y, z) -> None:
     check_call(lambda: w.Law(name, zeta=x, g=y))
     check_call(lambda: w.Criteria(position_tol=x, heading_tol=y, window=x, divergence_bound=y))
     check_call(lambda: w.Noise(pose_std=z, slip_std=x, lag_tau=y))
+
+
+@pytest.mark.parametrize(
+    ("call", "shown", "bad", "meant"),
+    [
+        (lambda: w.simulate(REF, K, P, robo=None), "simulate", "robo", "robot"),
+        (lambda: w.sweep(REF, [1.0], [1.0], sample=8), "sweep", "sample", "samples"),
+        (lambda: w.run_sweep(REF, [1.0], [1.0], sample=8), "run_sweep", "sample", "samples"),
+        (lambda: w.tune(REF, budjet=10), "tune", "budjet", "budget"),
+        (lambda: w.Plant(delay=1), "Plant", "delay", "delay_steps"),
+        (lambda: w.PlantSpread(delay=(0, 1)), "PlantSpread", "delay", "delay_steps"),
+        (lambda: w.Noise(pose=0.01), "Noise", "pose", "pose_std"),
+        (lambda: w.Criteria(pos_tol=0.1), "Criteria", "pos_tol", "position_tol"),
+        (lambda: w.Law("ramsete", zet=0.5), "Law", "zet", "zeta"),
+        (lambda: w.Law.ramsete(B=2), "Law.ramsete", "B", "b"),
+        (lambda: w.sampled_spectral_radius(REF, K, delay=1), "sampled_spectral_radius", "delay",
+         "delay_steps"),
+        (lambda: w.feasibility(REF, robt=None), "feasibility", "robt", "robot"),
+    ],
+)  # fmt: skip
+def test_a_misspelt_keyword_names_the_one_meant(
+    call: Callable[[], Any], shown: str, bad: str, meant: str
+) -> None:
+    with pytest.raises(TypeError) as info:
+        call()
+    want = f"{shown}() got an unexpected keyword argument {bad!r} (did you mean {meant}?)"
+    assert str(info.value) == want
+
+
+def test_keywords_that_are_right_or_far_off_keep_python_s_own_error() -> None:
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'qqq'$"):
+        w.simulate(REF, K, P, qqq=1)
+    with pytest.raises(TypeError, match="positional"):
+        w.Plant(1, 2, 3, 4)  # type: ignore[call-arg]
+    # A TypeError from the body (not the call's binding) is left as it is.
+    with pytest.raises(TypeError, match="robot: expected a wmr_fast.Robot"):
+        w.simulate(REF, K, P, robot="small")  # type: ignore[arg-type]
+    plant = w.Plant(delay_steps=1)
+    assert pickle.loads(pickle.dumps(plant)).delay_steps == 1

@@ -153,10 +153,14 @@ def test_warnings_point_at_the_caller() -> None:
         lambda: w.simulate(REF, K, [1.1, 0.8, 0.0], robot=w.Robot(wheel_base=160.0)),
         lambda: w.simulate(REF, K, [1.1, 0.8, 90.0]),
         lambda: w.simulate(w.Reference.line(heading=45.0, duration=1.0), K, [0.0, 0.0, 0.0]),
+        # Through the sweep's two wrappers, and the other kinds of warning.
+        lambda: w.sweep(REF, [1.0], [1.0], samples=2, plant=w.Plant(delay_steps=40)),
+        lambda: w.run_sweep(REF, [1.0], [1.0], samples=2, robot=w.Robot(0.16, v_max=0.01)),
+        lambda: w.simulate(REF, [[2.0, 0, 0], [0, -5.0, 5.0]], [1.1, 0.8, 0.0]),
     ):
-        with pytest.warns(w.UnitWarning) as rec:
+        with pytest.warns(Warning) as rec:
             call()
-        assert rec[0].filename == __file__, rec[0].filename
+        assert rec[0].filename == __file__, (rec[0].filename, rec[0].message)
 
 
 def test_a_calibration_scale_given_as_a_percentage_or_an_error() -> None:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ._core import InputError, Reference
 from ._format import did_you_mean
+from ._warn import warn
 
 #: Default half-width [s] of the local cubic regression of a CSV log (see ``from_csv``).
 CSV_SMOOTH = 0.2
@@ -197,14 +198,13 @@ def from_csv(
             lambda g: f"{t}: {g[1]} after line {lines[int(g[2])]} of {name!r} ",
             str(m.message),
         )
-        warnings.warn(text, m.category, stacklevel=2)
+        warn(text, m.category)
     if not given_ts and step > 1.0:
-        warnings.warn(
+        warn(
             f"{t}: the log's step is {step:g} s in time_unit={time_unit!r}; if its stamps are in "
             "milliseconds (or us, ns), say so: time_unit='ms' (in a TOML [reference] table, "
             'time_unit = "ms")',
             UserWarning,
-            stacklevel=2,
         )
     origin = {
         "from": "csv",

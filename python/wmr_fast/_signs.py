@@ -10,12 +10,12 @@ laws (``k22 = g v_r``) change sign with ``v_r`` themselves.
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import numpy as np
 
 from ._units import per_reference
+from ._warn import warn
 
 __all__ = ["GainSignWarning", "directed", "driving_sign", "warn_if_wrong_sign"]
 
@@ -67,10 +67,10 @@ def _values(k: list[float]) -> str:
     return f"k22 = {lo:g}" if lo == hi else f"k22 = {lo:g} to {hi:g}"
 
 
-def warn_if_wrong_sign(reference: Any, k22: Any, law: Any, stacklevel: int = 2) -> None:
+def warn_if_wrong_sign(reference: Any, k22: Any, law: Any) -> None:
     """Warn (:class:`GainSignWarning`) when the linear law's ``k22`` (any values: one per
     rollout, or a map's) has the sign that destabilises the lateral loop on the reference
-    (see the module's documentation). ``stacklevel`` counts from the caller."""
+    (see the module's documentation)."""
     if getattr(law, "name", law) != "linear":
         return
     a = np.asarray(k22, dtype=float).ravel()
@@ -103,4 +103,4 @@ def warn_if_wrong_sign(reference: Any, k22: Any, law: Any, stacklevel: int = 2) 
         )
     else:
         return
-    warnings.warn(text, GainSignWarning, stacklevel=stacklevel + 1)
+    warn(text, GainSignWarning)

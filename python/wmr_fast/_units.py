@@ -5,11 +5,12 @@ an error. The model's units are SI throughout: m, s, rad, m/s, rad/s, m/s^2."""
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+from ._warn import warn
 
 __all__ = ["UnitWarning", "check_delay", "check_scales", "check_units", "LIMITS"]
 
@@ -65,37 +66,33 @@ def per_reference(
     return value
 
 
-def _warn(message: str, stacklevel: int) -> None:
-    warnings.warn(message, UnitWarning, stacklevel=stacklevel + 1)
+def _warn(message: str) -> None:
+    warn(message, UnitWarning)
 
 
-def _reference(ref: Any, stacklevel: int) -> None:
-    # Three frames deeper than a direct check: the lambda, per_reference and this one.
-    per_reference(_CHECKED, ref, lambda: _check_reference(ref, stacklevel + 3))
+def _reference(ref: Any) -> None:
+    per_reference(_CHECKED, ref, lambda: _check_reference(ref))
 
 
-def _check_reference(ref: Any, stacklevel: int) -> None:
+def _check_reference(ref: Any) -> None:
     if ref.ts > LIMITS["ts"]:
         _warn(
             f"reference: Ts = {ref.ts:g} s is over 1 s; Ts is in seconds (milliseconds?)",
-            stacklevel,
         )
     pos = max(float(np.abs(ref.x).max()), float(np.abs(ref.y).max()))
     if pos > LIMITS["position"]:
         _warn(
             f"reference: positions reach {pos:g} m from the origin; positions are in metres "
             "(millimetres?)",
-            stacklevel,
         )
     v = float(np.abs(ref.v).max())
     if v > LIMITS["speed"]:
-        _warn(f"reference: speed v_r reaches {v:g} m/s; speeds are in m/s (rpm, mm/s?)", stacklevel)
+        _warn(f"reference: speed v_r reaches {v:g} m/s; speeds are in m/s (rpm, mm/s?)")
     params = dict(ref.params)
     if abs(params.get("heading", 0.0)) > LIMITS["angle"]:
         _warn(
             f"reference: heading = {params['heading']:g} rad is beyond 2 pi; angles are in "
             "radians (degrees?)",
-            stacklevel,
         )
     # A waypoint's heading enters the spline as cos/sin: degrees give another path, silently.
     origin = ref.origin or {}
@@ -106,29 +103,26 @@ def _check_reference(ref: Any, stacklevel: int) -> None:
             _warn(
                 f"reference: waypoint {i}'s heading {rows[i][2]:g} rad is beyond 2 pi; angles "
                 "are in radians (degrees?)",
-                stacklevel,
             )
     th = float(np.abs(ref.theta).max())
     if th > LIMITS["angle"]:
         _warn(
             f"reference: heading theta_r reaches {th:g} rad, beyond 2 pi; angles are in radians "
             "(degrees? an unwrapped heading over several turns is fine)",
-            stacklevel,
         )
 
 
-def check_delay(steps: int, ts: float, stacklevel: int = 2) -> None:
+def check_delay(steps: int, ts: float) -> None:
     """Warn (:class:`UnitWarning`) when ``steps`` of delay at ``ts`` last over
     ``LIMITS["delay"]``: a latency in milliseconds given as the number of steps."""
     if steps * ts > LIMITS["delay"]:
         _warn(
             f"plant: delay_steps = {steps} is {steps * ts:.3g} s at Ts = {ts:g} s; the delay "
             "counts control steps, round(latency / Ts) (milliseconds?)",
-            stacklevel + 1,
         )
 
 
-def check_scales(table: Any, stacklevel: int = 2) -> None:
+def check_scales(table: Any) -> None:
     """Warn (:class:`UnitWarning`) when a plant's calibration scale (the columns
     ``wheel_base_scale, wheel_scale_right, wheel_scale_left`` of its ``(P, 4)`` table) lies
     beyond ``LIMITS["scale"]`` or under its inverse: a percentage (97 for 0.97) or an error
@@ -142,23 +136,20 @@ def check_scales(table: Any, stacklevel: int = 2) -> None:
                 f"plant: {name} = {worst:g} is {'over ' if worst > top else 'under 1/'}{top:g}; "
                 "a scale is the real value over the controller's, 1 when calibrated "
                 "(a percentage? 97 % is 0.97; an error? 3 % too large is 1.03)",
-                stacklevel + 1,
             )
             return
 
 
-def _criteria(opts: Any, reference: Any, stacklevel: int) -> None:
+def _criteria(opts: Any, reference: Any) -> None:
     if opts["heading_tol"] > math.pi:
         _warn(
             f"criteria: heading_tol = {opts['heading_tol']:g} rad is over pi, so every heading "
             "passes; angles are in radians (degrees?)",
-            stacklevel,
         )
     if opts["position_tol"] > LIMITS["position_tol"]:
         _warn(
             f"criteria: position_tol = {opts['position_tol']:g} m is over 1 m; lengths are in "
             "metres (millimetres?)",
-            stacklevel,
         )
     if reference is not None:
         run = reference.steps * reference.ts
@@ -170,67 +161,57 @@ def _criteria(opts: Any, reference: Any, stacklevel: int) -> None:
                 f"criteria: window = {window:g} s is not shorter than the run ({run:.3g} s), "
                 "so a rollout converges only if it starts within the tolerances; the window "
                 "is in seconds (milliseconds?)",
-                stacklevel,
             )
 
 
-def _robot(robot: Any, stacklevel: int) -> None:
+def _robot(robot: Any) -> None:
     if robot.wheel_base > LIMITS["wheel_base"]:
         _warn(
             f"robot: wheel_base = {robot.wheel_base:g} m is over 5 m; lengths are in metres "
             "(millimetres?)",
-            stacklevel,
         )
     if math.isfinite(robot.v_max) and robot.v_max > LIMITS["speed"]:
         _warn(
             f"robot: v_max = {robot.v_max:g} m/s is over 20 m/s; speeds are in m/s (rpm, mm/s?)",
-            stacklevel,
         )
     if robot.v_max < LIMITS["slow_speed"]:
         _warn(
             f"robot: v_max = {robot.v_max:g} m/s is under 1 cm/s; speeds are in m/s "
             "(Robot.from_wheels takes wheel_speed_max as the wheels' angular speed in rad/s, "
             "not their ground speed in m/s)",
-            stacklevel,
         )
     if math.isfinite(robot.w_max) and robot.w_max > LIMITS["turn_rate"]:
         _warn(
             f"robot: w_max = {robot.w_max:g} rad/s is over 100 rad/s; turn rates are in rad/s "
             "(rpm, deg/s?)",
-            stacklevel,
         )
     if math.isfinite(robot.a_max) and robot.a_max > LIMITS["acceleration"]:
         _warn(
             f"robot: a_max = {robot.a_max:g} m/s^2 is over 100 m/s^2; accelerations are in "
             "m/s^2 (mm/s^2?)",
-            stacklevel,
         )
 
 
-def _noise(opts: Any, stacklevel: int) -> None:
+def _noise(opts: Any) -> None:
     sx, sy, sth = opts["pose_std"]
     if max(sx, sy) > LIMITS["position_noise"]:
         _warn(
             f"noise: pose_std position {max(sx, sy):g} m is over 1 m; lengths are in metres "
             "(millimetres?)",
-            stacklevel,
         )
     if sth > LIMITS["heading_noise"]:
         _warn(
             f"noise: pose_std heading {sth:g} rad is over 1 rad; angles are in radians (degrees?)",
-            stacklevel,
         )
     if opts["slip_std"] > LIMITS["slip"]:
         _warn(
             f"noise: slip_std = {opts['slip_std']:g} is over 1; slip is a fraction of the wheel "
             "speed (a percentage?)",
-            stacklevel,
         )
     if opts["lag_tau"] > LIMITS["lag"]:
         _warn(
             f"noise: lag_tau = {opts['lag_tau']:g} s is over 1 s; time constants are in seconds "
             "(milliseconds?)",
-            stacklevel,
         )
 
 
@@ -242,24 +223,23 @@ def check_units(
     spread: Any = None,
     noise: Any = None,
     criteria: Any = None,
-    stacklevel: int = 2,
 ) -> None:
     """Warn (:class:`UnitWarning`) about inputs that look like the wrong unit; see :data:`LIMITS`.
 
     ``poses`` is ``(B, 3)`` (x, y, theta), ``spread`` the sweep's initial-error half-widths
     (along, across, heading), ``noise`` the converted options' ``pose_std``, ``slip_std`` and
     ``lag_tau``, ``criteria`` its ``position_tol``, ``heading_tol`` and ``window`` (checked
-    against the run's length when a ``reference`` is given). ``stacklevel`` counts from the
-    caller of ``check_units``.
+    against the run's length when a ``reference`` is given). Each warning points at the
+    user's line (:func:`wmr_fast._warn.warn`).
     """
     if noise is not None:
-        _noise(noise, stacklevel + 2)
+        _noise(noise)
     if criteria is not None:
-        _criteria(criteria, reference, stacklevel + 2)
+        _criteria(criteria, reference)
     if reference is not None:
-        _reference(reference, stacklevel + 2)
+        _reference(reference)
     if robot is not None:
-        _robot(robot, stacklevel + 2)
+        _robot(robot)
     if poses is not None:
         th = np.asarray(poses)[:, 2]
         if th.size <= 16:  # a few poses: Python's max (a NumPy reduction costs ~1 us)
@@ -271,11 +251,9 @@ def check_units(
             _warn(
                 f"initial_poses: heading {worst:g} rad is beyond 2 pi; angles are in radians "
                 "(degrees?)",
-                stacklevel + 1,
             )
     if spread is not None and spread[2] > LIMITS["angle"]:
         _warn(
             f"init_spread: heading half-width {spread[2]:g} rad is beyond 2 pi; angles are in "
             "radians (degrees?)",
-            stacklevel + 1,
         )

@@ -20,6 +20,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads
+from ._keywords import suggest_keywords
 from .config import Law
 from .simulate import _check_reference
 
@@ -73,6 +74,7 @@ def _law(law: str | Law) -> dict[str, Any]:
     return Law.coerce(law).core_kwargs()
 
 
+@suggest_keywords
 def linearize(v_r: Any, w_r: Any) -> tuple[F64, F64]:
     """``A`` and ``B`` of the linearised error model (``docs/MODEL.md``, paper eq. 10).
 
@@ -93,12 +95,14 @@ def linearize(v_r: Any, w_r: Any) -> tuple[F64, F64]:
     return a.reshape(*shape, 3, 3), b.reshape(*shape, 3, 2)
 
 
+@suggest_keywords
 def controllability_matrix(v_r: Any, w_r: Any) -> F64:
     """``[B, AB, A^2 B]`` (paper eq. 11) as ``(..., 3, 6)`` float64."""
     v, w, shape = _speeds(v_r, w_r)
     return _core.controllability_matrix(v, w).reshape(*shape, 3, 6)
 
 
+@suggest_keywords
 def controllability_rank(v_r: Any, w_r: Any, *, tol: float = RANK_TOL) -> npt.NDArray[np.int64]:
     """Rank of :func:`controllability_matrix` by SVD, as ``(...)`` int64.
 
@@ -116,6 +120,7 @@ def controllability_rank(v_r: Any, w_r: Any, *, tol: float = RANK_TOL) -> npt.ND
     return _core.controllability_rank(v, w, tol=float(tol)).reshape(shape)
 
 
+@suggest_keywords
 def closed_loop_matrix(gains: Any, v_r: Any, w_r: Any) -> F64:
     """``A_cl = A + B K`` as ``(..., 3, 3)`` float64.
 
@@ -167,6 +172,7 @@ class FrozenPoles:
     worst_time: float
 
 
+@suggest_keywords
 def frozen_poles(
     gains: Any, reference: _core.Reference, *, law: str | Law = "linear"
 ) -> FrozenPoles:
@@ -215,6 +221,7 @@ class PaperCriterion:
     frozen_ok: npt.NDArray[np.bool_]
 
 
+@suggest_keywords
 def paper_criterion(
     gains: Any, reference: _core.Reference, *, law: str | Law = "linear"
 ) -> PaperCriterion:
@@ -263,6 +270,7 @@ def law_gains(reference: _core.Reference, *, law: str | Law = "linear", gains: A
     return _core.law_gains(ref, k, **_law(law))
 
 
+@suggest_keywords
 def step_jacobians(
     gains: Any, reference: _core.Reference, *, law: str | Law = "linear", delay_steps: int = 0
 ) -> F64:
@@ -287,6 +295,7 @@ def step_jacobians(
     return _core.step_jacobians(ref, _gain_row(gains), delay_steps=d, **_law(law))
 
 
+@suggest_keywords
 def sampled_spectral_radius(
     gains: Any, reference: _core.Reference, *, law: str | Law = "linear", delay_steps: int = 0
 ) -> float:
@@ -305,6 +314,7 @@ def sampled_spectral_radius(
     return float(_core.sampled_spectral_radius(ref, _gain_row(gains), delay_steps=d, **_law(law)))
 
 
+@suggest_keywords
 def floquet_multipliers(
     gains: Any, reference: _core.Reference, *, law: str | Law = "linear", steps: int = FLOQUET_STEPS
 ) -> C128:
@@ -339,6 +349,7 @@ def floquet_multipliers(
     return _core.floquet_multipliers(ref, _gain_row(gains), steps=int(steps), **_law(law))
 
 
+@suggest_keywords
 def linear_map(
     reference: _core.Reference,
     gains: Any,

@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ._format import did_you_mean
+from ._keywords import suggest_keywords
 
 __all__ = ["BOOK_LAWS", "LAW_PARAMETERS", "LTV_Q", "LTV_R", "Criteria", "Law", "Noise"]
 
@@ -44,6 +45,7 @@ def _nonneg(name: str, x: float) -> float:
     return x
 
 
+@suggest_keywords
 @dataclass(frozen=True)
 class Law:
     """A named control law (``docs/MODEL.md``, "The control laws").
@@ -101,12 +103,14 @@ class Law:
                 raise ValueError(f"zeta: must be in (0, 1), got {self.zeta}")
 
     @classmethod
+    @suggest_keywords
     def ramsete(cls, b: float = 2.0, zeta: float = 0.7) -> Law:
         """WPILib's ``RamseteController``: ``k = 2 zeta sqrt(w_r^2 + b v_r^2)``,
         ``v = v_r cos e3 + k e1``, ``w = w_r + k e3 + b v_r sinc(e3) e2`` (defaults WPILib's)."""
         return cls("ramsete", zeta=zeta, b=b)
 
     @classmethod
+    @suggest_keywords
     def ltv(cls, q: tuple[float, float, float] = LTV_Q, r: tuple[float, float] = LTV_R) -> Law:
         """WPILib's ``LTVUnicycleController`` with its gains exact at every sample: the discrete
         LQR of the unicycle linearised at ``v_r`` (``dt = Ts``, Bryson's ``q``, ``r``);
@@ -114,6 +118,7 @@ class Law:
         return cls("ltv", q=q, r=r)
 
     @classmethod
+    @suggest_keywords
     def lqr(cls, q: tuple[float, float, float] = LTV_Q, r: tuple[float, float] = LTV_R) -> Law:
         """The time-varying LQR of the sampled loop linearised along the reference (cost
         ``sum e'Qe + u_B'R u_B``, Bryson's ``q``, ``r``, terminal weight the last sample's
@@ -205,6 +210,7 @@ def _tolerances(name: str, x: object, n: int, *, allow_inf: bool) -> Any:
     return tuple(out)
 
 
+@suggest_keywords
 @dataclass(frozen=True)
 class Criteria:
     """What counts as converged and as diverged.
@@ -237,6 +243,7 @@ class Criteria:
         object.__setattr__(self, "window", _nonneg("window", self.window))
 
 
+@suggest_keywords
 @dataclass(frozen=True)
 class Noise:
     """Disturbances of a rollout, all off by default. Random ones are drawn per step from a

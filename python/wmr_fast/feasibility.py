@@ -16,11 +16,12 @@ ratios themselves, :attr:`Feasibility.feasible` and :attr:`Feasibility.exceeded`
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
 from . import _core
+from ._keywords import suggest_keywords
+from ._warn import warn
 
 __all__ = [
     "INFEASIBLE",
@@ -130,6 +131,7 @@ def _waypoint_step(reference: _core.Reference, peak: Peak) -> str | None:
     return None
 
 
+@suggest_keywords
 def feasibility(reference: _core.Reference, robot: _core.Robot | None) -> Feasibility:
     """Per limit, the peak ratio of what ``reference`` needs to what ``robot`` has.
 
@@ -175,12 +177,10 @@ def infeasibility(reference: _core.Reference, robot: _core.Robot | None) -> str 
     return None
 
 
-def warn_if_infeasible(
-    reference: _core.Reference, robot: _core.Robot | None, stacklevel: int = 3
-) -> str | None:
+def warn_if_infeasible(reference: _core.Reference, robot: _core.Robot | None) -> str | None:
     """A :class:`FeasibilityWarning` (one line) when some ratio exceeds ``1 + WARN_TOLERANCE``;
     returns its text (None when there is none)."""
     text = infeasibility(reference, robot)
     if text is not None:
-        warnings.warn(text, FeasibilityWarning, stacklevel=stacklevel)
+        warn(text, FeasibilityWarning)
     return text

@@ -15,6 +15,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._arrays import F64
+from ._keywords import suggest_keywords
 
 __all__ = ["Plant", "PlantSpread", "plant_table", "delay_limit"]
 
@@ -128,6 +129,7 @@ def _scales(name: str, x: Any, width: int) -> Any:
     return a
 
 
+@suggest_keywords
 @dataclass(frozen=True, eq=False)
 class Plant:
     """The robot as it really is, against the controller's model (all ideal by default;
@@ -223,6 +225,7 @@ def _pair(name: str, x: Any, value: Any) -> tuple[Any, Any]:
     return lo, hi
 
 
+@suggest_keywords
 @dataclass(frozen=True)
 class PlantSpread:
     """A population of robots for a map: each scenario draws its own :class:`Plant` from
@@ -274,8 +277,8 @@ def delay_limit(table: F64, reference: _core.Reference) -> None:
         )
     from ._units import check_delay, check_scales
 
-    check_delay(d, reference.ts, stacklevel=4)
-    check_scales(table, stacklevel=4)
+    check_delay(d, reference.ts)
+    check_scales(table)
 
 
 def plant_table(plant: object, reference: _core.Reference, batch: int) -> F64 | None:

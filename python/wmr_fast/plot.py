@@ -9,6 +9,7 @@ import numpy as np
 
 from ._arrays import F64
 from ._format import percent
+from ._keywords import suggest_keywords
 from .config import BOOK_LAWS
 from .maps import map_attr
 
@@ -230,6 +231,7 @@ def scenario_text(attrs: Any) -> str:
     return ", ".join(scen)
 
 
+@suggest_keywords
 def plot_map(
     ds: xr.Dataset | MapData,
     path: str | os.PathLike[str],

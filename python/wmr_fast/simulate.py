@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
+from ._keywords import suggest_keywords
 from ._signs import warn_if_wrong_sign
 from ._units import check_units
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
@@ -145,6 +146,7 @@ def _u64(name: str, x: Any) -> int:
     return int(x)
 
 
+@suggest_keywords
 def simulate(
     reference: _core.Reference,
     gains: Any,
@@ -211,11 +213,9 @@ def simulate(
         raise TypeError(f"record: expected a bool, got {type(record).__name__}")
     k, p = normalize_batch(gains, initial_poses)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
-    check_units(
-        reference=ref, robot=opts["robot"], poses=p, noise=opts, criteria=opts, stacklevel=2
-    )
+    check_units(reference=ref, robot=opts["robot"], poses=p, noise=opts, criteria=opts)
     warn_if_infeasible(ref, opts["robot"])
-    warn_if_wrong_sign(ref, k[:, 4], law, stacklevel=2)  # k22 of each (B, 6) row
+    warn_if_wrong_sign(ref, k[:, 4], law)  # k22 of each (B, 6) row
     table = plant_table(plant, ref, max(k.shape[0], p.shape[0]))
     out = _core.simulate(
         ref,

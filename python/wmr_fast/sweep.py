@@ -29,6 +29,7 @@ import numpy as np
 from . import _core
 from ._arrays import F64, as_f64, check_threads, memory_limit
 from ._format import did_you_mean
+from ._keywords import suggest_keywords
 from ._signs import directed, warn_if_wrong_sign
 from ._units import check_units
 from .checkpoint import Checkpoint
@@ -460,6 +461,7 @@ def _progress(
         yield lambda n=1: bar.advance(task, n)
 
 
+@suggest_keywords
 def run_sweep(
     reference: _core.Reference,
     k11: Any = None,
@@ -588,12 +590,10 @@ def run_sweep(
     spread = _spread(init_spread)
     threads = check_threads(threads)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
-    check_units(
-        reference=reference, robot=robot, spread=spread, noise=opts, criteria=opts, stacklevel=2
-    )
+    check_units(reference=reference, robot=robot, spread=spread, noise=opts, criteria=opts)
     infeasible = warn_if_infeasible(reference, opts["robot"])
     k22 = g11 if names[0] == "k22" else g23 if names[1] == "k22" else base[1, 1]
-    warn_if_wrong_sign(reference, k22, law, stacklevel=2)
+    warn_if_wrong_sign(reference, k22, law)
     n_cells = g11.size * g23.size
     steps = reference.steps
     if tile_cells is None:
@@ -782,7 +782,7 @@ def _labelled(run: Callable[_P, MapData]) -> Callable[_P, xr.Dataset]:
 
 
 #: :func:`run_sweep`, returning the labelled :class:`xarray.Dataset`.
-sweep = _labelled(run_sweep)
+sweep = suggest_keywords(_labelled(run_sweep))
 
 
 def _run_dask(

@@ -23,6 +23,7 @@ import numpy as np
 from . import _core
 from ._arrays import F64, as_f64, check_threads
 from ._format import did_you_mean, percent
+from ._keywords import suggest_keywords
 from .checkpoint import atomic_write_bytes
 from .compare import Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
@@ -444,6 +445,7 @@ def _cma_seed(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, 0x7475_6E65]))
 
 
+@suggest_keywords
 def tune(
     reference: _core.Reference,
     *,
