@@ -1,6 +1,6 @@
 """The pictures say what they show: the best cell marked on the map, a subtitle with the
 reference, robot, fixed gains, law and scenarios, readable colour-bar ticks, the paper's rule
-explained; rollout start dots in their lines' colours."""
+explained; rollout start dots in their lines' colours, and the window that decides convergence."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from matplotlib.colors import to_rgba
 
 import wmr_fast as w
@@ -109,6 +110,22 @@ def test_rollout_start_dots_match_their_lines() -> None:
         assert to_rgba(dot.get_color()) == to_rgba(line.get_color())
         assert (float(dot.get_xdata()[0]), float(dot.get_ydata()[0])) == (p[0], p[1])
     assert len({to_rgba(ln.get_color()) for ln in lines}) == 3
+
+
+def test_the_error_panel_shades_the_window_that_decides_convergence() -> None:
+    r = w.simulate(REF, [[2.0, 0, 0], [0, 5.0, 5.0]], [1.1, 0.8, 0.0], record=True)
+    assert r.poses is not None and r.inputs is not None
+    criteria = w.Criteria(position_tol=0.05, heading_tol=0.1, window=0.5)
+    ax = rollout_figure(REF, r.poses, r.inputs, None, criteria=criteria).axes[1]
+    (span,) = ax.patches
+    x = span.get_x()  # an axvspan is a Rectangle over the window's times
+    assert (x, x + span.get_width()) == pytest.approx((REF.t[-1] - 0.5, REF.t[-1]))
+    label = span.get_label()
+    assert "last 0.5 s" in label and "0.05 m" in label and "0.1 rad" in label
+    # The whole run when the window is longer; nothing without criteria.
+    ax = rollout_figure(REF, r.poses, r.inputs, None, criteria=w.Criteria(window=1e3)).axes[1]
+    assert ax.patches[0].get_x() == REF.t[0]
+    assert not rollout_figure(REF, r.poses, r.inputs, None).axes[1].patches
 
 
 def _limit_lines(fig: Any) -> list[tuple[float, str, Any, Any]]:

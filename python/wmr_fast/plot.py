@@ -16,6 +16,7 @@ from .maps import map_attr
 if TYPE_CHECKING:
     import xarray as xr
 
+    from .config import Criteria
     from .maps import MapData
     from .tune import TuneResult
 
@@ -517,14 +518,17 @@ def plot_rollout(
     *,
     labels: list[str] | None = None,
     wheel_base_scale: float = 1.0,
+    criteria: Criteria | None = None,
 ) -> None:
     """Reference and robot paths, the errors over time, and the wheels' ground speeds against
     the limits, for one or a few recorded rollouts (``poses (B, N+1, 3)``, ``inputs (B, N, 2)``).
     ``wheel_base_scale`` is the first rollout's real wheel base over the robot's (a
-    :class:`~wmr_fast.Plant`'s ``s_B``), so that its wheels' speeds are the ones driven."""
+    :class:`~wmr_fast.Plant`'s ``s_B``), so that its wheels' speeds are the ones driven. With
+    ``criteria`` the error panel shades the last window, where "converged" is decided."""
     fig = rollout_figure(
-        reference, poses, inputs, robot, labels=labels, wheel_base_scale=wheel_base_scale
-    )
+        reference, poses, inputs, robot, labels=labels, wheel_base_scale=wheel_base_scale,
+        criteria=criteria,
+    )  # fmt: skip
     fig.savefig(path, dpi=110)
 
 
@@ -536,6 +540,7 @@ def rollout_figure(
     *,
     labels: list[str] | None = None,
     wheel_base_scale: float = 1.0,
+    criteria: Criteria | None = None,
 ) -> Any:
     """The :class:`matplotlib.figure.Figure` that :func:`plot_rollout` saves."""
     from ._core import Robot
@@ -558,9 +563,16 @@ def rollout_figure(
     e = tracking_errors(reference, poses)
     for i, (label, unit) in enumerate((("e1", "m"), ("e2", "m"), ("e3", "rad"))):
         ax[0, 1].plot(t, e[0, :, i], label=f"{label} [{unit}]")
+    if criteria is not None:
+        start = max(float(t[0]), float(t[-1]) - criteria.window)
+        ax[0, 1].axvspan(
+            start, float(t[-1]), color="0.85", zorder=0,
+            label=f"last {_g(float(t[-1]) - start)} s: converged if |(e1, e2)| ≤ "
+            f"{_g(criteria.position_tol)} m\nand |e3| ≤ {_g(criteria.heading_tol)} rad throughout",
+        )  # fmt: skip
     ax[0, 1].set_xlabel("t [s]")
     ax[0, 1].set_title("tracking error in the robot's frame (first rollout)")
-    ax[0, 1].legend()
+    ax[0, 1].legend(fontsize=8)
     # The ground speeds the wheels drove (after the lag, the slip and a plant's scales), on the
     # real wheel base: the limits act on the commands, so slip may carry a wheel past them.
     L = (robot.wheel_base if robot is not None else Robot().wheel_base) * wheel_base_scale

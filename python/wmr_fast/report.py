@@ -290,6 +290,7 @@ def build_report(folder: str | os.PathLike[str]) -> str:
         inputs["reference"], r.poses[worst], r.inputs[worst], inputs["robot"],
         labels=[f"scenario {s} (ISE {_num(r.ise[s], 3)})" for s in worst],
         wheel_base_scale=1.0 if table is None else float(plant_of(int(worst[0]))[1]),
+        criteria=inputs["criteria"],
     )  # fmt: skip
     rollout_png = _png(fig)
     scen_rows = [

@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
             f"saturated={percent(r.saturated_fraction[b], 1)}"
         )
     if opts["out"]:
-        _write_rollouts(opts["out"], ref, robot, r, plant)
+        _write_rollouts(opts["out"], ref, robot, r, plant, criteria_from(opts))
     return 0
 
 
@@ -127,7 +127,9 @@ def _default_wheel_base() -> float:
     return float(Robot().wheel_base)
 
 
-def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any, plant: Any = None) -> None:
+def _write_rollouts(
+    folder: str, ref: Any, robot: Any, r: Any, plant: Any = None, criteria: Any = None
+) -> None:
     import os
     from pathlib import Path
 
@@ -179,8 +181,9 @@ def _write_rollouts(folder: str, ref: Any, robot: Any, r: Any, plant: Any = None
         atomic_write_bytes(out / "rollout.csv", buf.getvalue().encode())
         scale = 1.0 if plant is None else float(plant.table[0, 1])
         plot_rollout(
-            ref, r.poses, r.inputs, robot, out / ".rollout.tmp.png", wheel_base_scale=scale
-        )
+            ref, r.poses, r.inputs, robot, out / ".rollout.tmp.png", wheel_base_scale=scale,
+            criteria=criteria,
+        )  # fmt: skip
         os.replace(out / ".rollout.tmp.png", out / "rollout.png")
     except OSError as exc:
         raise UsageError(f"out: cannot write to {folder!r}: {exc.strerror or exc}") from None
