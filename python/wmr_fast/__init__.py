@@ -26,6 +26,7 @@ from .analysis import (
 from .config import Criteria, Law, Noise
 from .feasibility import Feasibility, FeasibilityWarning, Peak, feasibility
 from .maps import MapData
+from .margins import margins  # the function; the module stays importable as wmr_fast.margins
 from .plant import Plant, PlantSpread
 from .simulate import SimulationResult, release_record_memory, simulate
 from .sweep import run_sweep, sweep  # the function; the module stays importable as wmr_fast.sweep
@@ -60,6 +61,7 @@ __all__ = [
     "frozen_poles",
     "linear_map",
     "linearize",
+    "margins",
     "paper_criterion",
     "release_record_memory",
     "run_sweep",

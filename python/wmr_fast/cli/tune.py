@@ -33,12 +33,13 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     """Adds ``tune`` and its options to the subcommands."""
     p = sub.add_parser(
         "tune",
-        help="robust gains by CMA-ES over Monte-Carlo scenarios, compared on fresh ones: "
-        "tuned.json, tune.png",
+        help="robust gains by CMA-ES over Monte-Carlo scenarios, compared on fresh ones, and "
+        "their margins: tuned.json, tune.png, margins.png",
         description="With no flags: the figure-eight, the small robot's limits, all six gains "
         "of the linear law from the default map's best cell, 128 training scenarios, then a "
         "table against the map's best cell, the book's scheduled law, LTV, RAMSETE and LQR on "
-        "1024 held-out scenarios (seed + 1). Every flag may also come from --config FILE.toml "
+        "1024 held-out scenarios (seed + 1), and the tuned gains' margins on them (a map over "
+        "the delay and the wheel base). Every flag may also come from --config FILE.toml "
         "(keys named like the flags, with underscores); flags win.",
     )
     p.add_argument("--config", help="a TOML file of options")
@@ -101,9 +102,12 @@ def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast tune``: 0, or an exception that :func:`main` reports in one line."""
     import json
 
+    import numpy as np
+
     from ..checkpoint import atomic_write_bytes
     from ..feasibility import INFEASIBLE
-    from ..plot import plot_tune
+    from ..margins import margins, margins_lines
+    from ..plot import plot_map, plot_tune
     from ..signature import engine_signature
     from ..sweep import _plant_state, _reference_state, _robot_state
     from ..tune import tune
@@ -162,7 +166,20 @@ def run(args: argparse.Namespace) -> int:
         "effort_weight": weight,
         "version": __version__,
         "engine": engine_signature(),
-        "files": {"picture": "tune.png"},
+        "files": {"picture": "tune.png", "margins": "margins.png"},
+    }
+    margin_map = margins(
+        ref, r.gains, law=r.law, robot=robot, plant=plant, plant_spread=spread, noise=noise,
+        criteria=criteria, init_spread=init_spread, samples=r.validation_samples,
+        seed=r.validation_seed, threads=opts["threads"],
+    )  # fmt: skip
+    margin_lines = margins_lines(margin_map)
+    doc["margins"] = {
+        "scenarios": f"the {r.validation_samples} held-out scenarios (seed {r.validation_seed})",
+        "delay_steps": margin_map["delay_steps"].tolist(),
+        "wheel_base_scale": margin_map["wheel_base_scale"].tolist(),
+        "converged_fraction": np.asarray(margin_map["converged_fraction"]).tolist(),
+        "every_scenario_converges": margin_lines,
     }
     try:
         atomic_write_bytes(out / "tuned.json", json.dumps(json_safe(doc), indent=2).encode())
@@ -171,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
         text = subtitle(ref, robot, plant, spread, scenarios)
         plot_tune(r, out / ".tune.tmp.png", subtitle=text)
         (out / ".tune.tmp.png").replace(out / "tune.png")
+        plot_map(margin_map, out / ".margins.tmp.png")
+        (out / ".margins.tmp.png").replace(out / "margins.png")
     except OSError as exc:
         raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
     print(
@@ -189,7 +208,14 @@ def run(args: argparse.Namespace) -> int:
     for text in r.warnings:
         if not text.startswith(INFEASIBLE):  # the FeasibilityWarning says it on stderr
             print(f"warning: {text}")
-    print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}")
+    print(
+        f"margins, the robots on which these {'gains' if r.law.uses_gains else 'constants'} "
+        f"converge in every held-out scenario ({len(margin_lines)} delays, the wheel base a "
+        "multiple of the one given):"
+    )
+    for line in margin_lines:
+        print(f"  {line}")
+    print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}, {out / 'margins.png'}")
     return 0
 
 
