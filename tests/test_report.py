@@ -197,3 +197,13 @@ def test_a_resumed_sweep_s_page_says_what_it_ran(sweep_dir: Path, tmp_path: Path
     page = build_report(out)
     assert re.search(r"Sweep: [\d.e+]+ robot-steps \(0 of them in this run, the rest from its "
                      r"checkpoint\)", page), page[-600:]  # fmt: skip
+
+
+def test_a_tune_s_folder_is_named_as_such(tmp_path: Path) -> None:
+    from wmr_fast.report import ReportError
+
+    (tmp_path / "tuned.json").write_text("{}")
+    with pytest.raises(ReportError, match="holds a tune's results .* wmr-fast sweep --out"):
+        build_report(tmp_path)
+    with pytest.raises(ReportError, match="no readable summary.json"):
+        build_report(tmp_path / "nowhere")

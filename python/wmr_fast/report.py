@@ -246,6 +246,11 @@ def build_report(folder: str | os.PathLike[str]) -> str:
     from .simulate import simulate
 
     folder = Path(folder)
+    if (folder / "tuned.json").is_file() and not (folder / "summary.json").exists():
+        raise ReportError(
+            f"report: {str(folder)!r} holds a tune's results (tuned.json, tune.png, "
+            "margins.png), not a sweep's: report reads the folder of wmr-fast sweep --out"
+        )
     try:
         summary = json.loads((folder / "summary.json").read_text())
     except (OSError, ValueError) as exc:
