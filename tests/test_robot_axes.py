@@ -170,7 +170,7 @@ def test_the_cli_maps_the_robot_and_the_report_reruns_its_worst_robot(
     assert "best values of k11, each at its worst robot" in page
     # A delay axis written as a time, or as a range the CLI cannot read: one line, exit 2.
     for bad, why in (
-        (["--axis", "delay_steps=0:40ms"], "(a time? the delay counts control steps"),
+        (["--axis", "delay_steps=0:40ms"], "(a time? delay_steps counts control steps"),
         (["--axis", "delay_steps=3:1"], "need 0 <= LO <= HI"),
         (["--axis", "delay=0:3"], "unknown name 'delay' (did you mean delay_steps?)"),
         (["--axis", "delay_steps=0:3", "--delay", "1:2"], "not LO:HI ranges"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -116,11 +117,39 @@ def test_a_latency_in_milliseconds_given_as_steps(capsys: pytest.CaptureFixture[
     with warnings.catch_warnings():
         warnings.simplefilter("error", w.UnitWarning)
         w.simulate(REF, K, [1.1, 0.8, 0.0], plant=w.Plant(delay_steps=2))
-    # A delay given as a time on the command line: told that it counts steps.
-    for text in ("0.04", "40ms"):
-        assert cli.main(["simulate", "--delay", text]) == 2
-        err = capsys.readouterr().err
-        assert f"got '{text}' (a time? the delay counts control steps" in err, err
+    # A delay given as a bare time on the command line: told that it counts steps, or that a
+    # time takes its unit.
+    assert cli.main(["simulate", "--delay", "0.04"]) == 2
+    err = capsys.readouterr().err
+    assert "got '0.04' (a time? a bare number counts control steps" in err, err
+    assert "--delay 40ms" in err
+
+
+@pytest.mark.parametrize(
+    ("text", "steps", "rounded"),
+    [("33ms", 1, False), ("0.066s", 2, False), ("66000us", 2, False), ("40ms", 1, True),
+     ("5 ms", 0, True), ("100ms", 3, True), ("0ms", 0, False)],
+)  # fmt: skip
+def test_a_delay_given_as_a_time_is_rounded_to_steps(
+    text: str, steps: int, rounded: bool, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """At the default Ts = 0.033 s: round(latency / Ts) steps, and a warning with the exact
+    number of steps where that is not whole. The same rollout as --delay STEPS, to the bit."""
+    argv = ["simulate", "--pose", "1.1,0.8,0", "--out", str(tmp_path / "t")]
+    assert cli.main([*argv, "--delay", text]) == 0
+    got = capsys.readouterr()
+    assert f"delay {steps} step" in got.out
+    exact = (
+        float(text.removesuffix("ms").removesuffix("us").removesuffix("s"))
+        * (1e-3 if text.endswith("ms") else 1e-6 if text.endswith("us") else 1.0)
+        / 0.033
+    )
+    assert (f"is {exact:.3g} steps of Ts = 0.033 s; rounded to {steps}" in got.err) == rounded
+    assert cli.main([*argv[:3], "--delay", str(steps), "--out", str(tmp_path / "s")]) == 0
+    capsys.readouterr()
+    assert (tmp_path / "t" / "rollout.csv").read_bytes() == (
+        tmp_path / "s" / "rollout.csv"
+    ).read_bytes()
 
 
 def test_unit_warning_is_a_user_warning_and_can_be_silenced() -> None:

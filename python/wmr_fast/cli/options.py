@@ -11,6 +11,7 @@ from dataclasses import fields
 from typing import Any
 
 from .._paths import CSV_EXTRA_KEYS
+from .._warn import warn
 from ..config import Criteria
 from .parser import UsageError, did_you_mean
 
@@ -139,7 +140,11 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
         "the real robot against the controller's model (docs/MODEL.md; a range LO:HI draws one "
         "robot per scenario or rollout from --seed)"
     )
-    g.add_argument("--delay", metavar="N|LO:HI", help="actuation delay in whole steps (default 0)")
+    g.add_argument(
+        "--delay", metavar="N|LO:HI",
+        help="actuation delay in whole steps, or a time with its unit (40ms, 0.04s: rounded "
+        "to whole steps of Ts) (default 0)",
+    )  # fmt: skip
     g.add_argument(
         "--wheel-base-scale", metavar="S|LO:HI",
         help="real wheel base / the controller's (default 1)",
@@ -150,24 +155,71 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def _as_time(text: Any) -> str:
-    """A hint where a delay looks like a time (``0.04``, ``40ms``, ``0.04s``): it counts steps."""
+#: A delay given as a time: its unit's length in seconds.
+_TIME_UNITS = {"ms": 1e-3, "us": 1e-6, "s": 1.0}
+
+
+def _time_seconds(text: Any) -> float | None:
+    """``"40ms"``, ``"0.04 s"``, ``"40000us"`` in seconds; None where ``text`` has no unit."""
     t = str(text).strip().lower()
-    for unit in ("ms", "s"):
-        t = t.removesuffix(unit)
+    for unit in ("ms", "us", "s"):  # "ms" and "us" before their "s"
+        if t.endswith(unit):
+            try:
+                value = float(t.removesuffix(unit).strip())
+            except ValueError:
+                return None
+            return value * _TIME_UNITS[unit] if math.isfinite(value) else None
+    return None
+
+
+def _as_time(text: Any) -> str:
+    """A hint where a delay looks like a time without its unit (``0.04``): steps, or a unit."""
     try:
-        float(t)
+        float(str(text).strip())
     except ValueError:
         return ""
     return (
-        " (a time? the delay counts control steps, round(latency / Ts): 40 ms at Ts = 0.02 s is "
-        "--delay 2)"
+        " (a time? a bare number counts control steps; give a time with its unit, e.g. "
+        "--delay 40ms, and it is rounded to whole steps of Ts)"
     )
 
 
-def plant_value(key: str, value: Any, whole: bool) -> Any:
+def _axis_time_hint(text: str) -> str:
+    """A hint where a delay axis's end looks like a time (``0.04``, ``40ms``): the axis counts
+    steps (a map over the robot's delay takes its steps, not a time)."""
+    if _time_seconds(text) is None and not _as_time(text):
+        return ""
+    return (
+        " (a time? delay_steps counts control steps, round(latency / Ts): 40 ms at Ts = 0.02 s "
+        "is delay_steps=0:2)"
+    )
+
+
+def _delay_steps(text: Any, ts: float | None) -> int | None:
+    """A delay given as a time (``40ms``) in whole steps of ``ts``, with a warning where it
+    is not a whole number of them; None where ``text`` is no time (or ``ts`` is unknown)."""
+    seconds = _time_seconds(text)
+    if seconds is None or ts is None:
+        return None
+    if seconds < 0:
+        raise UsageError(f"delay: must be >= 0, got {text!r}")
+    steps = seconds / ts
+    if steps > 10_000_000:
+        raise UsageError(f"delay: {text!r} is {steps:.3g} steps of Ts = {ts:g} s; too long")
+    whole = round(steps)
+    if abs(steps - whole) > 1e-6 * max(1.0, steps):
+        warn(
+            f"delay: {str(text).strip()} is {steps:.3g} steps of Ts = {ts:g} s; rounded to "
+            f"{whole} (the delay counts whole control steps)",
+            UserWarning,
+        )
+    return whole
+
+
+def plant_value(key: str, value: Any, whole: bool, ts: float | None = None) -> Any:
     """A plant option: a number (fixed), ``"LO:HI"`` (a range, as a tuple) or, for
-    ``wheel_scale``, ``"R,L"`` / ``[R, L]`` (a fixed pair, as a list)."""
+    ``wheel_scale``, ``"R,L"`` / ``[R, L]`` (a fixed pair, as a list). A delay (``whole``) may
+    also be a time with its unit (``40ms``, ``0.04s``), rounded to whole steps of ``ts``."""
     flag = key.replace("_", "-")
     kind = "a whole number of steps N or LO:HI" if whole else "a number S or LO:HI"
     if key == "wheel_scale":
@@ -179,6 +231,8 @@ def plant_value(key: str, value: Any, whole: bool) -> Any:
         if whole:
             if isinstance(text, int):
                 return text
+            if (steps := _delay_steps(text, ts)) is not None:
+                return steps
             try:
                 return int(str(text).strip())
             except ValueError:
@@ -207,13 +261,14 @@ def plant_value(key: str, value: Any, whole: bool) -> Any:
     return num(value)
 
 
-def plant_from(opts: dict[str, Any]) -> tuple[Any, Any]:
+def plant_from(opts: dict[str, Any], ts: float | None = None) -> tuple[Any, Any]:
     """``(Plant or None, PlantSpread or None)`` from the delay and scale options: a spread when
-    any of them is a range, else a fixed plant (None when every one is left out)."""
+    any of them is a range, else a fixed plant (None when every one is left out). ``ts``, the
+    reference's step, turns a delay given as a time into steps."""
     from ..plant import Plant, PlantSpread
 
     vals = {
-        key: None if opts.get(key) is None else plant_value(key, opts[key], key == "delay")
+        key: None if opts.get(key) is None else plant_value(key, opts[key], key == "delay", ts)
         for key in ("delay", "wheel_base_scale", "wheel_scale")
     }
     if all(v is None for v in vals.values()):
@@ -564,7 +619,7 @@ def _delays(text: str) -> Any:
         except ValueError:
             raise UsageError(
                 f"axis delay_steps: expected LO:HI in whole steps, got {text!r}"
-                + _as_time(parts[1]).replace("--delay 2", "delay_steps=0:2")
+                + _axis_time_hint(parts[1])
             ) from None
         if not 0 <= lo <= hi:
             raise UsageError(f"axis delay_steps: need 0 <= LO <= HI, got {text!r}")

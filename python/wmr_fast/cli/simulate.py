@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     poses = _poses(opts["pose"])
     law = law_from(opts)
     seed = opts["seed"]
-    plant, spread = plant_from(opts)
+    plant, spread = plant_from(opts, ref.ts)
     if spread is not None:  # one robot per rollout, drawn as a sweep draws its scenarios'
         from ..plant import Plant
 

@@ -155,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     noise = noise_from(opts)
     ref = reference_from(opts)
     robot = robot_from(opts)
-    plant, spread = plant_from(opts)
+    plant, spread = plant_from(opts, ref.ts)
     on_axes = robot_axes(axes or ())
     if on_axes and spread is not None:
         raise UsageError(

@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     weight = effort_weight_from(opts)
     ref = reference_from(opts)
     robot = robot_from(opts)
-    plant, spread = plant_from(opts)
+    plant, spread = plant_from(opts, ref.ts)
     noise = noise_from(opts)
     criteria = criteria_from(opts)
     init_spread = triple(opts, "init_spread", (0.2, 0.2, 0.5))
