@@ -179,7 +179,11 @@ def test_cli_analyze_takes_the_delay(capsys: pytest.CaptureFixture[str]) -> None
     assert "with 1 step of delay" in out and "UNSTABLE" in out
     assert main(["analyze", "--k11", "40"]) == 0
     assert "delay" not in capsys.readouterr().out
-    for bad in (["--delay", "-1"], ["--delay", "909"], ["--delay", "x"]):
+    # A latency with its unit: round(latency / Ts) steps, as the plant options take it.
+    assert main(["analyze", "--k11", "40", "--delay", "33ms", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["delay_steps"] == 1
+    for bad in (["--delay", "-1"], ["--delay", "909"], ["--delay", "x"], ["--delay", "0:2"],
+                ["--delay", "30s"]):  # fmt: skip
         assert main(["analyze", *bad]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.startswith("wmr-fast: error:")

@@ -14,6 +14,7 @@ from .options import (
     command_options,
     gains_from,
     law_from,
+    plant_value,
     reference_from,
 )
 from .parser import Parser, UsageError
@@ -43,7 +44,11 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
         action="store_true",
         help="print the results as JSON (an overflowed radius as Infinity, as Python writes it)",
     )
-    p.add_argument("--delay", type=int, help="actuation delay in steps (default 0)")
+    p.add_argument(
+        "--delay", metavar="N",
+        help="actuation delay in whole steps, or a time with its unit (40ms: rounded to whole "
+        "steps of Ts) (default 0)",
+    )  # fmt: skip
     keys = {a.dest for a in p._actions if a.option_strings} - {"help", "config", "json"}
     p.set_defaults(run=run, config_keys=frozenset(keys))
 
@@ -57,9 +62,11 @@ def _analysis(args: argparse.Namespace) -> dict[str, Any]:
     ref = reference_from(opts)
     gains = gains_from(opts, ref)
     law = law_from(opts)
-    delay = opts["delay"] if opts["delay"] is not None else 0
-    if isinstance(delay, bool) or not isinstance(delay, int):
-        raise UsageError(f"delay: expected a whole number of steps, got {delay!r}")
+    delay = 0 if opts["delay"] is None else plant_value("delay", opts["delay"], True, ref.ts)
+    if not isinstance(delay, int):  # a range: analyze takes one robot
+        raise UsageError(f"delay: expected one whole number of steps, got {opts['delay']!r}")
+    if delay < 0:
+        raise UsageError(f"delay: must be >= 0, got {delay}")
     rank = analysis.controllability_rank(ref.v, ref.w)
     frozen = analysis.frozen_poles(gains, ref, law=law)
     paper = analysis.paper_criterion(gains, ref, law=law)
