@@ -12,9 +12,18 @@ import numpy as np
 from . import _core
 from ._arrays import F64
 from ._format import percent
-from .config import Law
+from ._keywords import suggest_keywords
+from .config import Criteria, Law, Noise
 
-__all__ = ["Contender", "Row", "compare", "format_table", "TABLE_COLUMNS"]
+__all__ = [
+    "Contender",
+    "PEERS",
+    "Row",
+    "TABLE_COLUMNS",
+    "against_peers",
+    "compare",
+    "format_table",
+]
 
 #: The table's columns: name -> (header, what it is).
 TABLE_COLUMNS: dict[str, tuple[str, str]] = {
@@ -62,6 +71,15 @@ class Row:
         out: dict[str, Any] = {"name": self.name, "law": asdict(self.law), "gains": self.gains}
         out.update({k: getattr(self, k) for k in TABLE_COLUMNS})
         return out
+
+
+#: The controllers users already run, at their defaults: the rows beside a user's own.
+PEERS = (
+    Contender("book scheduled", Law("scheduled")),
+    Contender("LTV defaults", Law.ltv()),
+    Contender("RAMSETE defaults", Law.ramsete()),
+    Contender("LQR", Law.lqr()),
+)
 
 
 def _effort(reference: _core.Reference, inputs: F64, half_base: float) -> float:
@@ -129,3 +147,56 @@ def format_table(rows: list[Row]) -> str:
         ]
         lines.append(f"{r.name:<{width}}  " + "  ".join(cells))
     return "\n".join(lines)
+
+
+@suggest_keywords
+def against_peers(
+    reference: _core.Reference,
+    gains: Any = None,
+    *,
+    law: str | Law = "linear",
+    name: str = "yours",
+    robot: _core.Robot | None = None,
+    plant: Any = None,
+    plant_spread: Any = None,
+    noise: Noise | None = None,
+    criteria: Criteria | None = None,
+    init_spread: Any = (0.2, 0.2, 0.5),
+    samples: int = 1024,
+    seed: int = 0,
+    threads: int | None = None,
+) -> list[Row]:
+    """A controller of your own beside the ones users already run (:data:`PEERS`: the book's
+    scheduled law, WPILib's LTV and RAMSETE controllers at their defaults, the time-varying
+    LQR), each on the same ``samples`` scenarios: initial errors from ``seed`` as a map draws
+    them (``init_spread``), the same robot, plant or plant spread, noise and criteria.
+
+    ``gains`` (``(2, 3)``) are the linear law's; a law that sets its own gains (``law=``
+    ``Law.ramsete(b=...)``, ...) takes none. The first row is yours (``name``), then the peers;
+    :func:`format_table` prints them, :func:`wmr_fast.maps.score_order` ranks them as a map
+    ranks its cells."""
+    from ._arrays import check_threads
+    from .simulate import core_options
+    from .sweep import _int, _spread, _sweep_plant
+
+    law = Law.coerce(law)
+    if law.uses_gains:
+        k = np.asarray(gains if gains is not None else np.nan, dtype=np.float64)
+        if k.shape != (2, 3) or not np.all(np.isfinite(k)):
+            raise ValueError(f"gains: the {law.name} law needs finite (2, 3) gains, got {gains!r}")
+        mine = Contender(name, law, k.tolist())
+    elif gains is not None:
+        raise ValueError(f"gains: the {law.name} law sets its own gains; give none")
+    else:
+        mine = Contender(name, law)
+    n = _int("samples", samples, 1, 10_000_000)
+    threads = check_threads(threads)
+    opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    return compare(
+        reference,
+        [mine, *PEERS],
+        _core.initial_poses(reference, _spread(init_spread), opts["seed"], n),
+        plant=_sweep_plant(plant, plant_spread, reference, n, opts["seed"]),
+        options=opts,
+        threads=threads,
+    )

@@ -25,7 +25,7 @@ from ._arrays import F64, as_f64, check_threads
 from ._format import did_you_mean, percent
 from ._keywords import suggest_keywords
 from .checkpoint import atomic_write_bytes
-from .compare import Contender, Row, compare, format_table
+from .compare import PEERS, Contender, Row, compare, format_table
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import (
     GAIN_NAMES,
@@ -641,10 +641,7 @@ def tune(
     contenders = [
         Contender("tuned", tuned_law, tuned.tolist() if law.uses_gains else None),
         Contender("map best cell", Law("linear"), map_gains),
-        Contender("book scheduled", Law("scheduled")),
-        Contender("LTV defaults", Law.ltv()),
-        Contender("RAMSETE defaults", Law.ramsete()),
-        Contender("LQR", Law.lqr()),
+        *PEERS,
     ]
     table = compare(
         reference,

@@ -1,4 +1,5 @@
-"""The ``wmr-fast`` command line: ``sweep``, ``tune``, ``simulate``, ``analyze`` and ``report``.
+"""The ``wmr-fast`` command line: ``sweep``, ``tune``, ``compare``, ``simulate``, ``analyze`` and
+``report``.
 
 Errors in the user's input print one line on stderr and exit with status 2; Ctrl-C exits 130.
 """
@@ -11,7 +12,7 @@ import warnings
 from collections.abc import Callable, Sequence
 
 from .. import __version__
-from . import analyze, report, simulate, sweep, tune
+from . import analyze, compare, report, simulate, sweep, tune
 from .parser import Parser, UsageError
 
 __all__ = ["UsageError", "build_parser", "main"]
@@ -22,6 +23,7 @@ Command = Callable[[argparse.Namespace], int]
 _COMMANDS: list[Callable[[argparse._SubParsersAction[Parser]], None]] = [
     sweep.add,
     tune.add,
+    compare.add,
     simulate.add,
     analyze.add,
     report.add,
