@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import wmr_fast as w
 from wmr_fast import _core, cli
@@ -93,3 +95,29 @@ def test_the_cli_s_bad_input_is_one_line(args: list[str], match: str, capsys) ->
     assert cli.main(["compare", "--duration", "4", *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and match in err, err
+
+
+COMPARE_TOKENS = st.one_of(
+    st.sampled_from(
+        ["--gains", "--k11", "--k23", "--law", "--law-param", "--samples", "--seed", "--delay",
+         "--wheel-base-scale", "--wheel-scale", "--pose-noise", "--slip", "--init-spread",
+         "--margins", "--no-margins", "--v-max", "--reference", "--bogus"]
+    ),
+    st.sampled_from(["0", "-1", "nan", "inf", "1e400", "1,2,3,4,5,6", "[[1,0,0],[0,5,5]]",
+                     "ramsete", "ltv", "lqr", "nonlinear", "scheduled", "b=3", "zeta=2", "q1=0",
+                     "0:2", "40ms", "1.05:0.95", "circle", "x", "0.1,0.1,0.1", "2"]),
+    st.text(max_size=6),
+)  # fmt: skip
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(st.lists(COMPARE_TOKENS, max_size=6))
+def test_fuzz_compare_flags(capsys: pytest.CaptureFixture[str], tokens: list[str]) -> None:
+    """Any flags end in exit 0, or exit 2 with one line on stderr: never a traceback."""
+    small = ["compare", "--samples", "2", "--duration", "0.5", "--threads", "1"]
+    rc = cli.main([*small, *tokens, "--samples", "2"])
+    err = capsys.readouterr().err
+    assert rc in (0, 2), (rc, err)
+    if rc == 2:
+        assert err.startswith("wmr-fast: error:") and err.count("\n") == 1, err
