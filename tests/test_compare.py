@@ -4,6 +4,7 @@ same rows as tune's held-out table, each row its law's rollouts, and the command
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -49,15 +50,17 @@ def test_your_row_is_simulate_on_the_scenarios() -> None:
 @pytest.mark.parametrize(
     ("kw", "match"),
     [
-        ({"gains": [1.0, 2.0]}, r"gains: the linear law needs finite \(2, 3\) gains"),
+        ({"gains": [1.0, 2.0]}, r"gains: the linear law needs \(2, 3\) gains, got shape \(2,\)"),
+        ({"gains": "K"}, "gains: expected an array of real numbers"),
         ({"gains": None}, "gains: the linear law needs"),
         ({"gains": [[1, 0, 0], [0, 5, 5]], "law": "ramsete"}, "sets its own gains; give none"),
         ({"gains": [[1, 0, 0], [0, 5, 5]], "samples": 0}, "samples"),
         ({"gains": [[1, 0, 0], [0, 5, 5]], "threads": 0}, "threads"),
+        ({"gains": [[1, 0, 0], [0, 5, math.nan]]}, "gains"),
     ],
 )
 def test_bad_input_names_the_argument(kw: dict, match: str) -> None:
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises((ValueError, TypeError), match=match):
         against_peers(REF, **kw)
 
 

@@ -175,15 +175,17 @@ def against_peers(
     ``Law.ramsete(b=...)``, ...) takes none. The first row is yours (``name``), then the peers;
     :func:`format_table` prints them, :func:`wmr_fast.maps.score_order` ranks them as a map
     ranks its cells."""
-    from ._arrays import check_threads
+    from ._arrays import as_f64, check_threads
     from .simulate import core_options
     from .sweep import _int, _spread, _sweep_plant
 
     law = Law.coerce(law)
     if law.uses_gains:
-        k = np.asarray(gains if gains is not None else np.nan, dtype=np.float64)
-        if k.shape != (2, 3) or not np.all(np.isfinite(k)):
-            raise ValueError(f"gains: the {law.name} law needs finite (2, 3) gains, got {gains!r}")
+        if gains is None:
+            raise ValueError(f"gains: the {law.name} law needs (2, 3) gains, got None")
+        k = as_f64("gains", gains)
+        if k.shape != (2, 3):
+            raise ValueError(f"gains: the {law.name} law needs (2, 3) gains, got shape {k.shape}")
         mine = Contender(name, law, k.tolist())
     elif gains is not None:
         raise ValueError(f"gains: the {law.name} law sets its own gains; give none")

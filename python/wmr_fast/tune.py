@@ -698,11 +698,14 @@ def tune(
     )
 
 
-def ahead_caution(table: list[Row], scenarios: int, weight: float = 0.0) -> str | None:
-    """The caution when a row of the held-out ``table`` ranks ahead of its first, the tuned
-    gains, as the map ranks its cells (the most converged first, then the smallest
-    ``ise_p95 + weight * saturated_fraction_mean``); ``None`` when none does. The search fits
-    its training scenarios, and on ``scenarios`` fresh ones another row may come out ahead."""
+def ahead_caution(
+    table: list[Row], scenarios: int, weight: float = 0.0, first_row: str = "the tuned gains"
+) -> str | None:
+    """The caution when a row of the held-out ``table`` ranks ahead of its first (``first_row``:
+    the tuned gains, or a user's own), as the map ranks its cells (the most converged first,
+    then the smallest ``ise_p95 + weight * saturated_fraction_mean``); ``None`` when none does.
+    The search fits its training scenarios, and on ``scenarios`` fresh ones another row may
+    come out ahead."""
 
     stats = {
         name: np.array([getattr(r, name) for r in table])
@@ -714,12 +717,12 @@ def ahead_caution(table: list[Row], scenarios: int, weight: float = 0.0) -> str 
     t, b = table[0], table[first]
     trade = b.converged_fraction > t.converged_fraction and t.ise_p95 < b.ise_p95
     return (
-        f"on the held-out scenarios '{b.name}' ranks ahead of the tuned gains (converged in "
+        f"on the held-out scenarios '{b.name}' ranks ahead of {first_row} (converged in "
         f"{round(b.converged_fraction * scenarios)} against "
         f"{round(t.converged_fraction * scenarios)} of {scenarios}, ISE p95 {b.ise_p95:.3g} "
         f"against {t.ise_p95:.3g}): "
         + (
-            "the tuned gains trade those scenarios for a smaller ISE; by the map's ranking "
+            f"{first_row} trade those scenarios for a smaller ISE; by the map's ranking "
             "(the most converged first) the safer ones to paste are "
             if trade
             else "the better ones to paste here are "

@@ -64,9 +64,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ..checkpoint import atomic_write_bytes
     from ..compare import against_peers, format_table
-    from ..maps import score_order
     from ..margins import margins, margins_lines
     from ..plot import plot_map
+    from ..tune import ahead_caution
 
     opts = command_options(args, args.config_keys)
     ref = reference_from(opts)
@@ -92,18 +92,9 @@ def run(args: argparse.Namespace) -> int:
     )  # fmt: skip
     print(f"on {samples} scenarios (seed {seed}), yours: {yours}")
     print(format_table(rows))
-    stats = {
-        k: np.array([getattr(r, k) for r in rows])
-        for k in ("converged_fraction", "ise_p95", "saturated_fraction_mean")
-    }
-    first = rows[int(score_order(stats)[0])]
-    if first is not rows[0]:
-        print(
-            f"warning: '{first.name}' ranks ahead of yours (converged in "
-            f"{round(first.converged_fraction * samples)} against "
-            f"{round(rows[0].converged_fraction * samples)} of {samples}, ISE p95 "
-            f"{first.ise_p95:.3g} against {rows[0].ise_p95:.3g})"
-        )
+    ahead = ahead_caution(rows, samples, first_row="yours")
+    if ahead:
+        print(f"warning: {ahead.removeprefix('on the held-out scenarios ')}")
     doc: dict[str, Any] = {"samples": samples, "seed": seed, "table": [r.as_dict() for r in rows]}
     margin_map = None
     if opts["margins"] is not False:
