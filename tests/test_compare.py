@@ -80,6 +80,7 @@ def test_the_cli_prints_the_table_a_caution_and_the_margins(tmp_path: Path, caps
     m = w.margins(REF, [[2, 0, 0], [0, 5, 0.3]], robot=ROBOT, samples=16, seed=0)
     assert doc["margins"]["every_scenario_converges"] == margins_lines(m)
     assert (tmp_path / "margins.png").stat().st_size > 10_000
+    assert (tmp_path / "compare.png").stat().st_size > 10_000
     assert cli.main(["compare", "--duration", "8", "--samples", "4", "--no-margins"]) == 0
     assert "margins" not in capsys.readouterr().out
 

@@ -621,27 +621,43 @@ def tune_figure(result: TuneResult, *, subtitle: str = "") -> Any:
         t = a.twinx()
         t.step(n, [g.unconverged for g in h], where="post", color="C3", lw=1)
         t.set_ylabel("training scenarios not converged", color="C3")
-    rows = result.table
+    _table_panel(
+        b, result.table, "held-out scenario",
+        f"{result.validation_samples} held-out scenarios (seed {result.validation_seed}); red: p95",
+    )  # fmt: skip
+    if subtitle:
+        fig.suptitle(subtitle, fontsize=9)
+    return fig
+
+
+def _table_panel(ax: Any, rows: list[Any], per: str, title: str) -> None:
+    """Each table row's ISE per scenario (box: quartiles, whiskers 5-95 %, the p95 marked),
+    with its converged share and p95 under its box."""
     data = [np.where(np.isfinite(r.ise), r.ise, np.nan) for r in rows]
     data = [d[np.isfinite(d)] if np.isfinite(d).any() else np.array([np.nan]) for d in data]
-    b.boxplot(data, whis=(5, 95), showfliers=False)
+    ax.boxplot(data, whis=(5, 95), showfliers=False)
     for i, r in enumerate(rows, start=1):
         if np.isfinite(r.ise_p95):
-            b.plot(i, r.ise_p95, "v", color="C3", ms=7)
-        b.annotate(
+            ax.plot(i, r.ise_p95, "v", color="C3", ms=7)
+        ax.annotate(
             f"{percent(r.converged_fraction)} conv.\np95 {r.ise_p95:.3g}",
             (i, 0.0), xycoords=("data", "axes fraction"), xytext=(0, 4),
             textcoords="offset points", ha="center", va="bottom", fontsize=8,
         )  # fmt: skip
-    b.set_xticks(range(1, len(rows) + 1), [r.name for r in rows], rotation=15)
-    b.set_yscale("log")
-    lo, hi = b.get_ylim()
-    b.set_ylim(lo / 2.5, hi)  # room for the labels under the boxes
-    b.set_ylabel("ISE per held-out scenario [m² s]")
-    b.set_title(
-        f"{result.validation_samples} held-out scenarios (seed {result.validation_seed}); red: p95"
-    )
-    b.grid(alpha=0.3, axis="y")
+    ax.set_xticks(range(1, len(rows) + 1), [r.name for r in rows], rotation=15)
+    ax.set_yscale("log")
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo / 2.5, hi)  # room for the labels under the boxes
+    ax.set_ylabel(f"ISE per {per} [m² s]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, axis="y")
+
+
+def compare_figure(rows: list[Any], *, title: str, subtitle: str = "") -> Any:
+    """The :class:`matplotlib.figure.Figure` of :func:`wmr_fast.compare.against_peers`'s rows:
+    each row's ISE per scenario, as the right panel of :func:`tune_figure`."""
+    fig, ax = _figure(1, 1, figsize=(11.5, 5.2), layout="constrained")  # the subtitle's width
+    _table_panel(ax, rows, "scenario", title)
     if subtitle:
         fig.suptitle(subtitle, fontsize=9)
     return fig

@@ -51,7 +51,9 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
     add_criteria_options(p)
     add_model_options(p)
     p.add_argument("--threads", type=int, help="threads per call (default: every core)")
-    p.add_argument("--out", help="folder for compare.json and margins.png (default: print only)")
+    p.add_argument(
+        "--out", help="folder for compare.json, compare.png and margins.png (default: print only)"
+    )
     keys = {a.dest for a in p._actions if a.option_strings and a.dest not in ("help", "config")}
     p.set_defaults(run=run, config_keys=frozenset(keys))
 
@@ -59,14 +61,16 @@ def add(sub: argparse._SubParsersAction[Parser]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast compare``: 0, or an exception that :func:`main` reports in one line."""
     import json
+    from dataclasses import asdict
 
     import numpy as np
 
     from ..checkpoint import atomic_write_bytes
     from ..compare import against_peers, format_table
     from ..margins import margins, margins_lines
-    from ..plot import plot_map
+    from ..plot import compare_figure, plot_map
     from ..tune import ahead_caution
+    from .tune import subtitle
 
     opts = command_options(args, args.config_keys)
     ref = reference_from(opts)
@@ -113,11 +117,20 @@ def run(args: argparse.Namespace) -> int:
         out = out_dir(opts["out"])
         try:
             atomic_write_bytes(out / "compare.json", json.dumps(json_safe(doc), indent=2).encode())
+            scenarios = {"init_spread": list(init_spread), "noise": asdict(noise), "seed": seed,
+                         "criteria": asdict(criteria)}  # fmt: skip
+            fig = compare_figure(
+                rows, title=f"yours: {yours}; {samples} scenarios (seed {seed}); red: p95",
+                subtitle=subtitle(ref, robot, plant, spread, scenarios),
+            )  # fmt: skip
+            fig.savefig(out / ".compare.tmp.png", dpi=110)
+            (out / ".compare.tmp.png").replace(out / "compare.png")
             if margin_map is not None:
                 plot_map(margin_map, out / ".margins.tmp.png")
                 (out / ".margins.tmp.png").replace(out / "margins.png")
         except OSError as exc:
             raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
-        wrote = [out / "compare.json"] + ([out / "margins.png"] if margin_map is not None else [])
+        wrote = [out / "compare.json", out / "compare.png"]
+        wrote += [out / "margins.png"] if margin_map is not None else []
         print("wrote " + ", ".join(str(f) for f in wrote))
     return 0
