@@ -19,7 +19,7 @@ from .maps import MapData, axis_names
 from .plant import Plant, PlantSpread
 from .sweep import run_sweep
 
-__all__ = ["margin_axes", "margins", "margins_lines"]
+__all__ = ["margin_axes", "margins", "margins_lines", "margins_record"]
 
 #: Delays past the largest one the gains were chosen for, and the least half-width of the wheel
 #: bases (a fraction of the controller's ``L``); the wheel bases span twice the chosen spread.
@@ -122,3 +122,15 @@ def margins_lines(ds: MapData) -> list[str]:
             text = f"wheel base {_scales_text([float(s) for s in scales[held]])}"
         out.append(f"delay {int(d)} step{'' if d == 1 else 's'}: {text}")
     return out
+
+
+def margins_record(ds: MapData) -> dict[str, Any]:
+    """A :func:`margins` map as JSON-ready values (``tuned.json``'s and ``compare.json``'s
+    ``margins``): its axes, the converged fraction per (delay, wheel base) and
+    :func:`margins_lines`."""
+    return {
+        "delay_steps": np.asarray(ds["delay_steps"]).tolist(),
+        "wheel_base_scale": np.asarray(ds["wheel_base_scale"]).tolist(),
+        "converged_fraction": np.asarray(ds["converged_fraction"]).tolist(),
+        "every_scenario_converges": margins_lines(ds),
+    }

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from .. import __version__
 from .options import (
     add_criteria_options,
     add_gain_options,
@@ -67,8 +68,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ..checkpoint import atomic_write_bytes
     from ..compare import against_peers, format_table
-    from ..margins import margins, margins_lines
+    from ..margins import margins, margins_record
     from ..plot import compare_figure, plot_map
+    from ..sweep import _plant_state, _reference_state, _robot_state
     from ..tune import ahead_caution
     from .tune import subtitle
 
@@ -99,20 +101,20 @@ def run(args: argparse.Namespace) -> int:
     ahead = ahead_caution(rows, samples, first_row="yours")
     if ahead:
         print(f"warning: {ahead.removeprefix('on the held-out scenarios ')}")
-    doc: dict[str, Any] = {"samples": samples, "seed": seed, "table": [r.as_dict() for r in rows]}
+    doc: dict[str, Any] = {
+        "gains": gains, "law": asdict(law), "samples": samples, "seed": seed,
+        "table": [r.as_dict() for r in rows], "robot": _robot_state(robot),
+        "plant": _plant_state(plant, spread), "reference": _reference_state(ref),
+        "noise": asdict(noise), "criteria": asdict(criteria), "init_spread": list(init_spread),
+        "version": __version__,
+    }  # fmt: skip
     margin_map = None
     if opts["margins"] is not False:
         margin_map = margins(ref, np.zeros((2, 3)) if gains is None else gains, law=law, **common)
-        lines = margins_lines(margin_map)
+        doc["margins"] = margins_record(margin_map)
         print("margins, the robots on which yours converge in every scenario:")
-        for line in lines:
+        for line in doc["margins"]["every_scenario_converges"]:
             print(f"  {line}")
-        doc["margins"] = {
-            "delay_steps": margin_map["delay_steps"].tolist(),
-            "wheel_base_scale": margin_map["wheel_base_scale"].tolist(),
-            "converged_fraction": np.asarray(margin_map["converged_fraction"]).tolist(),
-            "every_scenario_converges": lines,
-        }
     if opts["out"]:
         out = out_dir(opts["out"])
         try:

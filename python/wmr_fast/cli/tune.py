@@ -102,11 +102,9 @@ def run(args: argparse.Namespace) -> int:
     """Runs ``wmr-fast tune``: 0, or an exception that :func:`main` reports in one line."""
     import json
 
-    import numpy as np
-
     from ..checkpoint import atomic_write_bytes
     from ..feasibility import INFEASIBLE
-    from ..margins import margins, margins_lines
+    from ..margins import margins, margins_record
     from ..plot import plot_map, plot_tune
     from ..signature import engine_signature
     from ..sweep import _plant_state, _reference_state, _robot_state
@@ -173,14 +171,11 @@ def run(args: argparse.Namespace) -> int:
         criteria=criteria, init_spread=init_spread, samples=r.validation_samples,
         seed=r.validation_seed, threads=opts["threads"],
     )  # fmt: skip
-    margin_lines = margins_lines(margin_map)
     doc["margins"] = {
         "scenarios": f"the {r.validation_samples} held-out scenarios (seed {r.validation_seed})",
-        "delay_steps": margin_map["delay_steps"].tolist(),
-        "wheel_base_scale": margin_map["wheel_base_scale"].tolist(),
-        "converged_fraction": np.asarray(margin_map["converged_fraction"]).tolist(),
-        "every_scenario_converges": margin_lines,
+        **margins_record(margin_map),
     }
+    margin_lines = doc["margins"]["every_scenario_converges"]
     try:
         atomic_write_bytes(out / "tuned.json", json.dumps(json_safe(doc), indent=2).encode())
         scenarios = {"init_spread": doc["init_spread"], "noise": doc["noise"], "seed": seed,
