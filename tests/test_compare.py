@@ -125,3 +125,14 @@ def test_fuzz_compare_flags(capsys: pytest.CaptureFixture[str], tokens: list[str
     assert rc in (0, 2), (rc, err)
     if rc == 2:
         assert err.startswith("wmr-fast: error:") and err.count("\n") == 1, err
+
+
+def test_the_inputs_are_checked_as_a_sweep_checks_them() -> None:
+    backward = w.Reference.from_waypoints([[0, 0, math.pi], [2, 0, math.pi]], v_max=0.3,
+                                          a_max=0.5, reversed=True)  # fmt: skip
+    with pytest.warns(w.GainSignWarning):
+        against_peers(backward, [[1, 0, 0], [0, 5, 5]], samples=2)
+    with pytest.warns(w.FeasibilityWarning):
+        against_peers(REF, [[1, 0, 0], [0, 5, 5]], robot=w.Robot(0.16, v_max=0.1), samples=2)
+    with pytest.warns(w.UnitWarning, match="degrees"):
+        against_peers(REF, [[1, 0, 0], [0, 5, 5]], init_spread=(0.2, 0.2, 30.0), samples=2)

@@ -568,6 +568,20 @@ def test_feasibility_of_a_log_reference(tmp_path: Any) -> None:
     assert w.feasibility(log, None).feasible
 
 
+def test_a_spline_that_cannot_be_sampled_names_the_pose_that_turns_it_back(capsys) -> None:
+    """Both headings the direction of travel with reversed=True: the spline doubles back at
+    each end and cannot be sampled. The error (not only a warning, which the command line would
+    drop with the error) names the pose and the heading that follows the path."""
+    with pytest.raises(w.InputError, match=r"cannot sample the spline.* Most likely here: "
+                       r"waypoint 0's heading 0.0000 rad .*with reversed=True a heading is the "
+                       r"robot's.*\(a heading of -3.1416 rad follows the path\)"):  # fmt: skip
+        w.Reference.from_waypoints([[0, 0, 0], [2, 0, 0]], v_max=0.3, a_max=0.5, reversed=True)
+    # An error of another cause keeps its own words.
+    with pytest.raises(w.InputError) as info:
+        w.Reference.from_waypoints([[0, 0, 0], [0, 0, 0]], v_max=0.3, a_max=0.5)
+    assert "Most likely here" not in str(info.value)
+
+
 def test_a_heading_that_turns_the_path_back_is_warned() -> None:
     """reversed=True with the headings of travel (a robot's headings are the other way): the
     spline loops at the last pose, and the warning says so and which heading follows the path;

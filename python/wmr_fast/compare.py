@@ -176,6 +176,9 @@ def against_peers(
     :func:`format_table` prints them, :func:`wmr_fast.maps.score_order` ranks them as a map
     ranks its cells."""
     from ._arrays import as_f64, check_threads
+    from ._signs import warn_if_wrong_sign
+    from ._units import check_units
+    from .feasibility import warn_if_infeasible
     from .simulate import core_options
     from .sweep import _int, _spread, _sweep_plant
 
@@ -193,11 +196,17 @@ def against_peers(
         mine = Contender(name, law)
     n = _int("samples", samples, 1, 10_000_000)
     threads = check_threads(threads)
+    spread = _spread(init_spread)
     opts = core_options(robot=robot, law=law, criteria=criteria, noise=noise, seed=seed)
+    # The checks a sweep makes of the same inputs: units, what the robot can drive, k22's sign.
+    check_units(reference=reference, robot=robot, spread=spread, noise=opts, criteria=opts)
+    warn_if_infeasible(reference, opts["robot"])
+    if mine.gains is not None:
+        warn_if_wrong_sign(reference, mine.gains[1][1], law)
     return compare(
         reference,
         [mine, *PEERS],
-        _core.initial_poses(reference, _spread(init_spread), opts["seed"], n),
+        _core.initial_poses(reference, spread, opts["seed"], n),
         plant=_sweep_plant(plant, plant_spread, reference, n, opts["seed"]),
         options=opts,
         threads=threads,

@@ -73,24 +73,36 @@ fn warn_user(py: Python<'_>, msg: String) -> PyResult<()> {
 /// A UserWarning for each pose whose direction of travel points back against its chords
 /// ([`crate::reference::backward_poses`]): the spline loops there, silently otherwise.
 fn warn_backward_poses(py: Python<'_>, flat: &[f64], cols: usize, reversed: bool) -> PyResult<()> {
-    for (i, ang, along) in crate::reference::backward_poses(flat, cols, reversed) {
-        let h = flat[3 * i + 2];
-        let why = if reversed {
-            "; with reversed=True a heading is the robot's, which faces away from its motion"
-        } else {
-            "; a path driven backwards takes reversed=True"
-        };
-        let msg =
-            format!(
-            "waypoints: waypoint {i}'s heading {h:.4} rad{} points {:.0} degrees away from the \
-             path beside it, so the spline turns back in a loop there{why} (a heading of \
-             {along:.4} rad follows the path)",
-            if reversed { " (driving backwards: its travel is heading + pi)" } else { "" },
-            ang.to_degrees(),
-        );
-        warn_user(py, msg)?;
+    for msg in backward_messages(flat, cols, reversed) {
+        warn_user(py, format!("waypoints: {msg}"))?;
     }
     Ok(())
+}
+
+/// What [`warn_backward_poses`] says, one sentence a pose.
+fn backward_messages(flat: &[f64], cols: usize, reversed: bool) -> Vec<String> {
+    let why = if reversed {
+        "; with reversed=True a heading is the robot's, which faces away from its motion"
+    } else {
+        "; a path driven backwards takes reversed=True"
+    };
+    crate::reference::backward_poses(flat, cols, reversed)
+        .into_iter()
+        .map(|(i, ang, along)| {
+            format!(
+                "waypoint {i}'s heading {:.4} rad{} points {:.0} degrees away from the path \
+                 beside it, so the spline turns back in a loop there{why} (a heading of \
+                 {along:.4} rad follows the path)",
+                flat[3 * i + 2],
+                if reversed {
+                    " (driving backwards: its travel is heading + pi)"
+                } else {
+                    ""
+                },
+                ang.to_degrees(),
+            )
+        })
+        .collect()
 }
 
 /// A reader written in Python (``wmr_fast._paths``: files and robotpy objects), called with
@@ -466,7 +478,20 @@ impl PyReference {
             None => {}
         }
         let r = py.detach(|| Reference::from_waypoints(&flat, cols, ts.0, &lim));
-        let mut r = wrap(r)?;
+        let mut r = match wrap(r) {
+            Ok(r) => r,
+            // A spline that cannot be sampled is most often one that turns back at a pose: the
+            // error says so (a warning would be lost with the error on the command line).
+            Err(e) => match backward_messages(&flat, cols, reversed).first() {
+                Some(why) if e.is_instance_of::<InputError>(py) => {
+                    return Err(InputError::new_err(format!(
+                        "{} Most likely here: {why}",
+                        e.value(py)
+                    )));
+                }
+                _ => return Err(e),
+            },
+        };
         warn_backward_poses(py, &flat, cols, reversed)?;
         let o = PyDict::new(py);
         o.set_item("from", "waypoints")?;

@@ -223,7 +223,9 @@ fn check_waypoints(flat: &[f64], cols: usize) -> Result<usize> {
 /// degrees. Points (`cols = 2`) have no heading and give none. For a warning, not an error: a
 /// path may mean to loop. `flat` as [`Reference::from_waypoints`] takes it, checked.
 pub fn backward_poses(flat: &[f64], cols: usize, reversed: bool) -> Vec<(usize, f64, f64)> {
-    if cols != 3 {
+    // Only poses have headings, and a path needs two of them (any input: it also explains an
+    // error of from_waypoints).
+    if cols != 3 || flat.len() < 6 {
         return Vec::new();
     }
     let m = flat.len() / 3;
@@ -426,6 +428,10 @@ mod tests {
         // An interior pose is flagged only against both chords: a tight turn's tip is not.
         let tip = [0.0, 0.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.5, PI];
         assert!(backward_poses(&tip, 3, false).is_empty());
+        // Too few poses to have a path (it also reads rejected input): nothing, no panic.
+        assert!(backward_poses(&[0.0, 0.0, 0.0], 3, false).is_empty());
+        assert!(backward_poses(&[], 3, true).is_empty());
+        assert!(backward_poses(&[0.0, 0.0, 0.0, 1.0], 3, false).is_empty());
     }
 
     #[test]
