@@ -51,8 +51,9 @@ def margin_axes(
 
 
 def _base_plant(plant: Plant | None, plant_spread: PlantSpread | None) -> Plant | None:
-    """The margins map's fixed plant: the wheels' scales chosen for (a spread's midpoints), the
-    delay and wheel base left to the axes."""
+    """The margins map's fixed plant: the wheels' scales chosen for (a spread's midpoints; the
+    nominal wheels for a plant of one robot per rollout), the delay and wheel base left to the
+    axes."""
     if plant is not None and len(plant) == 1:
         scale = (float(plant.table[0, 2]), float(plant.table[0, 3]))
     elif plant_spread is not None:
