@@ -23,6 +23,7 @@ __all__ = [
     "against_peers",
     "compare",
     "format_table",
+    "table_on_scenarios",
 ]
 
 #: The table's columns: name -> (header, what it is).
@@ -180,7 +181,7 @@ def against_peers(
     from ._units import check_units
     from .feasibility import warn_if_infeasible
     from .simulate import core_options
-    from .sweep import _int, _spread, _sweep_plant
+    from .sweep import _int, _spread
 
     law = Law.coerce(law)
     if law.uses_gains:
@@ -203,11 +204,33 @@ def against_peers(
     warn_if_infeasible(reference, opts["robot"])
     if mine.gains is not None:
         warn_if_wrong_sign(reference, mine.gains[1][1], law)
+    return table_on_scenarios(
+        reference, [mine, *PEERS], spread, n, plant, plant_spread, opts, threads
+    )
+
+
+def table_on_scenarios(
+    reference: _core.Reference,
+    contenders: list[Contender],
+    init_spread: tuple[float, float, float],
+    samples: int,
+    plant: Any,
+    plant_spread: Any,
+    options: dict[str, Any],
+    threads: int | None,
+) -> list[Row]:
+    """:func:`compare` on ``samples`` scenarios drawn as a map draws them from
+    ``options["seed"]``: initial errors within ``init_spread``, the plant (or one robot per
+    scenario from ``plant_spread``). Inputs already checked (:func:`against_peers`,
+    :func:`wmr_fast.tune`)."""
+    from .sweep import _sweep_plant
+
+    seed = options["seed"]
     return compare(
         reference,
-        [mine, *PEERS],
-        _core.initial_poses(reference, spread, opts["seed"], n),
-        plant=_sweep_plant(plant, plant_spread, reference, n, opts["seed"]),
-        options=opts,
+        contenders,
+        _core.initial_poses(reference, init_spread, seed, samples),
+        plant=_sweep_plant(plant, plant_spread, reference, samples, seed),
+        options=options,
         threads=threads,
     )

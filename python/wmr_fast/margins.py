@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._arrays import F64
+from ._arrays import F64, as_f64
 from ._keywords import suggest_keywords
 from .config import Criteria, Law, Noise
 from .maps import MapData, axis_names
@@ -88,7 +88,7 @@ def margins(
     held-out scenarios of :func:`~wmr_fast.tune`); the wheels' scales stay at the ones chosen
     for (a spread's midpoints). :func:`margins_lines` reads it."""
     axes = margin_axes(plant, plant_spread, reference.steps)
-    k = np.asarray(gains, dtype=float)
+    k = as_f64("gains", gains)
     if k.shape != (2, 3):
         raise ValueError(f"gains: expected shape (2, 3), got {k.shape}")
     return run_sweep(
@@ -96,10 +96,6 @@ def margins(
         plant=_base_plant(plant, plant_spread), noise=noise, criteria=criteria,
         init_spread=init_spread, samples=samples, seed=seed, threads=threads, progress=False,
     )  # fmt: skip
-
-
-def _scales_text(values: list[float]) -> str:
-    return "×" + ", ×".join(f"{v:.3g}" for v in values)
 
 
 def margins_lines(ds: MapData) -> list[str]:
@@ -120,7 +116,7 @@ def margins_lines(ds: MapData) -> list[str]:
         elif held[-1] - held[0] + 1 == held.size and held.size > 1:
             text = f"wheel base ×{scales[held[0]]:.3g} to ×{scales[held[-1]]:.3g}"
         else:
-            text = f"wheel base {_scales_text([float(s) for s in scales[held]])}"
+            text = "wheel base " + ", ".join(f"×{s:.3g}" for s in scales[held])
         out.append(f"delay {int(d)} step{'' if d == 1 else 's'}: {text}")
     return out
 

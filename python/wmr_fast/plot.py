@@ -21,15 +21,31 @@ if TYPE_CHECKING:
     from .tune import TuneResult
 
 __all__ = [
+    "compare_figure",
     "map_figure",
     "map_subtitle",
     "plant_text",
+    "plot_compare",
     "plot_map",
     "plot_rollout",
     "plot_tune",
     "rollout_figure",
     "tune_figure",
 ]
+
+
+def _save(fig: Any, path: str | os.PathLike[str], **kwargs: Any) -> None:
+    """``fig`` to ``path`` (its format from the suffix, PNG without one) written atomically:
+    an interrupted run leaves the old picture or the whole new one, never a part."""
+    import io
+    from pathlib import Path
+
+    from .checkpoint import atomic_write_bytes
+
+    target = Path(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=target.suffix.lstrip(".") or "png", dpi=110, **kwargs)
+    atomic_write_bytes(target, buf.getvalue())
 
 
 def _figure(nrows: int, ncols: int, **kwargs: Any) -> tuple[Any, Any]:
@@ -244,9 +260,8 @@ def plot_map(
     line ``k11 Ts = 2`` (dotted; only when an axis is k11) and the best cell (a star,
     :func:`wmr_fast.maps.best_cell` unless ``best`` is given) on top; the subtitle says which
     reference, robot, fixed gains, law and scenarios."""
-    fig = map_figure(ds, best=best)
     # zlib's fastest level: a fifth of the encoding time for a somewhat larger file.
-    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+    _save(map_figure(ds, best=best), path, pil_kwargs={"compress_level": 1})
 
 
 def _delay_crossings(
@@ -529,7 +544,7 @@ def plot_rollout(
         reference, poses, inputs, robot, labels=labels, wheel_base_scale=wheel_base_scale,
         criteria=criteria,
     )  # fmt: skip
-    fig.savefig(path, dpi=110)
+    _save(fig, path)
 
 
 def rollout_figure(
@@ -599,7 +614,7 @@ def rollout_figure(
 
 def plot_tune(result: TuneResult, path: str | os.PathLike[str], *, subtitle: str = "") -> None:
     """The search's progress and the held-out comparison of :func:`wmr_fast.tune`."""
-    tune_figure(result, subtitle=subtitle).savefig(path, dpi=110)
+    _save(tune_figure(result, subtitle=subtitle), path)
 
 
 def tune_figure(result: TuneResult, *, subtitle: str = "") -> Any:
@@ -651,6 +666,13 @@ def _table_panel(ax: Any, rows: list[Any], per: str, title: str) -> None:
     ax.set_ylabel(f"ISE per {per} [m² s]")
     ax.set_title(title)
     ax.grid(alpha=0.3, axis="y")
+
+
+def plot_compare(
+    rows: list[Any], path: str | os.PathLike[str], *, title: str, subtitle: str = ""
+) -> None:
+    """:func:`compare_figure` saved to ``path``."""
+    _save(compare_figure(rows, title=title, subtitle=subtitle), path)
 
 
 def compare_figure(rows: list[Any], *, title: str, subtitle: str = "") -> Any:

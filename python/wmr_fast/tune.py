@@ -25,7 +25,7 @@ from ._arrays import F64, as_f64, check_threads
 from ._format import did_you_mean, percent
 from ._keywords import suggest_keywords
 from .checkpoint import atomic_write_bytes
-from .compare import PEERS, Contender, Row, compare, format_table
+from .compare import PEERS, Contender, Row, format_table, table_on_scenarios
 from .config import LAW_PARAMETERS, Criteria, Law, Noise
 from .maps import (
     GAIN_NAMES,
@@ -643,14 +643,10 @@ def tune(
         Contender("map best cell", Law("linear"), map_gains),
         *PEERS,
     ]
-    table = compare(
-        reference,
-        contenders,
-        _core.initial_poses(reference, spread, vseed, n_valid),
-        plant=_sweep_plant(plant, plant_spread, reference, n_valid, vseed),
-        options={**opts, "seed": vseed},
-        threads=threads,
-    )
+    table = table_on_scenarios(
+        reference, contenders, spread, n_valid, plant, plant_spread, {**opts, "seed": vseed},
+        threads,
+    )  # fmt: skip
     t_end = time.perf_counter()
     edge = space.at_bounds(found)
     if edge:
@@ -699,11 +695,16 @@ def tune(
 
 
 def ahead_caution(
-    table: list[Row], scenarios: int, weight: float = 0.0, first_row: str = "the tuned gains"
+    table: list[Row],
+    scenarios: int,
+    weight: float = 0.0,
+    first_row: str = "the tuned gains",
+    where: str = "on the held-out scenarios ",
 ) -> str | None:
     """The caution when a row of the held-out ``table`` ranks ahead of its first (``first_row``:
-    the tuned gains, or a user's own), as the map ranks its cells (the most converged first,
-    then the smallest ``ise_p95 + weight * saturated_fraction_mean``); ``None`` when none does.
+    the tuned gains, or a user's own; ``where`` starts the sentence), as the map ranks its
+    cells (the most converged first, then the smallest
+    ``ise_p95 + weight * saturated_fraction_mean``); ``None`` when none does.
     The search fits its training scenarios, and on ``scenarios`` fresh ones another row may
     come out ahead."""
 
@@ -717,7 +718,7 @@ def ahead_caution(
     t, b = table[0], table[first]
     trade = b.converged_fraction > t.converged_fraction and t.ise_p95 < b.ise_p95
     return (
-        f"on the held-out scenarios '{b.name}' ranks ahead of {first_row} (converged in "
+        f"{where}'{b.name}' ranks ahead of {first_row} (converged in "
         f"{round(b.converged_fraction * scenarios)} against "
         f"{round(t.converged_fraction * scenarios)} of {scenarios}, ISE p95 {b.ise_p95:.3g} "
         f"against {t.ise_p95:.3g}): "

@@ -7,6 +7,7 @@ import argparse
 from typing import Any
 
 from .. import __version__
+from ..maps import GAIN_NAMES
 from .options import (
     add_criteria_options,
     add_gain_options,
@@ -69,18 +70,16 @@ def run(args: argparse.Namespace) -> int:
     from ..checkpoint import atomic_write_bytes
     from ..compare import against_peers, format_table
     from ..margins import margins, margins_record
-    from ..plot import compare_figure, plot_map
-    from ..sweep import _plant_state, _reference_state, _robot_state
+    from ..plot import plot_compare, plot_map
     from ..tune import ahead_caution
-    from .tune import subtitle
+    from .tune import inputs_record, scenarios_record, subtitle
 
     opts = command_options(args, args.config_keys)
     ref = reference_from(opts)
     law = law_from(opts)
     gains = gains_from(opts, ref) if law.uses_gains else None
-    if not law.uses_gains and (opts.get("gains") is not None or any(
-        opts.get(f"k{i}{j}") is not None for i in (1, 2) for j in (1, 2, 3)
-    )):  # fmt: skip
+    given = [n for n in ("gains", *GAIN_NAMES) if opts.get(n) is not None]
+    if given and not law.uses_gains:
         raise UsageError(f"gains: the {law.name} law sets its own gains; give its --law-param")
     robot = robot_from(opts)
     plant, spread = plant_from(opts, ref.ts)
@@ -98,14 +97,12 @@ def run(args: argparse.Namespace) -> int:
     )  # fmt: skip
     print(f"on {samples} scenarios (seed {seed}), yours: {yours}")
     print(format_table(rows))
-    ahead = ahead_caution(rows, samples, first_row="yours")
-    if ahead:
-        print(f"warning: {ahead.removeprefix('on the held-out scenarios ')}")
+    if ahead := ahead_caution(rows, samples, first_row="yours", where=""):
+        print(f"warning: {ahead}")
     doc: dict[str, Any] = {
         "gains": gains, "law": asdict(law), "samples": samples, "seed": seed,
-        "table": [r.as_dict() for r in rows], "robot": _robot_state(robot),
-        "plant": _plant_state(plant, spread), "reference": _reference_state(ref),
-        "noise": asdict(noise), "criteria": asdict(criteria), "init_spread": list(init_spread),
+        "table": [r.as_dict() for r in rows],
+        **inputs_record(ref, robot, plant, spread, noise, criteria, init_spread),
         "version": __version__,
     }  # fmt: skip
     margin_map = None
@@ -119,17 +116,13 @@ def run(args: argparse.Namespace) -> int:
         out = out_dir(opts["out"])
         try:
             atomic_write_bytes(out / "compare.json", json.dumps(json_safe(doc), indent=2).encode())
-            scenarios = {"init_spread": list(init_spread), "noise": asdict(noise), "seed": seed,
-                         "criteria": asdict(criteria)}  # fmt: skip
-            fig = compare_figure(
-                rows, title=f"yours: {yours}; {samples} scenarios (seed {seed}); red: p95",
-                subtitle=subtitle(ref, robot, plant, spread, scenarios),
+            plot_compare(
+                rows, out / "compare.png",
+                title=f"yours: {yours}; {samples} scenarios (seed {seed}); red: p95",
+                subtitle=subtitle(ref, robot, plant, spread, scenarios_record(doc, seed)),
             )  # fmt: skip
-            fig.savefig(out / ".compare.tmp.png", dpi=110)
-            (out / ".compare.tmp.png").replace(out / "compare.png")
             if margin_map is not None:
-                plot_map(margin_map, out / ".margins.tmp.png")
-                (out / ".margins.tmp.png").replace(out / "margins.png")
+                plot_map(margin_map, out / "margins.png")
         except OSError as exc:
             raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
         wrote = [out / "compare.json", out / "compare.png"]

@@ -130,7 +130,6 @@ def _default_wheel_base() -> float:
 def _write_rollouts(
     folder: str, ref: Any, robot: Any, r: Any, plant: Any = None, criteria: Any = None
 ) -> None:
-    import os
     from pathlib import Path
 
     import numpy as np
@@ -181,10 +180,9 @@ def _write_rollouts(
         atomic_write_bytes(out / "rollout.csv", buf.getvalue().encode())
         scale = 1.0 if plant is None else float(plant.table[0, 1])
         plot_rollout(
-            ref, r.poses, r.inputs, robot, out / ".rollout.tmp.png", wheel_base_scale=scale,
+            ref, r.poses, r.inputs, robot, out / "rollout.png", wheel_base_scale=scale,
             criteria=criteria,
         )  # fmt: skip
-        os.replace(out / ".rollout.tmp.png", out / "rollout.png")
     except OSError as exc:
         raise UsageError(f"out: cannot write to {folder!r}: {exc.strerror or exc}") from None
     print(f"wrote {out / 'rollout.png'} and {out / 'rollout.csv'}")

@@ -208,8 +208,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         ds.to_netcdf(tmp)
         os.replace(tmp, out / "map.nc")
-        plot_map(ds, out / ".map.png.tmp.png", best=best)
-        os.replace(out / ".map.png.tmp.png", out / "map.png")
+        plot_map(ds, out / "map.png", best=best)
     except OSError as exc:
         raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
     t_end = time.perf_counter()

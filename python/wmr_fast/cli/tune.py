@@ -107,7 +107,6 @@ def run(args: argparse.Namespace) -> int:
     from ..margins import margins, margins_record
     from ..plot import plot_map, plot_tune
     from ..signature import engine_signature
-    from ..sweep import _plant_state, _reference_state, _robot_state
     from ..tune import tune
 
     opts = command_options(args, args.config_keys)
@@ -151,16 +150,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    from dataclasses import asdict
-
     doc = {
         **r.as_dict(),
-        "robot": _robot_state(robot),
-        "plant": _plant_state(plant, spread),
-        "reference": _reference_state(ref),
-        "noise": asdict(noise),
-        "criteria": asdict(criteria),
-        "init_spread": list(init_spread),
+        **inputs_record(ref, robot, plant, spread, noise, criteria, init_spread),
         "effort_weight": weight,
         "version": __version__,
         "engine": engine_signature(),
@@ -178,13 +170,9 @@ def run(args: argparse.Namespace) -> int:
     margin_lines = doc["margins"]["every_scenario_converges"]
     try:
         atomic_write_bytes(out / "tuned.json", json.dumps(json_safe(doc), indent=2).encode())
-        scenarios = {"init_spread": doc["init_spread"], "noise": doc["noise"], "seed": seed,
-                     "criteria": doc["criteria"]}  # fmt: skip
-        text = subtitle(ref, robot, plant, spread, scenarios)
-        plot_tune(r, out / ".tune.tmp.png", subtitle=text)
-        (out / ".tune.tmp.png").replace(out / "tune.png")
-        plot_map(margin_map, out / ".margins.tmp.png")
-        (out / ".margins.tmp.png").replace(out / "margins.png")
+        text = subtitle(ref, robot, plant, spread, scenarios_record(doc, seed))
+        plot_tune(r, out / "tune.png", subtitle=text)
+        plot_map(margin_map, out / "margins.png")
     except OSError as exc:
         raise UsageError(f"out: cannot write to {str(out)!r}: {exc.strerror or exc}") from None
     print(
@@ -212,6 +200,30 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {line}")
     print(f"wrote {out / 'tuned.json'}, {out / 'tune.png'}, {out / 'margins.png'}")
     return 0
+
+
+def inputs_record(
+    ref: Any, robot: Any, plant: Any, spread: Any, noise: Any, criteria: Any, init_spread: Any
+) -> dict[str, Any]:
+    """What ``tuned.json`` and ``compare.json`` record of a run's inputs, JSON-ready."""
+    from dataclasses import asdict
+
+    from ..sweep import _plant_state, _reference_state, _robot_state
+
+    return {
+        "robot": _robot_state(robot),
+        "plant": _plant_state(plant, spread),
+        "reference": _reference_state(ref),
+        "noise": asdict(noise),
+        "criteria": asdict(criteria),
+        "init_spread": list(init_spread),
+    }
+
+
+def scenarios_record(doc: dict[str, Any], seed: int) -> dict[str, Any]:
+    """The ``scenarios`` of :func:`subtitle` from an :func:`inputs_record` and the seed."""
+    return {"init_spread": doc["init_spread"], "noise": doc["noise"], "seed": seed,
+            "criteria": doc["criteria"]}  # fmt: skip
 
 
 def subtitle(
